@@ -1,0 +1,12 @@
+# rubble::analysis — fragments, demolition ratio, classification; reads run files.
+file(GLOB RUBBLE_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+if(RUBBLE_ANALYSIS_SOURCES)
+  add_library(rubble_analysis STATIC ${RUBBLE_ANALYSIS_SOURCES})
+else()
+  add_library(rubble_analysis INTERFACE)
+endif()
+add_library(rubble::analysis ALIAS rubble_analysis)
+if(RUBBLE_ANALYSIS_SOURCES)
+  target_include_directories(rubble_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(rubble_analysis PUBLIC rubble::engine Boost::boost PRIVATE rubble_warnings)
+endif()

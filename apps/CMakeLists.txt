@@ -1,0 +1,25 @@
+# The `rubble` command-line tool: one source file per subcommand.
+set(RUBBLE_APP_SOURCES
+  rubble/main.cpp rubble/cmd_run.cpp rubble/cmd_info.cpp rubble/progress.cpp)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rubble/cmd_analyze.cpp AND TARGET rubble_analysis)
+  list(APPEND RUBBLE_APP_SOURCES rubble/cmd_analyze.cpp)
+  set(RUBBLE_APP_HAVE_ANALYZE 1)
+endif()
+if(TARGET rubble_render AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rubble/cmd_render.cpp)
+  list(APPEND RUBBLE_APP_SOURCES rubble/cmd_render.cpp)
+  set(RUBBLE_APP_HAVE_RENDER 1)
+endif()
+add_executable(rubble ${RUBBLE_APP_SOURCES})
+target_link_libraries(rubble PRIVATE rubble::engine CLI11::CLI11 rubble_warnings)
+target_compile_definitions(rubble PRIVATE RUBBLE_APP_VERSION="${PROJECT_VERSION}")
+if(RUBBLE_APP_HAVE_ANALYZE)
+  target_link_libraries(rubble PRIVATE rubble::analysis)
+  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_ANALYZE=1)
+endif()
+if(RUBBLE_APP_HAVE_RENDER)
+  # rubble_link_render() is defined by render/CMakeLists.txt: it links the renderer with the
+  # OSMesa-first link order and the exported GLX shim symbols an executable needs.
+  rubble_link_render(rubble)
+  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_RENDER=1)
+endif()
+install(TARGETS rubble RUNTIME DESTINATION bin)

@@ -1,0 +1,124 @@
+// Run files: the HDF5 time series of one simulation (schema: docs/hdf5-schema.md).
+//
+// The engine fills a RunStatic once and a Frame per output time; RunWriter appends them to the
+// file and flushes after every frame, so a killed run leaves a readable file up to its last
+// frame. RunReader opens a run file for analysis, rendering and `rubble info`; it checks the
+// schema and throws InputError (one line naming the file and the dataset) on anything wrong.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/scene.hpp"
+#include "rubble/engine/types.hpp"
+
+namespace rubble {
+
+inline constexpr int kRunFileFormatVersion = 1;
+
+// Energies at one instant [J]. Accumulated quantities (damping, plastic, contact_dissipated,
+// removed) are integrals from t = 0. Conserved sum: see Total().
+struct Energies {
+  double kinetic = 0;             // translational + rotational
+  double elastic = 0;             // strain energy of intact elements
+  double gravitational = 0;       // sum m g.z relative to z = 0 (= -m gravity . x)
+  double external = 0;            // potential of constant nodal loads, -sum F.(x - x0)
+  double damping = 0;             // dissipated by element internal and global damping
+  double plastic = 0;             // dissipated by plastic flow
+  double contact_elastic = 0;     // stored in contact overlaps
+  double contact_dissipated = 0;  // dissipated by contact damping and friction
+  double removed = 0;             // carried off by removed (failed or deleted) elements
+  // Sum that stays constant up to integrator error.
+  double Total() const {
+    return kinetic + elastic + gravitational + external + damping + plastic + contact_elastic +
+           contact_dissipated + removed;
+  }
+};
+
+// Everything about a run that does not change with time.
+struct RunStatic {
+  std::string scene_text;         // the input TOML
+  std::string scene_path;
+  std::string integrator;         // "gear5" | "verlet"
+  double dt = 0;                  // [s]
+  double dt_estimate = 0;         // [s] stability estimate the engine computed
+  // Nodes [N]
+  std::vector<std::int64_t> node_id;
+  std::vector<double> mass, radius, inertia;
+  std::vector<std::int8_t> support;      // Support as int
+  std::vector<Vec3> initial_position;
+  // Elements [E]
+  std::vector<std::int32_t> connectivity;  // 2 per element, node indices (0-based)
+  std::vector<double> rest_length;
+  // Frame generator classification (empty vectors when the scene is explicit)
+  bool has_frame = false;
+  FrameParams frame;
+  std::vector<std::int8_t> node_kind;      // MemberKind as int
+  std::vector<std::int32_t> node_storey, node_panel;
+  std::vector<std::int8_t> element_kind;
+  std::vector<std::int32_t> element_storey;
+
+  std::size_t NumNodes() const { return mass.size(); }
+  std::size_t NumElements() const { return rest_length.size(); }
+};
+
+// The state at one output time. Buffers are reused from frame to frame.
+struct Frame {
+  double time = 0;
+  std::int64_t step = 0;
+  std::vector<Vec3> position, velocity, angular_velocity;
+  std::vector<Quat> orientation;
+  std::vector<double> failure_time;        // [E], +inf while the element is intact
+  Energies energies;
+};
+
+class RunWriter {
+ public:
+  // Creates (truncates) `path` and writes the static part. Throws InputError when the file
+  // cannot be created. Also writes an XDMF sidecar (path with .xmf) for ParaView.
+  RunWriter(const std::string& path, const RunStatic& run);
+  ~RunWriter();
+  RunWriter(const RunWriter&) = delete;
+  RunWriter& operator=(const RunWriter&) = delete;
+
+  // Appends one frame (sizes must match the static part) and flushes the file.
+  void Append(const Frame& frame);
+  // Records the final status ("completed", "failed: ...") as the root attribute `status`,
+  // flushes and closes. Called by the destructor with "interrupted" if not called.
+  void Close(const std::string& status);
+  std::int64_t NumFrames() const;
+  const std::string& path() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class RunReader {
+ public:
+  // Opens and validates; throws InputError naming the file and the missing/bad dataset.
+  explicit RunReader(const std::string& path);
+  ~RunReader();
+  RunReader(const RunReader&) = delete;
+  RunReader& operator=(const RunReader&) = delete;
+
+  const RunStatic& Static() const;
+  std::int64_t NumFrames() const;
+  std::vector<double> Times() const;
+  std::string Status() const;               // root attribute `status`
+  // Reads frame k (0 <= k < NumFrames()) into `frame`, reusing its buffers.
+  // failure_time is the final one (the dataset is kept current at every frame); compare it
+  // with frame.time to know which elements were intact at that frame.
+  void ReadFrame(std::int64_t k, Frame& frame) const;
+  // Energies of every frame, in one read.
+  std::vector<Energies> ReadEnergies() const;
+  const std::string& path() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rubble

@@ -1,0 +1,129 @@
+// Scene records: what a scene file (TOML) says, as plain data.
+//
+// The parser (scene_io.hpp) and the frame generator (frame.hpp) produce a Scene; the Model
+// (model.hpp) is built from it. Nothing here knows about TOML, HDF5 or the time loop.
+// All quantities are SI: m, kg, s, N, Pa, rad.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/types.hpp"
+
+namespace rubble {
+
+// An error in user input: one line naming the file, the key and the value.
+// CLI front ends print what() and exit with code 2.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+enum class IntegratorKind { kGear5, kVerlet };
+enum class Support : std::int8_t { kFree = 0, kPinned = 1, kClamped = 2 };
+// Member kind of an element or node in a generated frame; kNone for explicit scenes.
+enum class MemberKind : std::int8_t { kNone = -1, kColumn = 0, kBeam = 1, kSlab = 2 };
+
+const char* ToString(IntegratorKind k);
+const char* ToString(Support s);
+const char* ToString(MemberKind m);
+
+struct SimulationOptions {
+  double t_end = 1.0;                  // [s]
+  std::optional<double> dt;            // [s]; derived from the stiffest element when absent
+  double dt_safety = 0.0;              // fraction of the stability limit; 0 = integrator default
+  IntegratorKind integrator = IntegratorKind::kGear5;
+  double output_interval = 0.01;       // [s] between frames written to the run file
+  Vec3 gravity{0.0, 0.0, -9.81};       // [m/s^2]
+  double global_damping = 0.0;         // [1/s] mass-proportional damping: F = -c m v, T = -c I w
+};
+
+// Concrete (or any isotropic material) of an element. Damping coefficients are the paper's
+// Table "tabY-th-damp" defaults.
+struct Material {
+  std::string name;
+  double E = 30e9;        // Young's modulus [Pa]
+  double G = 15e9;        // shear modulus [Pa]
+  double density = 2500;  // [kg/m^3]
+  double gamma_L = 100;   // axial damping [N s/m]
+  double gamma_T = 1;     // torsional damping [N m s]
+  double gamma_B = 10;    // bending damping [N m s]
+  // Plasticity and failure (used once the plastic law is enabled; see docs/scene-format.md).
+  double f_c = 20e6;      // compressive yield stress of concrete [Pa]
+  double eps_uc = 0.0035; // ultimate shortening of concrete [-]
+  double E_s = 200e9;     // steel Young's modulus [Pa]
+  double f_y = 440e6;     // steel yield stress [Pa]
+  double eps_us = 0.05;   // ultimate strain of steel [-]
+};
+
+// Cross section. Local axes: x along the element, bending about y uses Iy, about z uses Iz.
+// For a rectangle, h is measured along local z and b along local y (Iy = b h^3 / 12).
+struct Section {
+  std::string name;
+  double A = 0, Iy = 0, Iz = 0, J = 0;  // [m^2], [m^4]
+  double b = 0, h = 0;                  // rectangle edges [m], 0 when given by A, Iy, Iz, J
+  double rho_s = 0;                     // reinforcement ratio A_s / A [-]
+  double t_s = 0.5;                     // fraction of reinforcement in tension in bending [-]
+};
+
+struct NodeRecord {
+  std::int64_t id = 0;  // the scene's id (frame generator: 0..N-1)
+  Vec3 x = Vec3::Zero();
+  Vec3 v = Vec3::Zero();
+  Vec3 w = Vec3::Zero();               // initial angular velocity [rad/s]
+  std::optional<double> radius;        // default: 0.45 x shortest connected element
+  std::optional<double> mass;          // default: Eq. (1), half of each connected element's mass
+  Support support = Support::kFree;
+  // Frame classification (frame generator only).
+  MemberKind kind = MemberKind::kNone;
+  std::int32_t storey = -1;            // floor level 1..n for floor nodes, column storey for columns
+  std::int32_t panel = -1;             // slab panel id for interior slab nodes, else -1
+};
+
+struct ElementRecord {
+  std::int32_t n0 = 0, n1 = 0;         // indices into Scene::nodes (not ids)
+  std::int32_t material = 0;           // index into Scene::materials
+  std::int32_t section = 0;            // index into Scene::sections
+  MemberKind kind = MemberKind::kNone;
+  std::int32_t storey = -1;
+};
+
+struct LoadRecord {
+  std::int32_t node = 0;               // index into Scene::nodes
+  Vec3 force = Vec3::Zero();           // [N], constant, world frame
+  Vec3 moment = Vec3::Zero();          // [N m]
+};
+
+// Parameters of the paper's regular frame (Sec. "Construction of the framed structures").
+struct FrameParams {
+  int cells_x = 4, cells_y = 4, storeys = 4;
+  double L = 4.0, H = 3.0;
+  double alpha = 1.0;                  // cross-sectional scale factor
+  double beta = 0.0;                   // plastic capacity (plastic law)
+  double lambda_c = 0.1, lambda_b = 0.1, lambda_s = 0.02;  // h = lambda * length * alpha
+  double delta_c = 1.0, delta_b = 2.0 / 3.0;               // b = delta * h
+  double rho_c = 0.0178, rho_b = 0.0058, rho_s = 0.0126;   // reinforcement ratios
+  double dead_load = 285.0;            // G_d [kg/m^2], extra mass on the floors
+  double live_load = 667.0;            // Q [N/m^2], downward force on the floors
+  int n_column = 0;                    // elements per column; 0 = from h^e/L^e ~ 1
+  int n_beam = 0;                      // elements per beam (= slab grid n_b); 0 = from h^e/L^e ~ 1
+  Material concrete;                   // the paper's Table "tabMecPar" by default
+};
+
+struct Scene {
+  std::string source_path;             // file it came from ("" when built in code)
+  std::string source_text;             // the TOML text, stored in the run file
+  SimulationOptions simulation;
+  std::optional<FrameParams> frame;    // set when the frame generator made the structure
+  std::vector<Material> materials;
+  std::vector<Section> sections;
+  std::vector<NodeRecord> nodes;
+  std::vector<ElementRecord> elements;
+  std::vector<LoadRecord> loads;
+};
+
+}  // namespace rubble

@@ -1,0 +1,32 @@
+# One GoogleTest executable per module; every *_test.cpp in a module's folder joins it.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(rubble_add_test_suite name dir)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main rubble_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    RUBBLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    RUBBLE_BINARY="$<TARGET_FILE:rubble>")
+  add_dependencies(${name} rubble)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+rubble_add_test_suite(rubble_engine_tests engine rubble::engine)
+if(TARGET rubble_analysis)
+  get_target_property(_analysis_type rubble_analysis TYPE)
+  if(NOT _analysis_type STREQUAL "INTERFACE_LIBRARY")
+    rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis)
+  endif()
+endif()
+if(TARGET rubble_render)
+  rubble_add_test_suite(rubble_render_tests render rubble::render)
+  if(TARGET rubble_render_tests)
+    rubble_link_render(rubble_render_tests)
+  endif()
+endif()
