@@ -1,2 +1,60 @@
-# rubble::render — headless VTK over OSMesa: frames, movies, plots. (Filled in by the renderer work.)
+# rubble::render — headless VTK over OSMesa: collapse frames, movies, analysis plots.
+# Depends on rubble::engine (never the reverse). See docs/rendering.md and
+# /work/shared/notes/vtk-osmesa.md for why the pieces below are needed.
+#
+# Executables that use the renderer must call rubble_link_render(<target>): it links the GLX
+# shim object code (four exported C symbols that route GLEW to OSMesa), puts libOSMesa first in
+# the link line and runs vtk_module_autoinit.
+
+set(RUBBLE_RENDER_VTK_COMPONENTS
+  CommonCore CommonDataModel CommonColor RenderingCore RenderingOpenGL2 RenderingAnnotation
+  RenderingFreeType RenderingContext2D RenderingContextOpenGL2 ChartsCore IOImage FiltersSources)
+set_property(GLOBAL PROPERTY RUBBLE_RENDER_VTK_COMPONENTS "${RUBBLE_RENDER_VTK_COMPONENTS}")
+
+# Debian's VTK config needs MPI (C) before VTK; the project enables C.
+macro(_rubble_render_find_vtk)
+  find_package(MPI QUIET COMPONENTS C)
+  get_property(_rubble_vtk_components GLOBAL PROPERTY RUBBLE_RENDER_VTK_COMPONENTS)
+  find_package(VTK 9 REQUIRED COMPONENTS ${_rubble_vtk_components})
+endmacro()
+
+_rubble_render_find_vtk()
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET GLOBAL osmesa)
+
 file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(rubble_render STATIC ${RUBBLE_RENDER_SOURCES})
+add_library(rubble::render ALIAS rubble_render)
+target_include_directories(rubble_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(rubble_render SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(rubble_render PRIVATE ${HDF5_C_DEFINITIONS})
+target_link_libraries(rubble_render
+  PUBLIC rubble::engine
+  PRIVATE rubble_warnings PkgConfig::OSMESA ${VTK_LIBRARIES} ${HDF5_C_LIBRARIES} ${CMAKE_DL_LIBS})
+# The VTK object factories are registered from the translation units of rubble_render, which
+# are the only ones that include VTK headers.
+vtk_module_autoinit(TARGETS rubble_render MODULES ${VTK_LIBRARIES})
+
+# The GLX shim: must be object code of the executable (a static library member would be dropped
+# because nothing references it).
+add_library(rubble_render_glx_shim OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/shim/glx_shim.cpp)
+target_link_libraries(rubble_render_glx_shim PRIVATE PkgConfig::OSMESA rubble_warnings)
+set_target_properties(rubble_render_glx_shim PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Link options for executables: export the shim symbols so they win over libGLX's, and name
+# libOSMesa before any library (link options precede objects and libraries on the command line),
+# so VTK's direct gl* calls bind to OSMesa rather than to glvnd's no-op stubs.
+add_library(rubble_render_link INTERFACE)
+set(_rubble_shim_symbols glXGetProcAddressARB glXGetProcAddress glXQueryVersion glXGetClientString)
+foreach(sym ${_rubble_shim_symbols})
+  target_link_options(rubble_render_link INTERFACE "LINKER:--export-dynamic-symbol=${sym}")
+endforeach()
+target_link_options(rubble_render_link INTERFACE
+  "LINKER:--push-state,--no-as-needed" ${OSMESA_LINK_LIBRARIES} "LINKER:--pop-state")
+
+function(rubble_link_render target)
+  _rubble_render_find_vtk()
+  target_link_libraries(${target} PRIVATE rubble_render_link rubble_render_glx_shim
+                        PkgConfig::OSMESA rubble::render ${VTK_LIBRARIES})
+  vtk_module_autoinit(TARGETS ${target} MODULES ${VTK_LIBRARIES})
+endfunction()

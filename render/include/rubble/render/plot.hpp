@@ -1,0 +1,28 @@
+// Line and scatter plots as PNG files (vtkChartXY on the headless OffscreenContext).
+// Used by `rubble analyze --plots DIR`.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace rubble::render {
+
+struct PlotSeries {
+  std::string label;         // legend entry ("" = none)
+  std::vector<double> x, y;  // same length
+  bool points = false;       // markers instead of a line
+};
+
+struct PlotSpec {
+  std::string title, x_label, y_label;
+  bool log_x = false, log_y = false;  // points with a non-positive coordinate on a log axis are
+                                      // left out
+  std::vector<PlotSeries> series;
+  int width = 900, height = 600;
+};
+
+// Renders `spec` and writes it to `path` (PNG). Throws std::runtime_error on invalid input
+// (x and y of different lengths, size out of range, nothing plottable) or I/O failure.
+void WritePlotPng(const PlotSpec& spec, const std::string& path);
+
+}  // namespace rubble::render

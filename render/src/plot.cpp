@@ -1,0 +1,129 @@
+// WritePlotPng: vtkChartXY in a vtkContextActor on the OffscreenContext (no vtkContextView, whose
+// interactor set-up is not needed headless).
+#include "rubble/render/plot.hpp"
+
+#include <vtkAxis.h>
+#include <vtkChartLegend.h>
+#include <vtkChartXY.h>
+#include <vtkContextActor.h>
+#include <vtkContextScene.h>
+#include <vtkDoubleArray.h>
+#include <vtkGenericOpenGLRenderWindow.h>
+#include <vtkNew.h>
+#include <vtkPlot.h>
+#include <vtkPlotPoints.h>
+#include <vtkRenderer.h>
+#include <vtkSmartPointer.h>
+#include <vtkTable.h>
+#include <vtkTextProperty.h>
+
+#include <array>
+#include <cmath>
+#include <stdexcept>
+
+#include "rubble/render/offscreen.hpp"
+
+namespace rubble::render {
+
+namespace {
+
+// Series colours (RGB), cycled.
+constexpr std::array<std::array<unsigned char, 3>, 8> kSeriesColors = {{{31, 90, 170},
+                                                                        {214, 96, 20},
+                                                                        {40, 150, 60},
+                                                                        {190, 30, 45},
+                                                                        {120, 80, 170},
+                                                                        {110, 70, 50},
+                                                                        {210, 90, 170},
+                                                                        {90, 90, 90}}};
+
+bool Plottable(double v, bool log) { return std::isfinite(v) && (!log || v > 0); }
+
+}  // namespace
+
+void WritePlotPng(const PlotSpec& spec, const std::string& path) {
+  if (spec.width < 16 || spec.height < 16 || spec.width > 8192 || spec.height > 8192) {
+    throw std::runtime_error("plot " + path + ": size " + std::to_string(spec.width) + "x" +
+                             std::to_string(spec.height) + " out of range 16..8192");
+  }
+  OffscreenContext context(spec.width, spec.height);
+  vtkNew<vtkRenderer> renderer;
+  renderer->SetBackground(1, 1, 1);
+  context.Window()->AddRenderer(renderer);
+
+  vtkNew<vtkChartXY> chart;
+  vtkNew<vtkContextScene> scene;
+  vtkNew<vtkContextActor> actor;
+  scene->AddItem(chart);
+  actor->SetScene(scene);
+  renderer->AddActor(actor);
+  scene->SetRenderer(renderer);
+
+  chart->SetTitle(spec.title);
+  chart->GetTitleProperties()->SetFontSize(18);
+  vtkAxis* x_axis = chart->GetAxis(vtkAxis::BOTTOM);
+  vtkAxis* y_axis = chart->GetAxis(vtkAxis::LEFT);
+  x_axis->SetTitle(spec.x_label);
+  y_axis->SetTitle(spec.y_label);
+  x_axis->SetLogScale(spec.log_x);
+  y_axis->SetLogScale(spec.log_y);
+  for (vtkAxis* axis : {x_axis, y_axis}) {
+    axis->GetTitleProperties()->SetFontSize(15);
+    axis->GetLabelProperties()->SetFontSize(13);
+  }
+
+  std::vector<vtkSmartPointer<vtkTable>> tables;
+  bool any_label = false;
+  std::size_t plotted = 0;
+  for (std::size_t i = 0; i < spec.series.size(); ++i) {
+    const PlotSeries& s = spec.series[i];
+    if (s.x.size() != s.y.size()) {
+      throw std::runtime_error("plot " + path + ": series '" + s.label + "' has " +
+                               std::to_string(s.x.size()) + " x values but " +
+                               std::to_string(s.y.size()) + " y values");
+    }
+    vtkNew<vtkDoubleArray> xs, ys;
+    xs->SetName("x");
+    ys->SetName(s.label.empty() ? ("y" + std::to_string(i)).c_str() : s.label.c_str());
+    for (std::size_t k = 0; k < s.x.size(); ++k) {
+      if (Plottable(s.x[k], spec.log_x) && Plottable(s.y[k], spec.log_y)) {
+        xs->InsertNextValue(s.x[k]);
+        ys->InsertNextValue(s.y[k]);
+      }
+    }
+    if (xs->GetNumberOfTuples() == 0) continue;
+    auto table = vtkSmartPointer<vtkTable>::New();
+    table->AddColumn(xs);
+    table->AddColumn(ys);
+    tables.push_back(table);
+    vtkPlot* plot = chart->AddPlot(s.points ? vtkChart::POINTS : vtkChart::LINE);
+    plot->SetInputData(table, 0, 1);
+    const auto& c = kSeriesColors[i % kSeriesColors.size()];
+    plot->SetColor(c[0], c[1], c[2], 255);
+    plot->SetWidth(s.points ? 1.0f : 2.0f);
+    if (auto* points = vtkPlotPoints::SafeDownCast(plot); points != nullptr && s.points) {
+      points->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+      points->SetMarkerSize(6);
+    }
+    plot->SetLabel(s.label);
+    plot->SetLegendVisibility(!s.label.empty());
+    any_label = any_label || !s.label.empty();
+    ++plotted;
+  }
+  if (plotted == 0) {
+    throw std::runtime_error("plot " + path + ": no plottable data" +
+                             std::string(spec.log_x || spec.log_y ? " (log axes need > 0)" : ""));
+  }
+  chart->SetShowLegend(any_label);
+  if (any_label) chart->GetLegend()->GetLabelProperties()->SetFontSize(13);
+
+  // The first render settles the axes (log scale becomes active only once the axis range is
+  // known); plots cache their transformed points, so render a second time.
+  Image image;
+  context.RenderTo(image);
+  chart->RecalculateBounds();
+  context.RenderTo(image);
+  WritePng(image, path);
+}
+
+}  // namespace rubble::render
