@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "rubble/engine/types.hpp"
@@ -125,5 +126,34 @@ struct Scene {
   std::vector<ElementRecord> elements;
   std::vector<LoadRecord> loads;
 };
+
+// ---- Helpers shared by the scene parser, the frame generator and other input readers ----
+
+// The one-line message of an InputError: "FILE: key 'KEY': value 'VALUE': WHAT".
+// `file` is printed as given; "<scene>" when empty.
+std::string InputErrorMessage(std::string_view file, std::string_view key, std::string_view value,
+                              std::string_view what);
+// Shortest decimal that reads back to x exactly ("0.1", "3e+10", "1e-04", "nan", "-inf").
+std::string FormatNumber(double x);
+// "[x, y, z]" with FormatNumber components.
+std::string FormatVec3(const Vec3& v);
+
+// Inverses of ToString: the lower-case names "gear5" | "verlet", "free" | "pinned" | "clamped",
+// "none" | "column" | "beam" | "slab". std::nullopt for anything else.
+std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s);
+std::optional<Support> ParseSupport(std::string_view s);
+std::optional<MemberKind> ParseMemberKind(std::string_view s);
+
+// Saint-Venant torsion constant of a solid b x h rectangle, with a = max(b, h), c = min(b, h):
+//   J = a c^3 (1/3 - 0.21 (c/a) (1 - c^4 / (12 a^4)))
+// (Roark's approximation, within 0.5 % of the series solution for every aspect ratio) [m^4].
+double RectangleTorsionConstant(double b, double h);
+// A b x h rectangle (h along local z): A = b h, Iy = b h^3 / 12, Iz = h b^3 / 12,
+// J = RectangleTorsionConstant(b, h); rho_s and t_s keep their defaults.
+Section RectangleSection(std::string name, double b, double h);
+
+// Throws InputError unless every field of `m` is finite and in range (moduli, density, strengths,
+// strains > 0; damping coefficients >= 0). Keys in the message are `key_prefix` + "." + field.
+void ValidateMaterial(const Material& m, std::string_view file, std::string_view key_prefix);
 
 }  // namespace rubble

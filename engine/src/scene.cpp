@@ -1,0 +1,154 @@
+// Scene records: names of the enums and helpers shared by the scene readers.
+#include "rubble/engine/scene.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <utility>
+
+namespace rubble {
+
+const char* ToString(IntegratorKind k) {
+  switch (k) {
+    case IntegratorKind::kGear5:
+      return "gear5";
+    case IntegratorKind::kVerlet:
+      return "verlet";
+  }
+  return "unknown";
+}
+
+const char* ToString(Support s) {
+  switch (s) {
+    case Support::kFree:
+      return "free";
+    case Support::kPinned:
+      return "pinned";
+    case Support::kClamped:
+      return "clamped";
+  }
+  return "unknown";
+}
+
+const char* ToString(MemberKind m) {
+  switch (m) {
+    case MemberKind::kNone:
+      return "none";
+    case MemberKind::kColumn:
+      return "column";
+    case MemberKind::kBeam:
+      return "beam";
+    case MemberKind::kSlab:
+      return "slab";
+  }
+  return "unknown";
+}
+
+std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s) {
+  for (IntegratorKind k : {IntegratorKind::kGear5, IntegratorKind::kVerlet}) {
+    if (s == ToString(k)) return k;
+  }
+  return std::nullopt;
+}
+
+std::optional<Support> ParseSupport(std::string_view s) {
+  for (Support k : {Support::kFree, Support::kPinned, Support::kClamped}) {
+    if (s == ToString(k)) return k;
+  }
+  return std::nullopt;
+}
+
+std::optional<MemberKind> ParseMemberKind(std::string_view s) {
+  for (MemberKind k :
+       {MemberKind::kNone, MemberKind::kColumn, MemberKind::kBeam, MemberKind::kSlab}) {
+    if (s == ToString(k)) return k;
+  }
+  return std::nullopt;
+}
+
+std::string InputErrorMessage(std::string_view file, std::string_view key, std::string_view value,
+                              std::string_view what) {
+  std::string line;
+  line.reserve(file.size() + key.size() + value.size() + what.size() + 24);
+  line.append(file.empty() ? std::string_view("<scene>") : file);
+  line.append(": key '").append(key).append("': value '").append(value).append("': ");
+  line.append(what);
+  // One line, whatever the pieces contain.
+  std::replace(line.begin(), line.end(), '\n', ' ');
+  std::replace(line.begin(), line.end(), '\r', ' ');
+  return line;
+}
+
+std::string FormatNumber(double x) {
+  if (std::isnan(x)) return "nan";
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), x);
+  return std::string(buffer, result.ptr);
+}
+
+std::string FormatVec3(const Vec3& v) {
+  std::string out = "[";
+  out += FormatNumber(v.x());
+  out += ", ";
+  out += FormatNumber(v.y());
+  out += ", ";
+  out += FormatNumber(v.z());
+  out += ']';
+  return out;
+}
+
+double RectangleTorsionConstant(double b, double h) {
+  const double a = std::max(b, h);
+  const double c = std::min(b, h);
+  if (!(a > 0.0) || !(c > 0.0)) return 0.0;
+  const double r = c / a;
+  return a * c * c * c * (1.0 / 3.0 - 0.21 * r * (1.0 - r * r * r * r / 12.0));
+}
+
+Section RectangleSection(std::string name, double b, double h) {
+  Section s;
+  s.name = std::move(name);
+  s.b = b;
+  s.h = h;
+  s.A = b * h;
+  s.Iy = b * h * h * h / 12.0;
+  s.Iz = h * b * b * b / 12.0;
+  s.J = RectangleTorsionConstant(b, h);
+  return s;
+}
+
+void ValidateMaterial(const Material& m, std::string_view file, std::string_view key_prefix) {
+  struct Field {
+    const char* name;
+    double value;
+    bool zero_allowed;
+  };
+  const Field fields[] = {
+      {"E", m.E, false},
+      {"G", m.G, false},
+      {"density", m.density, false},
+      {"gamma_L", m.gamma_L, true},
+      {"gamma_T", m.gamma_T, true},
+      {"gamma_B", m.gamma_B, true},
+      {"f_c", m.f_c, false},
+      {"eps_uc", m.eps_uc, false},
+      {"E_s", m.E_s, false},
+      {"f_y", m.f_y, false},
+      {"eps_us", m.eps_us, false},
+  };
+  for (const Field& f : fields) {
+    std::string key(key_prefix);
+    if (!key.empty()) key += '.';
+    key += f.name;
+    if (!std::isfinite(f.value)) {
+      throw InputError(InputErrorMessage(file, key, FormatNumber(f.value), "must be finite"));
+    }
+    if (f.zero_allowed ? f.value < 0.0 : f.value <= 0.0) {
+      throw InputError(InputErrorMessage(file, key, FormatNumber(f.value),
+                                         f.zero_allowed ? "must be >= 0" : "must be > 0"));
+    }
+  }
+}
+
+}  // namespace rubble
