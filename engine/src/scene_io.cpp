@@ -1,0 +1,778 @@
+// Scene files (TOML): strict reading and validation. Reference: docs/scene-format.md.
+#include "rubble/engine/scene_io.hpp"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <initializer_list>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "rubble/engine/frame.hpp"
+
+namespace rubble {
+namespace {
+
+// Rendered values longer than this are cut and end in "...".
+constexpr std::size_t kMaxRenderedValue = 80;
+// Sphere radius default as a fraction of the shortest connected element (diameter 90 %).
+constexpr double kRadiusFraction = 0.45;
+constexpr const char* kMissing = "(missing)";
+
+// ---- Rendering TOML values on one line ---------------------------------------------------
+
+void AppendEscaped(std::string& out, std::string_view s) {
+  out += '"';
+  for (char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      default:
+        out += c;
+    }
+  }
+  out += '"';
+}
+
+void AppendNode(std::string& out, const toml::node& node) {
+  if (out.size() > kMaxRenderedValue) return;
+  switch (node.type()) {
+    case toml::node_type::string:
+      AppendEscaped(out, node.as_string()->get());
+      break;
+    case toml::node_type::integer:
+      out += std::to_string(node.as_integer()->get());
+      break;
+    case toml::node_type::floating_point: {
+      // Keep floats recognisable as floats: 4.0 renders "4.0", not "4".
+      const std::string x = FormatNumber(node.as_floating_point()->get());
+      out += x;
+      if (x.find_first_of(".eni") == std::string::npos) out += ".0";
+      break;
+    }
+    case toml::node_type::boolean:
+      out += node.as_boolean()->get() ? "true" : "false";
+      break;
+    case toml::node_type::date: {
+      std::ostringstream os;
+      os << *node.as_date();
+      out += os.str();
+      break;
+    }
+    case toml::node_type::time: {
+      std::ostringstream os;
+      os << *node.as_time();
+      out += os.str();
+      break;
+    }
+    case toml::node_type::date_time: {
+      std::ostringstream os;
+      os << *node.as_date_time();
+      out += os.str();
+      break;
+    }
+    case toml::node_type::array: {
+      out += '[';
+      bool first = true;
+      for (const toml::node& item : *node.as_array()) {
+        if (!first) out += ", ";
+        first = false;
+        AppendNode(out, item);
+        if (out.size() > kMaxRenderedValue) return;
+      }
+      out += ']';
+      break;
+    }
+    case toml::node_type::table: {
+      out += '{';
+      bool first = true;
+      for (auto&& [key, value] : *node.as_table()) {
+        out += first ? " " : ", ";
+        first = false;
+        out += key.str();
+        out += " = ";
+        AppendNode(out, value);
+        if (out.size() > kMaxRenderedValue) return;
+      }
+      out += first ? "}" : " }";
+      break;
+    }
+    default:
+      out += "?";
+  }
+}
+
+std::string Render(const toml::node& node) {
+  std::string out;
+  AppendNode(out, node);
+  if (out.size() > kMaxRenderedValue) {
+    out.resize(kMaxRenderedValue - 3);
+    out += "...";
+  }
+  return out;
+}
+
+std::string Join(std::string_view path, std::string_view key) {
+  std::string out(path);
+  if (!out.empty()) out += '.';
+  out += key;
+  return out;
+}
+
+std::string Item(std::string_view path, std::size_t index) {
+  return std::string(path) + "[" + std::to_string(index) + "]";
+}
+
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t above = row[j];
+      const bool same = std::tolower(static_cast<unsigned char>(a[i - 1])) ==
+                        std::tolower(static_cast<unsigned char>(b[j - 1]));
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (same ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+// Allowed ranges of numbers. Every number must also be finite.
+enum class Range {
+  kAny,
+  kPositive,     // > 0
+  kNonNegative,  // >= 0
+  kUnit,         // (0, 1]
+  kRatio,        // [0, 1)
+  kFraction,     // [0, 1]
+};
+
+const char* Violation(Range range, double x) {
+  switch (range) {
+    case Range::kAny:
+      return nullptr;
+    case Range::kPositive:
+      return x > 0.0 ? nullptr : "must be > 0";
+    case Range::kNonNegative:
+      return x >= 0.0 ? nullptr : "must be >= 0";
+    case Range::kUnit:
+      return x > 0.0 && x <= 1.0 ? nullptr : "must be in (0, 1]";
+    case Range::kRatio:
+      return x >= 0.0 && x < 1.0 ? nullptr : "must be in [0, 1)";
+    case Range::kFraction:
+      return x >= 0.0 && x <= 1.0 ? nullptr : "must be in [0, 1]";
+  }
+  return nullptr;
+}
+
+// ---- Typed, strict access to the document ----------------------------------------------
+
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  const std::string& file() const { return file_; }
+
+  [[noreturn]] void Fail(std::string_view key, std::string_view value,
+                         std::string_view what) const {
+    throw InputError(InputErrorMessage(file_, key, value, what));
+  }
+  [[noreturn]] void Fail(std::string_view key, const toml::node& value,
+                         std::string_view what) const {
+    Fail(key, Render(value), what);
+  }
+
+  // Every key of `table` must be one of `allowed`.
+  void CheckKeys(const toml::table& table, std::string_view path,
+                 std::initializer_list<std::string_view> allowed) const {
+    for (auto&& [key, value] : table) {
+      const std::string_view name = key.str();
+      if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) continue;
+      std::string what = "unknown key";
+      std::string_view best;
+      std::size_t best_distance = std::numeric_limits<std::size_t>::max();
+      for (std::string_view candidate : allowed) {
+        const std::size_t d = EditDistance(name, candidate);
+        if (d < best_distance) {
+          best_distance = d;
+          best = candidate;
+        }
+      }
+      if (best_distance <= std::max<std::size_t>(2, best.size() / 3)) {
+        what += "; did you mean '" + std::string(best) + "'?";
+      }
+      what += " (allowed here:";
+      bool first = true;
+      for (std::string_view candidate : allowed) {
+        what += first ? " " : ", ";
+        first = false;
+        what += candidate;
+      }
+      what += ")";
+      Fail(Join(path, name), value, what);
+    }
+  }
+
+  std::optional<double> Number(const toml::table& t, std::string_view path, std::string_view key,
+                               Range range) const {
+    const toml::node* node = t.get(key);
+    if (!node) return std::nullopt;
+    const std::string full = Join(path, key);
+    double x = 0.0;
+    if (const auto* i = node->as_integer()) {
+      x = static_cast<double>(i->get());
+    } else if (const auto* f = node->as_floating_point()) {
+      x = f->get();
+    } else {
+      Fail(full, *node, std::string("expected a number, got ") + TypeName(*node));
+    }
+    if (!std::isfinite(x)) Fail(full, *node, "must be finite");
+    if (const char* what = Violation(range, x)) Fail(full, *node, what);
+    return x;
+  }
+
+  double RequiredNumber(const toml::table& t, std::string_view path, std::string_view key,
+                        Range range) const {
+    const auto x = Number(t, path, key, range);
+    if (!x) Fail(Join(path, key), kMissing, "missing required key");
+    return *x;
+  }
+
+  void ReadNumber(const toml::table& t, std::string_view path, std::string_view key, Range range,
+                  double& target) const {
+    if (const auto x = Number(t, path, key, range)) target = *x;
+  }
+
+  std::optional<std::int64_t> Integer(const toml::table& t, std::string_view path,
+                                      std::string_view key) const {
+    const toml::node* node = t.get(key);
+    if (!node) return std::nullopt;
+    return IntegerValue(*node, Join(path, key));
+  }
+
+  std::int64_t IntegerValue(const toml::node& node, const std::string& key) const {
+    const auto* i = node.as_integer();
+    if (!i) Fail(key, node, std::string("expected an integer, got ") + TypeName(node));
+    return i->get();
+  }
+
+  int IntValue(const toml::node& node, const std::string& key) const {
+    const std::int64_t v = IntegerValue(node, key);
+    if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
+      Fail(key, node, "integer out of range");
+    }
+    return static_cast<int>(v);
+  }
+
+  std::optional<std::string> String(const toml::table& t, std::string_view path,
+                                    std::string_view key) const {
+    const toml::node* node = t.get(key);
+    if (!node) return std::nullopt;
+    const auto* s = node->as_string();
+    if (!s) Fail(Join(path, key), *node, std::string("expected a string, got ") + TypeName(*node));
+    return s->get();
+  }
+
+  std::string RequiredString(const toml::table& t, std::string_view path,
+                             std::string_view key) const {
+    auto s = String(t, path, key);
+    if (!s) Fail(Join(path, key), kMissing, "missing required key");
+    if (s->empty()) Fail(Join(path, key), "\"\"", "must not be empty");
+    return *s;
+  }
+
+  // An array of three finite numbers.
+  std::optional<Vec3> Vector(const toml::table& t, std::string_view path,
+                             std::string_view key) const {
+    const toml::node* node = t.get(key);
+    if (!node) return std::nullopt;
+    const std::string full = Join(path, key);
+    const auto* array = node->as_array();
+    if (!array || array->size() != 3) {
+      Fail(full, *node, "expected an array of 3 numbers [x, y, z]");
+    }
+    Vec3 v;
+    for (int k = 0; k < 3; ++k) {
+      const toml::node& item = *array->get(static_cast<std::size_t>(k));
+      if (const auto* i = item.as_integer()) {
+        v[k] = static_cast<double>(i->get());
+      } else if (const auto* f = item.as_floating_point()) {
+        v[k] = f->get();
+      } else {
+        Fail(full, *node, "expected an array of 3 numbers [x, y, z]");
+      }
+      if (!std::isfinite(v[k])) Fail(full, *node, "every component must be finite");
+    }
+    return v;
+  }
+
+  // A sub-table (a [table] or an inline table); nullptr when absent.
+  const toml::table* Table(const toml::table& t, std::string_view path,
+                           std::string_view key) const {
+    const toml::node* node = t.get(key);
+    if (!node) return nullptr;
+    const auto* table = node->as_table();
+    if (!table) {
+      Fail(Join(path, key), *node,
+           "expected a table [" + Join(path, key) + "], got " + TypeName(*node));
+    }
+    return table;
+  }
+
+  // An array of tables [[key]]; nullptr when absent.
+  const toml::array* TableArray(const toml::table& t, std::string_view key) const {
+    const toml::node* node = t.get(key);
+    if (!node) return nullptr;
+    const auto* array = node->as_array();
+    if (!array || !array->is_array_of_tables()) {
+      if (array && array->empty()) return array;
+      Fail(key, *node, "expected an array of tables [[" + std::string(key) + "]]");
+    }
+    return array;
+  }
+
+  static const char* TypeName(const toml::node& node) {
+    switch (node.type()) {
+      case toml::node_type::string:
+        return "a string";
+      case toml::node_type::integer:
+        return "an integer";
+      case toml::node_type::floating_point:
+        return "a float";
+      case toml::node_type::boolean:
+        return "a boolean";
+      case toml::node_type::array:
+        return "an array";
+      case toml::node_type::table:
+        return "a table";
+      default:
+        return "a date or time";
+    }
+  }
+
+ private:
+  std::string file_;
+};
+
+// ---- Sections of the document ----------------------------------------------------------
+
+SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
+  const toml::table* t = r.Table(root, "", "simulation");
+  if (!t) r.Fail("simulation", kMissing, "missing required table [simulation]");
+  const std::string path = "simulation";
+  r.CheckKeys(
+      *t, path,
+      {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity", "global_damping"});
+  SimulationOptions s;
+  s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kPositive);
+  s.dt = r.Number(*t, path, "dt", Range::kPositive);
+  r.ReadNumber(*t, path, "dt_safety", Range::kUnit, s.dt_safety);
+  if (const auto name = r.String(*t, path, "integrator")) {
+    const auto kind = ParseIntegratorKind(*name);
+    if (!kind) {
+      r.Fail(Join(path, "integrator"), *t->get("integrator"), "expected \"gear5\" or \"verlet\"");
+    }
+    s.integrator = *kind;
+  }
+  r.ReadNumber(*t, path, "output_interval", Range::kPositive, s.output_interval);
+  if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
+  r.ReadNumber(*t, path, "global_damping", Range::kNonNegative, s.global_damping);
+  return s;
+}
+
+// Material fields (all but the name), each optional over the defaults already in `m`.
+void ReadMaterialFields(const Reader& r, const toml::table& t, std::string_view path, Material& m) {
+  r.ReadNumber(t, path, "E", Range::kPositive, m.E);
+  r.ReadNumber(t, path, "G", Range::kPositive, m.G);
+  r.ReadNumber(t, path, "density", Range::kPositive, m.density);
+  r.ReadNumber(t, path, "gamma_L", Range::kNonNegative, m.gamma_L);
+  r.ReadNumber(t, path, "gamma_T", Range::kNonNegative, m.gamma_T);
+  r.ReadNumber(t, path, "gamma_B", Range::kNonNegative, m.gamma_B);
+  r.ReadNumber(t, path, "f_c", Range::kPositive, m.f_c);
+  r.ReadNumber(t, path, "eps_uc", Range::kPositive, m.eps_uc);
+  r.ReadNumber(t, path, "E_s", Range::kPositive, m.E_s);
+  r.ReadNumber(t, path, "f_y", Range::kPositive, m.f_y);
+  r.ReadNumber(t, path, "eps_us", Range::kPositive, m.eps_us);
+}
+
+#define RUBBLE_MATERIAL_KEYS \
+  "E", "G", "density", "gamma_L", "gamma_T", "gamma_B", "f_c", "eps_uc", "E_s", "f_y", "eps_us"
+
+FrameParams ReadFrame(const Reader& r, const toml::table& t) {
+  const std::string path = "frame";
+  r.CheckKeys(
+      t, path,
+      {"cells", "L", "H", "alpha", "beta", "lambda_c", "lambda_b", "lambda_s", "delta_c", "delta_b",
+       "rho_c", "rho_b", "rho_s", "dead_load", "live_load", "n_column", "n_beam", "concrete"});
+  FrameParams p;
+  if (const toml::node* cells = t.get("cells")) {
+    const auto* array = cells->as_array();
+    if (!array || array->size() != 3) {
+      r.Fail("frame.cells", *cells, "expected an array of 3 integers [nx, ny, nz]");
+    }
+    int n[3];
+    for (int k = 0; k < 3; ++k) {
+      const toml::node& item = *array->get(static_cast<std::size_t>(k));
+      if (!item.is_integer()) {
+        r.Fail("frame.cells", *cells, "expected an array of 3 integers [nx, ny, nz]");
+      }
+      n[k] = r.IntValue(item, "frame.cells");
+      if (n[k] < 1) r.Fail("frame.cells", *cells, "every cell count must be >= 1");
+    }
+    p.cells_x = n[0];
+    p.cells_y = n[1];
+    p.storeys = n[2];
+  }
+  // Ranges are checked once, by ValidateFrameParams (called by GenerateFrame).
+  r.ReadNumber(t, path, "L", Range::kAny, p.L);
+  r.ReadNumber(t, path, "H", Range::kAny, p.H);
+  r.ReadNumber(t, path, "alpha", Range::kAny, p.alpha);
+  r.ReadNumber(t, path, "beta", Range::kAny, p.beta);
+  r.ReadNumber(t, path, "lambda_c", Range::kAny, p.lambda_c);
+  r.ReadNumber(t, path, "lambda_b", Range::kAny, p.lambda_b);
+  r.ReadNumber(t, path, "lambda_s", Range::kAny, p.lambda_s);
+  r.ReadNumber(t, path, "delta_c", Range::kAny, p.delta_c);
+  r.ReadNumber(t, path, "delta_b", Range::kAny, p.delta_b);
+  r.ReadNumber(t, path, "rho_c", Range::kAny, p.rho_c);
+  r.ReadNumber(t, path, "rho_b", Range::kAny, p.rho_b);
+  r.ReadNumber(t, path, "rho_s", Range::kAny, p.rho_s);
+  r.ReadNumber(t, path, "dead_load", Range::kAny, p.dead_load);
+  r.ReadNumber(t, path, "live_load", Range::kAny, p.live_load);
+  for (const char* key : {"n_column", "n_beam"}) {
+    if (const toml::node* node = t.get(key)) {
+      const int n = r.IntValue(*node, Join(path, key));
+      if (n < 0) r.Fail(Join(path, key), *node, "must be >= 1 (or 0 = automatic)");
+      (std::string_view(key) == "n_column" ? p.n_column : p.n_beam) = n;
+    }
+  }
+  if (const toml::table* concrete = r.Table(t, path, "concrete")) {
+    r.CheckKeys(*concrete, "frame.concrete", {RUBBLE_MATERIAL_KEYS});
+    ReadMaterialFields(r, *concrete, "frame.concrete", p.concrete);
+  }
+  p.concrete.name = "concrete";
+  return p;
+}
+
+std::vector<Material> ReadMaterials(const Reader& r, const toml::array& list) {
+  std::vector<Material> materials;
+  std::map<std::string, std::size_t> first;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const toml::table& t = *list.get(k)->as_table();
+    const std::string path = Item("material", k);
+    r.CheckKeys(t, path, {"name", RUBBLE_MATERIAL_KEYS});
+    Material m;
+    m.name = r.RequiredString(t, path, "name");
+    if (const auto it = first.find(m.name); it != first.end()) {
+      r.Fail(Join(path, "name"), *t.get("name"),
+             "duplicate material name (first at " + Item("material", it->second) + ")");
+    }
+    first.emplace(m.name, k);
+    ReadMaterialFields(r, t, path, m);
+    materials.push_back(std::move(m));
+  }
+  return materials;
+}
+
+std::vector<Section> ReadSections(const Reader& r, const toml::array& list) {
+  std::vector<Section> sections;
+  std::map<std::string, std::size_t> first;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const toml::table& t = *list.get(k)->as_table();
+    const std::string path = Item("section", k);
+    r.CheckKeys(t, path, {"name", "b", "h", "A", "Iy", "Iz", "J", "rho_s", "t_s"});
+    const std::string name = r.RequiredString(t, path, "name");
+    if (const auto it = first.find(name); it != first.end()) {
+      r.Fail(Join(path, "name"), *t.get("name"),
+             "duplicate section name (first at " + Item("section", it->second) + ")");
+    }
+    first.emplace(name, k);
+    const bool rectangle = t.contains("b") || t.contains("h");
+    Section s;
+    if (rectangle) {
+      for (const char* key : {"A", "Iy", "Iz", "J"}) {
+        if (const toml::node* node = t.get(key)) {
+          r.Fail(Join(path, key), *node,
+                 "give either b and h (a rectangle) or all of A, Iy, Iz, J, not both");
+        }
+      }
+      const double b = r.RequiredNumber(t, path, "b", Range::kPositive);
+      const double h = r.RequiredNumber(t, path, "h", Range::kPositive);
+      s = RectangleSection(name, b, h);
+    } else {
+      if (!t.contains("A") && !t.contains("Iy") && !t.contains("Iz") && !t.contains("J")) {
+        r.Fail(Join(path, "b"), kMissing,
+               "missing section size: give b and h (a rectangle) or all of A, Iy, Iz, J");
+      }
+      s.name = name;
+      s.A = r.RequiredNumber(t, path, "A", Range::kPositive);
+      s.Iy = r.RequiredNumber(t, path, "Iy", Range::kPositive);
+      s.Iz = r.RequiredNumber(t, path, "Iz", Range::kPositive);
+      s.J = r.RequiredNumber(t, path, "J", Range::kPositive);
+    }
+    r.ReadNumber(t, path, "rho_s", Range::kRatio, s.rho_s);
+    r.ReadNumber(t, path, "t_s", Range::kFraction, s.t_s);
+    sections.push_back(std::move(s));
+  }
+  return sections;
+}
+
+void ReadNodes(const Reader& r, const toml::array& list, Scene& scene,
+               std::unordered_map<std::int64_t, std::int32_t>& index) {
+  std::vector<std::size_t> item_of;  // node index -> position in the [[node]] list
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const toml::table& t = *list.get(k)->as_table();
+    const std::string path = Item("node", k);
+    r.CheckKeys(t, path, {"id", "x", "v", "w", "radius", "mass", "fixed"});
+    NodeRecord n;
+    const auto id = r.Integer(t, path, "id");
+    if (!id) r.Fail(Join(path, "id"), kMissing, "missing required key");
+    n.id = *id;
+    if (const auto it = index.find(n.id); it != index.end()) {
+      r.Fail(Join(path, "id"), *t.get("id"),
+             "duplicate node id (first at " + Item("node", item_of[it->second]) + ")");
+    }
+    const auto x = r.Vector(t, path, "x");
+    if (!x) r.Fail(Join(path, "x"), kMissing, "missing required key");
+    n.x = *x;
+    if (const auto v = r.Vector(t, path, "v")) n.v = *v;
+    if (const auto w = r.Vector(t, path, "w")) n.w = *w;
+    n.radius = r.Number(t, path, "radius", Range::kPositive);
+    n.mass = r.Number(t, path, "mass", Range::kPositive);
+    if (const auto fixed = r.String(t, path, "fixed")) {
+      const auto support = ParseSupport(*fixed);
+      if (!support) {
+        r.Fail(Join(path, "fixed"), *t.get("fixed"),
+               "expected \"clamped\", \"pinned\" or \"free\"");
+      }
+      n.support = *support;
+    }
+    index.emplace(n.id, static_cast<std::int32_t>(scene.nodes.size()));
+    item_of.push_back(k);
+    scene.nodes.push_back(n);
+  }
+}
+
+template <typename Named>
+std::int32_t FindByName(const Reader& r, const std::vector<Named>& list, const toml::table& t,
+                        const std::string& path, const char* key, const char* what) {
+  const std::string name = r.RequiredString(t, path, key);
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    if (list[k].name == name) return static_cast<std::int32_t>(k);
+  }
+  std::string defined;
+  for (const Named& item : list) defined += (defined.empty() ? "" : ", ") + item.name;
+  r.Fail(
+      Join(path, key), *t.get(key),
+      std::string("unknown ") + what + " (defined: " + (defined.empty() ? "none" : defined) + ")");
+}
+
+std::int32_t FindNode(const Reader& r, const std::unordered_map<std::int64_t, std::int32_t>& index,
+                      std::int64_t id, const std::string& key, const toml::node& value) {
+  const auto it = index.find(id);
+  if (it == index.end()) r.Fail(key, value, "unknown node id " + std::to_string(id));
+  return it->second;
+}
+
+void ReadElements(const Reader& r, const toml::array& list,
+                  const std::unordered_map<std::int64_t, std::int32_t>& index, Scene& scene) {
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const toml::table& t = *list.get(k)->as_table();
+    const std::string path = Item("element", k);
+    r.CheckKeys(t, path, {"nodes", "material", "section", "kind"});
+    ElementRecord e;
+    const std::string nodes_key = Join(path, "nodes");
+    const toml::node* nodes = t.get("nodes");
+    if (!nodes) r.Fail(nodes_key, kMissing, "missing required key");
+    const auto* pair = nodes->as_array();
+    if (!pair || pair->size() != 2 || !pair->get(0)->is_integer() || !pair->get(1)->is_integer()) {
+      r.Fail(nodes_key, *nodes, "expected an array of 2 node ids [id_i, id_j]");
+    }
+    const std::int64_t id0 = pair->get(0)->as_integer()->get();
+    const std::int64_t id1 = pair->get(1)->as_integer()->get();
+    e.n0 = FindNode(r, index, id0, nodes_key, *nodes);
+    e.n1 = FindNode(r, index, id1, nodes_key, *nodes);
+    if (e.n0 == e.n1) r.Fail(nodes_key, *nodes, "both ends are the same node");
+    if ((scene.nodes[e.n1].x - scene.nodes[e.n0].x).norm() <= 0.0) {
+      r.Fail(nodes_key, *nodes, "zero length: the two nodes are at the same position");
+    }
+    e.material = FindByName(r, scene.materials, t, path, "material", "material");
+    e.section = FindByName(r, scene.sections, t, path, "section", "section");
+    if (const auto kind = r.String(t, path, "kind")) {
+      const auto member = ParseMemberKind(*kind);
+      if (!member || *member == MemberKind::kNone) {
+        r.Fail(Join(path, "kind"), *t.get("kind"), "expected \"column\", \"beam\" or \"slab\"");
+      }
+      e.kind = *member;
+    }
+    scene.elements.push_back(e);
+  }
+}
+
+void ReadLoads(const Reader& r, const toml::array& list,
+               const std::unordered_map<std::int64_t, std::int32_t>& index, Scene& scene) {
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const toml::table& t = *list.get(k)->as_table();
+    const std::string path = Item("load", k);
+    r.CheckKeys(t, path, {"node", "force", "moment"});
+    LoadRecord load;
+    const auto id = r.Integer(t, path, "node");
+    if (!id) r.Fail(Join(path, "node"), kMissing, "missing required key");
+    load.node = FindNode(r, index, *id, Join(path, "node"), *t.get("node"));
+    if (const auto f = r.Vector(t, path, "force")) load.force = *f;
+    if (const auto m = r.Vector(t, path, "moment")) load.moment = *m;
+    scene.loads.push_back(load);
+  }
+}
+
+// Radius and mass defaults of explicit nodes: 0.45 x the shortest connected element, and
+// Eq. (1), half the mass of every connected element.
+void FillNodeDefaults(const Reader& r, Scene& scene) {
+  const std::size_t n = scene.nodes.size();
+  std::vector<double> shortest(n, kInf), mass(n, 0.0);
+  std::vector<bool> connected(n, false);
+  for (const ElementRecord& e : scene.elements) {
+    const double length = (scene.nodes[e.n1].x - scene.nodes[e.n0].x).norm();
+    const double element_mass =
+        scene.materials[e.material].density * scene.sections[e.section].A * length;
+    for (std::int32_t k : {e.n0, e.n1}) {
+      shortest[k] = std::min(shortest[k], length);
+      mass[k] += 0.5 * element_mass;
+      connected[k] = true;
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    NodeRecord& node = scene.nodes[k];
+    if (!connected[k]) {
+      for (const char* key : {"radius", "mass"}) {
+        const bool missing = key[0] == 'r' ? !node.radius : !node.mass;
+        if (missing) {
+          r.Fail(Join(Item("node", k), key), kMissing,
+                 "node " + std::to_string(node.id) +
+                     " has no element, so radius and mass are required");
+        }
+      }
+      continue;
+    }
+    if (!node.radius) node.radius = kRadiusFraction * shortest[k];
+    if (!node.mass) node.mass = mass[k];
+  }
+}
+
+std::string OneLine(std::string s) {
+  std::replace(s.begin(), s.end(), '\n', ' ');
+  std::replace(s.begin(), s.end(), '\r', ' ');
+  return s;
+}
+
+toml::table ParseToml(std::string_view text, const std::string& path) {
+  const std::string file = path.empty() ? std::string("<scene>") : path;
+#if TOML_EXCEPTIONS
+  try {
+    return toml::parse(text, path);
+  } catch (const toml::parse_error& error) {
+    const auto& begin = error.source().begin;
+    throw InputError(OneLine(file + ":" + std::to_string(begin.line) + ":" +
+                             std::to_string(begin.column) +
+                             ": TOML syntax error: " + std::string(error.description())));
+  }
+#else
+  toml::parse_result result = toml::parse(text, path);
+  if (!result) {
+    const auto& begin = result.error().source().begin;
+    throw InputError(OneLine(file + ":" + std::to_string(begin.line) + ":" +
+                             std::to_string(begin.column) +
+                             ": TOML syntax error: " + std::string(result.error().description())));
+  }
+  return std::move(result).table();
+#endif
+}
+
+}  // namespace
+
+Scene ParseScene(std::string_view toml_text, const std::string& path) {
+  const toml::table root = ParseToml(toml_text, path);
+  const Reader r(path);
+  r.CheckKeys(root, "", {"simulation", "frame", "material", "section", "node", "element", "load"});
+
+  Scene scene;
+  scene.source_path = path;
+  scene.source_text = std::string(toml_text);
+  scene.simulation = ReadSimulation(r, root);
+
+  const toml::table* frame = r.Table(root, "", "frame");
+  const toml::array* materials = r.TableArray(root, "material");
+  const toml::array* sections = r.TableArray(root, "section");
+  const toml::array* nodes = r.TableArray(root, "node");
+  const toml::array* elements = r.TableArray(root, "element");
+  const toml::array* loads = r.TableArray(root, "load");
+
+  std::unordered_map<std::int64_t, std::int32_t> index;  // node id -> index
+  if (frame) {
+    for (const char* key : {"material", "section", "node", "element"}) {
+      if (const toml::node* node = root.get(key)) {
+        r.Fail(key, *node,
+               std::string("[frame] builds the structure; a scene with [frame] must not also "
+                           "list [[") +
+                   key + "]]");
+      }
+    }
+    GenerateFrame(ReadFrame(r, *frame), scene);
+    for (std::size_t k = 0; k < scene.nodes.size(); ++k) {
+      index.emplace(scene.nodes[k].id, static_cast<std::int32_t>(k));
+    }
+  } else {
+    if (materials) scene.materials = ReadMaterials(r, *materials);
+    if (sections) scene.sections = ReadSections(r, *sections);
+    if (nodes) ReadNodes(r, *nodes, scene, index);
+    if (scene.nodes.empty()) {
+      r.Fail("node", kMissing,
+             "the scene has no structure: give a [frame] table or [[node]] entries");
+    }
+    if (elements) ReadElements(r, *elements, index, scene);
+    FillNodeDefaults(r, scene);
+  }
+  if (loads) ReadLoads(r, *loads, index, scene);
+  return scene;
+}
+
+Scene LoadScene(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw InputError((path.empty() ? std::string("<scene>") : path) +
+                     ": cannot open the scene file (" + std::strerror(errno) + ")");
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    throw InputError(path + ": cannot read the scene file (" + std::strerror(errno) + ")");
+  }
+  return ParseScene(text.str(), path);
+}
+
+}  // namespace rubble
