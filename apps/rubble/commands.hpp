@@ -8,7 +8,9 @@
 namespace rubble::app {
 
 void AddRunCommand(CLI::App& app, int& exit_code);
+#ifdef RUBBLE_HAVE_INFO
 void AddInfoCommand(CLI::App& app, int& exit_code);
+#endif
 #ifdef RUBBLE_HAVE_ANALYZE
 void AddAnalyzeCommand(CLI::App& app, int& exit_code);
 #endif

@@ -10,7 +10,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("rubble ") + RUBBLE_APP_VERSION);
   int exit_code = 0;
   rubble::app::AddRunCommand(app, exit_code);
+#ifdef RUBBLE_HAVE_INFO
   rubble::app::AddInfoCommand(app, exit_code);
+#endif
 #ifdef RUBBLE_HAVE_ANALYZE
   rubble::app::AddAnalyzeCommand(app, exit_code);
 #endif

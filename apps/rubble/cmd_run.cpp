@@ -1,0 +1,163 @@
+// `rubble run SCENE.toml -o OUT.h5`: simulate a scene and write its run file.
+#include <omp.h>
+
+#include <atomic>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "progress.hpp"
+#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene_io.hpp"
+#include "rubble/engine/simulation.hpp"
+
+namespace rubble::app {
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void OnSignal(int) { g_stop.store(true); }
+
+struct RunArgs {
+  std::string scene, output, summary_json, integrator;
+  double t_end = 0, dt = 0;
+  int threads = 0;
+  bool quiet = false;
+};
+
+std::string JsonEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string JsonNumber(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+int Run(const RunArgs& a) {
+  Scene scene = LoadScene(a.scene);
+  SimulationOptions& opt = scene.simulation;
+  if (a.t_end != 0) {
+    if (!(a.t_end > 0) || !std::isfinite(a.t_end))
+      throw InputError("--t-end: value '" + std::to_string(a.t_end) + "': must be positive");
+    opt.t_end = a.t_end;
+  }
+  if (a.dt != 0) {
+    if (!(a.dt > 0) || !std::isfinite(a.dt))
+      throw InputError("--dt: value '" + std::to_string(a.dt) + "': must be positive");
+    opt.dt = a.dt;
+  }
+  if (!a.integrator.empty()) {
+    opt.integrator = a.integrator == "verlet" ? IntegratorKind::kVerlet : IntegratorKind::kGear5;
+  }
+  if (a.threads < 0) throw InputError("--threads: value '" + std::to_string(a.threads) +
+                                      "': must be >= 1");
+  const int threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+
+  Simulation sim(scene, threads);
+  const Model& model = sim.model();
+  std::fprintf(stderr,
+               "rubble: %zu nodes, %zu elements, %s, %d thread(s)\n"
+               "rubble: dt = %.4g s (%s); stability estimate %.4g s (omega_max = %.4g rad/s, "
+               "%s mode of %s)\n",
+               model.NumNodes(), model.NumElements(), sim.integrator().Name(), threads, sim.dt(),
+               opt.dt ? "from the scene" : "derived", sim.dt_estimate(),
+               sim.stability().omega_max, sim.stability().mode.c_str(),
+               model.DescribeElement(sim.stability().element).c_str());
+  if (opt.dt && *opt.dt > sim.dt_estimate()) {
+    std::fprintf(stderr, "rubble: warning: dt %.4g s exceeds the stability estimate %.4g s\n",
+                 *opt.dt, sim.dt_estimate());
+  }
+
+  RunStatic run;
+  sim.FillRunStatic(run);
+  RunWriter writer(a.output, run);
+
+  ProgressPrinter progress(a.quiet);
+  RunControl control;
+  control.t_end = opt.t_end;
+  control.output_interval = opt.output_interval;
+  control.progress = [&progress](const RunProgress& p) { progress(p); };
+  control.stop = &g_stop;
+  g_stop.store(false);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const RunResult result = RunSimulation(sim, &writer, control);
+  progress.Finish();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  writer.Close(result.status);
+
+  const double node_steps =
+      static_cast<double>(result.steps) * static_cast<double>(model.NumNodes());
+  const double rate = result.wall_s > 0 ? node_steps / result.wall_s : 0.0;
+  std::fprintf(stderr, "rubble: %s: %lld steps, %lld frames, %.3f s wall, %.3g node-steps/s -> %s\n",
+               result.status.c_str(), static_cast<long long>(result.steps),
+               static_cast<long long>(result.frames), result.wall_s, rate, a.output.c_str());
+  if (!a.summary_json.empty()) {
+    std::ofstream js(a.summary_json);
+    if (!js) throw InputError("--summary-json: value '" + a.summary_json + "': cannot write");
+    js << "{\n"
+       << "  \"status\": \"" << JsonEscape(result.status) << "\",\n"
+       << "  \"exit_code\": " << result.exit_code << ",\n"
+       << "  \"scene\": \"" << JsonEscape(a.scene) << "\",\n"
+       << "  \"output\": \"" << JsonEscape(a.output) << "\",\n"
+       << "  \"integrator\": \"" << sim.integrator().Name() << "\",\n"
+       << "  \"dt\": " << JsonNumber(sim.dt()) << ",\n"
+       << "  \"dt_estimate\": " << JsonNumber(sim.dt_estimate()) << ",\n"
+       << "  \"t_end\": " << JsonNumber(opt.t_end) << ",\n"
+       << "  \"time\": " << JsonNumber(result.time) << ",\n"
+       << "  \"steps\": " << result.steps << ",\n"
+       << "  \"frames\": " << result.frames << ",\n"
+       << "  \"nodes\": " << model.NumNodes() << ",\n"
+       << "  \"elements\": " << model.NumElements() << ",\n"
+       << "  \"threads\": " << threads << ",\n"
+       << "  \"wall_time_s\": " << JsonNumber(result.wall_s) << ",\n"
+       << "  \"node_steps_per_s\": " << JsonNumber(rate) << "\n"
+       << "}\n";
+  }
+  if (result.exit_code != 0) {
+    std::fprintf(stderr, "rubble: error: run %s\n", result.status.c_str());
+  }
+  return result.exit_code;
+}
+
+}  // namespace
+
+void AddRunCommand(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* sub = app.add_subcommand("run", "Simulate a scene and write its HDF5 run file");
+  sub->add_option("scene", args->scene, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
+  sub->add_option("-o,--output", args->output, "Output run file (HDF5)")->required();
+  sub->add_option("--t-end", args->t_end, "End time [s] (overrides the scene)");
+  sub->add_option("--dt", args->dt, "Time step [s] (overrides the scene and the estimate)");
+  sub->add_option("--integrator", args->integrator, "Integrator")
+      ->check(CLI::IsMember({"gear5", "verlet"}));
+  sub->add_option("--threads", args->threads, "OpenMP threads (default: all)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--summary-json", args->summary_json,
+                  "Write a JSON summary (wall time, steps, rate, status)");
+  sub->add_flag("-q,--quiet", args->quiet, "No progress display");
+  sub->callback([args, &exit_code] { exit_code = Run(*args); });
+}
+
+}  // namespace rubble::app

@@ -1,0 +1,111 @@
+// The physical system: node state (struct of arrays), elements, supports, loads, and the force
+// evaluation that integrators call once per step.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/beam.hpp"
+#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene.hpp"
+#include "rubble/engine/types.hpp"
+
+namespace rubble {
+
+// Node state, struct of arrays. Integrators read and write x, v, q, w; forces read them.
+struct NodeState {
+  std::vector<Vec3> x;        // position [m]
+  std::vector<Vec3> v;        // velocity [m/s]
+  std::vector<Quat> q;        // orientation, body -> world
+  std::vector<Vec3> w;        // angular velocity, world frame [rad/s]
+  std::vector<double> mass, inertia, radius;       // [kg], [kg m^2] (2/5 m r^2), [m]
+  std::vector<double> inv_mass, inv_inertia;       // 0 for fixed degrees of freedom
+  std::vector<Support> support;
+  std::size_t size() const { return x.size(); }
+};
+
+// Net force and torque on every node (world frame).
+struct NodeLoads {
+  std::vector<Vec3> f, t;
+  void Resize(std::size_t n) {
+    f.assign(n, Vec3::Zero());
+    t.assign(n, Vec3::Zero());
+  }
+};
+
+// Where the stability estimate came from (printed by the CLI, and in blow-up messages).
+struct StabilityEstimate {
+  double omega_max = 0;      // [rad/s], upper estimate of the highest eigenfrequency
+  std::int32_t node = -1;    // node whose row gave it
+  std::int32_t element = -1; // stiffest element at that node
+  std::string mode;          // "translational" | "rotational"
+};
+
+class Model {
+ public:
+  // Builds the model from a complete scene (defaults filled by the parser or generator).
+  // Throws InputError when the scene is inconsistent (e.g. zero mass on a free node).
+  explicit Model(const Scene& scene);
+
+  NodeState& nodes() { return nodes_; }
+  const NodeState& nodes() const { return nodes_; }
+  const std::vector<BeamParams>& elements() const { return elements_; }
+  std::size_t NumNodes() const { return nodes_.size(); }
+  std::size_t NumElements() const { return elements_.size(); }
+  const std::vector<double>& failure_time() const { return failure_time_; }
+  bool IsIntact(std::size_t e) const { return intact_[e] != 0; }
+
+  // Removes element e at time t (its strain energy goes to the `removed` account).
+  void RemoveElement(std::size_t e, double t);
+
+  // Evaluates all forces and torques at the current state into `out` (sized by the Model).
+  // Returns the power dissipated by element and global damping [W]. Allocation-free.
+  double ComputeForces(NodeLoads& out);
+
+  // Energies of the current state (accumulated terms from the Model's accounts).
+  Energies ComputeEnergies() const;
+  // Integrators call this after each step with the dissipated power of that step.
+  void AccumulateDamping(double energy) { dissipated_damping_ += energy; }
+  void AccumulateExternalWork(double dt);  // work of nodal moments (forces have a potential)
+
+  StabilityEstimate EstimateStability() const;
+  // One-line description of element e for messages.
+  std::string DescribeElement(std::int32_t e) const;
+
+  const std::vector<LoadRecord>& loads() const { return loads_; }
+  const Vec3& gravity() const { return gravity_; }
+  double global_damping() const { return global_damping_; }
+  // Static part of the run file (node/element data, classification).
+  void FillRunStatic(RunStatic& run) const;
+  // Number of OpenMP threads used by ComputeForces (0 = OpenMP default).
+  void SetThreads(int n) { threads_ = n; }
+  int threads() const { return threads_; }
+
+ private:
+  NodeState nodes_;
+  std::vector<BeamParams> elements_;
+  std::vector<std::uint8_t> intact_;
+  std::vector<double> failure_time_;
+  std::vector<MemberKind> element_kind_;
+  std::vector<std::int32_t> element_storey_;
+  std::vector<BeamLoads> element_loads_;     // per-element scratch, gathered per node
+  std::vector<std::int32_t> adj_offset_;     // CSR node -> (element << 1 | end)
+  std::vector<std::int32_t> adj_;
+  std::vector<LoadRecord> loads_;
+  std::vector<Vec3> x_initial_;
+  std::vector<double> thread_partials_;
+  Vec3 gravity_;
+  double global_damping_ = 0;
+  double dissipated_damping_ = 0;
+  double removed_energy_ = 0;
+  double moment_work_ = 0;
+  int threads_ = 0;
+  std::vector<std::int64_t> node_id_;
+  std::vector<MemberKind> node_kind_;
+  std::vector<std::int32_t> node_storey_, node_panel_;
+  bool has_frame_ = false;
+  FrameParams frame_;
+};
+
+}  // namespace rubble

@@ -1,0 +1,82 @@
+// A simulation: a Model, an integrator and the clock. The engine's entry point as a library:
+// the CLI builds one from a scene and drives it with RunSimulation().
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "rubble/engine/integrator.hpp"
+#include "rubble/engine/model.hpp"
+#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene.hpp"
+
+namespace rubble {
+
+class Simulation {
+ public:
+  // Builds the model and the integrator of scene.simulation; dt from the scene or, when
+  // absent, safety / omega_max of the stability estimate. `threads` = 0: OpenMP default.
+  explicit Simulation(const Scene& scene, int threads = 0);
+
+  Model& model() { return *model_; }
+  const Model& model() const { return *model_; }
+  Integrator& integrator() { return *integrator_; }
+  const SimulationOptions& options() const { return options_; }
+
+  double time() const { return time_; }
+  std::int64_t steps() const { return steps_; }
+  double dt() const { return dt_; }
+  // The dt the stability estimate gives with the integrator's safety factor.
+  double dt_estimate() const { return dt_estimate_; }
+  const StabilityEstimate& stability() const { return stability_; }
+
+  // Advances n steps. Allocation-free.
+  void Advance(std::int64_t n);
+  // Fills `frame` with the current state (reuses its buffers).
+  void FillFrame(Frame& frame) const;
+  void FillRunStatic(RunStatic& run) const;
+  // False when a position or velocity is not finite or a speed exceeds max_speed.
+  bool StateIsSane(double max_speed, std::string* why) const;
+
+ private:
+  SimulationOptions options_;
+  std::unique_ptr<Model> model_;
+  std::unique_ptr<Integrator> integrator_;
+  StabilityEstimate stability_;
+  double dt_ = 0, dt_estimate_ = 0, time_ = 0;
+  std::int64_t steps_ = 0;
+  std::string scene_text_, scene_path_;
+};
+
+struct RunProgress {
+  double time = 0, t_end = 0;
+  std::int64_t steps = 0;
+  double wall_s = 0;
+  double steps_per_s = 0;
+  std::int64_t frames = 0;
+};
+
+struct RunControl {
+  double t_end = 1.0;
+  double output_interval = 0.01;
+  double max_speed = 1000.0;         // [m/s]; faster means the integration blew up
+  double progress_interval_s = 0.5;  // wall time between progress callbacks
+  std::function<void(const RunProgress&)> progress;
+  const std::atomic<bool>* stop = nullptr;  // set to true to interrupt (e.g. on SIGINT)
+};
+
+struct RunResult {
+  std::string status;      // "completed" | "failed: ..." | "interrupted"
+  int exit_code = 0;       // 0 done, 1 run failed
+  std::int64_t steps = 0, frames = 0;
+  double wall_s = 0, time = 0;
+};
+
+// Runs to control.t_end, writing a frame at t = 0 and every output_interval to `writer`
+// (may be null). Output and checks happen between batches of steps, never inside them.
+RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control);
+
+}  // namespace rubble

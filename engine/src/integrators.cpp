@@ -1,0 +1,183 @@
+#include <omp.h>
+
+#include <cstdint>
+
+#include "rubble/engine/integrator.hpp"
+#include "rubble/engine/math.hpp"
+
+namespace rubble {
+
+std::unique_ptr<Integrator> MakeIntegrator(IntegratorKind kind) {
+  switch (kind) {
+    case IntegratorKind::kGear5:
+      return std::make_unique<Gear5>();
+    case IntegratorKind::kVerlet:
+      return std::make_unique<VelocityVerlet>();
+  }
+  return nullptr;
+}
+
+// ---------------------------------------------------------------- Gear5
+
+void Gear5::Initialize(Model& model, double dt) {
+  dt_ = dt;
+  const std::size_t n = model.NumNodes();
+  for (auto& r : r_) r.assign(n, Vec3::Zero());
+  for (auto& p : p_) p.assign(n, Vec3::Zero());
+  q_start_.assign(n, Quat::Identity());
+  loads_.Resize(n);
+  Restart(model);
+}
+
+void Gear5::Restart(Model& model) {
+  // Starting values of the scaled derivatives. Zero third and fourth derivatives would leave
+  // a one-off velocity error O(dt^2) that persists (the scheme would be second order); they
+  // are taken instead from central differences of the accelerations along the trajectory,
+  // accurate enough for fourth-order global error (the fifth derivative starts at zero).
+  NodeState& s = model.nodes();
+  const std::size_t n = s.size();
+  const double h = dt_;
+  // Scratch (allocation here is fine: Restart is not part of the time-step loop).
+  std::vector<Vec3> x0 = s.x, v0 = s.v, w0 = s.w;
+  std::vector<Quat> q0 = s.q;
+  model.ComputeForces(loads_);
+  std::vector<Vec3> a0(n), al0(n), ap(n), alp(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    a0[i] = s.inv_mass[i] * loads_.f[i];
+    al0[i] = s.inv_inertia[i] * loads_.t[i];
+  }
+  for (int sign = 1; sign >= -1; sign -= 2) {
+    const double e = sign * h;
+    for (std::size_t i = 0; i < n; ++i) {
+      s.x[i] = x0[i] + e * v0[i] + (0.5 * e * e) * a0[i];
+      s.v[i] = v0[i] + e * a0[i];
+      s.w[i] = w0[i] + e * al0[i];
+      s.q[i] = (QuatFromRotationVector(e * w0[i] + (0.5 * e * e) * al0[i]) * q0[i]).normalized();
+    }
+    model.ComputeForces(loads_);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 a = s.inv_mass[i] * loads_.f[i], al = s.inv_inertia[i] * loads_.t[i];
+      if (sign > 0) {
+        ap[i] = a;
+        alp[i] = al;
+      } else {
+        // jerk = (a+ - a-) / 2h, snap = (a+ - 2 a0 + a-) / h^2
+        r_[3][i] = (h * h * h / 6.0) * (ap[i] - a) / (2 * h);
+        r_[4][i] = (h * h * h * h / 24.0) * (ap[i] - 2.0 * a0[i] + a) / (h * h);
+        p_[3][i] = (h * h * h / 6.0) * (alp[i] - al) / (2 * h);
+        p_[4][i] = (h * h * h * h / 24.0) * (alp[i] - 2.0 * al0[i] + al) / (h * h);
+      }
+    }
+  }
+  s.x = x0;
+  s.v = v0;
+  s.w = w0;
+  s.q = q0;
+  for (std::size_t i = 0; i < n; ++i) {
+    r_[1][i] = h * v0[i];
+    r_[2][i] = (0.5 * h * h) * a0[i];
+    r_[5][i].setZero();
+    p_[1][i] = h * w0[i];
+    p_[2][i] = (0.5 * h * h) * al0[i];
+    p_[5][i].setZero();
+  }
+  model.ComputeForces(loads_);  // leave the loads of the actual state
+}
+
+void Gear5::Step(Model& model) {
+  NodeState& s = model.nodes();
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const double dt = dt_, inv_dt = 1.0 / dt_, h2 = 0.5 * dt_ * dt_;
+  const int nt = model.threads() > 0 ? model.threads() : omp_get_max_threads();
+  Vec3 *r1 = r_[1].data(), *r2 = r_[2].data(), *r3 = r_[3].data(), *r4 = r_[4].data(),
+       *r5 = r_[5].data();
+  Vec3 *p0 = p_[0].data(), *p1 = p_[1].data(), *p2 = p_[2].data(), *p3 = p_[3].data(),
+       *p4 = p_[4].data(), *p5 = p_[5].data();
+  // Predictor: Taylor series (Pascal matrix) on the scaled derivatives.
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (std::int64_t i = 0; i < n; ++i) {
+    s.x[i] += r1[i] + r2[i] + r3[i] + r4[i] + r5[i];
+    r1[i] += 2.0 * r2[i] + 3.0 * r3[i] + 4.0 * r4[i] + 5.0 * r5[i];
+    r2[i] += 3.0 * r3[i] + 6.0 * r4[i] + 10.0 * r5[i];
+    r3[i] += 4.0 * r4[i] + 10.0 * r5[i];
+    r4[i] += 5.0 * r5[i];
+    s.v[i] = inv_dt * r1[i];
+    // Rotation increment over the step: the integral of w (the polynomial's increment) plus
+    // the second Magnus term -1/2 int(phi x phi') ds, which makes the orientation update
+    // fourth order when w changes direction (exact integrals of the Gear polynomial).
+    const Vec3 magnus =
+        (-0.5) * (p1[i].cross((1.0 / 3.0) * p2[i] + 0.5 * p3[i] + 0.6 * p4[i] +
+                              (2.0 / 3.0) * p5[i]) +
+                  p2[i].cross(0.2 * p3[i] + (1.0 / 3.0) * p4[i] + (3.0 / 7.0) * p5[i]) +
+                  p3[i].cross((1.0 / 7.0) * p4[i] + 0.25 * p5[i]) +
+                  p4[i].cross((1.0 / 9.0) * p5[i]));
+    p0[i] = p1[i] + p2[i] + p3[i] + p4[i] + p5[i] + magnus;  // predicted rotation increment
+    p1[i] += 2.0 * p2[i] + 3.0 * p3[i] + 4.0 * p4[i] + 5.0 * p5[i];
+    p2[i] += 3.0 * p3[i] + 6.0 * p4[i] + 10.0 * p5[i];
+    p3[i] += 4.0 * p4[i] + 10.0 * p5[i];
+    p4[i] += 5.0 * p5[i];
+    s.w[i] = inv_dt * p1[i];
+    q_start_[i] = s.q[i];
+    s.q[i] = (QuatFromRotationVector(p0[i]) * q_start_[i]).normalized();
+  }
+  const double power = model.ComputeForces(loads_);
+  // Corrector with the error in the second derivative.
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (std::int64_t i = 0; i < n; ++i) {
+    const Vec3 d = (h2 * s.inv_mass[i]) * loads_.f[i] - r2[i];
+    s.x[i] += kC[0] * d;
+    r1[i] += kC[1] * d;
+    r2[i] += kC[2] * d;
+    r3[i] += kC[3] * d;
+    r4[i] += kC[4] * d;
+    r5[i] += kC[5] * d;
+    s.v[i] = inv_dt * r1[i];
+    const Vec3 dr = (h2 * s.inv_inertia[i]) * loads_.t[i] - p2[i];
+    const Vec3 increment = p0[i] + kC[0] * dr;
+    p1[i] += kC[1] * dr;
+    p2[i] += kC[2] * dr;
+    p3[i] += kC[3] * dr;
+    p4[i] += kC[4] * dr;
+    p5[i] += kC[5] * dr;
+    s.w[i] = inv_dt * p1[i];
+    s.q[i] = (QuatFromRotationVector(increment) * q_start_[i]).normalized();
+  }
+  model.AccumulateDamping(power * dt);
+  model.AccumulateExternalWork(dt);
+}
+
+// ---------------------------------------------------------------- VelocityVerlet
+
+void VelocityVerlet::Initialize(Model& model, double dt) {
+  dt_ = dt;
+  loads_.Resize(model.NumNodes());
+  Restart(model);
+}
+
+void VelocityVerlet::Restart(Model& model) { last_power_ = model.ComputeForces(loads_); }
+
+void VelocityVerlet::Step(Model& model) {
+  NodeState& s = model.nodes();
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const double dt = dt_, half = 0.5 * dt_;
+  const int nt = model.threads() > 0 ? model.threads() : omp_get_max_threads();
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (std::int64_t i = 0; i < n; ++i) {
+    s.v[i] += (half * s.inv_mass[i]) * loads_.f[i];
+    s.w[i] += (half * s.inv_inertia[i]) * loads_.t[i];
+    s.x[i] += dt * s.v[i];
+    s.q[i] = (QuatFromRotationVector(dt * s.w[i]) * s.q[i]).normalized();
+  }
+  const double power = model.ComputeForces(loads_);
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (std::int64_t i = 0; i < n; ++i) {
+    s.v[i] += (half * s.inv_mass[i]) * loads_.f[i];
+    s.w[i] += (half * s.inv_inertia[i]) * loads_.t[i];
+  }
+  // Trapezoid on the dissipated power (both evaluations used half-step velocities).
+  model.AccumulateDamping(0.5 * (power + last_power_) * dt);
+  last_power_ = power;
+  model.AccumulateExternalWork(dt);
+}
+
+}  // namespace rubble

@@ -1,0 +1,336 @@
+#include "rubble/engine/model.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace rubble {
+
+namespace {
+
+// Element frame at rest: e1 along the element; e3 the world Z projected normal to e1 (so
+// that h of a horizontal member is vertical), or world X for (nearly) vertical members.
+Mat3 RestFrame(const Vec3& d) {
+  const Vec3 e1 = d.normalized();
+  Vec3 ref = std::abs(e1.z()) < 0.99 ? Vec3::UnitZ() : Vec3::UnitX();
+  Vec3 e3 = (ref - ref.dot(e1) * e1).normalized();
+  Vec3 e2 = e3.cross(e1);
+  Mat3 m;
+  m.col(0) = e1;
+  m.col(1) = e2;
+  m.col(2) = e3;
+  return m;
+}
+
+int MaxThreads() { return std::max(1, omp_get_max_threads()); }
+
+}  // namespace
+
+Model::Model(const Scene& scene) {
+  const std::size_t n = scene.nodes.size();
+  NodeState& s = nodes_;
+  s.x.resize(n);
+  s.v.resize(n);
+  s.w.resize(n);
+  s.q.assign(n, Quat::Identity());
+  s.mass.resize(n);
+  s.inertia.resize(n);
+  s.radius.resize(n);
+  s.inv_mass.resize(n);
+  s.inv_inertia.resize(n);
+  s.support.resize(n);
+  node_id_.resize(n);
+  node_kind_.resize(n);
+  node_storey_.resize(n);
+  node_panel_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const NodeRecord& r = scene.nodes[i];
+    const std::string where = scene.source_path + ": node id " + std::to_string(r.id);
+    if (!r.mass || !(*r.mass > 0) || !std::isfinite(*r.mass)) {
+      throw InputError(where + ": key 'mass': must be a positive finite mass");
+    }
+    if (!r.radius || !(*r.radius > 0) || !std::isfinite(*r.radius)) {
+      throw InputError(where + ": key 'radius': must be a positive finite radius");
+    }
+    s.x[i] = r.x;
+    s.mass[i] = *r.mass;
+    s.radius[i] = *r.radius;
+    s.inertia[i] = 0.4 * s.mass[i] * s.radius[i] * s.radius[i];  // uniform sphere
+    s.support[i] = r.support;
+    const bool fixed_x = r.support != Support::kFree;
+    const bool fixed_r = r.support == Support::kClamped;
+    if ((fixed_x && r.v.squaredNorm() > 0) || (fixed_r && r.w.squaredNorm() > 0)) {
+      throw InputError(where + ": key 'v': a fixed node cannot have an initial velocity");
+    }
+    s.v[i] = r.v;
+    s.w[i] = r.w;
+    s.inv_mass[i] = fixed_x ? 0.0 : 1.0 / s.mass[i];
+    s.inv_inertia[i] = fixed_r ? 0.0 : 1.0 / s.inertia[i];
+    node_id_[i] = r.id;
+    node_kind_[i] = r.kind;
+    node_storey_[i] = r.storey;
+    node_panel_[i] = r.panel;
+  }
+  x_initial_ = s.x;
+
+  const std::size_t m = scene.elements.size();
+  elements_.resize(m);
+  element_kind_.resize(m);
+  element_storey_.resize(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    const ElementRecord& r = scene.elements[e];
+    const Material& mat = scene.materials.at(r.material);
+    const Section& sec = scene.sections.at(r.section);
+    BeamParams& p = elements_[e];
+    p.n0 = r.n0;
+    p.n1 = r.n1;
+    const Vec3 d = s.x[r.n1] - s.x[r.n0];
+    p.L0 = d.norm();
+    if (!(p.L0 > 0)) {
+      throw InputError(scene.source_path + ": element " + std::to_string(e) +
+                       ": key 'nodes': the two nodes coincide (zero length)");
+    }
+    p.EA = mat.E * sec.A;
+    p.EIy = mat.E * sec.Iy;
+    p.EIz = mat.E * sec.Iz;
+    p.GJ = mat.G * sec.J;
+    p.gamma_L = mat.gamma_L;
+    p.gamma_T = mat.gamma_T;
+    p.gamma_B = mat.gamma_B;
+    const Quat rest(RestFrame(d));
+    p.b0 = (s.q[r.n0].conjugate() * rest).normalized();
+    p.b1 = (s.q[r.n1].conjugate() * rest).normalized();
+    element_kind_[e] = r.kind;
+    element_storey_[e] = r.storey;
+  }
+  intact_.assign(m, 1);
+  failure_time_.assign(m, kInf);
+  element_loads_.assign(m, BeamLoads{});
+
+  // Node -> element adjacency (CSR), in element order: the gather is deterministic.
+  adj_offset_.assign(n + 1, 0);
+  for (const BeamParams& p : elements_) {
+    ++adj_offset_[p.n0 + 1];
+    ++adj_offset_[p.n1 + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) adj_offset_[i + 1] += adj_offset_[i];
+  adj_.resize(adj_offset_[n]);
+  std::vector<std::int32_t> fill(adj_offset_.begin(), adj_offset_.end() - 1);
+  for (std::size_t e = 0; e < m; ++e) {
+    adj_[fill[elements_[e].n0]++] = static_cast<std::int32_t>(e << 1);
+    adj_[fill[elements_[e].n1]++] = static_cast<std::int32_t>((e << 1) | 1);
+  }
+
+  loads_ = scene.loads;
+  gravity_ = scene.simulation.gravity;
+  global_damping_ = scene.simulation.global_damping;
+  has_frame_ = scene.frame.has_value();
+  if (has_frame_) frame_ = *scene.frame;
+  thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
+}
+
+void Model::RemoveElement(std::size_t e, double t) {
+  if (!intact_[e]) return;
+  const BeamParams& p = elements_[e];
+  BeamKinematics k;
+  const NodeState& s = nodes_;
+  BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
+                        s.w[p.n0], s.w[p.n1], k);
+  removed_energy_ +=
+      BeamElasticEnergy(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x());
+  intact_[e] = 0;
+  failure_time_[e] = t;
+  element_loads_[e] = BeamLoads{};
+}
+
+double Model::ComputeForces(NodeLoads& out) {
+  NodeState& s = nodes_;
+  const std::int64_t m = static_cast<std::int64_t>(elements_.size());
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const int nt = threads_ > 0 ? threads_ : MaxThreads();
+  const Vec3 g = gravity_;
+  const double c = global_damping_;
+  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
+  double* partials = thread_partials_.data();
+#pragma omp parallel num_threads(nt)
+  {
+    const int tid = omp_get_thread_num();
+    double power = 0.0;
+#pragma omp for schedule(static)
+    for (std::int64_t e = 0; e < m; ++e) {
+      if (!intact_[e]) continue;
+      const BeamParams& p = elements_[e];
+      BeamKinematics k;
+      BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
+                            s.v[p.n1], s.w[p.n0], s.w[p.n1], k);
+      BeamForces f;
+      BeamElasticForces(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x(), f);
+      power += BeamAddDamping(p, k, f);
+      BeamNodalLoads(k, f, element_loads_[e]);
+    }
+#pragma omp for schedule(static)
+    for (std::int64_t i = 0; i < n; ++i) {
+      Vec3 f = s.mass[i] * g;
+      Vec3 t = Vec3::Zero();
+      for (std::int32_t a = adj_offset_[i]; a < adj_offset_[i + 1]; ++a) {
+        const std::int32_t code = adj_[a];
+        const BeamLoads& l = element_loads_[code >> 1];
+        if (code & 1) {
+          f += l.f1;
+          t += l.t1;
+        } else {
+          f -= l.f1;
+          t += l.t0;
+        }
+      }
+      if (c > 0.0) {
+        f -= (c * s.mass[i]) * s.v[i];
+        t -= (c * s.inertia[i]) * s.w[i];
+        power += c * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
+      }
+      out.f[i] = f;
+      out.t[i] = t;
+    }
+    partials[tid * 8] = power;  // one cache line per thread
+  }
+  for (const LoadRecord& l : loads_) {
+    out.f[l.node] += l.force;
+    out.t[l.node] += l.moment;
+  }
+  double total = 0.0;
+  for (int t = 0; t < nt; ++t) total += partials[t * 8];
+  return total;
+}
+
+void Model::AccumulateExternalWork(double dt) {
+  for (const LoadRecord& l : loads_) {
+    if (l.moment.squaredNorm() > 0) moment_work_ += dt * l.moment.dot(nodes_.w[l.node]);
+  }
+}
+
+Energies Model::ComputeEnergies() const {
+  const NodeState& s = nodes_;
+  Energies en;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    en.kinetic += 0.5 * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
+    en.gravitational -= s.mass[i] * gravity_.dot(s.x[i]);
+  }
+  for (std::size_t e = 0; e < elements_.size(); ++e) {
+    if (!intact_[e]) continue;
+    const BeamParams& p = elements_[e];
+    BeamKinematics k;
+    BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
+                          s.w[p.n0], s.w[p.n1], k);
+    en.elastic +=
+        BeamElasticEnergy(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x());
+  }
+  for (const LoadRecord& l : loads_) {
+    en.external -= l.force.dot(s.x[l.node] - x_initial_[l.node]);
+  }
+  en.external -= moment_work_;
+  en.damping = dissipated_damping_;
+  en.removed = removed_energy_;
+  return en;
+}
+
+StabilityEstimate Model::EstimateStability() const {
+  // Gershgorin bound on the rows of M^-1/2 K M^-1/2 of the linearised, assembled system,
+  // with each element's local stiffness blocks (axial, two bending planes, torsion).
+  const NodeState& s = nodes_;
+  const std::size_t n = s.size();
+  std::vector<double> trans(n, 0.0), rot(n, 0.0);
+  std::vector<double> trans_max(n, 0.0), rot_max(n, 0.0);
+  std::vector<std::int32_t> trans_arg(n, -1), rot_arg(n, -1);
+  for (std::size_t e = 0; e < elements_.size(); ++e) {
+    const BeamParams& p = elements_[e];
+    const double L = p.L0;
+    for (int end = 0; end < 2; ++end) {
+      const std::int32_t a = end == 0 ? p.n0 : p.n1;
+      const std::int32_t b = end == 0 ? p.n1 : p.n0;
+      const double sa = std::sqrt(s.inv_mass[a]), sb = std::sqrt(s.inv_mass[b]);
+      const double ra = std::sqrt(s.inv_inertia[a]), rb = std::sqrt(s.inv_inertia[b]);
+      const double k_ax = p.EA / L;
+      double row_t = k_ax * sa * (sa + sb);
+      double row_r = p.GJ / L * ra * (ra + rb);
+      for (double ei : {p.EIy, p.EIz}) {
+        const double k12 = 12 * ei / (L * L * L), k6 = 6 * ei / (L * L);
+        const double k4 = 4 * ei / L, k2 = 2 * ei / L;
+        row_t = std::max(row_t, sa * (k12 * sa + k6 * ra + k12 * sb + k6 * rb));
+        row_r = std::max(row_r, ra * (k6 * sa + k4 * ra + k6 * sb + k2 * rb));
+      }
+      trans[a] += row_t;
+      rot[a] += row_r;
+      if (row_t > trans_max[a]) {
+        trans_max[a] = row_t;
+        trans_arg[a] = static_cast<std::int32_t>(e);
+      }
+      if (row_r > rot_max[a]) {
+        rot_max[a] = row_r;
+        rot_arg[a] = static_cast<std::int32_t>(e);
+      }
+    }
+  }
+  StabilityEstimate est;
+  double best = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (trans[i] > best) {
+      best = trans[i];
+      est.node = static_cast<std::int32_t>(i);
+      est.element = trans_arg[i];
+      est.mode = "translational";
+    }
+    if (rot[i] > best) {
+      best = rot[i];
+      est.node = static_cast<std::int32_t>(i);
+      est.element = rot_arg[i];
+      est.mode = "rotational";
+    }
+  }
+  est.omega_max = std::sqrt(best);
+  return est;
+}
+
+std::string Model::DescribeElement(std::int32_t e) const {
+  if (e < 0 || static_cast<std::size_t>(e) >= elements_.size()) return "no element";
+  const BeamParams& p = elements_[e];
+  std::ostringstream os;
+  os << "element " << e << " (" << ToString(element_kind_[e]);
+  if (element_storey_[e] >= 0) os << ", storey " << element_storey_[e];
+  os << ", nodes " << node_id_[p.n0] << "-" << node_id_[p.n1] << ", L0 = " << p.L0 << " m)";
+  return os.str();
+}
+
+void Model::FillRunStatic(RunStatic& run) const {
+  const NodeState& s = nodes_;
+  const std::size_t n = s.size(), m = elements_.size();
+  run.node_id = node_id_;
+  run.mass = s.mass;
+  run.radius = s.radius;
+  run.inertia = s.inertia;
+  run.support.resize(n);
+  for (std::size_t i = 0; i < n; ++i) run.support[i] = static_cast<std::int8_t>(s.support[i]);
+  run.initial_position = x_initial_;
+  run.connectivity.resize(2 * m);
+  run.rest_length.resize(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    run.connectivity[2 * e] = elements_[e].n0;
+    run.connectivity[2 * e + 1] = elements_[e].n1;
+    run.rest_length[e] = elements_[e].L0;
+  }
+  run.has_frame = has_frame_;
+  if (has_frame_) {
+    run.frame = frame_;
+    run.node_kind.resize(n);
+    run.node_storey = node_storey_;
+    run.node_panel = node_panel_;
+    for (std::size_t i = 0; i < n; ++i) run.node_kind[i] = static_cast<std::int8_t>(node_kind_[i]);
+    run.element_kind.resize(m);
+    run.element_storey = element_storey_;
+    for (std::size_t e = 0; e < m; ++e)
+      run.element_kind[e] = static_cast<std::int8_t>(element_kind_[e]);
+  }
+}
+
+}  // namespace rubble
