@@ -20,9 +20,9 @@ struct InfoArgs {
 };
 
 // Root attributes the schema defines; everything else is listed under "other attributes".
-const std::set<std::string> kSchemaAttributes{"scene",      "scene_path", "format_version",
+const std::set<std::string> kSchemaAttributes{"scene",          "scene_path", "format_version",
                                               "rubble_version", "integrator", "dt",
-                                              "dt_estimate", "status"};
+                                              "dt_estimate",    "status"};
 
 std::string Escape(const std::string& s) {
   std::string out;
@@ -116,13 +116,26 @@ std::vector<std::pair<const char*, double>> EnergyRows(const Energies& e) {
 }
 
 std::vector<std::pair<const char*, double>> FrameRows(const FrameParams& f) {
-  return {{"cells_x", f.cells_x},     {"cells_y", f.cells_y},     {"storeys", f.storeys},
-          {"L", f.L},                 {"H", f.H},                 {"alpha", f.alpha},
-          {"beta", f.beta},           {"lambda_c", f.lambda_c},   {"lambda_b", f.lambda_b},
-          {"lambda_s", f.lambda_s},   {"delta_c", f.delta_c},     {"delta_b", f.delta_b},
-          {"rho_c", f.rho_c},         {"rho_b", f.rho_b},         {"rho_s", f.rho_s},
-          {"dead_load", f.dead_load}, {"live_load", f.live_load}, {"n_column", f.n_column},
-          {"n_beam", f.n_beam},       {"concrete_E", f.concrete.E}};
+  return {{"cells_x", f.cells_x},
+          {"cells_y", f.cells_y},
+          {"storeys", f.storeys},
+          {"L", f.L},
+          {"H", f.H},
+          {"alpha", f.alpha},
+          {"beta", f.beta},
+          {"lambda_c", f.lambda_c},
+          {"lambda_b", f.lambda_b},
+          {"lambda_s", f.lambda_s},
+          {"delta_c", f.delta_c},
+          {"delta_b", f.delta_b},
+          {"rho_c", f.rho_c},
+          {"rho_b", f.rho_b},
+          {"rho_s", f.rho_s},
+          {"dead_load", f.dead_load},
+          {"live_load", f.live_load},
+          {"n_column", f.n_column},
+          {"n_beam", f.n_beam},
+          {"concrete_E", f.concrete.E}};
 }
 
 // Drift of the conserved total relative to frame 0; NaN when frame 0's total is 0.
@@ -195,9 +208,8 @@ void PrintText(const RunReader& reader, const Summary& s) {
     row("time", "(no frames)");
   } else {
     row("time", Text(s.t_first) + " .. " + Text(s.t_last) + " s");
-    row("failed elements", std::to_string(s.failed) + " of " +
-                               std::to_string(run.NumElements()) + " by t = " + Text(s.t_last) +
-                               " s");
+    row("failed elements", std::to_string(s.failed) + " of " + std::to_string(run.NumElements()) +
+                               " by t = " + Text(s.t_last) + " s");
     std::printf("energies at t = %s s [J]\n", Text(s.t_last).c_str());
     for (const auto& [name, value] : EnergyRows(s.last)) {
       std::printf("  %-20s % .9g\n", name, value);

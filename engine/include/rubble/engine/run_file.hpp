@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -88,12 +89,26 @@ class RunWriter {
   // Records the final status ("completed", "failed: ...") as the root attribute `status`,
   // flushes and closes. Called by the destructor with "interrupted" if not called.
   void Close(const std::string& status);
+  // Sets (or replaces) a root attribute, e.g. `end_phase`, and flushes. Not for the attributes
+  // the schema defines (format_version, scene, status, ...): those throw std::invalid_argument.
+  void SetAttribute(const std::string& name, const std::string& value);
+  void SetAttribute(const std::string& name, const char* value);
+  void SetAttribute(const std::string& name, double value);
   std::int64_t NumFrames() const;
   const std::string& path() const;
+  const std::string& xdmf_path() const;  // the sidecar: path with its extension replaced by .xmf
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+// A root attribute of a run file as read back: a string or a number (integers as double).
+struct RunAttribute {
+  std::string name;
+  bool is_string = false;
+  std::string text;   // when is_string
+  double number = 0;  // otherwise
 };
 
 class RunReader {
@@ -114,6 +129,11 @@ class RunReader {
   void ReadFrame(std::int64_t k, Frame& frame) const;
   // Energies of every frame, in one read.
   std::vector<Energies> ReadEnergies() const;
+  // Every root attribute, sorted by name (the schema's and any added with SetAttribute).
+  std::vector<RunAttribute> Attributes() const;
+  // One root attribute; std::nullopt when absent or of the other kind.
+  std::optional<std::string> StringAttribute(const std::string& name) const;
+  std::optional<double> NumberAttribute(const std::string& name) const;
   const std::string& path() const;
 
  private:

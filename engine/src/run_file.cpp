@@ -1,0 +1,1023 @@
+// HDF5 run files: writer, reader and the XDMF sidecar. Schema: docs/hdf5-schema.md.
+//
+// Crash safety (HDF5 1.10, no SWMR): the file keeps the default (earliest) format, so a file
+// whose writer was killed carries no "open for writing" flag and opens anywhere, and every
+// Append ends with H5Fflush. What a SIGKILL leaves is the file as of the last completed flush,
+// plus possibly part of the next one. To make "part of the next one" harmless:
+//  * per-frame node data are one chunk per frame, written once and never rewritten;
+//  * the scalar series (time, step, energies) are chunked but not compressed, so their chunks
+//    keep their size and are rewritten in place;
+//  * /elements/failure_time is contiguous and overwritten in place;
+//  * the reader takes the smallest frame count of all series and drops trailing frames whose
+//    chunks are not allocated, whose time is the fill value (NaN) or that fail to read.
+#include "rubble/engine/run_file.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+
+#include "hdf5_util.hpp"
+
+#ifndef RUBBLE_VERSION
+#define RUBBLE_VERSION "unknown"
+#endif
+
+namespace rubble {
+namespace {
+
+using h5::Id;
+using h5::Kind;
+
+constexpr unsigned kGzipLevel = 1;            // deflate level of per-frame node/element data
+constexpr hsize_t kScalarChunkFrames = 1024;  // frames per chunk of the scalar series
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct EnergyField {
+  const char* name;
+  double Energies::*member;
+};
+constexpr std::array<EnergyField, 9> kEnergyFields{{
+    {"kinetic", &Energies::kinetic},
+    {"elastic", &Energies::elastic},
+    {"gravitational", &Energies::gravitational},
+    {"external", &Energies::external},
+    {"damping", &Energies::damping},
+    {"plastic", &Energies::plastic},
+    {"contact_elastic", &Energies::contact_elastic},
+    {"contact_dissipated", &Energies::contact_dissipated},
+    {"removed", &Energies::removed},
+}};
+
+// FrameParams scalars stored as attributes of /frame.
+struct FrameIntField {
+  const char* name;
+  int FrameParams::*member;
+};
+constexpr std::array<FrameIntField, 5> kFrameIntFields{{
+    {"cells_x", &FrameParams::cells_x},
+    {"cells_y", &FrameParams::cells_y},
+    {"storeys", &FrameParams::storeys},
+    {"n_column", &FrameParams::n_column},
+    {"n_beam", &FrameParams::n_beam},
+}};
+struct FrameDoubleField {
+  const char* name;
+  double FrameParams::*member;
+};
+constexpr std::array<FrameDoubleField, 14> kFrameDoubleFields{{
+    {"L", &FrameParams::L},
+    {"H", &FrameParams::H},
+    {"alpha", &FrameParams::alpha},
+    {"beta", &FrameParams::beta},
+    {"lambda_c", &FrameParams::lambda_c},
+    {"lambda_b", &FrameParams::lambda_b},
+    {"lambda_s", &FrameParams::lambda_s},
+    {"delta_c", &FrameParams::delta_c},
+    {"delta_b", &FrameParams::delta_b},
+    {"rho_c", &FrameParams::rho_c},
+    {"rho_b", &FrameParams::rho_b},
+    {"rho_s", &FrameParams::rho_s},
+    {"dead_load", &FrameParams::dead_load},
+    {"live_load", &FrameParams::live_load},
+}};
+// FrameParams::concrete, as attributes "concrete_<field>".
+struct MaterialField {
+  const char* name;
+  double Material::*member;
+};
+constexpr std::array<MaterialField, 11> kConcreteFields{{
+    {"concrete_E", &Material::E},
+    {"concrete_G", &Material::G},
+    {"concrete_density", &Material::density},
+    {"concrete_gamma_L", &Material::gamma_L},
+    {"concrete_gamma_T", &Material::gamma_T},
+    {"concrete_gamma_B", &Material::gamma_B},
+    {"concrete_f_c", &Material::f_c},
+    {"concrete_eps_uc", &Material::eps_uc},
+    {"concrete_E_s", &Material::E_s},
+    {"concrete_f_y", &Material::f_y},
+    {"concrete_eps_us", &Material::eps_us},
+}};
+
+// Root attributes the schema defines; SetAttribute refuses them.
+constexpr std::array<const char*, 8> kSchemaAttributes{
+    "scene",      "scene_path", "format_version", "rubble_version",
+    "integrator", "dt",         "dt_estimate",    "status"};
+
+std::string XdmfPathFor(const std::string& path) {
+  std::filesystem::path p(path);
+  p.replace_extension(".xmf");
+  if (p.string() == path) return path + ".xmf";
+  return p.string();
+}
+
+std::string XmlEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+std::string Dims(const std::vector<hsize_t>& d) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    if (i > 0) s += ",";
+    s += std::to_string(d[i]);
+  }
+  return s + "]";
+}
+
+// ---------------------------------------------------------------------------------------------
+// XDMF sidecar: a Temporal collection with one Grid per frame. The file is laid out as
+// header, grids, footer; a new frame overwrites the footer with "grid + footer" in one pwrite,
+// so the sidecar is a complete document between appends and grows by O(1) per frame.
+
+class XdmfSidecar {
+ public:
+  XdmfSidecar() = default;
+  ~XdmfSidecar() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  XdmfSidecar(const XdmfSidecar&) = delete;
+  XdmfSidecar& operator=(const XdmfSidecar&) = delete;
+
+  void Open(const std::string& xmf_path, const std::string& h5_path, const RunStatic& run) {
+    path_ = xmf_path;
+    h5_ = XmlEscape(std::filesystem::path(h5_path).filename().string());
+    n_ = run.NumNodes();
+    e_ = run.NumElements();
+    has_frame_ = run.has_frame;
+    fd_ = ::open(xmf_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd_ < 0) {
+      throw InputError(xmf_path + ": cannot create XDMF sidecar: " + std::strerror(errno));
+    }
+    const std::string header =
+        "<?xml version=\"1.0\" ?>\n"
+        "<!-- rubble run: " +
+        h5_ +
+        " (written by rubble " RUBBLE_VERSION
+        "; see docs/hdf5-schema.md) -->\n"
+        "<Xdmf Version=\"3.0\">\n"
+        "  <Domain>\n"
+        "    <Grid Name=\"rubble\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    end_ = 0;
+    WriteAtEnd(header, /*advance=*/true);
+    WriteAtEnd(Footer(), /*advance=*/false);
+  }
+
+  // Adds the grid of frame k (0-based) at `time`; frames 0..k are then in the file.
+  void AddFrame(std::int64_t k, double time) {
+    grid_.clear();
+    AppendGrid(k, time, grid_);
+    const std::size_t grid_size = grid_.size();
+    grid_ += Footer();
+    Pwrite(grid_);
+    end_ += static_cast<off_t>(grid_size);
+  }
+
+ private:
+  static const char* Footer() { return "    </Grid>\n  </Domain>\n</Xdmf>\n"; }
+
+  void WriteAtEnd(const std::string& text, bool advance) {
+    Pwrite(text);
+    if (advance) end_ += static_cast<off_t>(text.size());
+  }
+
+  void Pwrite(const std::string& text) {
+    std::size_t done = 0;
+    while (done < text.size()) {
+      const ssize_t w =
+          ::pwrite(fd_, text.data() + done, text.size() - done, end_ + static_cast<off_t>(done));
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        throw std::runtime_error(path_ + ": cannot write XDMF sidecar: " + std::strerror(errno));
+      }
+      done += static_cast<std::size_t>(w);
+    }
+  }
+
+  // An HDF DataItem naming a whole static dataset.
+  void Item(std::string& out, const std::string& dims, const char* number_type, int precision,
+            const char* dataset) const {
+    out += "<DataItem Dimensions=\"" + dims + "\" NumberType=\"" + number_type + "\" Precision=\"" +
+           std::to_string(precision) + "\" Format=\"HDF\">" + h5_ + ":" + dataset + "</DataItem>";
+  }
+
+  // Row k of a [F, rest...] series; the source's frame dimension is k + 1 (the frames written
+  // when this grid was); readers select the hyperslab in the dataset as it is.
+  void Slab(std::string& out, std::int64_t k, const std::vector<std::size_t>& rest,
+            const char* number_type, int precision, const char* dataset) const {
+    const std::size_t rank = rest.size() + 1;
+    std::string count = "1", start = std::to_string(k), stride = "1",
+                source = std::to_string(k + 1);
+    for (std::size_t r : rest) {
+      const std::string extent = std::to_string(r);
+      count.append(" ").append(extent);
+      start += " 0";
+      stride += " 1";
+      source.append(" ").append(extent);
+    }
+    out += "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" + count + "\" Type=\"HyperSlab\">";
+    out += "<DataItem Dimensions=\"3 " + std::to_string(rank) + "\" Format=\"XML\">" + start + " " +
+           stride + " " + count + "</DataItem>";
+    Item(out, source, number_type, precision, dataset);
+    out += "</DataItem>";
+  }
+
+  void AppendGrid(std::int64_t k, double time, std::string& out) const {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%06lld", static_cast<long long>(k));
+    char time_text[40];
+    std::snprintf(time_text, sizeof time_text, "%.17g", time);
+    const std::string n = std::to_string(n_), e = std::to_string(e_);
+    out += "      <Grid Name=\"" + std::string(name) + "\" GridType=\"Uniform\">\n";
+    out += "        <Time Value=\"" + std::string(time_text) + "\"/>\n";
+    out += "        <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"" +
+           e + "\">";
+    Item(out, e + " 2", "Int", 4, "/elements/connectivity");
+    out += "</Topology>\n";
+    out += "        <Geometry GeometryType=\"XYZ\">";
+    Slab(out, k, {n_, 3}, "Float", 8, "/nodes/position");
+    out += "</Geometry>\n";
+    auto attribute = [&](const char* attr, const char* type, const char* center) {
+      out += "        <Attribute Name=\"" + std::string(attr) + "\" AttributeType=\"" + type +
+             "\" Center=\"" + center + "\">";
+    };
+    attribute("velocity", "Vector", "Node");
+    Slab(out, k, {n_, 3}, "Float", 8, "/nodes/velocity");
+    out += "</Attribute>\n";
+    attribute("angular_velocity", "Vector", "Node");
+    Slab(out, k, {n_, 3}, "Float", 8, "/nodes/angular_velocity");
+    out += "</Attribute>\n";
+    attribute("radius", "Scalar", "Node");
+    Item(out, n, "Float", 8, "/nodes/radius");
+    out += "</Attribute>\n";
+    attribute("mass", "Scalar", "Node");
+    Item(out, n, "Float", 8, "/nodes/mass");
+    out += "</Attribute>\n";
+    attribute("support", "Scalar", "Node");
+    Item(out, n, "Char", 1, "/nodes/support");
+    out += "</Attribute>\n";
+    attribute("intact", "Scalar", "Cell");
+    Slab(out, k, {e_}, "UChar", 1, "/elements/intact");
+    out += "</Attribute>\n";
+    if (has_frame_) {
+      attribute("member_kind", "Scalar", "Cell");
+      Item(out, e, "Char", 1, "/elements/member_kind");
+      out += "</Attribute>\n";
+      attribute("storey", "Scalar", "Cell");
+      Item(out, e, "Int", 4, "/elements/storey");
+      out += "</Attribute>\n";
+    }
+    out += "      </Grid>\n";
+  }
+
+  std::string path_, h5_, grid_;
+  std::size_t n_ = 0, e_ = 0;
+  bool has_frame_ = false;
+  int fd_ = -1;
+  off_t end_ = 0;  // where the footer starts
+};
+
+// ---------------------------------------------------------------------------------------------
+// Writing helpers.
+
+// A dataset extendible along its first (frame) axis, with the memory space of one frame.
+struct Series {
+  Id dset;
+  Id mem;                    // [1, row...]
+  std::vector<hsize_t> row;  // dims after the frame axis
+  hid_t mem_type = H5T_NATIVE_DOUBLE;
+  hsize_t row_elements = 1;
+};
+
+Series CreateSeries(hid_t loc, const char* name, Kind kind, std::vector<hsize_t> row, bool compress,
+                    const void* fill) {
+  Series s;
+  s.row = std::move(row);
+  s.mem_type = h5::MemoryType(kind);
+  std::vector<hsize_t> dims{0}, max_dims{H5S_UNLIMITED}, chunk{compress ? 1 : kScalarChunkFrames};
+  std::vector<hsize_t> one{1};
+  for (hsize_t r : s.row) {
+    dims.push_back(r);
+    // A zero-length axis (a run without elements) cannot be chunked with a fixed maximum.
+    max_dims.push_back(r == 0 ? H5S_UNLIMITED : r);
+    chunk.push_back(std::max<hsize_t>(r, 1));
+    one.push_back(r);
+    s.row_elements *= r;
+  }
+  const int rank = static_cast<int>(dims.size());
+  Id space = h5::Space(H5Screate_simple(rank, dims.data(), max_dims.data()));
+  Id dcpl = h5::Plist(H5Pcreate(H5P_DATASET_CREATE));
+  H5Pset_chunk(dcpl.get(), rank, chunk.data());
+  if (fill != nullptr) H5Pset_fill_value(dcpl.get(), s.mem_type, fill);
+  H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_IFSET);
+  if (compress) {
+    H5Pset_shuffle(dcpl.get());
+    H5Pset_deflate(dcpl.get(), kGzipLevel);
+  }
+  s.dset = h5::Dataset(
+      H5Dcreate2(loc, name, h5::FileType(kind), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
+  s.mem = h5::Space(H5Screate_simple(rank, one.data(), nullptr));
+  if (!s.dset || !s.mem) {
+    throw std::runtime_error(std::string("cannot create dataset '") + name +
+                             "': " + h5::ErrorText());
+  }
+  return s;
+}
+
+// Writes `data` (one frame) as frame k, extending the dataset to k + 1 frames.
+bool AppendRow(Series& s, hsize_t k, const void* data) {
+  std::vector<hsize_t> dims{k + 1};
+  dims.insert(dims.end(), s.row.begin(), s.row.end());
+  if (H5Dset_extent(s.dset.get(), dims.data()) < 0) return false;
+  if (s.row_elements == 0) return true;
+  Id file_space = h5::Space(H5Dget_space(s.dset.get()));
+  std::vector<hsize_t> start(dims.size(), 0), count(dims);
+  start[0] = k;
+  count[0] = 1;
+  if (!file_space || H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr,
+                                         count.data(), nullptr) < 0) {
+    return false;
+  }
+  return H5Dwrite(s.dset.get(), s.mem_type, s.mem.get(), file_space.get(), H5P_DEFAULT, data) >= 0;
+}
+
+// A fixed-size contiguous dataset written in full.
+Id WriteArray(hid_t loc, const char* name, Kind kind, const std::vector<hsize_t>& dims,
+              const void* data) {
+  Id space = h5::Space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
+  Id dset = h5::Dataset(H5Dcreate2(loc, name, h5::FileType(kind), space.get(), H5P_DEFAULT,
+                                   H5P_DEFAULT, H5P_DEFAULT));
+  hsize_t elements = 1;
+  for (hsize_t d : dims) elements *= d;
+  if (!dset || (elements > 0 && H5Dwrite(dset.get(), h5::MemoryType(kind), H5S_ALL, H5S_ALL,
+                                         H5P_DEFAULT, data) < 0)) {
+    throw std::runtime_error(std::string("cannot write dataset '") + name +
+                             "': " + h5::ErrorText());
+  }
+  return dset;
+}
+
+template <typename T>
+void CheckSize(const std::vector<T>& v, std::size_t expected, const char* what) {
+  if (v.size() != expected) {
+    throw std::invalid_argument(std::string("RunStatic::") + what + " has " +
+                                std::to_string(v.size()) + " entries, expected " +
+                                std::to_string(expected));
+  }
+}
+
+Id FileAccessList() {
+  Id fapl = h5::Plist(H5Pcreate(H5P_FILE_ACCESS));
+  // No flock: `rubble info` and analysis may read a run file while the run is writing it.
+  H5Pset_file_locking(fapl.get(), false, true);
+  H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
+  return fapl;
+}
+
+}  // namespace
+
+// =============================================================================================
+// RunWriter
+
+struct RunWriter::Impl {
+  std::string path, xmf_path;
+  std::size_t num_nodes = 0, num_elements = 0;
+  std::int64_t frames = 0;
+  bool closed = false;
+  Id file;
+  Series time, step, position, orientation, velocity, angular_velocity, intact;
+  std::array<Series, kEnergyFields.size()> energy;
+  Series energy_total;
+  Id failure_time;
+  std::vector<double> quat_buffer;          // [N, 4] as (w, x, y, z)
+  std::vector<std::uint8_t> intact_buffer;  // [E]
+  XdmfSidecar sidecar;
+
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw std::runtime_error(path + ": " + what + ": " + h5::ErrorText());
+  }
+  void Flush() const {
+    if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) Fail("cannot flush");
+  }
+  void WriteStatic(const RunStatic& run);
+};
+
+void RunWriter::Impl::WriteStatic(const RunStatic& run) {
+  const hid_t root = file.get();
+  h5::WriteAttribute(root, "format_version", static_cast<std::int64_t>(kRunFileFormatVersion));
+  h5::WriteAttribute(root, "rubble_version", std::string(RUBBLE_VERSION));
+  h5::WriteAttribute(root, "scene", run.scene_text);
+  h5::WriteAttribute(root, "scene_path", run.scene_path);
+  h5::WriteAttribute(root, "integrator", run.integrator);
+  h5::WriteAttribute(root, "dt", run.dt);
+  h5::WriteAttribute(root, "dt_estimate", run.dt_estimate);
+  h5::WriteAttribute(root, "status", std::string("running"));
+
+  const hsize_t n = num_nodes, e = num_elements;
+  Id nodes = h5::Group(H5Gcreate2(root, "nodes", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  Id elements = h5::Group(H5Gcreate2(root, "elements", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  Id energies = h5::Group(H5Gcreate2(root, "energy", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  if (!nodes || !elements || !energies) Fail("cannot create groups");
+
+  WriteArray(nodes.get(), "id", Kind::kI64, {n}, run.node_id.data());
+  WriteArray(nodes.get(), "mass", Kind::kF64, {n}, run.mass.data());
+  WriteArray(nodes.get(), "radius", Kind::kF64, {n}, run.radius.data());
+  WriteArray(nodes.get(), "inertia", Kind::kF64, {n}, run.inertia.data());
+  WriteArray(nodes.get(), "support", Kind::kI8, {n}, run.support.data());
+  WriteArray(nodes.get(), "initial_position", Kind::kF64, {n, 3}, run.initial_position.data());
+  WriteArray(elements.get(), "connectivity", Kind::kI32, {e, 2}, run.connectivity.data());
+  WriteArray(elements.get(), "rest_length", Kind::kF64, {e}, run.rest_length.data());
+  const std::vector<double> never(e, kInf);
+  failure_time = WriteArray(elements.get(), "failure_time", Kind::kF64, {e}, never.data());
+  if (run.has_frame) {
+    WriteArray(nodes.get(), "member_kind", Kind::kI8, {n}, run.node_kind.data());
+    WriteArray(nodes.get(), "storey", Kind::kI32, {n}, run.node_storey.data());
+    WriteArray(nodes.get(), "panel", Kind::kI32, {n}, run.node_panel.data());
+    WriteArray(elements.get(), "member_kind", Kind::kI8, {e}, run.element_kind.data());
+    WriteArray(elements.get(), "storey", Kind::kI32, {e}, run.element_storey.data());
+    Id frame = h5::Group(H5Gcreate2(root, "frame", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    if (!frame) Fail("cannot create group '/frame'");
+    for (const auto& f : kFrameIntFields) {
+      h5::WriteAttribute(frame.get(), f.name, static_cast<std::int64_t>(run.frame.*f.member));
+    }
+    for (const auto& f : kFrameDoubleFields) {
+      h5::WriteAttribute(frame.get(), f.name, run.frame.*f.member);
+    }
+    h5::WriteAttribute(frame.get(), "concrete_name", run.frame.concrete.name);
+    for (const auto& f : kConcreteFields) {
+      h5::WriteAttribute(frame.get(), f.name, run.frame.concrete.*f.member);
+    }
+  }
+
+  const std::int64_t no_step = -1;
+  time = CreateSeries(root, "time", Kind::kF64, {}, false, &kNaN);
+  step = CreateSeries(root, "step", Kind::kI64, {}, false, &no_step);
+  position = CreateSeries(nodes.get(), "position", Kind::kF64, {n, 3}, true, &kNaN);
+  orientation = CreateSeries(nodes.get(), "orientation", Kind::kF64, {n, 4}, true, &kNaN);
+  velocity = CreateSeries(nodes.get(), "velocity", Kind::kF64, {n, 3}, true, &kNaN);
+  angular_velocity = CreateSeries(nodes.get(), "angular_velocity", Kind::kF64, {n, 3}, true, &kNaN);
+  intact = CreateSeries(elements.get(), "intact", Kind::kU8, {e}, true, nullptr);
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    energy[i] = CreateSeries(energies.get(), kEnergyFields[i].name, Kind::kF64, {}, false, &kNaN);
+  }
+  energy_total = CreateSeries(energies.get(), "total", Kind::kF64, {}, false, &kNaN);
+}
+
+RunWriter::RunWriter(const std::string& path, const RunStatic& run) : impl_(new Impl) {
+  h5::SilenceErrors();
+  Impl& w = *impl_;
+  w.path = path;
+  w.xmf_path = XdmfPathFor(path);
+  w.num_nodes = run.NumNodes();
+  w.num_elements = run.NumElements();
+  const std::size_t n = w.num_nodes, e = w.num_elements;
+  CheckSize(run.node_id, n, "node_id");
+  CheckSize(run.radius, n, "radius");
+  CheckSize(run.inertia, n, "inertia");
+  CheckSize(run.support, n, "support");
+  CheckSize(run.initial_position, n, "initial_position");
+  CheckSize(run.connectivity, 2 * e, "connectivity");
+  if (run.has_frame) {
+    CheckSize(run.node_kind, n, "node_kind");
+    CheckSize(run.node_storey, n, "node_storey");
+    CheckSize(run.node_panel, n, "node_panel");
+    CheckSize(run.element_kind, e, "element_kind");
+    CheckSize(run.element_storey, e, "element_storey");
+  }
+
+  Id fapl = FileAccessList();
+  w.file = h5::File(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
+  if (!w.file) {
+    const std::string why = h5::ErrorText();
+    throw InputError(path + ": cannot create run file" + (why.empty() ? "" : ": " + why));
+  }
+  try {
+    w.WriteStatic(run);
+    w.Flush();
+  } catch (const std::runtime_error& err) {
+    throw InputError(err.what());
+  }
+  w.quat_buffer.resize(4 * n);
+  w.intact_buffer.resize(e);
+  w.sidecar.Open(w.xmf_path, path, run);
+}
+
+RunWriter::~RunWriter() {
+  if (impl_ && !impl_->closed) {
+    try {
+      Close("interrupted");
+    } catch (...) {
+      // A destructor must not throw; the file is as of the last flush.
+    }
+  }
+}
+
+void RunWriter::Append(const Frame& frame) {
+  Impl& w = *impl_;
+  if (w.closed) throw std::logic_error(w.path + ": Append after Close");
+  const std::size_t n = w.num_nodes, e = w.num_elements;
+  if (frame.position.size() != n || frame.velocity.size() != n ||
+      frame.angular_velocity.size() != n || frame.orientation.size() != n ||
+      frame.failure_time.size() != e) {
+    throw std::invalid_argument(w.path + ": frame sizes do not match the run (" +
+                                std::to_string(n) + " nodes, " + std::to_string(e) + " elements)");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const Quat& q = frame.orientation[i];
+    double* out = &w.quat_buffer[4 * i];
+    out[0] = q.w();
+    out[1] = q.x();
+    out[2] = q.y();
+    out[3] = q.z();
+  }
+  for (std::size_t j = 0; j < e; ++j) {
+    w.intact_buffer[j] = frame.failure_time[j] <= frame.time ? 0 : 1;
+  }
+  const hsize_t k = static_cast<hsize_t>(w.frames);
+  // The rows go to HDF5's chunk caches; H5Fflush below puts the whole frame on disk.
+  bool ok = AppendRow(w.position, k, frame.position.data()) &&
+            AppendRow(w.orientation, k, w.quat_buffer.data()) &&
+            AppendRow(w.velocity, k, frame.velocity.data()) &&
+            AppendRow(w.angular_velocity, k, frame.angular_velocity.data()) &&
+            AppendRow(w.intact, k, w.intact_buffer.data());
+  for (std::size_t i = 0; ok && i < kEnergyFields.size(); ++i) {
+    ok = AppendRow(w.energy[i], k, &(frame.energies.*kEnergyFields[i].member));
+  }
+  const double total = frame.energies.Total();
+  ok = ok && AppendRow(w.energy_total, k, &total) && AppendRow(w.step, k, &frame.step) &&
+       AppendRow(w.time, k, &frame.time);
+  if (ok && e > 0) {
+    ok = H5Dwrite(w.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                  frame.failure_time.data()) >= 0;
+  }
+  if (!ok) w.Fail("cannot append frame " + std::to_string(k));
+  w.Flush();
+  ++w.frames;
+  w.sidecar.AddFrame(static_cast<std::int64_t>(k), frame.time);
+}
+
+void RunWriter::Close(const std::string& status) {
+  Impl& w = *impl_;
+  if (w.closed) return;
+  w.closed = true;
+  h5::WriteAttribute(w.file.get(), "status", status);
+  w.time = {};
+  w.step = {};
+  w.position = {};
+  w.orientation = {};
+  w.velocity = {};
+  w.angular_velocity = {};
+  w.intact = {};
+  for (auto& s : w.energy) s = {};
+  w.energy_total = {};
+  w.failure_time.Reset();
+  if (!w.file.Reset()) w.Fail("cannot close");
+}
+
+void RunWriter::SetAttribute(const std::string& name, const std::string& value) {
+  Impl& w = *impl_;
+  if (std::find(kSchemaAttributes.begin(), kSchemaAttributes.end(), name) !=
+      kSchemaAttributes.end()) {
+    throw std::invalid_argument("RunWriter::SetAttribute: '" + name + "' is set by the writer");
+  }
+  if (w.closed) throw std::logic_error(w.path + ": SetAttribute after Close");
+  h5::WriteAttribute(w.file.get(), name, value);
+  w.Flush();
+}
+
+void RunWriter::SetAttribute(const std::string& name, const char* value) {
+  SetAttribute(name, std::string(value));
+}
+
+void RunWriter::SetAttribute(const std::string& name, double value) {
+  Impl& w = *impl_;
+  if (std::find(kSchemaAttributes.begin(), kSchemaAttributes.end(), name) !=
+      kSchemaAttributes.end()) {
+    throw std::invalid_argument("RunWriter::SetAttribute: '" + name + "' is set by the writer");
+  }
+  if (w.closed) throw std::logic_error(w.path + ": SetAttribute after Close");
+  h5::WriteAttribute(w.file.get(), name, value);
+  w.Flush();
+}
+
+std::int64_t RunWriter::NumFrames() const { return impl_->frames; }
+const std::string& RunWriter::path() const { return impl_->path; }
+const std::string& RunWriter::xdmf_path() const { return impl_->xmf_path; }
+
+// =============================================================================================
+// RunReader
+
+namespace {
+
+// Expected extent of one axis: a number, or "any" for the frame axis.
+constexpr long long kAnyFrames = -1;
+
+}  // namespace
+
+struct RunReader::Impl {
+  std::string path;
+  Id file;
+  RunStatic run;
+  std::int64_t frames = 0;
+  std::vector<double> times;
+  Id time, step, position, orientation, velocity, angular_velocity, intact, failure_time;
+  std::array<Id, kEnergyFields.size()> energy;
+  Id energy_total;
+  mutable std::vector<double> quat_buffer;
+
+  [[noreturn]] void Error(const std::string& what) const { throw InputError(path + ": " + what); }
+
+  // Opens `name` and checks its type and shape; returns the dataset and its dims.
+  Id Require(const std::string& name, Kind kind, const std::vector<long long>& expected,
+             std::vector<hsize_t>* dims_out = nullptr) const {
+    const auto info = h5::Describe(file.get(), name);
+    if (!info) Error("dataset '" + name + "': missing");
+    if (info->dims.size() != expected.size()) {
+      Error("dataset '" + name + "': rank " + std::to_string(info->dims.size()) + ", expected " +
+            std::to_string(expected.size()));
+    }
+    if (info->type != h5::ToString(kind)) {
+      Error("dataset '" + name + "': type " + info->type + ", expected " + h5::ToString(kind));
+    }
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      if (expected[i] != kAnyFrames && info->dims[i] != static_cast<hsize_t>(expected[i])) {
+        std::vector<hsize_t> want(info->dims);
+        for (std::size_t j = 0; j < expected.size(); ++j) {
+          if (expected[j] != kAnyFrames) want[j] = static_cast<hsize_t>(expected[j]);
+        }
+        Error("dataset '" + name + "': shape " + Dims(info->dims) + ", expected " + Dims(want));
+      }
+    }
+    Id dset = h5::Dataset(H5Dopen2(file.get(), name.c_str(), H5P_DEFAULT));
+    if (!dset) Error("dataset '" + name + "': cannot open: " + h5::ErrorText());
+    if (dims_out != nullptr) *dims_out = info->dims;
+    return dset;
+  }
+
+  template <typename T>
+  void ReadAll(const std::string& name, Kind kind, const std::vector<long long>& expected,
+               std::vector<T>& out) const {
+    std::vector<hsize_t> dims;
+    Id dset = Require(name, kind, expected, &dims);
+    std::size_t count = 1;
+    for (hsize_t d : dims) count *= d;
+    out.resize(count);
+    if (count > 0 &&
+        H5Dread(dset.get(), h5::MemoryType(kind), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
+      Error("dataset '" + name + "': cannot read: " + h5::ErrorText());
+    }
+  }
+
+  std::string StringAttr(hid_t obj, const std::string& where, const std::string& name) const {
+    const auto a = h5::ReadAttribute(obj, name);
+    if (!a) Error("attribute '" + where + name + "': missing");
+    if (a->type != h5::AttributeValue::Type::kString) {
+      Error("attribute '" + where + name + "': not a string");
+    }
+    return a->text;
+  }
+  double NumberAttr(hid_t obj, const std::string& where, const std::string& name) const {
+    const auto a = h5::ReadAttribute(obj, name);
+    if (!a) Error("attribute '" + where + name + "': missing");
+    if (a->type != h5::AttributeValue::Type::kDouble &&
+        a->type != h5::AttributeValue::Type::kInteger) {
+      Error("attribute '" + where + name + "': not a number");
+    }
+    return a->number;
+  }
+
+  // Reads row k of a [F, rest...] series (rest = row dims) into `out`.
+  bool ReadRow(const Id& dset, Kind kind, hsize_t k, const std::vector<hsize_t>& rest,
+               void* out) const {
+    std::vector<hsize_t> start(rest.size() + 1, 0), count{1};
+    start[0] = k;
+    count.insert(count.end(), rest.begin(), rest.end());
+    hsize_t elements = 1;
+    for (hsize_t c : count) elements *= c;
+    if (elements == 0) return true;
+    Id file_space = h5::Space(H5Dget_space(dset.get()));
+    Id mem = h5::Space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr));
+    return file_space && mem &&
+           H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr,
+                               count.data(), nullptr) >= 0 &&
+           H5Dread(dset.get(), h5::MemoryType(kind), mem.get(), file_space.get(), H5P_DEFAULT,
+                   out) >= 0;
+  }
+
+  // True when the chunk holding frame k of `dset` has been written.
+  static bool ChunkAllocated(const Id& dset, hsize_t k, std::size_t rank) {
+    std::vector<hsize_t> offset(rank, 0);
+    offset[0] = k;
+    unsigned filter_mask = 0;
+    haddr_t addr = HADDR_UNDEF;
+    hsize_t size = 0;
+    if (H5Dget_chunk_info_by_coord(dset.get(), offset.data(), &filter_mask, &addr, &size) < 0) {
+      H5Eclear2(H5E_DEFAULT);
+      return false;
+    }
+    return addr != HADDR_UNDEF;
+  }
+
+  // Whether frame k is complete on disk (used on the last frames of a killed run).
+  bool FrameComplete(std::int64_t k) const {
+    const hsize_t kk = static_cast<hsize_t>(k);
+    const hsize_t n = run.NumNodes(), e = run.NumElements();
+    if (!std::isfinite(times[kk])) return false;
+    if (n > 0 && !(ChunkAllocated(position, kk, 3) && ChunkAllocated(orientation, kk, 3) &&
+                   ChunkAllocated(velocity, kk, 3) && ChunkAllocated(angular_velocity, kk, 3))) {
+      return false;
+    }
+    if (e > 0 && !ChunkAllocated(intact, kk, 2)) return false;
+    std::int64_t s = -1;
+    if (!ReadRow(step, Kind::kI64, kk, {}, &s) || s < 0) return false;
+    // Decompressing the node data proves the chunks are whole.
+    std::vector<double> buffer(4 * n);
+    std::vector<std::uint8_t> flags(e);
+    const bool ok = ReadRow(position, Kind::kF64, kk, {n, 3}, buffer.data()) &&
+                    ReadRow(orientation, Kind::kF64, kk, {n, 4}, buffer.data()) &&
+                    ReadRow(velocity, Kind::kF64, kk, {n, 3}, buffer.data()) &&
+                    ReadRow(angular_velocity, Kind::kF64, kk, {n, 3}, buffer.data()) &&
+                    ReadRow(intact, Kind::kU8, kk, {e}, flags.data());
+    H5Eclear2(H5E_DEFAULT);
+    return ok;
+  }
+
+  void Open();
+};
+
+void RunReader::Impl::Open() {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) Error("cannot open: no such file");
+  if (std::filesystem::is_directory(path, ec)) Error("cannot open: is a directory");
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+  if (is_hdf5 <= 0) {
+    h5::ErrorText();
+    Error("not an HDF5 file");
+  }
+  Id fapl = FileAccessList();
+  file = h5::File(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
+  if (!file) {
+    const std::string why = h5::ErrorText();
+    Error("cannot open HDF5 file (truncated or damaged?)" + (why.empty() ? "" : ": " + why));
+  }
+  const hid_t root = file.get();
+
+  // Root attributes.
+  const auto version = h5::ReadAttribute(root, "format_version");
+  if (!version) Error("attribute 'format_version': missing (not a rubble run file)");
+  if (version->type != h5::AttributeValue::Type::kInteger) {
+    Error("attribute 'format_version': not an integer (not a rubble run file)");
+  }
+  if (version->integer < 1 || version->integer > kRunFileFormatVersion) {
+    Error("attribute 'format_version': value " + std::to_string(version->integer) +
+          ": unsupported (this rubble reads version " + std::to_string(kRunFileFormatVersion) +
+          ")");
+  }
+  run.scene_text = StringAttr(root, "", "scene");
+  run.scene_path = StringAttr(root, "", "scene_path");
+  run.integrator = StringAttr(root, "", "integrator");
+  StringAttr(root, "", "rubble_version");
+  StringAttr(root, "", "status");
+  run.dt = NumberAttr(root, "", "dt");
+  run.dt_estimate = NumberAttr(root, "", "dt_estimate");
+
+  // Static datasets.
+  std::vector<hsize_t> dims;
+  Require("/nodes/mass", Kind::kF64, {kAnyFrames}, &dims);
+  const long long n = static_cast<long long>(dims[0]);
+  Require("/elements/rest_length", Kind::kF64, {kAnyFrames}, &dims);
+  const long long e = static_cast<long long>(dims[0]);
+  ReadAll("/nodes/mass", Kind::kF64, {n}, run.mass);
+  ReadAll("/nodes/radius", Kind::kF64, {n}, run.radius);
+  ReadAll("/nodes/inertia", Kind::kF64, {n}, run.inertia);
+  ReadAll("/nodes/support", Kind::kI8, {n}, run.support);
+  ReadAll("/nodes/id", Kind::kI64, {n}, run.node_id);
+  {
+    std::vector<hsize_t> d;
+    Id dset = Require("/nodes/initial_position", Kind::kF64, {n, 3}, &d);
+    run.initial_position.resize(static_cast<std::size_t>(n));
+    if (n > 0 && H5Dread(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                         run.initial_position.data()) < 0) {
+      Error("dataset '/nodes/initial_position': cannot read: " + h5::ErrorText());
+    }
+  }
+  ReadAll("/elements/connectivity", Kind::kI32, {e, 2}, run.connectivity);
+  for (std::int32_t index : run.connectivity) {
+    if (index < 0 || index >= n) {
+      Error("dataset '/elements/connectivity': node index " + std::to_string(index) +
+            " out of range [0, " + std::to_string(n) + ")");
+    }
+  }
+  ReadAll("/elements/rest_length", Kind::kF64, {e}, run.rest_length);
+  failure_time = Require("/elements/failure_time", Kind::kF64, {e});
+
+  // Frame generator classification.
+  H5O_info_t info;
+  run.has_frame = H5Lexists(root, "frame", H5P_DEFAULT) > 0 &&
+                  H5Oget_info_by_name2(root, "frame", &info, H5O_INFO_BASIC, H5P_DEFAULT) >= 0 &&
+                  info.type == H5O_TYPE_GROUP;
+  H5Eclear2(H5E_DEFAULT);
+  if (run.has_frame) {
+    ReadAll("/nodes/member_kind", Kind::kI8, {n}, run.node_kind);
+    ReadAll("/nodes/storey", Kind::kI32, {n}, run.node_storey);
+    ReadAll("/nodes/panel", Kind::kI32, {n}, run.node_panel);
+    ReadAll("/elements/member_kind", Kind::kI8, {e}, run.element_kind);
+    ReadAll("/elements/storey", Kind::kI32, {e}, run.element_storey);
+    Id frame = h5::Group(H5Gopen2(root, "frame", H5P_DEFAULT));
+    if (!frame) Error("group '/frame': cannot open: " + h5::ErrorText());
+    for (const auto& f : kFrameIntFields) {
+      run.frame.*f.member = static_cast<int>(NumberAttr(frame.get(), "/frame/", f.name));
+    }
+    for (const auto& f : kFrameDoubleFields) {
+      run.frame.*f.member = NumberAttr(frame.get(), "/frame/", f.name);
+    }
+    run.frame.concrete.name = StringAttr(frame.get(), "/frame/", "concrete_name");
+    for (const auto& f : kConcreteFields) {
+      run.frame.concrete.*f.member = NumberAttr(frame.get(), "/frame/", f.name);
+    }
+  }
+
+  // Time series: the frame count is the smallest extent along the frame axis.
+  hsize_t f = std::numeric_limits<hsize_t>::max();
+  auto series = [&](const std::string& name, Kind kind, std::vector<long long> rest) {
+    rest.insert(rest.begin(), kAnyFrames);
+    std::vector<hsize_t> d;
+    Id dset = Require(name, kind, rest, &d);
+    f = std::min(f, d[0]);
+    return dset;
+  };
+  time = series("/time", Kind::kF64, {});
+  step = series("/step", Kind::kI64, {});
+  position = series("/nodes/position", Kind::kF64, {n, 3});
+  orientation = series("/nodes/orientation", Kind::kF64, {n, 4});
+  velocity = series("/nodes/velocity", Kind::kF64, {n, 3});
+  angular_velocity = series("/nodes/angular_velocity", Kind::kF64, {n, 3});
+  intact = series("/elements/intact", Kind::kU8, {e});
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    energy[i] = series(std::string("/energy/") + kEnergyFields[i].name, Kind::kF64, {});
+  }
+  energy_total = series("/energy/total", Kind::kF64, {});
+
+  times.resize(f);
+  if (f > 0) {
+    Id file_space = h5::Space(H5Dget_space(time.get()));
+    Id mem = h5::Space(H5Screate_simple(1, &f, nullptr));
+    const hsize_t start = 0;
+    if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &f, nullptr) < 0 ||
+        H5Dread(time.get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), H5P_DEFAULT,
+                times.data()) < 0) {
+      Error("dataset '/time': cannot read: " + h5::ErrorText());
+    }
+  }
+  frames = static_cast<std::int64_t>(f);
+  // A killed writer may leave its last frame half written: drop incomplete trailing frames.
+  while (frames > 0 && !FrameComplete(frames - 1)) --frames;
+  times.resize(static_cast<std::size_t>(frames));
+  quat_buffer.resize(4 * static_cast<std::size_t>(n));
+}
+
+RunReader::RunReader(const std::string& path) : impl_(new Impl) {
+  h5::SilenceErrors();
+  impl_->path = path;
+  impl_->Open();
+}
+
+RunReader::~RunReader() = default;
+
+const RunStatic& RunReader::Static() const { return impl_->run; }
+std::int64_t RunReader::NumFrames() const { return impl_->frames; }
+std::vector<double> RunReader::Times() const { return impl_->times; }
+const std::string& RunReader::path() const { return impl_->path; }
+
+std::string RunReader::Status() const { return StringAttribute("status").value_or(""); }
+
+void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
+  const Impl& r = *impl_;
+  if (k < 0 || k >= r.frames) {
+    throw std::out_of_range(r.path + ": frame " + std::to_string(k) + " out of range [0, " +
+                            std::to_string(r.frames) + ")");
+  }
+  const hsize_t kk = static_cast<hsize_t>(k);
+  const hsize_t n = r.run.NumNodes(), e = r.run.NumElements();
+  frame.time = r.times[kk];
+  frame.position.resize(n);
+  frame.velocity.resize(n);
+  frame.angular_velocity.resize(n);
+  frame.orientation.resize(n);
+  frame.failure_time.resize(e);
+  auto fail = [&](const char* name) {
+    r.Error(std::string("dataset '") + name + "': cannot read frame " + std::to_string(k) + ": " +
+            h5::ErrorText());
+  };
+  if (!r.ReadRow(r.step, Kind::kI64, kk, {}, &frame.step)) fail("/step");
+  if (!r.ReadRow(r.position, Kind::kF64, kk, {n, 3}, frame.position.data())) {
+    fail("/nodes/position");
+  }
+  if (!r.ReadRow(r.orientation, Kind::kF64, kk, {n, 4}, r.quat_buffer.data())) {
+    fail("/nodes/orientation");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* q = &r.quat_buffer[4 * i];
+    frame.orientation[i] = Quat(q[0], q[1], q[2], q[3]);
+  }
+  if (!r.ReadRow(r.velocity, Kind::kF64, kk, {n, 3}, frame.velocity.data())) {
+    fail("/nodes/velocity");
+  }
+  if (!r.ReadRow(r.angular_velocity, Kind::kF64, kk, {n, 3}, frame.angular_velocity.data())) {
+    fail("/nodes/angular_velocity");
+  }
+  if (e > 0 && H5Dread(r.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                       frame.failure_time.data()) < 0) {
+    fail("/elements/failure_time");
+  }
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    if (!r.ReadRow(r.energy[i], Kind::kF64, kk, {}, &(frame.energies.*kEnergyFields[i].member))) {
+      fail(kEnergyFields[i].name);
+    }
+  }
+}
+
+std::vector<Energies> RunReader::ReadEnergies() const {
+  const Impl& r = *impl_;
+  std::vector<Energies> out(static_cast<std::size_t>(r.frames));
+  if (r.frames == 0) return out;
+  hsize_t f = static_cast<hsize_t>(r.frames);
+  std::vector<double> values(f);
+  Id mem = h5::Space(H5Screate_simple(1, &f, nullptr));
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    Id file_space = h5::Space(H5Dget_space(r.energy[i].get()));
+    const hsize_t start = 0;
+    if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &f, nullptr) < 0 ||
+        H5Dread(r.energy[i].get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), H5P_DEFAULT,
+                values.data()) < 0) {
+      r.Error(std::string("dataset '/energy/") + kEnergyFields[i].name +
+              "': cannot read: " + h5::ErrorText());
+    }
+    for (hsize_t k = 0; k < f; ++k) out[k].*kEnergyFields[i].member = values[k];
+  }
+  return out;
+}
+
+std::vector<RunAttribute> RunReader::Attributes() const {
+  std::vector<std::string> names = h5::AttributeNames(impl_->file.get());
+  std::sort(names.begin(), names.end());
+  std::vector<RunAttribute> out;
+  for (const std::string& name : names) {
+    const auto a = h5::ReadAttribute(impl_->file.get(), name);
+    if (!a || a->type == h5::AttributeValue::Type::kOther) continue;
+    RunAttribute ra;
+    ra.name = name;
+    ra.is_string = a->type == h5::AttributeValue::Type::kString;
+    ra.text = a->text;
+    ra.number = a->number;
+    out.push_back(std::move(ra));
+  }
+  return out;
+}
+
+std::optional<std::string> RunReader::StringAttribute(const std::string& name) const {
+  const auto a = h5::ReadAttribute(impl_->file.get(), name);
+  if (!a || a->type != h5::AttributeValue::Type::kString) return std::nullopt;
+  return a->text;
+}
+
+std::optional<double> RunReader::NumberAttribute(const std::string& name) const {
+  const auto a = h5::ReadAttribute(impl_->file.get(), name);
+  if (!a || (a->type != h5::AttributeValue::Type::kDouble &&
+             a->type != h5::AttributeValue::Type::kInteger)) {
+    return std::nullopt;
+  }
+  return a->number;
+}
+
+}  // namespace rubble

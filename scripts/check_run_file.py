@@ -1,0 +1,153 @@
+#!/usr/bin/env python3
+"""Independent check of a rubble run file (docs/hdf5-schema.md) with h5py.
+
+Usage: check_run_file.py RUN.h5 [--xdmf]
+
+Opens the file the way a user would (h5py.File(path, "r")), checks that every dataset of the
+schema is there with the right dtype and shape, takes the frame count as the smallest extent of
+the time series, checks that the orientations of the frames are unit quaternions, and prints a
+JSON summary on stdout: {"frames": F, "nodes": N, "elements": E, "status": ..., "t_last": ...}.
+With --xdmf it also parses the sidecar (RUN.xmf) and checks that its grids reference datasets
+and hyperslabs that exist. Exit code 0 when everything holds, 1 with a message otherwise.
+"""
+import json
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+
+import h5py
+import numpy as np
+
+ENERGIES = ["kinetic", "elastic", "gravitational", "external", "damping", "plastic",
+            "contact_elastic", "contact_dissipated", "removed", "total"]
+
+
+def fail(msg):
+    print(f"check_run_file: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def need(f, path, dtype, shape):
+    if path not in f:
+        fail(f"{path}: missing")
+    d = f[path]
+    if not isinstance(d, h5py.Dataset):
+        fail(f"{path}: not a dataset")
+    if d.dtype != np.dtype(dtype):
+        fail(f"{path}: dtype {d.dtype}, expected {dtype}")
+    if len(d.shape) != len(shape):
+        fail(f"{path}: shape {d.shape}, expected rank {len(shape)}")
+    for got, want in zip(d.shape, shape):
+        if want is not None and got != want:
+            fail(f"{path}: shape {d.shape}, expected {shape}")
+    return d
+
+
+def attr_text(v):
+    return v.decode() if isinstance(v, bytes) else v
+
+
+def check_xdmf(xmf_path, f, frames):
+    root = ET.parse(xmf_path).getroot()
+    if root.tag != "Xdmf":
+        fail(f"{xmf_path}: root element {root.tag}")
+    collection = root.find("Domain/Grid")
+    if collection is None or collection.get("CollectionType") != "Temporal":
+        fail(f"{xmf_path}: no temporal collection")
+    grids = collection.findall("Grid")
+    if len(grids) > frames:
+        fail(f"{xmf_path}: {len(grids)} grids but {frames} frames in the run file")
+    here = os.path.dirname(os.path.abspath(xmf_path))
+    times = f["time"][:frames]
+    for k, grid in enumerate(grids):
+        t = float(grid.find("Time").get("Value"))
+        if t != times[k]:
+            fail(f"{xmf_path}: grid {k} time {t} != /time[{k}] = {times[k]}")
+        for item in grid.iter("DataItem"):
+            if item.get("Format") != "HDF":
+                continue
+            name, path = item.text.strip().split(":", 1)
+            with h5py.File(os.path.join(here, name), "r") as g:
+                if path not in g:
+                    fail(f"{xmf_path}: grid {k} references missing {path}")
+        for slab in grid.iter("DataItem"):
+            if slab.get("ItemType") != "HyperSlab":
+                continue
+            sel, src = slab.findall("DataItem")
+            values = [int(v) for v in sel.text.split()]
+            rank = len(values) // 3
+            start, stride, count = values[:rank], values[rank:2 * rank], values[2 * rank:]
+            shape = f[src.text.strip().split(":", 1)[1]].shape
+            if len(shape) != rank:
+                fail(f"{xmf_path}: grid {k}: hyperslab rank {rank} for shape {shape}")
+            for s, st, c, n in zip(start, stride, count, shape):
+                if s + (c - 1) * st >= n and c > 0:
+                    fail(f"{xmf_path}: grid {k}: hyperslab {values} outside {shape}")
+            if start[0] != k:
+                fail(f"{xmf_path}: grid {k} selects frame {start[0]}")
+    return len(grids)
+
+
+def main():
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    if len(args) != 1:
+        fail("usage: check_run_file.py RUN.h5 [--xdmf]")
+    path = args[0]
+    with h5py.File(path, "r") as f:
+        version = f.attrs.get("format_version")
+        if version is None:
+            fail("root attribute format_version missing")
+        for a in ["scene", "scene_path", "rubble_version", "integrator", "dt", "dt_estimate",
+                  "status"]:
+            if a not in f.attrs:
+                fail(f"root attribute {a} missing")
+        n = need(f, "nodes/mass", "f8", [None]).shape[0]
+        e = need(f, "elements/rest_length", "f8", [None]).shape[0]
+        for p in ["nodes/radius", "nodes/inertia"]:
+            need(f, p, "f8", [n])
+        need(f, "nodes/support", "i1", [n])
+        need(f, "nodes/id", "i8", [n])
+        need(f, "nodes/initial_position", "f8", [n, 3])
+        need(f, "elements/connectivity", "i4", [e, 2])
+        need(f, "elements/failure_time", "f8", [e])
+        series = [need(f, "time", "f8", [None]), need(f, "step", "i8", [None]),
+                  need(f, "nodes/position", "f8", [None, n, 3]),
+                  need(f, "nodes/orientation", "f8", [None, n, 4]),
+                  need(f, "nodes/velocity", "f8", [None, n, 3]),
+                  need(f, "nodes/angular_velocity", "f8", [None, n, 3]),
+                  need(f, "elements/intact", "u1", [None, e])]
+        series += [need(f, "energy/" + name, "f8", [None]) for name in ENERGIES]
+        if "frame" in f:
+            need(f, "nodes/member_kind", "i1", [n])
+            need(f, "nodes/storey", "i4", [n])
+            need(f, "nodes/panel", "i4", [n])
+            need(f, "elements/member_kind", "i1", [e])
+            need(f, "elements/storey", "i4", [e])
+            for a in ["cells_x", "cells_y", "storeys", "L", "H", "alpha", "beta", "n_column",
+                      "n_beam", "dead_load", "live_load"]:
+                if a not in f["frame"].attrs:
+                    fail(f"/frame attribute {a} missing")
+        frames = min(s.shape[0] for s in series)
+        times = f["time"][:frames]
+        # Trailing frames a killed writer did not finish carry the fill value NaN.
+        while frames > 0 and not math.isfinite(times[frames - 1]):
+            frames -= 1
+        if frames > 0:
+            q = f["nodes/orientation"][frames - 1]
+            if n > 0 and not np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-9):
+                fail("orientations of the last frame are not unit quaternions")
+            if np.any(np.diff(times[:frames]) < 0):
+                fail("/time decreases")
+        summary = {"frames": int(frames), "nodes": int(n), "elements": int(e),
+                   "status": attr_text(f.attrs["status"]),
+                   "t_last": float(times[frames - 1]) if frames > 0 else None,
+                   "has_frame": "frame" in f}
+        if "--xdmf" in sys.argv:
+            xmf = os.path.splitext(path)[0] + ".xmf"
+            summary["xdmf_grids"] = check_xdmf(xmf, f, frames)
+    print(json.dumps(summary))
+
+
+if __name__ == "__main__":
+    main()
