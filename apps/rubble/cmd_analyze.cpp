@@ -73,7 +73,8 @@ void WritePlots(const analysis::AnalysisReport& r, const std::string& dir) {
     render::PlotSeries line{label, {}, {}, false};
     for (const double x : {x_lo, x_hi}) {
       line.x.push_back(x);
-      line.y.push_back(std::pow(10.0, r.log_bin_line.intercept + r.log_bin_line.slope * std::log10(x)));
+      line.y.push_back(
+          std::pow(10.0, r.log_bin_line.intercept + r.log_bin_line.slope * std::log10(x)));
     }
     mass.series.push_back(line);
   }
@@ -118,7 +119,8 @@ void WritePlots(const analysis::AnalysisReport& r, const std::string& dir) {
 int Analyze(const AnalyzeArgs& a) {
 #ifndef RUBBLE_HAVE_RENDER
   if (!a.plots.empty()) {
-    throw InputError("--plots: this rubble was built without the renderer (RUBBLE_WITH_RENDER=OFF)");
+    throw InputError(
+        "--plots: this rubble was built without the renderer (RUBBLE_WITH_RENDER=OFF)");
   }
 #endif
   analysis::AnalyzeOptions options;
@@ -154,7 +156,8 @@ void AddAnalyzeCommand(CLI::App& app, int& exit_code) {
   CLI::App* sub = app.add_subcommand(
       "analyze", "Fragments, demolition ratio, collapse classification and energy of a run file");
   sub->add_option("run", args->run_file, "Run file (HDF5) written by `rubble run`")->required();
-  sub->add_option("--frame", args->frame, "Frame to analyse (negative: from the end; default: last)");
+  sub->add_option("--frame", args->frame,
+                  "Frame to analyse (negative: from the end; default: last)");
   sub->add_option("--json", args->json, "Write the full report as JSON");
   sub->add_option("--csv", args->csv, "Write one CSV row per fragment");
   sub->add_option("--plots", args->plots,

@@ -1,0 +1,85 @@
+// Element failures and the collapse classification of a run (docs/analysis.md,
+// "Classification"): the paper's outcomes of Sec. "Phase diagram of final states".
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/run_file.hpp"
+
+namespace rubble::analysis {
+
+// `/elements/failure_cause` codes.
+enum class FailureCause : std::int8_t {
+  kIntact = 0,
+  kTension = 1,
+  kCompression = 2,
+  kRotation = 3,
+  kRemoved = 4,  // deleted by the damage protocol (the column removal), not a failure
+};
+// "intact", "tension", "compression", "rotation", "removed"; "unknown" for other codes and
+// for runs without causes (code -1 here).
+const char* FailureCauseName(int cause);
+// "column", "beam", "slab", "none" for MemberKind codes (anything else: "none").
+const char* MemberKindName(int kind);
+
+// What the run file says about failures, besides failure_time.
+struct FailureData {
+  std::vector<double> failure_time;    // [E], +inf while intact
+  std::vector<std::int8_t> cause;      // [E] or empty when the file has no causes
+  std::optional<double> removal_time;  // root attribute `removal_time`
+  // True when element e was deleted by the protocol: cause 4, or, without causes, failing
+  // exactly at removal_time.
+  bool IsRemoved(std::size_t e) const;
+  // True when element e had failed by time t and was not removed.
+  bool FailedBy(std::size_t e, double t) const;
+};
+
+struct FailureCount {
+  int kind = -1;    // MemberKind code
+  int storey = -1;  // element_storey (-1 without classification)
+  int cause = -1;   // FailureCause code, -1 without causes
+  int count = 0;
+};
+
+struct FailureSummary {
+  double up_to = 0;  // failures counted with failure_time <= up_to [s]
+  int elements = 0;
+  int removed = 0;                         // deleted by the protocol (any time)
+  int failed = 0;                          // failed by up_to, removed ones excluded
+  int failed_before_removal = 0;           // failure_time < removal_time (service-load failures)
+  int failed_after_removal = 0;            // removal_time <= failure_time <= up_to (all failures
+                                           // when the run has no removal_time)
+  double first_failure_after_removal = 0;  // NaN when none
+  std::vector<FailureCount> counts;        // by (kind, storey, cause), sorted, failed ones only
+  std::vector<int> failed_by_kind;         // index kind + 1 (none, column, beam, slab)
+  std::vector<int> failed_by_cause;        // index cause + 1 (unknown, intact, tension, ...)
+};
+
+// Throws InputError when failure_time or cause do not have one entry per element.
+FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, double up_to);
+
+enum class CollapseExtent { kUnknown, kNone, kPartial, kTotal };
+const char* ToString(CollapseExtent e);  // "unknown", "none", "partial", "total"
+
+struct Classification {
+  // Whether the intact structure carried the service load: the root attribute
+  // `service_status` when present ("intact", "ok", "passed", "stable" -> yes; anything with
+  // "fail", "collapse" or "unstable" -> no), otherwise "no element failed before
+  // removal_time" when the run has a removal_time, otherwise unknown.
+  std::optional<bool> intact_under_service;
+  std::string service_basis;  // how intact_under_service was decided, in words
+  std::optional<std::string> service_status, end_phase;  // raw attributes when present
+  CollapseExtent extent = CollapseExtent::kUnknown;      // DR = 0, 0 < DR < 1, DR = 1
+  bool robust = false;  // extent none and no failure after the removal
+};
+
+// `dr` is the demolition ratio (NaN when unavailable: extent unknown).
+Classification Classify(const FailureSummary& failures, double dr,
+                        const std::optional<std::string>& service_status,
+                        const std::optional<std::string>& end_phase,
+                        const std::optional<double>& removal_time);
+
+}  // namespace rubble::analysis

@@ -1,0 +1,160 @@
+// Failure counts and collapse classification (see failures.hpp).
+#include "rubble/analysis/failures.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <tuple>
+
+#include "rubble/engine/scene.hpp"
+
+namespace rubble::analysis {
+
+const char* FailureCauseName(int cause) {
+  switch (cause) {
+    case 0:
+      return "intact";
+    case 1:
+      return "tension";
+    case 2:
+      return "compression";
+    case 3:
+      return "rotation";
+    case 4:
+      return "removed";
+    default:
+      return "unknown";
+  }
+}
+
+const char* MemberKindName(int kind) {
+  switch (kind) {
+    case 0:
+      return "column";
+    case 1:
+      return "beam";
+    case 2:
+      return "slab";
+    default:
+      return "none";
+  }
+}
+
+const char* ToString(CollapseExtent e) {
+  switch (e) {
+    case CollapseExtent::kNone:
+      return "none";
+    case CollapseExtent::kPartial:
+      return "partial";
+    case CollapseExtent::kTotal:
+      return "total";
+    default:
+      return "unknown";
+  }
+}
+
+bool FailureData::IsRemoved(std::size_t e) const {
+  if (!cause.empty()) return cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved);
+  return removal_time && failure_time[e] == *removal_time;
+}
+
+bool FailureData::FailedBy(std::size_t e, double t) const {
+  return failure_time[e] <= t && !IsRemoved(e);
+}
+
+FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, double up_to) {
+  const std::size_t num_elements = run.NumElements();
+  if (data.failure_time.size() != num_elements ||
+      (!data.cause.empty() && data.cause.size() != num_elements)) {
+    throw InputError("failure summary: failure_time/failure_cause do not have " +
+                     std::to_string(num_elements) + " entries");
+  }
+  const bool classified =
+      run.element_kind.size() == num_elements && run.element_storey.size() == num_elements;
+  FailureSummary s;
+  s.up_to = up_to;
+  s.elements = static_cast<int>(num_elements);
+  s.first_failure_after_removal = std::numeric_limits<double>::quiet_NaN();
+  s.failed_by_kind.assign(4, 0);
+  s.failed_by_cause.assign(6, 0);
+  std::map<std::tuple<int, int, int>, int> counts;
+  for (std::size_t e = 0; e < num_elements; ++e) {
+    const double t = data.failure_time[e];
+    if (data.IsRemoved(e)) {
+      ++s.removed;
+      continue;
+    }
+    if (!(t <= up_to)) continue;
+    ++s.failed;
+    const bool before = data.removal_time && t < *data.removal_time;
+    if (before) {
+      ++s.failed_before_removal;
+    } else {
+      ++s.failed_after_removal;
+      if (!(s.first_failure_after_removal <= t)) s.first_failure_after_removal = t;
+    }
+    const int kind = classified ? std::clamp<int>(run.element_kind[e], -1, 2) : -1;
+    const int storey = classified ? run.element_storey[e] : -1;
+    const int cause = data.cause.empty() ? -1 : std::clamp<int>(data.cause[e], -1, 4);
+    ++counts[{kind, storey, cause}];
+    ++s.failed_by_kind[static_cast<std::size_t>(kind + 1)];
+    ++s.failed_by_cause[static_cast<std::size_t>(cause + 1)];
+  }
+  for (const auto& [key, n] : counts) {
+    s.counts.push_back({std::get<0>(key), std::get<1>(key), std::get<2>(key), n});
+  }
+  return s;
+}
+
+namespace {
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+}  // namespace
+
+Classification Classify(const FailureSummary& failures, double dr,
+                        const std::optional<std::string>& service_status,
+                        const std::optional<std::string>& end_phase,
+                        const std::optional<double>& removal_time) {
+  Classification c;
+  c.service_status = service_status;
+  c.end_phase = end_phase;
+  if (service_status) {
+    const std::string v = Lower(*service_status);
+    const bool bad = v.find("fail") != std::string::npos ||
+                     v.find("collapse") != std::string::npos ||
+                     v.find("unstable") != std::string::npos;
+    const bool good = v == "intact" || v == "ok" || v == "passed" || v == "stable";
+    if (bad) {
+      c.intact_under_service = false;
+    } else if (good) {
+      c.intact_under_service = true;
+    }
+    c.service_basis = "root attribute service_status = '" + *service_status + "'";
+    if (!c.intact_under_service) c.service_basis += " (not recognised)";
+  } else if (removal_time) {
+    c.intact_under_service = failures.failed_before_removal == 0;
+    c.service_basis =
+        std::to_string(failures.failed_before_removal) + " element(s) failed before removal_time";
+  } else {
+    c.service_basis = "no service_status or removal_time in the file";
+  }
+  if (std::isnan(dr)) {
+    c.extent = CollapseExtent::kUnknown;
+  } else if (dr <= 0) {
+    c.extent = CollapseExtent::kNone;
+  } else if (dr >= 1) {
+    c.extent = CollapseExtent::kTotal;
+  } else {
+    c.extent = CollapseExtent::kPartial;
+  }
+  c.robust = c.extent == CollapseExtent::kNone && failures.failed_after_removal == 0;
+  return c;
+}
+
+}  // namespace rubble::analysis
