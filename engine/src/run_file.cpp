@@ -400,7 +400,6 @@ Id FileAccessList() {
   Id fapl = h5::Plist(H5Pcreate(H5P_FILE_ACCESS));
   // No flock: `rubble info` and analysis may read a run file while the run is writing it.
   H5Pset_file_locking(fapl.get(), false, true);
-  H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
   return fapl;
 }
 

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -336,13 +337,17 @@ TEST_F(RunFileTest, StatusIsRunningThenInterruptedWithoutClose) {
     Frame f;
     MakeFrame(run, 0, f);
     writer.Append(f);
-    RunReader during(path);  // readable while the writer has it open
-    EXPECT_EQ(during.Status(), "running");
-    EXPECT_EQ(during.NumFrames(), 1);
+    {
+      RunReader during(path);  // readable while the writer has it open
+      EXPECT_EQ(during.Status(), "running");
+      EXPECT_EQ(during.NumFrames(), 1);
+    }
+    MakeFrame(run, 1, f);
+    writer.Append(f);  // closing the reader left the writer's file alone
   }
   RunReader reader(path);
   EXPECT_EQ(reader.Status(), "interrupted");
-  EXPECT_EQ(reader.NumFrames(), 1);
+  EXPECT_EQ(reader.NumFrames(), 2);
 }
 
 TEST_F(RunFileTest, AppendRejectsWrongSizes) {
@@ -621,6 +626,7 @@ TEST_F(RunFileTest, AppendSpeedOf20kNodeFrames) {
   const std::string path = Path("speed.h5");
   RunWriter writer(path, run);
   const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   for (int k = 0; k < kFrames; ++k) {
     // Smooth motion, as in a run: small changes from frame to frame.
     for (std::size_t i = 0; i < kNodes; ++i) f.position[i].z() -= 1e-4 * static_cast<double>(i % 7);
@@ -630,10 +636,13 @@ TEST_F(RunFileTest, AppendSpeedOf20kNodeFrames) {
   }
   const double ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  const double cpu_ms = 1e3 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   writer.Close("completed");
   const double per_frame = ms / kFrames;
-  std::printf("[ info     ] %d frames of %zu nodes: %.2f ms/frame, file %.1f MB\n", kFrames, kNodes,
-              per_frame, static_cast<double>(fs::file_size(path)) / 1e6);
+  std::printf(
+      "[ info     ] %d frames of %zu nodes (random data: worst case for deflate): "
+      "%.1f ms/frame wall, %.1f ms/frame CPU, file %.1f MB\n",
+      kFrames, kNodes, per_frame, cpu_ms / kFrames, static_cast<double>(fs::file_size(path)) / 1e6);
   RecordProperty("ms_per_frame", std::to_string(per_frame));
   EXPECT_LT(per_frame, 1000.0);
   RunReader reader(path);
