@@ -81,7 +81,8 @@ FragmentSet FindFragments(const std::vector<double>& mass, const std::vector<dou
     a.mx += mass[i] * position[i];
     a.mv2 += mass[i] * velocity[i].squaredNorm();
     const double gap = position[i].z() - radius[i];
-    if (gap < a.lowest_gap) {
+    // The first node stands in while no gap is comparable (non-finite positions).
+    if (a.lowest < 0 || gap < a.lowest_gap) {
       a.lowest_gap = gap;
       a.lowest = static_cast<int>(i);
     }

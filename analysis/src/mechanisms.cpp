@@ -155,7 +155,8 @@ void MechanismDetector::DetectBaseCutting(double time, double next_time,
       const auto cu = static_cast<std::size_t>(c);
       if (c == own_a || c == own_b || standing_scratch_[cu] || !grounded[cu]) continue;
       const double reach = (run_.radius[j] + r_col) * (1 + options_.contact_tolerance);
-      if (DistanceToSegment(position[j], position[a], position[b]) > reach) continue;
+      // Written so that a non-finite position never counts as a contact.
+      if (!(DistanceToSegment(position[j], position[a], position[b]) <= reach)) continue;
       if (best.rubble_node < 0 || position[j].z() < best.contact_height) {
         best.rubble_node = static_cast<int>(j);
         best.contact_height = position[j].z();
@@ -184,8 +185,14 @@ void MechanismDetector::DetectHammer(double time, const Components& components,
     const auto grid_it = floor_grid_.find(floor - 1);
     if (grid_it == floor_grid_.end()) continue;
     const FloorGrid& g = grid_it->second;
-    const long cx = static_cast<long>(std::floor((position[i].x() - g.x0) / g.cell));
-    const long cy = static_cast<long>(std::floor((position[i].y() - g.y0) / g.cell));
+    // Cells outside the grid (or a non-finite position) have no neighbours to look at.
+    const double fx = std::floor((position[i].x() - g.x0) / g.cell);
+    const double fy = std::floor((position[i].y() - g.y0) / g.cell);
+    if (!(fx >= -1 && fx <= static_cast<double>(g.nx) && fy >= -1 &&
+          fy <= static_cast<double>(g.ny))) {
+      continue;
+    }
+    const auto cx = static_cast<long>(fx), cy = static_cast<long>(fy);
     bool found = false;
     for (long y = std::max(0L, cy - 1); y <= std::min(g.ny - 1, cy + 1) && !found; ++y) {
       for (long x = std::max(0L, cx - 1); x <= std::min(g.nx - 1, cx + 1) && !found; ++x) {
@@ -195,7 +202,7 @@ void MechanismDetector::DetectHammer(double time, const Components& components,
           if (!standing_scratch_[static_cast<std::size_t>(components.label[j])]) continue;
           if (run_.initial_position[j].z() - position[j].z() > drop_threshold_) continue;
           const double reach = (run_.radius[i] + run_.radius[j]) * (1 + options_.contact_tolerance);
-          if ((position[i] - position[j]).squaredNorm() > reach * reach) continue;
+          if (!((position[i] - position[j]).squaredNorm() <= reach * reach)) continue;
           HammerEvent ev;
           ev.floor_from = floor;
           ev.floor_hit = floor - 1;

@@ -405,8 +405,12 @@ std::string FormatSummary(const AnalysisReport& r) {
     s << "; tension " << fs.failed_by_cause[2] << ", compression " << fs.failed_by_cause[3]
       << ", rotation " << fs.failed_by_cause[4];
   }
-  s << "), " << fs.removed
-    << " removed; first after removal at t = " << Fmt(fs.first_failure_after_removal) << " s\n";
+  s << "), " << fs.removed << " removed; ";
+  if (std::isnan(fs.first_failure_after_removal)) {
+    s << "no failure after the removal\n";
+  } else {
+    s << "first after the removal at t = " << Fmt(fs.first_failure_after_removal) << " s\n";
+  }
   if (r.has_history) {
     const MechanismReport& m = r.mechanisms;
     s << "  mechanisms: ";

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "analysis/scenes.hpp"
 
 namespace rubble::analysis {
@@ -104,6 +106,24 @@ TEST(FindFragments, InvalidOptionsThrow) {
   EXPECT_THROW(
       FindFragments(scene.run.mass, scene.run.radius, c, frame.position, frame.velocity, options),
       InputError);
+}
+
+}  // namespace
+}  // namespace rubble::analysis
+
+namespace rubble::analysis {
+namespace {
+
+TEST(FindFragments, NonFinitePositionsNeitherCrashNorTouchTheGround) {
+  const testing::SceneA scene;
+  Frame frame = scene.Final();
+  frame.position[7] = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  const Components c = FindComponents(scene.run, frame.failure_time, frame.time);
+  const FragmentSet set = FindFragments(scene.run.mass, scene.run.radius, c, frame.position,
+                                        frame.velocity, FragmentOptions{});
+  ASSERT_EQ(set.fragments.size(), 4u);
+  EXPECT_EQ(set.fragments[3].lowest_node, 7);
+  EXPECT_FALSE(set.fragments[3].touches_ground);
 }
 
 }  // namespace

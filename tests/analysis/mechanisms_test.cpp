@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "analysis/test_runs.hpp"
 
 namespace rubble::analysis {
@@ -104,6 +106,22 @@ TEST(Mechanisms, ExplicitScenesAreNotAvailable) {
   const FailureData data{{}, {}, std::nullopt};
   MechanismDetector detector(run, data, kDrop, kGroundTolerance, {});
   EXPECT_FALSE(detector.Finish().available);
+}
+
+}  // namespace
+}  // namespace rubble::analysis
+
+namespace rubble::analysis {
+namespace {
+
+TEST(Mechanisms, NonFinitePositionsAreNoContact) {
+  ColumnScene scene({0.3, 0, 0.2});
+  const FailureData data{scene.failure_time, {}, std::nullopt};
+  MechanismDetector detector(scene.run, data, kDrop, kGroundTolerance, {});
+  Frame f = MakeFrame(scene.run, 0.5, scene.failure_time);
+  f.position[3] = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  detector.Observe(0.5, 1.0, FindComponents(scene.run, scene.failure_time, 0.5), f.position);
+  EXPECT_FALSE(detector.Finish().BaseCutting());
 }
 
 }  // namespace
