@@ -67,25 +67,27 @@ def check_xdmf(xmf_path, f, frames):
         for item in grid.iter("DataItem"):
             if item.get("Format") != "HDF":
                 continue
-            name, path = item.text.strip().split(":", 1)
+            # "FILE:/path" or, for one frame of a series, "FILE:/path|start:stride:count:space".
+            name, rest = item.text.strip().split(":", 1)
+            path, _, slab = rest.partition("|")
             with h5py.File(os.path.join(here, name), "r") as g:
                 if path not in g:
                     fail(f"{xmf_path}: grid {k} references missing {path}")
-        for slab in grid.iter("DataItem"):
-            if slab.get("ItemType") != "HyperSlab":
+                shape = g[path].shape
+            dims = [int(v) for v in item.get("Dimensions").split()]
+            if not slab:
+                if list(shape) != dims:
+                    fail(f"{xmf_path}: grid {k}: {path} has shape {shape}, sidecar says {dims}")
                 continue
-            sel, src = slab.findall("DataItem")
-            values = [int(v) for v in sel.text.split()]
-            rank = len(values) // 3
-            start, stride, count = values[:rank], values[rank:2 * rank], values[2 * rank:]
-            shape = f[src.text.strip().split(":", 1)[1]].shape
-            if len(shape) != rank:
-                fail(f"{xmf_path}: grid {k}: hyperslab rank {rank} for shape {shape}")
+            start, stride, count, space = ([int(v) for v in part.split()]
+                                           for part in slab.split(":"))
+            if not (len(start) == len(stride) == len(count) == len(space) == len(shape)):
+                fail(f"{xmf_path}: grid {k}: hyperslab {slab} does not match rank of {shape}")
+            if count != dims or start[0] != k or space[0] != k + 1:
+                fail(f"{xmf_path}: grid {k}: hyperslab {slab} (dims {dims}) is not frame {k}")
             for s, st, c, n in zip(start, stride, count, shape):
-                if s + (c - 1) * st >= n and c > 0:
-                    fail(f"{xmf_path}: grid {k}: hyperslab {values} outside {shape}")
-            if start[0] != k:
-                fail(f"{xmf_path}: grid {k} selects frame {start[0]}")
+                if c > 0 and s + (c - 1) * st >= n:
+                    fail(f"{xmf_path}: grid {k}: hyperslab {slab} outside {shape}")
     return len(grids)
 
 

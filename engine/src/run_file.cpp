@@ -226,30 +226,27 @@ class XdmfSidecar {
 
   // An HDF DataItem naming a whole static dataset.
   void Item(std::string& out, const std::string& dims, const char* number_type, int precision,
-            const char* dataset) const {
+            const std::string& dataset) const {
     out += "<DataItem Dimensions=\"" + dims + "\" NumberType=\"" + number_type + "\" Precision=\"" +
            std::to_string(precision) + "\" Format=\"HDF\">" + h5_ + ":" + dataset + "</DataItem>";
   }
 
-  // Row k of a [F, rest...] series; the source's frame dimension is k + 1 (the frames written
-  // when this grid was); readers select the hyperslab in the dataset as it is.
+  // Row k of a [F, rest...] series, in Xdmf 3's own HDF hyperslab syntax
+  // "FILE:/path|start:stride:count:dataspace" (ParaView's Xdmf3 readers then read just that
+  // frame; they do not support ItemType="HyperSlab" items). The dataspace's frame extent is
+  // k + 1, the frames written when this grid was; readers select in the dataset as stored.
   void Slab(std::string& out, std::int64_t k, const std::vector<std::size_t>& rest,
             const char* number_type, int precision, const char* dataset) const {
-    const std::size_t rank = rest.size() + 1;
-    std::string count = "1", start = std::to_string(k), stride = "1",
-                source = std::to_string(k + 1);
+    std::string count = "1", start = std::to_string(k), stride = "1", space = std::to_string(k + 1);
     for (std::size_t r : rest) {
       const std::string extent = std::to_string(r);
       count.append(" ").append(extent);
       start += " 0";
       stride += " 1";
-      source.append(" ").append(extent);
+      space.append(" ").append(extent);
     }
-    out += "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" + count + "\" Type=\"HyperSlab\">";
-    out += "<DataItem Dimensions=\"3 " + std::to_string(rank) + "\" Format=\"XML\">" + start + " " +
-           stride + " " + count + "</DataItem>";
-    Item(out, source, number_type, precision, dataset);
-    out += "</DataItem>";
+    Item(out, count, number_type, precision,
+         std::string(dataset) + "|" + start + ":" + stride + ":" + count + ":" + space);
   }
 
   void AppendGrid(std::int64_t k, double time, std::string& out) const {

@@ -611,7 +611,10 @@ TEST_F(RunFileTest, SidecarListsEveryFrame) {
   const std::string xmf = ReadText(Path("side.xmf"));
   EXPECT_NE(xmf.find("CollectionType=\"Temporal\""), std::string::npos);
   EXPECT_NE(xmf.find("TopologyType=\"Polyline\""), std::string::npos);
-  EXPECT_NE(xmf.find("side.h5:/nodes/position"), std::string::npos);
+  // Frame 3 of the positions in Xdmf 3's hyperslab syntax (start:stride:count:dataspace).
+  EXPECT_NE(xmf.find(">side.h5:/nodes/position|3 0 0:1 1 1:1 8 3:4 8 3</DataItem>"),
+            std::string::npos)
+      << xmf;
   EXPECT_NE(xmf.find("Name=\"intact\""), std::string::npos);
   EXPECT_NE(xmf.find("<Time Value=\"0.30000000000000004\"/>"), std::string::npos);
 }
