@@ -11,9 +11,10 @@ namespace rubble {
 inline Quat QuatFromRotationVector(const Vec3& phi) {
   const double a2 = phi.squaredNorm();
   double c, s;  // cos(a/2), sin(a/2)/a
-  if (a2 < 1e-12) {
-    c = 1.0 - a2 / 8.0;
-    s = 0.5 - a2 / 48.0;
+  if (a2 < 1e-4) {
+    // Series to a^4 (the per-step case): truncation error < a^6 / 46080 < 3e-17.
+    c = 1.0 - a2 * (1.0 / 8.0 - a2 / 384.0);
+    s = 0.5 - a2 * (1.0 / 48.0 - a2 / 3840.0);
   } else {
     const double a = std::sqrt(a2);
     c = std::cos(0.5 * a);
