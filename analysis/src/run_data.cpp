@@ -45,10 +45,11 @@ class QuietHdf5 {
 };
 
 // Opens a file the RunReader holds open too. HDF5 shares one file object between the two opens
-// and refuses the second unless its close degree matches the first's; the engine's reader uses
-// H5F_CLOSE_STRONG today, the others are tried in case that changes.
+// and refuses the second unless its close degree matches the first's; H5F_CLOSE_DEFAULT adopts
+// the open file's degree, the explicit ones are fallbacks.
 hid_t OpenReadOnly(const std::string& path) {
-  for (const H5F_close_degree_t degree : {H5F_CLOSE_STRONG, H5F_CLOSE_WEAK, H5F_CLOSE_SEMI}) {
+  for (const H5F_close_degree_t degree :
+       {H5F_CLOSE_DEFAULT, H5F_CLOSE_STRONG, H5F_CLOSE_WEAK, H5F_CLOSE_SEMI}) {
     H5Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
     // As the engine's reader: no file locks, so a running simulation's file can be read.
     H5Pset_file_locking(fapl.get(), false, true);
