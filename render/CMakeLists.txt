@@ -15,12 +15,20 @@ set_property(GLOBAL PROPERTY RUBBLE_RENDER_VTK_COMPONENTS "${RUBBLE_RENDER_VTK_C
 macro(_rubble_render_find_vtk)
   find_package(MPI QUIET COMPONENTS C)
   get_property(_rubble_vtk_components GLOBAL PROPERTY RUBBLE_RENDER_VTK_COMPONENTS)
-  find_package(VTK 9 REQUIRED COMPONENTS ${_rubble_vtk_components})
+  find_package(VTK 9 ${ARGN} COMPONENTS ${_rubble_vtk_components})
 endmacro()
 
-_rubble_render_find_vtk()
+# Without VTK or OSMesa the renderer is left out (no rubble_render target: apps, tests and
+# benchmarks then build without it) rather than failing the whole configuration.
+_rubble_render_find_vtk(QUIET)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET GLOBAL osmesa)
+pkg_check_modules(OSMESA QUIET IMPORTED_TARGET GLOBAL osmesa)
+if(NOT VTK_FOUND OR NOT OSMESA_FOUND)
+  message(WARNING "rubble: VTK 9 (libvtk9-dev) or OSMesa (libosmesa6-dev) not found: the "
+                  "renderer and `rubble render` are not built. Install them, or set VTK_DIR, or "
+                  "configure with -DRUBBLE_WITH_RENDER=OFF to silence this.")
+  return()
+endif()
 
 file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rubble_render STATIC ${RUBBLE_RENDER_SOURCES})
@@ -53,7 +61,7 @@ target_link_options(rubble_render_link INTERFACE
   "LINKER:--push-state,--no-as-needed" ${OSMESA_LINK_LIBRARIES} "LINKER:--pop-state")
 
 function(rubble_link_render target)
-  _rubble_render_find_vtk()
+  _rubble_render_find_vtk(REQUIRED)
   target_link_libraries(${target} PRIVATE rubble_render_link rubble_render_glx_shim
                         PkgConfig::OSMESA rubble::render ${VTK_LIBRARIES})
   vtk_module_autoinit(TARGETS ${target} MODULES ${VTK_LIBRARIES})

@@ -7,6 +7,7 @@
 #include <vtkGenericOpenGLRenderWindow.h>
 #include <vtkImageData.h>
 #include <vtkNew.h>
+#include <vtkPNGReader.h>
 #include <vtkPNGWriter.h>
 #include <vtkSmartPointer.h>
 #include <vtkUnsignedCharArray.h>
@@ -197,6 +198,34 @@ void WritePng(const Image& image, const std::string& path, int compression) {
   if (writer->GetErrorCode() != 0) {
     throw std::runtime_error("cannot write PNG " + path);
   }
+}
+
+Image ReadPng(const std::string& path) {
+  vtkNew<vtkPNGReader> reader;
+  if (reader->CanReadFile(path.c_str()) == 0) throw std::runtime_error("cannot read PNG " + path);
+  reader->SetFileName(path.c_str());
+  reader->Update();
+  vtkImageData* data = reader->GetOutput();
+  int dims[3];
+  data->GetDimensions(dims);
+  const int comps = data->GetNumberOfScalarComponents();
+  if (reader->GetErrorCode() != 0 || dims[0] < 1 || dims[1] < 1 ||
+      data->GetScalarType() != VTK_UNSIGNED_CHAR || comps < 1 || comps > 4) {
+    throw std::runtime_error("cannot read PNG " + path + " (8-bit grey, RGB or RGBA expected)");
+  }
+  Image image;
+  image.width = dims[0];
+  image.height = dims[1];
+  image.rgb.resize(static_cast<std::size_t>(dims[0]) * dims[1] * 3);
+  const auto* src = static_cast<const unsigned char*>(data->GetScalarPointer());
+  for (int y = 0; y < dims[1]; ++y) {
+    const unsigned char* row = src + static_cast<std::size_t>(dims[1] - 1 - y) * dims[0] * comps;
+    for (int x = 0; x < dims[0]; ++x) {
+      unsigned char* dst = image.rgb.data() + (static_cast<std::size_t>(y) * dims[0] + x) * 3;
+      for (int c = 0; c < 3; ++c) dst[c] = row[x * comps + (comps >= 3 ? c : 0)];
+    }
+  }
+  return image;
 }
 
 }  // namespace rubble::render

@@ -22,6 +22,7 @@
 #include <stdexcept>
 
 #include "rubble/render/offscreen.hpp"
+#include "text_style.hpp"
 
 namespace rubble::render {
 
@@ -60,7 +61,7 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
   scene->SetRenderer(renderer);
 
   chart->SetTitle(spec.title);
-  chart->GetTitleProperties()->SetFontSize(18);
+  detail::StyleText(chart->GetTitleProperties(), 18, true);
   vtkAxis* x_axis = chart->GetAxis(vtkAxis::BOTTOM);
   vtkAxis* y_axis = chart->GetAxis(vtkAxis::LEFT);
   x_axis->SetTitle(spec.x_label);
@@ -68,8 +69,8 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
   x_axis->SetLogScale(spec.log_x);
   y_axis->SetLogScale(spec.log_y);
   for (vtkAxis* axis : {x_axis, y_axis}) {
-    axis->GetTitleProperties()->SetFontSize(15);
-    axis->GetLabelProperties()->SetFontSize(13);
+    detail::StyleText(axis->GetTitleProperties(), 15, true);
+    detail::StyleText(axis->GetLabelProperties(), 13);
   }
 
   std::vector<vtkSmartPointer<vtkTable>> tables;
@@ -84,7 +85,9 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
     }
     vtkNew<vtkDoubleArray> xs, ys;
     xs->SetName("x");
-    ys->SetName(s.label.empty() ? ("y" + std::to_string(i)).c_str() : s.label.c_str());
+    std::string column = s.label;
+    if (column.empty()) column = std::string("y").append(std::to_string(i));
+    ys->SetName(column.c_str());
     for (std::size_t k = 0; k < s.x.size(); ++k) {
       if (Plottable(s.x[k], spec.log_x) && Plottable(s.y[k], spec.log_y)) {
         xs->InsertNextValue(s.x[k]);
@@ -115,7 +118,7 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
                              std::string(spec.log_x || spec.log_y ? " (log axes need > 0)" : ""));
   }
   chart->SetShowLegend(any_label);
-  if (any_label) chart->GetLegend()->GetLabelProperties()->SetFontSize(13);
+  if (any_label) detail::StyleText(chart->GetLegend()->GetLabelProperties(), 13);
 
   // The first render settles the axes (log scale becomes active only once the axis range is
   // known); plots cache their transformed points, so render a second time.

@@ -15,6 +15,9 @@ struct Image {
 };
 
 // Writes `image` as an RGB PNG (zlib level `compression`, 0..9). Throws std::runtime_error.
-void WritePng(const Image& image, const std::string& path, int compression = 4);
+void WritePng(const Image& image, const std::string& path, int compression = 1);
+// Reads an 8-bit PNG (grey, RGB or RGBA; alpha dropped) into an RGB image. Throws
+// std::runtime_error.
+Image ReadPng(const std::string& path);
 
 }  // namespace rubble::render

@@ -1,0 +1,131 @@
+// `rubble render OUT.h5 --out DIR [...]`: headless frames and movies of a run (docs/rendering.md).
+#include <unistd.h>
+
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene.hpp"
+#include "rubble/render/collapse_renderer.hpp"
+#include "rubble/render/run_render.hpp"
+#ifdef RUBBLE_HAVE_ANALYZE
+#include "rubble/analysis/components.hpp"
+#endif
+
+namespace rubble::app {
+
+namespace {
+
+struct RenderArgs {
+  std::string file, out, frames, size = "1280x720", color = "fragment", camera = "iso", movie;
+  std::int64_t every = 1;
+  double fps = 30;
+  bool quiet = false;
+};
+
+void ParseSize(const std::string& s, int& w, int& h) {
+  char x = 0;
+  char rest = 0;
+  if (std::sscanf(s.c_str(), "%d%c%d%c", &w, &x, &h, &rest) != 3 || (x != 'x' && x != 'X') ||
+      w < 16 || h < 16 || w > 8192 || h > 8192) {
+    throw InputError("--size '" + s + "': expected WxH with 16 <= W, H <= 8192 (e.g. 1280x720)");
+  }
+}
+
+#ifdef RUBBLE_HAVE_ANALYZE
+void AnalysisFragments(const RunStatic& run, const std::vector<double>& failure_time, double time,
+                       std::vector<int>& label, std::vector<std::uint8_t>& standing) {
+  const analysis::Components c = analysis::FindComponents(run, failure_time, time);
+  label = c.label;
+  standing.assign(c.count, 0);
+  for (int s : c.standing) standing[s] = 1;
+}
+#endif
+
+void Run(const RenderArgs& a) {
+  render::RunRenderOptions opt;
+  opt.input = a.file;
+  opt.out_dir = a.out;
+  opt.movie = a.movie;
+  opt.every = a.every;
+  opt.fps = a.fps;
+  ParseSize(a.size, opt.width, opt.height);
+  const auto color = render::ParseColorBy(a.color);
+  const auto camera = render::ParseCameraView(a.camera);
+  if (!color) throw InputError("--color '" + a.color + "': unknown scheme");
+  if (!camera) throw InputError("--camera '" + a.camera + "': unknown camera");
+  opt.color = *color;
+  opt.camera = *camera;
+  if (!a.frames.empty()) {
+    // The frame count is needed to resolve negative indices and to check ranges.
+    const RunReader probe(a.file);
+    opt.frames = render::ParseFrameList(a.frames, probe.NumFrames());
+  }
+#ifdef RUBBLE_HAVE_ANALYZE
+  opt.fragments = AnalysisFragments;
+#endif
+  const bool tty = !a.quiet && isatty(STDERR_FILENO) != 0;
+  if (tty) {
+    opt.progress = [](std::int64_t done, std::int64_t total) {
+      std::fprintf(stderr, "\rrendering frame %lld/%lld", static_cast<long long>(done),
+                   static_cast<long long>(total));
+      if (done == total) std::fputc('\n', stderr);
+    };
+  }
+  const render::RunRenderResult r = render::RenderRun(opt);
+  if (!a.quiet) {
+    std::printf(
+        "rendered %lld frames (%dx%d, --color %s, --camera %s) in %.1f s (%.0f ms/frame "
+        "rendering)",
+        static_cast<long long>(r.frames), opt.width, opt.height, a.color.c_str(), a.camera.c_str(),
+        r.seconds, r.frames > 0 ? 1e3 * r.render_seconds / r.frames : 0.0);
+    if (!opt.out_dir.empty()) std::printf(" -> %s/frame_*.png", opt.out_dir.c_str());
+    if (!opt.movie.empty()) std::printf(" -> %s", opt.movie.c_str());
+    std::printf("\n");
+  }
+}
+
+}  // namespace
+
+void AddRenderCommand(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "render", "Render frames of a run file headless (OSMesa) to PNG files and/or a movie");
+  cmd->add_option("file", args->file, "run file written by `rubble run` (HDF5)")->required();
+  cmd->add_option("--out,-o", args->out,
+                  "directory for PNG frames frame_NNNNNN.png (NNNNNN = "
+                  "frame index in the run file); needed unless --movie");
+  auto* every = cmd->add_option("--every", args->every, "render every N-th frame (default 1)")
+                    ->check(CLI::PositiveNumber);
+  cmd->add_option("--frames", args->frames,
+                  "frames to render, e.g. 0,10,20-30,-1 (ranges inclusive, negative from the end)")
+      ->excludes(every);
+  cmd->add_option("--size", args->size, "image size WxH (default 1280x720)");
+  cmd->add_option("--color", args->color, "colour scheme (default fragment)")
+      ->check(CLI::IsMember({"fragment", "damage", "velocity", "member", "plastic"}));
+  cmd->add_option("--camera", args->camera,
+                  "camera (default iso; orbit turns once over the frames)")
+      ->check(CLI::IsMember({"iso", "front", "side", "top", "orbit"}));
+  cmd->add_option("--movie", args->movie,
+                  "also write a movie: FILE.mp4 (H.264) or FILE.gif (ffmpeg)");
+  cmd->add_option("--fps", args->fps, "movie frame rate (default 30)")
+      ->check(CLI::Range(0.1, 240.0));
+  cmd->add_flag("--quiet,-q", args->quiet, "print nothing but errors");
+  cmd->callback([args, &exit_code] {
+    try {
+      Run(*args);
+      exit_code = 0;
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "rubble: error: %s\n", e.what());
+      exit_code = 2;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "rubble: error: render: %s\n", e.what());
+      exit_code = 1;
+    }
+  });
+}
+
+}  // namespace rubble::app

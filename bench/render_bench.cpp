@@ -1,0 +1,219 @@
+// Renderer speed (docs/rendering.md, "Performance"). Synthetic building-like scene, no engine run:
+// 4 x 4 bays of 4 m, 4 storeys of 3 m (16 m x 16 m x 12 m); every floor a 71 x 71 slab grid and
+// 25 columns of 13 elements per storey: about 21.4k nodes and 41k elements.
+//   build-render/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "rubble/render/collapse_renderer.hpp"
+#include "rubble/render/movie.hpp"
+#include "rubble/render/plot.hpp"
+
+namespace {
+
+using rubble::Vec3;
+using namespace rubble::render;
+
+struct Scene {
+  CollapseModel model;
+  std::vector<int> fragment;
+  std::vector<std::uint8_t> standing;
+  std::vector<double> failure_time;
+};
+
+Scene BuildingScene() {
+  Scene s;
+  auto& m = s.model;
+  constexpr int kGrid = 71, kStoreys = 4, kColumnSegments = 13;
+  constexpr double kSize = 16.0, kStorey = 3.0, kStep = kSize / (kGrid - 1);
+  auto add_node = [&](Vec3 p, double r, std::int8_t kind) {
+    m.initial_position.push_back(p);
+    m.radius.push_back(r);
+    m.node_kind.push_back(kind);
+    return static_cast<std::int32_t>(m.radius.size() - 1);
+  };
+  auto add_element = [&](std::int32_t a, std::int32_t b, std::int8_t kind) {
+    m.connectivity.push_back(a);
+    m.connectivity.push_back(b);
+    m.element_kind.push_back(kind);
+  };
+  std::vector<std::int32_t> floor_node((kStoreys + 1) * kGrid * kGrid, -1);
+  auto floor_id = [&](int f, int i, int j) -> std::int32_t& {
+    return floor_node[(f * kGrid + j) * kGrid + i];
+  };
+  for (int f = 1; f <= kStoreys; ++f) {
+    for (int j = 0; j < kGrid; ++j) {
+      for (int i = 0; i < kGrid; ++i) {
+        const bool beam = i % 17 == 0 || j % 17 == 0;
+        floor_id(f, i, j) =
+            add_node(Vec3(i * kStep, j * kStep, f * kStorey), 0.45 * kStep, beam ? 1 : 2);
+      }
+    }
+    for (int j = 0; j < kGrid; ++j) {
+      for (int i = 0; i < kGrid; ++i) {
+        const bool beam_x = j % 17 == 0, beam_y = i % 17 == 0;
+        if (i + 1 < kGrid) add_element(floor_id(f, i, j), floor_id(f, i + 1, j), beam_x ? 1 : 2);
+        if (j + 1 < kGrid) add_element(floor_id(f, i, j), floor_id(f, i, j + 1), beam_y ? 1 : 2);
+      }
+    }
+  }
+  const double seg = kStorey / kColumnSegments;
+  for (int cj = 0; cj < 5; ++cj) {
+    for (int ci = 0; ci < 5; ++ci) {
+      const int gi = ci * 17 + (ci == 4 ? 2 : 0), gj = cj * 17 + (cj == 4 ? 2 : 0);
+      std::int32_t below = add_node(Vec3(gi * kStep, gj * kStep, 0), 0.45 * seg, 0);
+      for (int f = 1; f <= kStoreys; ++f) {
+        for (int k = 1; k < kColumnSegments; ++k) {
+          const std::int32_t n =
+              add_node(Vec3(gi * kStep, gj * kStep, (f - 1) * kStorey + k * seg), 0.45 * seg, 0);
+          add_element(below, n, 0);
+          below = n;
+        }
+        add_element(below, floor_id(f, gi, gj), 0);
+        below = floor_id(f, gi, gj);
+      }
+    }
+  }
+  // A few fragments: quarters of the top floor fall off.
+  const std::size_t n = m.radius.size(), e = m.connectivity.size() / 2;
+  s.fragment.assign(n, 0);
+  s.standing = {1, 0, 0, 0};
+  for (int j = 0; j < kGrid; ++j) {
+    for (int i = 0; i < kGrid; ++i) {
+      if (i > 40 && j > 40) s.fragment[floor_id(4, i, j)] = 1;
+      if (i < 20 && j > 50) s.fragment[floor_id(4, i, j)] = 2;
+      if (i > 50 && j < 20) s.fragment[floor_id(3, i, j)] = 3;
+    }
+  }
+  s.failure_time.assign(e, rubble::kInf);
+  m.removed.assign(e, 0);
+  for (std::size_t k = 0; k < e; ++k) {
+    const int a = m.connectivity[2 * k], b = m.connectivity[2 * k + 1];
+    if (s.fragment[a] != s.fragment[b]) s.failure_time[k] = 0.1;
+    // The first column (kind 0) segments of storey 1 are "removed".
+    if (m.element_kind[k] == 0 && m.initial_position[a].z() < 3.0 &&
+        m.initial_position[a].x() < 1 && m.initial_position[a].y() > 7 &&
+        m.initial_position[a].y() < 9) {
+      m.removed[k] = 1;
+      s.failure_time[k] = 0;
+    }
+  }
+  return s;
+}
+
+// Moves the fragments down a little, as a collapse would, so every frame uploads new data.
+void Animate(const Scene& s, int step, std::vector<Vec3>& pos) {
+  pos = s.model.initial_position;
+  const double dz = 0.01 * step;
+  for (std::size_t i = 0; i < pos.size(); ++i) {
+    if (s.fragment[i] != 0) pos[i].z() -= dz * s.fragment[i];
+  }
+}
+
+double MaxRssMb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+void FrameBench(benchmark::State& state, bool png, ColorBy color) {
+  static const Scene scene = BuildingScene();
+  CollapseStyle style;
+  style.width = 1280;
+  style.height = 720;
+  style.color = color;
+  style.value_max = 15;
+  CollapseRenderer renderer(scene.model, style);
+  std::vector<Vec3> pos, vel(scene.model.radius.size(), Vec3(0, 0, -3));
+  CollapseFrame f;
+  f.failure_time = scene.failure_time;
+  f.fragment = scene.fragment;
+  f.standing = scene.standing;
+  f.velocity = vel;
+  Image image;
+  Animate(scene, 0, pos);
+  f.position = pos;
+  renderer.Render(f, image);  // first frame: shader compilation, not timed
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "rubble_render_bench.png").string();
+  int step = 0;
+  for (auto _ : state) {
+    Animate(scene, ++step % 50, pos);
+    f.time = 0.01 * step;
+    renderer.Render(f, image);
+    if (png) WritePng(image, path);
+    benchmark::DoNotOptimize(image.rgb.data());
+  }
+  state.counters["nodes"] = static_cast<double>(scene.model.radius.size());
+  state.counters["elements"] = static_cast<double>(scene.model.connectivity.size() / 2);
+  std::filesystem::remove(path);
+}
+
+void BM_Frame(benchmark::State& state) { FrameBench(state, false, ColorBy::kFragment); }
+void BM_FrameVelocity(benchmark::State& state) { FrameBench(state, false, ColorBy::kVelocity); }
+void BM_FramePng(benchmark::State& state) { FrameBench(state, true, ColorBy::kFragment); }
+
+// A whole movie: frames rendered and piped to ffmpeg (H.264), orbit camera.
+void BM_Movie(benchmark::State& state) {
+  static const Scene scene = BuildingScene();
+  const int frames = static_cast<int>(state.range(0));
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "rubble_render_bench.mp4").string();
+  for (auto _ : state) {
+    CollapseStyle style;
+    style.camera = CameraView::kOrbit;
+    CollapseRenderer renderer(scene.model, style);
+    MovieWriter movie(path, style.width, style.height, 30);
+    std::vector<Vec3> pos;
+    CollapseFrame f;
+    f.failure_time = scene.failure_time;
+    f.fragment = scene.fragment;
+    f.standing = scene.standing;
+    Image image;
+    for (int k = 0; k < frames; ++k) {
+      Animate(scene, k % 50, pos);
+      f.position = pos;
+      f.time = k / 30.0;
+      renderer.SetOrbitAngle(360.0 * k / frames);
+      renderer.Render(f, image);
+      movie.AddFrame(image);
+    }
+    movie.Close();
+  }
+  state.counters["max_rss_MB"] = MaxRssMb();
+  std::filesystem::remove(path);
+}
+
+void BM_Plot(benchmark::State& state) {
+  PlotSpec spec;
+  spec.title = "kinetic energy";
+  spec.x_label = "t [s]";
+  spec.y_label = "E [J]";
+  spec.log_y = true;
+  PlotSeries s{"kinetic", {}, {}, false};
+  for (int i = 1; i <= 2000; ++i) {
+    s.x.push_back(i * 1e-3);
+    s.y.push_back(1 + std::exp(-i * 1e-3) * (1.1 + std::sin(i * 0.01)));
+  }
+  spec.series = {s};
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "rubble_render_bench_plot.png").string();
+  for (auto _ : state) WritePlotPng(spec, path);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+
+BENCHMARK(BM_Frame)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+BENCHMARK(BM_FrameVelocity)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_FramePng)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
+BENCHMARK(BM_Plot)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Movie)->Arg(100)->Arg(300)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
+
+BENCHMARK_MAIN();

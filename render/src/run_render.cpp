@@ -1,0 +1,276 @@
+// RenderRun: run file -> PNG frames and/or movie (see run_render.hpp).
+#include "rubble/render/run_render.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+#include <system_error>
+
+#include "rubble/engine/scene.hpp"
+#include "rubble/render/element_fields.hpp"
+#include "rubble/render/movie.hpp"
+
+namespace rubble::render {
+
+namespace {
+
+int Find(std::vector<int>& parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+std::string FrameFileName(std::int64_t k) {
+  char name[64];
+  std::snprintf(name, sizeof name, "frame_%06lld.png", static_cast<long long>(k));
+  return name;
+}
+
+}  // namespace
+
+void LabelFragments(const RunStatic& run, const std::vector<double>& failure_time, double time,
+                    std::vector<int>& label, std::vector<std::uint8_t>& standing) {
+  const int n = static_cast<int>(run.NumNodes());
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  const std::size_t ne = run.connectivity.size() / 2;
+  for (std::size_t e = 0; e < ne; ++e) {
+    if (e < failure_time.size() && !(failure_time[e] > time)) continue;
+    const int a = Find(parent, run.connectivity[2 * e]),
+              b = Find(parent, run.connectivity[2 * e + 1]);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+  label.assign(n, -1);
+  int count = 0;
+  std::vector<int> id_of_root(n, -1);
+  for (int i = 0; i < n; ++i) {
+    const int r = Find(parent, i);
+    if (id_of_root[r] < 0) id_of_root[r] = count++;
+    label[i] = id_of_root[r];
+  }
+  standing.assign(count, 0);
+  for (int i = 0; i < n; ++i) {
+    if (i < static_cast<int>(run.support.size()) && run.support[i] != 0) standing[label[i]] = 1;
+  }
+}
+
+std::vector<std::int64_t> ParseFrameList(std::string_view list, std::int64_t num_frames) {
+  std::vector<std::int64_t> out;
+  auto bad = [&](std::string_view item, const std::string& why) {
+    return InputError("--frames: '" + std::string(item) + "': " + why);
+  };
+  auto parse_index = [&](std::string_view item, std::string_view s) {
+    if (s.empty()) throw bad(item, "empty index");
+    std::size_t i = 0;
+    bool neg = false;
+    if (s[0] == '-') {
+      neg = true;
+      i = 1;
+    }
+    if (i >= s.size()) throw bad(item, "not an integer");
+    std::int64_t v = 0;
+    for (; i < s.size(); ++i) {
+      if (s[i] < '0' || s[i] > '9') throw bad(item, "not an integer");
+      v = v * 10 + (s[i] - '0');
+      if (v > (std::int64_t{1} << 40)) throw bad(item, "too large");
+    }
+    if (neg) v = num_frames - v;
+    if (v < 0 || v >= num_frames) {
+      throw bad(item, "out of range, the run has " + std::to_string(num_frames) + " frames (0.." +
+                          std::to_string(num_frames - 1) + ")");
+    }
+    return v;
+  };
+  std::size_t pos = 0;
+  while (pos <= list.size()) {
+    std::size_t comma = list.find(',', pos);
+    if (comma == std::string_view::npos) comma = list.size();
+    std::string_view item = list.substr(pos, comma - pos);
+    while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
+    while (!item.empty() && item.back() == ' ') item.remove_suffix(1);
+    if (item.empty()) throw bad(item, "empty item");
+    // A range a-b: a '-' that is not the leading sign of the first number.
+    const std::size_t dash = item.find('-', 1);
+    if (dash != std::string_view::npos) {
+      const std::int64_t a = parse_index(item, item.substr(0, dash));
+      const std::int64_t b = parse_index(item, item.substr(dash + 1));
+      if (b < a) throw bad(item, "empty range");
+      for (std::int64_t k = a; k <= b; ++k) out.push_back(k);
+    } else {
+      out.push_back(parse_index(item, item));
+    }
+    pos = comma + 1;
+  }
+  return out;
+}
+
+RunRenderResult RenderRun(const RunRenderOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(opt.input, ec)) throw InputError(opt.input + ": no such file");
+  if (fs::is_directory(opt.input, ec)) throw InputError(opt.input + ": is a directory");
+  if (opt.out_dir.empty() && opt.movie.empty()) {
+    throw InputError("render: nothing to write (give --out DIR and/or --movie FILE)");
+  }
+  if (opt.every < 1) throw InputError("--every must be >= 1");
+  if (!opt.movie.empty()) {
+    try {
+      MovieWriter::FormatFor(opt.movie);
+    } catch (const std::runtime_error& e) {
+      throw InputError(e.what());
+    }
+    if (MovieWriter::FormatFor(opt.movie) == MovieFormat::kMp4 &&
+        (opt.width % 2 != 0 || opt.height % 2 != 0)) {
+      throw InputError("--movie " + opt.movie + ": MP4 needs an even --size, got " +
+                       std::to_string(opt.width) + "x" + std::to_string(opt.height));
+    }
+  }
+
+  RunReader reader(opt.input);  // one-line InputError for missing, non-HDF5 or broken files
+  ElementFields fields(opt.input);
+  const RunStatic& run = reader.Static();
+  const std::int64_t num_frames = reader.NumFrames();
+  if (num_frames == 0) throw InputError(opt.input + ": the run file has no frames");
+
+  std::vector<std::int64_t> selection = opt.frames;
+  for (std::int64_t k : selection) {
+    if (k < 0 || k >= num_frames) {
+      throw InputError("--frames: frame " + std::to_string(k) + " out of range, the run has " +
+                       std::to_string(num_frames) + " frames");
+    }
+  }
+  if (selection.empty()) {
+    for (std::int64_t k = 0; k < num_frames; k += opt.every) selection.push_back(k);
+  }
+
+  if (opt.color == ColorBy::kDamage && !fields.HasDamage()) {
+    throw InputError(opt.input +
+                     ": --color damage needs the dataset /elements/damage, which this "
+                     "run file does not have");
+  }
+  if (opt.color == ColorBy::kPlastic && !fields.HasPlastic()) {
+    throw InputError(opt.input +
+                     ": --color plastic needs the dataset /elements/plastic, which "
+                     "this run file does not have");
+  }
+  if (opt.color == ColorBy::kMember && run.node_kind.empty()) {
+    throw InputError(opt.input +
+                     ": --color member needs a generated frame (no member kinds in "
+                     "this run file)");
+  }
+
+  // Static model
+  CollapseModel model;
+  model.initial_position = run.initial_position;
+  model.radius = run.radius;
+  model.connectivity = run.connectivity;
+  model.node_kind = run.node_kind;
+  model.element_kind = run.element_kind;
+  const std::size_t ne = run.connectivity.size() / 2;
+  Frame frame;
+  if (fields.HasFailureCause()) {
+    const auto cause = fields.FailureCause();
+    model.removed.assign(ne, 0);
+    for (std::size_t e = 0; e < ne && e < cause.size(); ++e) {
+      model.removed[e] = cause[e] == kFailureCauseRemoved ? 1 : 0;
+    }
+  } else {
+    // Without /elements/failure_cause: elements failed at or before t = 0 were removed by the
+    // protocol, nothing fails earlier in a run.
+    reader.ReadFrame(0, frame);
+    model.removed.assign(ne, 0);
+    for (std::size_t e = 0; e < ne; ++e) model.removed[e] = frame.failure_time[e] <= 0.0 ? 1 : 0;
+  }
+  if (std::none_of(model.removed.begin(), model.removed.end(), [](auto r) { return r != 0; })) {
+    model.removed.clear();
+  }
+
+  CollapseStyle style;
+  style.width = opt.width;
+  style.height = opt.height;
+  style.color = opt.color;
+  style.camera = opt.camera;
+  if (opt.color == ColorBy::kVelocity) {
+    // Free-fall speed from the top of the structure: a fixed scale for the whole movie.
+    double zmin = kInf, zmax = -kInf;
+    for (const Vec3& p : run.initial_position) {
+      zmin = std::min(zmin, p.z());
+      zmax = std::max(zmax, p.z());
+    }
+    const double h =
+        run.initial_position.empty() ? 1.0 : std::max(zmax - std::min(zmin, 0.0), 0.05);
+    style.value_max = std::sqrt(2 * 9.81 * h);
+  } else if (opt.color == ColorBy::kPlastic) {
+    const float m = fields.MaxPlastic();
+    style.value_max = m > 0 ? m : 1.0;
+  }
+  CollapseRenderer renderer(std::move(model), style);
+
+  if (!opt.out_dir.empty()) {
+    fs::create_directories(opt.out_dir, ec);
+    if (!fs::is_directory(opt.out_dir)) {
+      throw InputError("--out " + opt.out_dir + ": cannot create the directory" +
+                       (ec ? ": " + ec.message() : std::string()));
+    }
+  }
+  std::unique_ptr<MovieWriter> movie;
+  if (!opt.movie.empty()) {
+    movie = std::make_unique<MovieWriter>(opt.movie, opt.width, opt.height, opt.fps);
+  }
+
+  const FragmentFunction fragments =
+      opt.fragments ? opt.fragments : FragmentFunction(LabelFragments);
+  std::vector<int> label;
+  std::vector<std::uint8_t> standing;
+  std::vector<float> values;
+  Image image;
+  RunRenderResult result;
+  const auto total = static_cast<std::int64_t>(selection.size());
+  for (std::int64_t i = 0; i < total; ++i) {
+    const std::int64_t k = selection[i];
+    reader.ReadFrame(k, frame);
+    CollapseFrame cf;
+    cf.time = frame.time;
+    cf.position = frame.position;
+    cf.failure_time = frame.failure_time;
+    cf.velocity = frame.velocity;
+    if (opt.color == ColorBy::kFragment) {
+      fragments(run, frame.failure_time, frame.time, label, standing);
+      cf.fragment = label;
+      cf.standing = standing;
+      const auto falling = std::count(standing.begin(), standing.end(), 0);
+      cf.caption = std::to_string(falling) + (falling == 1 ? " fragment" : " fragments");
+    } else if (opt.color == ColorBy::kDamage) {
+      fields.ReadDamage(k, values);
+      cf.element_value = values;
+    } else if (opt.color == ColorBy::kPlastic) {
+      fields.ReadPlastic(k, values);
+      cf.element_value = values;
+    }
+    cf.caption = "frame " + std::to_string(k) + "/" + std::to_string(num_frames - 1) +
+                 (cf.caption.empty() ? "" : ", " + cf.caption);
+    if (opt.camera == CameraView::kOrbit) {
+      renderer.SetOrbitAngle(360.0 * static_cast<double>(i) / static_cast<double>(total));
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    renderer.Render(cf, image);
+    result.render_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!opt.out_dir.empty()) WritePng(image, (fs::path(opt.out_dir) / FrameFileName(k)).string());
+    if (movie) movie->AddFrame(image);
+    ++result.frames;
+    if (opt.progress) opt.progress(i + 1, total);
+  }
+  if (movie) movie->Close();
+  result.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return result;
+}
+
+}  // namespace rubble::render
