@@ -406,10 +406,11 @@ std::string FormatSummary(const AnalysisReport& r) {
       << ", rotation " << fs.failed_by_cause[4];
   }
   s << "), " << fs.removed << " removed; ";
+  const char* after = r.extras.removal_time ? " after the removal" : "";
   if (std::isnan(fs.first_failure_after_removal)) {
-    s << "no failure after the removal\n";
+    s << "no failure" << after << '\n';
   } else {
-    s << "first after the removal at t = " << Fmt(fs.first_failure_after_removal) << " s\n";
+    s << "first failure" << after << " at t = " << Fmt(fs.first_failure_after_removal) << " s\n";
   }
   if (r.has_history) {
     const MechanismReport& m = r.mechanisms;

@@ -236,10 +236,8 @@ TEST(AnalyzeCli, BadFilesGiveOneLineAndExitCode2) {
   ExpectOneLineError(dir, "'" + good + "' --rest-speed -1", "rest_speed");
 }
 
+// With the renderer the same command writes the plots (then the test has nothing to check).
 TEST(AnalyzeCli, PlotsWithoutRendererIsAnError) {
-#ifdef RUBBLE_TEST_HAVE_RENDER
-  GTEST_SKIP() << "built with the renderer";
-#else
   TempDir dir("cli_plots");
   const SceneB scene;
   const std::string good = dir.File("good.h5");
@@ -251,7 +249,6 @@ TEST(AnalyzeCli, PlotsWithoutRendererIsAnError) {
   EXPECT_EQ(code, 2);
   EXPECT_EQ(CountLines(err), 1) << err;
   EXPECT_NE(err.find("--plots"), std::string::npos) << err;
-#endif
 }
 
 }  // namespace
