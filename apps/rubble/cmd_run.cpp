@@ -110,6 +110,18 @@ int Run(const RunArgs& a) {
   const double node_steps =
       static_cast<double>(result.steps) * static_cast<double>(model.NumNodes());
   const double rate = result.wall_s > 0 ? node_steps / result.wall_s : 0.0;
+  if (sim.protocol().enabled) {
+    std::fprintf(stderr,
+                 "rubble: service load: %s (equilibrium %s at t = %.4g s); columns removed at "
+                 "t = %.4g s; %zu elements failed; run ended by: %s\n",
+                 result.service_status.c_str(),
+                 result.equilibrium_converged ? "reached" : "NOT reached",
+                 result.equilibrium_time, result.removal_time, result.failed_elements,
+                 result.end_phase.c_str());
+  } else if (model.plastic()) {
+    std::fprintf(stderr, "rubble: %zu elements failed; run ended by: %s\n",
+                 result.failed_elements, result.end_phase.c_str());
+  }
   std::fprintf(stderr, "rubble: %s: %lld steps, %lld frames, %.3f s wall, %.3g node-steps/s -> %s\n",
                result.status.c_str(), static_cast<long long>(result.steps),
                static_cast<long long>(result.frames), result.wall_s, rate, a.output.c_str());
@@ -118,6 +130,13 @@ int Run(const RunArgs& a) {
     if (!js) throw InputError("--summary-json: value '" + a.summary_json + "': cannot write");
     js << "{\n"
        << "  \"status\": \"" << JsonEscape(result.status) << "\",\n"
+       << "  \"end_phase\": \"" << result.end_phase << "\",\n"
+       << "  \"service_status\": \"" << result.service_status << "\",\n"
+       << "  \"equilibrium_converged\": " << (result.equilibrium_converged ? "true" : "false")
+       << ",\n"
+       << "  \"equilibrium_time\": " << JsonNumber(result.equilibrium_time) << ",\n"
+       << "  \"removal_time\": " << JsonNumber(result.removal_time) << ",\n"
+       << "  \"failed_elements\": " << result.failed_elements << ",\n"
        << "  \"exit_code\": " << result.exit_code << ",\n"
        << "  \"scene\": \"" << JsonEscape(a.scene) << "\",\n"
        << "  \"output\": \"" << JsonEscape(a.output) << "\",\n"

@@ -40,7 +40,7 @@ void Gear5::Restart(Model& model) {
   // Scratch (allocation here is fine: Restart is not part of the time-step loop).
   std::vector<Vec3> x0 = s.x, v0 = s.v, w0 = s.w;
   std::vector<Quat> q0 = s.q;
-  model.ComputeForces(loads_);
+  model.ComputeForces(loads_, /*commit=*/false);
   std::vector<Vec3> a0(n), al0(n), ap(n), alp(n);
   for (std::size_t i = 0; i < n; ++i) {
     a0[i] = s.inv_mass[i] * loads_.f[i];
@@ -54,7 +54,7 @@ void Gear5::Restart(Model& model) {
       s.w[i] = w0[i] + e * al0[i];
       s.q[i] = (QuatFromRotationVector(e * w0[i] + (0.5 * e * e) * al0[i]) * q0[i]).normalized();
     }
-    model.ComputeForces(loads_);
+    model.ComputeForces(loads_, /*commit=*/false);
     for (std::size_t i = 0; i < n; ++i) {
       const Vec3 a = s.inv_mass[i] * loads_.f[i], al = s.inv_inertia[i] * loads_.t[i];
       if (sign > 0) {
@@ -81,7 +81,7 @@ void Gear5::Restart(Model& model) {
     p_[2][i] = (0.5 * h * h) * al0[i];
     p_[5][i].setZero();
   }
-  model.ComputeForces(loads_);  // leave the loads of the actual state
+  model.ComputeForces(loads_, /*commit=*/false);  // leave the loads of the actual state
 }
 
 void Gear5::Step(Model& model) {
@@ -154,7 +154,9 @@ void VelocityVerlet::Initialize(Model& model, double dt) {
   Restart(model);
 }
 
-void VelocityVerlet::Restart(Model& model) { last_power_ = model.ComputeForces(loads_); }
+void VelocityVerlet::Restart(Model& model) {
+  last_power_ = model.ComputeForces(loads_, /*commit=*/false);
+}
 
 void VelocityVerlet::Step(Model& model) {
   NodeState& s = model.nodes();

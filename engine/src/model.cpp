@@ -107,6 +107,9 @@ Model::Model(const Scene& scene) {
   }
   intact_.assign(m, 1);
   failure_time_.assign(m, kInf);
+  failure_cause_.assign(m, 0);
+  failures_.reserve(m);
+  if (scene.plasticity.enabled) BuildPlasticity(scene);
   element_loads_.assign(m, BeamLoads{});
 
   // Node -> element adjacency (CSR), in element order: the gather is deterministic.
@@ -129,23 +132,115 @@ Model::Model(const Scene& scene) {
   has_frame_ = scene.frame.has_value();
   if (has_frame_) frame_ = *scene.frame;
   thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
+  contacts_.Initialize(scene.contact, nodes_, elements_, scene.source_path);
 }
 
-void Model::RemoveElement(std::size_t e, double t) {
-  if (!intact_[e]) return;
+void Model::BuildPlasticity(const Scene& scene) {
+  const std::size_t m = elements_.size();
+  plastic_ = true;
+  plastic_params_.resize(m);
+  plastic_state_.assign(m, PlasticState{});
+  damage_.assign(m, 0.0f);
+  pending_failure_.assign(m, 0);
+  const PlasticityOptions& opt = scene.plasticity;
+  for (std::size_t e = 0; e < m; ++e) {
+    const ElementRecord& r = scene.elements[e];
+    const Material& mat = scene.materials.at(r.material);
+    const Section& sec = scene.sections.at(r.section);
+    if (!(sec.h > 0) || !(sec.rho_s > 0)) {
+      throw InputError(scene.source_path + ": section '" + sec.name + "': key '" +
+                       (sec.h > 0 ? "rho_s" : "h") + "': value '" +
+                       FormatNumber(sec.h > 0 ? sec.rho_s : sec.h) +
+                       "': the plastic law needs a rectangle (b, h) with rho_s > 0");
+    }
+    const BeamParams& b = elements_[e];
+    PlasticParams& p = plastic_params_[e];
+    p.enabled = true;
+    const double ea = mat.E * sec.A;
+    p.eps_y = sec.rho_s * sec.A * mat.f_y / ea;  // N^y = rho_s A f_y
+    p.eps_yc = sec.A * mat.f_c / ea;             // N^y_c = A f_c
+    const double b_y = sec.t_s * sec.rho_s * sec.A * mat.f_y * sec.h;  // Eq. (BY)
+    const double inertia[2] = {sec.Iy, sec.Iz};
+    for (int a = 0; a < 2; ++a) {
+      p.phi_y[a] = b_y * b.L0 / (mat.E * inertia[a]);
+      // Eq. (DMy): Delta M^y = -eps t_s rho_s A h E_s, as an effective rotation.
+      p.comp_coef[a] =
+          sec.t_s * sec.rho_s * sec.A * sec.h * mat.E_s * b.L0 / (mat.E * inertia[a]);
+    }
+    p.psi = (r.kind == MemberKind::kBeam || r.kind == MemberKind::kSlab) ? opt.psi : 1.0;
+    p.beta = opt.beta;
+    p.eps_th = mat.eps_us;
+    p.eps_thc = mat.eps_uc;
+    p.phi_th = 2.0 * mat.eps_us * b.L0 / sec.h;
+    p.failure = opt.failure;
+  }
+}
+
+double Model::ElasticEnergyOf(std::size_t e) const {
   const BeamParams& p = elements_[e];
   BeamKinematics k;
   const NodeState& s = nodes_;
   BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
                         s.w[p.n0], s.w[p.n1], k);
-  removed_energy_ +=
-      BeamElasticEnergy(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x());
-  intact_[e] = 0;
-  failure_time_[e] = t;
-  element_loads_[e] = BeamLoads{};
+  const double twist = k.theta1.x() - k.theta0.x();
+  if (!plastic_) return BeamElasticEnergy(p, k.strain, k.theta0, k.theta1, twist);
+  PlasticState h = plastic_state_[e];
+  const PlasticUpdate u =
+      PlasticReturn(p, plastic_params_[e], h, k.strain, k.theta0, k.theta1, /*commit=*/false);
+  return BeamElasticEnergy(p, u.strain_el, u.theta0_el, u.theta1_el, twist);
 }
 
-double Model::ComputeForces(NodeLoads& out) {
+void Model::RemoveElement(std::size_t e, double t, FailureCause cause) {
+  if (!intact_[e]) return;
+  removed_energy_ += ElasticEnergyOf(e);
+  intact_[e] = 0;
+  failure_time_[e] = t;
+  failure_cause_[e] = static_cast<std::int8_t>(cause);
+  failures_.push_back(FailureEvent{t, static_cast<std::int32_t>(e), cause});
+  element_loads_[e] = BeamLoads{};
+  contacts_.OnElementRemoved();
+}
+
+std::size_t Model::NumPlasticised() const {
+  std::size_t count = 0;
+  for (const PlasticState& h : plastic_state_) {
+    bool any = h.eps_pl != 0;
+    for (double r : h.rot_pl) any = any || r != 0;
+    count += any ? 1 : 0;
+  }
+  return count;
+}
+
+void Model::RecordServiceMoments() {
+  if (!plastic_) return;
+  const NodeState& s = nodes_;
+  for (std::size_t e = 0; e < elements_.size(); ++e) {
+    if (!intact_[e] || plastic_params_[e].psi == 1.0) continue;
+    const BeamParams& p = elements_[e];
+    BeamKinematics k;
+    BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
+                          s.w[p.n0], s.w[p.n1], k);
+    PlasticState& h = plastic_state_[e];
+    const PlasticUpdate u = PlasticReturn(p, plastic_params_[e], h, k.strain, k.theta0,
+                                          k.theta1, /*commit=*/false);
+    const double f0 = 4 * u.theta0_el.y() + 2 * u.theta1_el.y();
+    const double f1 = 2 * u.theta0_el.y() + 4 * u.theta1_el.y();
+    h.service_sign[0] = f0 >= 0 ? 1 : -1;
+    h.service_sign[1] = f1 >= 0 ? 1 : -1;
+  }
+}
+
+void Model::FillDamage(std::vector<double>& damage, std::vector<double>& plastic) const {
+  const std::size_t m = elements_.size();
+  damage.resize(m);
+  plastic.resize(m);
+  for (std::size_t e = 0; e < m; ++e) {
+    damage[e] = plastic_ ? (intact_[e] ? damage_[e] : 1.0) : 0.0;
+    plastic[e] = plastic_ ? PlasticMeasure(plastic_params_[e], plastic_state_[e]) : 0.0;
+  }
+}
+
+double Model::ComputeForces(NodeLoads& out, bool commit) {
   NodeState& s = nodes_;
   const std::int64_t m = static_cast<std::int64_t>(elements_.size());
   const std::int64_t n = static_cast<std::int64_t>(s.size());
@@ -157,7 +252,7 @@ double Model::ComputeForces(NodeLoads& out) {
 #pragma omp parallel num_threads(nt)
   {
     const int tid = omp_get_thread_num();
-    double power = 0.0;
+    double power = 0.0, plastic_work = 0.0, failed = 0.0;
 #pragma omp for schedule(static)
     for (std::int64_t e = 0; e < m; ++e) {
       if (!intact_[e]) continue;
@@ -166,7 +261,30 @@ double Model::ComputeForces(NodeLoads& out) {
       BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
                             s.v[p.n1], s.w[p.n0], s.w[p.n1], k);
       BeamForces f;
-      BeamElasticForces(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x(), f);
+      const double twist = k.theta1.x() - k.theta0.x();
+      if (plastic_) {
+        PlasticState& h = plastic_state_[e];
+        const PlasticParams& pp = plastic_params_[e];
+        const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
+        if (commit) {
+          plastic_work += u.plastic_work;
+          if (pp.failure) {
+            FailureCause cause;
+            const double index =
+                FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
+            damage_[e] = static_cast<float>(std::min(index, 1.0));
+            if (index >= 1.0) {  // fails now: removed after the loop, no load this step
+              pending_failure_[e] = static_cast<std::int8_t>(cause);
+              element_loads_[e] = BeamLoads{};
+              failed = 1.0;
+              continue;
+            }
+          }
+        }
+        BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
+      } else {
+        BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
+      }
       power += BeamAddDamping(p, k, f);
       BeamNodalLoads(k, f, element_loads_[e]);
     }
@@ -194,13 +312,28 @@ double Model::ComputeForces(NodeLoads& out) {
       out.t[i] = t;
     }
     partials[tid * 8] = power;  // one cache line per thread
+    partials[tid * 8 + 1] = plastic_work;
+    partials[tid * 8 + 2] = failed;
   }
   for (const LoadRecord& l : loads_) {
     out.f[l.node] += l.force;
     out.t[l.node] += l.moment;
   }
-  double total = 0.0;
-  for (int t = 0; t < nt; ++t) total += partials[t * 8];
+  contact_power_ = contacts_.AddForces(nodes_, intact_.data(), out, nt);
+  double total = 0.0, any_failed = 0.0;
+  for (int t = 0; t < nt; ++t) {
+    total += partials[t * 8];
+    plastic_work_ += partials[t * 8 + 1];
+    any_failed += partials[t * 8 + 2];
+  }
+  if (any_failed > 0) {
+    for (std::size_t e = 0; e < elements_.size(); ++e) {
+      if (pending_failure_[e]) {
+        RemoveElement(e, time_, static_cast<FailureCause>(pending_failure_[e]));
+        pending_failure_[e] = 0;
+      }
+    }
+  }
   return total;
 }
 
@@ -208,6 +341,16 @@ void Model::AccumulateExternalWork(double dt) {
   for (const LoadRecord& l : loads_) {
     if (l.moment.squaredNorm() > 0) moment_work_ += dt * l.moment.dot(nodes_.w[l.node]);
   }
+  contact_dissipated_ += dt * contact_power_;
+}
+
+double Model::KineticEnergy() const {
+  const NodeState& s = nodes_;
+  double k = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    k += 0.5 * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
+  }
+  return k;
 }
 
 Energies Model::ComputeEnergies() const {
@@ -218,20 +361,17 @@ Energies Model::ComputeEnergies() const {
     en.gravitational -= s.mass[i] * gravity_.dot(s.x[i]);
   }
   for (std::size_t e = 0; e < elements_.size(); ++e) {
-    if (!intact_[e]) continue;
-    const BeamParams& p = elements_[e];
-    BeamKinematics k;
-    BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
-                          s.w[p.n0], s.w[p.n1], k);
-    en.elastic +=
-        BeamElasticEnergy(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x());
+    if (intact_[e]) en.elastic += ElasticEnergyOf(e);
   }
+  en.plastic = plastic_work_;
   for (const LoadRecord& l : loads_) {
     en.external -= l.force.dot(s.x[l.node] - x_initial_[l.node]);
   }
   en.external -= moment_work_;
   en.damping = dissipated_damping_;
   en.removed = removed_energy_;
+  en.contact_elastic = contacts_.ElasticEnergy(s, intact_.data());
+  en.contact_dissipated = contact_dissipated_;
   return en;
 }
 
@@ -289,6 +429,16 @@ StabilityEstimate Model::EstimateStability() const {
     }
   }
   est.omega_max = std::sqrt(best);
+  const ContactStability contact = contacts_.EstimateStability(s);
+  if (contact.omega > est.omega_max) {
+    est.omega_max = contact.omega;
+    est.node = contact.omega_node;
+    est.element = -1;
+    est.mode = "contact";
+  }
+  est.damping_rate = contact.damping_rate;
+  est.damping_node = contact.damping_node;
+  if (global_damping_ > est.damping_rate) est.damping_rate = global_damping_;
   return est;
 }
 
@@ -319,6 +469,7 @@ void Model::FillRunStatic(RunStatic& run) const {
     run.connectivity[2 * e + 1] = elements_[e].n1;
     run.rest_length[e] = elements_[e].L0;
   }
+  run.has_plasticity = plastic_;
   run.has_frame = has_frame_;
   if (has_frame_) {
     run.frame = frame_;
@@ -331,6 +482,26 @@ void Model::FillRunStatic(RunStatic& run) const {
     for (std::size_t e = 0; e < m; ++e)
       run.element_kind[e] = static_cast<std::int8_t>(element_kind_[e]);
   }
+}
+
+}  // namespace rubble
+
+namespace rubble {
+
+const char* ToString(FailureCause c) {
+  switch (c) {
+    case FailureCause::kIntact:
+      return "intact";
+    case FailureCause::kTension:
+      return "tension";
+    case FailureCause::kCompression:
+      return "compression";
+    case FailureCause::kRotation:
+      return "rotation";
+    case FailureCause::kRemoved:
+      return "removed";
+  }
+  return "unknown";
 }
 
 }  // namespace rubble

@@ -415,6 +415,9 @@ struct RunWriter::Impl {
   std::array<Series, kEnergyFields.size()> energy;
   Series energy_total;
   Id failure_time;
+  bool has_plasticity = false;
+  Series damage, plastic;  // [F, E] with the plastic law
+  Id failure_cause;        // [E] int8, overwritten at every frame
   std::vector<double> quat_buffer;          // [N, 4] as (w, x, y, z)
   std::vector<std::uint8_t> intact_buffer;  // [E]
   XdmfSidecar sidecar;
@@ -483,6 +486,12 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   velocity = CreateSeries(nodes.get(), "velocity", Kind::kF64, {n, 3}, true, &kNaN);
   angular_velocity = CreateSeries(nodes.get(), "angular_velocity", Kind::kF64, {n, 3}, true, &kNaN);
   intact = CreateSeries(elements.get(), "intact", Kind::kU8, {e}, true, nullptr);
+  if (has_plasticity) {
+    const std::vector<std::int8_t> none(e, 0);
+    failure_cause = WriteArray(elements.get(), "failure_cause", Kind::kI8, {e}, none.data());
+    damage = CreateSeries(elements.get(), "damage", Kind::kF64, {e}, true, &kNaN);
+    plastic = CreateSeries(elements.get(), "plastic", Kind::kF64, {e}, true, &kNaN);
+  }
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
     energy[i] = CreateSeries(energies.get(), kEnergyFields[i].name, Kind::kF64, {}, false, &kNaN);
   }
@@ -496,6 +505,7 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run) : impl_(new 
   w.xmf_path = XdmfPathFor(path);
   w.num_nodes = run.NumNodes();
   w.num_elements = run.NumElements();
+  w.has_plasticity = run.has_plasticity;
   const std::size_t n = w.num_nodes, e = w.num_elements;
   CheckSize(run.node_id, n, "node_id");
   CheckSize(run.radius, n, "radius");
@@ -548,6 +558,11 @@ void RunWriter::Append(const Frame& frame) {
     throw std::invalid_argument(w.path + ": frame sizes do not match the run (" +
                                 std::to_string(n) + " nodes, " + std::to_string(e) + " elements)");
   }
+  if (w.has_plasticity && (frame.failure_cause.size() != e || frame.damage.size() != e ||
+                           frame.plastic.size() != e)) {
+    throw std::invalid_argument(w.path + ": frame lacks failure_cause/damage/plastic of " +
+                                std::to_string(e) + " elements");
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const Quat& q = frame.orientation[i];
     double* out = &w.quat_buffer[4 * i];
@@ -572,6 +587,12 @@ void RunWriter::Append(const Frame& frame) {
   const double total = frame.energies.Total();
   ok = ok && AppendRow(w.energy_total, k, &total) && AppendRow(w.step, k, &frame.step) &&
        AppendRow(w.time, k, &frame.time);
+  if (ok && w.has_plasticity && e > 0) {
+    ok = AppendRow(w.damage, k, frame.damage.data()) &&
+         AppendRow(w.plastic, k, frame.plastic.data()) &&
+         H5Dwrite(w.failure_cause.get(), H5T_NATIVE_INT8, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                  frame.failure_cause.data()) >= 0;
+  }
   if (ok && e > 0) {
     ok = H5Dwrite(w.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
                   frame.failure_time.data()) >= 0;
@@ -597,6 +618,9 @@ void RunWriter::Close(const std::string& status) {
   for (auto& s : w.energy) s = {};
   w.energy_total = {};
   w.failure_time.Reset();
+  w.damage = {};
+  w.plastic = {};
+  w.failure_cause.Reset();
   if (!w.file.Reset()) w.Fail("cannot close");
 }
 

@@ -290,6 +290,15 @@ class Reader {
     return static_cast<int>(v);
   }
 
+  std::optional<bool> Bool(const toml::table& t, std::string_view path,
+                           std::string_view key) const {
+    const toml::node* node = t.get(key);
+    if (!node) return std::nullopt;
+    const auto* b = node->as_boolean();
+    if (!b) Fail(Join(path, key), *node, std::string("expected true or false, got ") + TypeName(*node));
+    return b->get();
+  }
+
   std::optional<std::string> String(const toml::table& t, std::string_view path,
                                     std::string_view key) const {
     const toml::node* node = t.get(key);
@@ -404,6 +413,96 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
   r.ReadNumber(*t, path, "global_damping", Range::kNonNegative, s.global_damping);
   return s;
+}
+
+PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
+                                 const std::optional<FrameParams>& frame) {
+  const std::string path = "plasticity";
+  r.CheckKeys(t, path, {"beta", "psi", "failure"});
+  PlasticityOptions p;
+  p.enabled = true;
+  if (frame) p.beta = frame->beta;
+  if (const auto beta = r.Number(t, path, "beta", Range::kNonNegative)) {
+    if (frame && frame->beta != *beta) {
+      r.Fail(Join(path, "beta"), *t.get("beta"),
+             "differs from [frame] beta = " + FormatNumber(frame->beta) + "; give it once");
+    }
+    p.beta = *beta;
+  }
+  r.ReadNumber(t, path, "psi", Range::kUnit, p.psi);
+  if (const auto f = r.Bool(t, path, "failure")) p.failure = *f;
+  return p;
+}
+
+ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
+                             const std::optional<FrameParams>& frame) {
+  const std::string path = "protocol";
+  r.CheckKeys(t, path,
+              {"equilibrate", "relax_damping", "relax_t_max", "rest_kinetic_energy",
+               "rest_duration", "remove", "removal_delay", "stop_at_rest"});
+  ProtocolOptions p;
+  p.enabled = true;
+  if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
+  r.ReadNumber(t, path, "relax_damping", Range::kPositive, p.relax_damping);
+  r.ReadNumber(t, path, "relax_t_max", Range::kPositive, p.relax_t_max);
+  r.ReadNumber(t, path, "rest_kinetic_energy", Range::kPositive, p.rest_kinetic_energy);
+  r.ReadNumber(t, path, "rest_duration", Range::kPositive, p.rest_duration);
+  r.ReadNumber(t, path, "removal_delay", Range::kNonNegative, p.removal_delay);
+  if (const auto b = r.Bool(t, path, "stop_at_rest")) p.stop_at_rest = *b;
+  if (const toml::node* node = t.get("remove")) {
+    const std::string key = Join(path, "remove");
+    const auto* list = node->as_array();
+    if (!list) r.Fail(key, *node, "expected an array of [i, j, storey] triples");
+    if (!frame) r.Fail(key, *node, "column removal by grid index needs a [frame] scene");
+    for (std::size_t k = 0; k < list->size(); ++k) {
+      const toml::node& item = *list->get(k);
+      const auto* triple = item.as_array();
+      const std::string ikey = Item(key, k);
+      if (!triple || triple->size() != 3) r.Fail(ikey, item, "expected [i, j, storey]");
+      ColumnRef c{r.IntValue(*triple->get(0), ikey), r.IntValue(*triple->get(1), ikey),
+                  r.IntValue(*triple->get(2), ikey)};
+      if (c.i < 0 || c.i > frame->cells_x || c.j < 0 || c.j > frame->cells_y || c.storey < 1 ||
+          c.storey > frame->storeys) {
+        r.Fail(ikey, item,
+               "outside the frame (0 <= i <= " + std::to_string(frame->cells_x) +
+                   ", 0 <= j <= " + std::to_string(frame->cells_y) + ", 1 <= storey <= " +
+                   std::to_string(frame->storeys) + ")");
+      }
+      p.remove.push_back(c);
+    }
+  } else if (frame) {
+    p.remove.push_back(ColumnRef{frame->cells_x / 2, 0, 1});  // the paper's scenario
+  }
+  return p;
+}
+
+// [contact]: on when the table is present (unless enabled = false) or, without the table,
+// when the scene has loose spheres (nodes without elements); off otherwise.
+ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& scene) {
+  ContactOptions c;
+  std::vector<bool> connected(scene.nodes.size(), false);
+  for (const ElementRecord& e : scene.elements) connected[e.n0] = connected[e.n1] = true;
+  c.enabled = t != nullptr || std::find(connected.begin(), connected.end(), false) !=
+                                  connected.end();
+  if (!t) return c;
+  const std::string path = "contact";
+  r.CheckKeys(*t, path,
+              {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
+               "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin",
+               "max_overlap"});
+  if (const auto b = r.Bool(*t, path, "enabled")) c.enabled = *b;
+  if (const auto b = r.Bool(*t, path, "ground")) c.ground = *b;
+  for (const auto& [suffix, law] : {std::pair<std::string, ContactCoefficients*>{"", &c.sphere_sphere},
+                                    {"_ground", &c.sphere_ground}}) {
+    r.ReadNumber(*t, path, "Y" + suffix, Range::kPositive, law->Y);
+    r.ReadNumber(*t, path, "gamma_n" + suffix, Range::kNonNegative, law->gamma_n);
+    r.ReadNumber(*t, path, "mu" + suffix, Range::kNonNegative, law->mu);
+    r.ReadNumber(*t, path, "gamma_t" + suffix, Range::kNonNegative, law->gamma_t);
+    r.ReadNumber(*t, path, "gamma_w" + suffix, Range::kNonNegative, law->gamma_w);
+  }
+  r.ReadNumber(*t, path, "skin", Range::kPositive, c.skin);
+  r.ReadNumber(*t, path, "max_overlap", Range::kUnit, c.max_overlap);
+  return c;
 }
 
 // Material fields (all but the name), each optional over the defaults already in `m`.
@@ -718,7 +817,8 @@ toml::table ParseToml(std::string_view text, const std::string& path) {
 Scene ParseScene(std::string_view toml_text, const std::string& path) {
   const toml::table root = ParseToml(toml_text, path);
   const Reader r(path);
-  r.CheckKeys(root, "", {"simulation", "frame", "material", "section", "node", "element", "load"});
+  r.CheckKeys(root, "", {"simulation", "frame", "material", "section", "node", "element", "load",
+                         "plasticity", "protocol", "contact"});
 
   Scene scene;
   scene.source_path = path;
@@ -758,6 +858,13 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
     FillNodeDefaults(r, scene);
   }
   if (loads) ReadLoads(r, *loads, index, scene);
+  if (const toml::table* t = r.Table(root, "", "plasticity")) {
+    scene.plasticity = ReadPlasticity(r, *t, scene.frame);
+  }
+  if (const toml::table* t = r.Table(root, "", "protocol")) {
+    scene.protocol = ReadProtocol(r, *t, scene.frame);
+  }
+  scene.contact = ReadContact(r, r.Table(root, "", "contact"), scene);
   return scene;
 }
 

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "rubble/engine/frame.hpp"
+
 namespace rubble {
 
 Simulation::Simulation(const Scene& scene, int threads)
@@ -18,6 +20,19 @@ Simulation::Simulation(const Scene& scene, int threads)
   const double safety =
       options_.dt_safety > 0 ? options_.dt_safety : integrator_->DefaultSafety();
   dt_estimate_ = stability_.omega_max > 0 ? safety / stability_.omega_max : kInf;
+  if (stability_.damping_rate > 0) {
+    // Strong damping (contacts) bounds dt on the negative real axis: c dt < ~0.17 for Gear-6
+    // with velocity-dependent forces, < 2 for velocity Verlet (docs/model.md, "Contacts").
+    const double limit = options_.integrator == IntegratorKind::kGear5 ? 0.1 : 1.0;
+    const double dt_damping =
+        (safety / integrator_->DefaultSafety()) * limit / stability_.damping_rate;
+    if (dt_damping < dt_estimate_) {
+      dt_estimate_ = dt_damping;
+      stability_.mode = "contact damping";
+      stability_.node = stability_.damping_node;
+      stability_.element = -1;
+    }
+  }
   if (options_.dt) {
     dt_ = *options_.dt;
   } else if (std::isfinite(dt_estimate_)) {
@@ -27,10 +42,27 @@ Simulation::Simulation(const Scene& scene, int threads)
     dt_ = std::min(options_.output_interval, options_.t_end) / 10.0;
   }
   integrator_->Initialize(*model_, dt_);
+  protocol_ = scene.protocol;
+  if (protocol_.enabled) {
+    for (const ColumnRef& c : protocol_.remove) {
+      const std::vector<int> elements = ColumnElements(scene, c.i, c.j, c.storey);
+      if (elements.empty()) {
+        throw InputError(scene.source_path + ": key 'protocol.remove': value '[" +
+                         std::to_string(c.i) + ", " + std::to_string(c.j) + ", " +
+                         std::to_string(c.storey) + "]': no column there");
+      }
+      removal_elements_.insert(removal_elements_.end(), elements.begin(), elements.end());
+    }
+  }
+}
+
+void Simulation::RemoveColumns() {
+  for (int e : removal_elements_) model_->RemoveElement(e, time_, FailureCause::kRemoved);
 }
 
 void Simulation::Advance(std::int64_t n) {
   for (std::int64_t k = 0; k < n; ++k) {
+    model_->set_time(static_cast<double>(steps_ + 1) * dt_);  // failures are stamped at t + dt
     integrator_->Step(*model_);
     ++steps_;
   }
@@ -46,6 +78,10 @@ void Simulation::FillFrame(Frame& frame) const {
   frame.angular_velocity = s.w;
   frame.orientation = s.q;
   frame.failure_time = model_->failure_time();
+  if (model_->plastic()) {
+    frame.failure_cause = model_->failure_cause();
+    model_->FillDamage(frame.damage, frame.plastic);
+  }
   frame.energies = model_->ComputeEnergies();
 }
 
@@ -83,12 +119,48 @@ bool Simulation::StateIsSane(double max_speed, std::string* why) const {
   return true;
 }
 
+namespace {
+
+// "At rest": kinetic energy below a threshold for a sustained time.
+class RestDetector {
+ public:
+  RestDetector(double threshold, double duration) : threshold_(threshold), duration_(duration) {}
+  void Reset(double t) {
+    start_ = t;
+    below_since_ = -1;
+    exceeded_ = false;
+  }
+  bool Update(double t, double kinetic) {
+    if (kinetic >= threshold_) {
+      exceeded_ = true;
+      below_since_ = -1;
+      return false;
+    }
+    if (below_since_ < 0) below_since_ = t;
+    // Right after a change (gravity switched on, a column removed) the structure has not
+    // started moving yet: wait until it did, or for twice the duration.
+    const bool settled = exceeded_ || t - start_ >= 2 * duration_;
+    return settled && t - below_since_ >= duration_;
+  }
+
+ private:
+  double threshold_, duration_;
+  double start_ = 0, below_since_ = -1;
+  bool exceeded_ = false;
+};
+
+enum class Phase { kRun, kEquilibrate, kWaitRemoval, kCollapse };
+
+}  // namespace
+
 RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   const auto wall = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   RunResult result;
   Frame frame;
+  Model& model = sim.model();
+  const ProtocolOptions& proto = sim.protocol();
   const double dt = sim.dt();
   const std::int64_t steps_per_frame =
       std::max<std::int64_t>(1, std::llround(control.output_interval / dt));
@@ -104,21 +176,79 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     }
     ++result.frames;
   };
+  auto set_attribute = [&](const char* name, auto value) {
+    if (writer) writer->SetAttribute(name, value);
+  };
+
+  Phase phase = Phase::kRun;
+  RestDetector rest(proto.rest_kinetic_energy, proto.rest_duration);
+  rest.Reset(sim.time());
+  double removal_at = 0;
+  if (proto.enabled) {
+    if (proto.equilibrate) {
+      phase = Phase::kEquilibrate;
+      model.set_global_damping(proto.relax_damping);
+      set_attribute("phase", "equilibrate");
+    } else {
+      phase = Phase::kWaitRemoval;
+      removal_at = sim.time() + proto.removal_delay;
+      result.service_status = "not checked";
+    }
+  }
+  const double collapse_damping = sim.options().global_damping;
+
   write_frame();
   double last_progress = -1e30;
   std::int64_t next_frame = first_step + steps_per_frame;
   result.status = "completed";
-  while (sim.steps() - first_step < total_steps) {
+  result.end_phase = "t_end";
+  bool stop = false;
+  while (!stop && sim.steps() - first_step < total_steps) {
     const std::int64_t remaining = first_step + total_steps - sim.steps();
     const std::int64_t n = std::min({chunk, remaining, next_frame - sim.steps()});
     sim.Advance(n);
     std::string why;
     if (!sim.StateIsSane(control.max_speed, &why)) {
       result.status = "failed: integration blew up: " + why;
+      result.end_phase = "blow-up";
       result.exit_code = 1;  // the blown-up state is not written; earlier frames are kept
       break;
     }
-    if (sim.steps() == next_frame || sim.steps() - first_step == total_steps) {
+    bool frame_now = sim.steps() == next_frame || sim.steps() - first_step == total_steps;
+    if (phase != Phase::kRun) {
+      const double t = sim.time();
+      const bool at_rest = rest.Update(t, model.KineticEnergy());
+      if (phase == Phase::kEquilibrate) {
+        if (!model.failures().empty()) {
+          result.service_status = "failed";
+          result.end_phase = "service-failure";
+          result.equilibrium_time = t;
+          frame_now = stop = true;
+        } else if (at_rest || t >= proto.relax_t_max) {
+          result.equilibrium_converged = at_rest;
+          result.equilibrium_time = t;
+          result.service_status = model.NumPlasticised() > 0 ? "plasticised" : "intact";
+          model.set_global_damping(collapse_damping);
+          model.RecordServiceMoments();
+          phase = Phase::kWaitRemoval;
+          removal_at = t + proto.removal_delay;
+          frame_now = true;
+        }
+      }
+      if (phase == Phase::kWaitRemoval && t >= removal_at - 0.5 * dt) {
+        if (!frame_now) write_frame();  // the state just before the removal
+        sim.RemoveColumns();
+        result.removal_time = t;
+        phase = Phase::kCollapse;
+        rest.Reset(t);
+        frame_now = true;
+        set_attribute("phase", "collapse");
+      } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
+        result.end_phase = "rest";
+        frame_now = stop = true;
+      }
+    }
+    if (frame_now) {
       write_frame();
       next_frame = sim.steps() + steps_per_frame;
     }
@@ -131,6 +261,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     }
     if (control.stop && control.stop->load()) {
       result.status = "interrupted";
+      result.end_phase = "interrupted";
       result.exit_code = 1;
       write_frame();
       break;
@@ -139,6 +270,18 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   result.steps = sim.steps() - first_step;
   result.wall_s = wall();
   result.time = sim.time();
+  for (const FailureEvent& f : model.failures()) {
+    if (f.cause != FailureCause::kRemoved) ++result.failed_elements;
+  }
+  set_attribute("end_phase", result.end_phase.c_str());
+  if (proto.enabled) {
+    set_attribute("service_status", result.service_status.c_str());
+    set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
+    set_attribute("equilibrium_time", result.equilibrium_time);
+    set_attribute("removal_time", result.removal_time);
+    set_attribute("plasticised_elements", static_cast<double>(model.NumPlasticised()));
+  }
+  set_attribute("failed_elements", static_cast<double>(result.failed_elements));
   if (control.progress) {
     RunProgress p{sim.time(), control.t_end, sim.steps(), result.wall_s,
                   result.wall_s > 0 ? result.steps / result.wall_s : 0.0, result.frames};

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "rubble/engine/beam.hpp"
+#include "rubble/engine/contact.hpp"
+#include "rubble/engine/plastic.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/types.hpp"
@@ -39,7 +41,17 @@ struct StabilityEstimate {
   double omega_max = 0;      // [rad/s], upper estimate of the highest eigenfrequency
   std::int32_t node = -1;    // node whose row gave it
   std::int32_t element = -1; // stiffest element at that node
-  std::string mode;          // "translational" | "rotational"
+  std::string mode;          // "translational" | "rotational" | "contact"
+  // Contact and global damping: rate c / m [1/s] (bounds dt on the real axis; simulation.cpp).
+  double damping_rate = 0;
+  std::int32_t damping_node = -1;
+};
+
+// One element failure (or removal), in the order they happened.
+struct FailureEvent {
+  double time = 0;
+  std::int32_t element = 0;
+  FailureCause cause = FailureCause::kIntact;
 };
 
 class Model {
@@ -57,17 +69,39 @@ class Model {
   bool IsIntact(std::size_t e) const { return intact_[e] != 0; }
 
   // Removes element e at time t (its strain energy goes to the `removed` account).
-  void RemoveElement(std::size_t e, double t);
+  void RemoveElement(std::size_t e, double t, FailureCause cause = FailureCause::kRemoved);
 
   // Evaluates all forces and torques at the current state into `out` (sized by the Model).
   // Returns the power dissipated by element and global damping [W]. Allocation-free.
-  double ComputeForces(NodeLoads& out);
+  // With `commit`, the plastic history is updated, plastic work is accounted and elements that
+  // meet the failure rule are removed at time(); without it (trial states, e.g. an
+  // integrator's start-up), the state of the model is left unchanged.
+  double ComputeForces(NodeLoads& out, bool commit = true);
+
+  // Clock used to time-stamp failures; the Simulation sets it before each step.
+  void set_time(double t) { time_ = t; }
+  double time() const { return time_; }
+  void set_global_damping(double c) { global_damping_ = c; }
+
+  bool plastic() const { return plastic_; }
+  const std::vector<FailureEvent>& failures() const { return failures_; }
+  const std::vector<std::int8_t>& failure_cause() const { return failure_cause_; }
+  // Elements with any plastic deformation.
+  std::size_t NumPlasticised() const;
+  // Records the sign of the current moment about local y at both ends of every beam and slab
+  // element as the service-load sign (asymmetric reinforcement, psi < 1).
+  void RecordServiceMoments();
+  // Failure index (clamped to [0, 1]) and normalised plastic deformation of every element.
+  void FillDamage(std::vector<double>& damage, std::vector<double>& plastic) const;
 
   // Energies of the current state (accumulated terms from the Model's accounts).
   Energies ComputeEnergies() const;
+  double KineticEnergy() const;
   // Integrators call this after each step with the dissipated power of that step.
   void AccumulateDamping(double energy) { dissipated_damping_ += energy; }
-  void AccumulateExternalWork(double dt);  // work of nodal moments (forces have a potential)
+  // Integrators call this after each step: the accounts that need dt (work of nodal moments,
+  // forces have a potential; contact dissipation at the power of the step's evaluation).
+  void AccumulateExternalWork(double dt);
 
   StabilityEstimate EstimateStability() const;
   // One-line description of element e for messages.
@@ -81,8 +115,13 @@ class Model {
   // Number of OpenMP threads used by ComputeForces (0 = OpenMP default).
   void SetThreads(int n) { threads_ = n; }
   int threads() const { return threads_; }
+  // Contacts between spheres and with the ground (contact.hpp).
+  const ContactModel& contacts() const { return contacts_; }
 
  private:
+  void BuildPlasticity(const Scene& scene);
+  double ElasticEnergyOf(std::size_t e) const;  // with the plastic history (not updated)
+
   NodeState nodes_;
   std::vector<BeamParams> elements_;
   std::vector<std::uint8_t> intact_;
@@ -95,6 +134,16 @@ class Model {
   std::vector<LoadRecord> loads_;
   std::vector<Vec3> x_initial_;
   std::vector<double> thread_partials_;
+  // Plastic law (empty when the scene has no [plasticity])
+  bool plastic_ = false;
+  std::vector<PlasticParams> plastic_params_;
+  std::vector<PlasticState> plastic_state_;
+  std::vector<float> damage_;
+  std::vector<std::int8_t> pending_failure_;  // per element, set inside the parallel loop
+  std::vector<std::int8_t> failure_cause_;
+  std::vector<FailureEvent> failures_;        // reserved to the element count
+  double plastic_work_ = 0;
+  double time_ = 0;
   Vec3 gravity_;
   double global_damping_ = 0;
   double dissipated_damping_ = 0;
@@ -106,6 +155,9 @@ class Model {
   std::vector<std::int32_t> node_storey_, node_panel_;
   bool has_frame_ = false;
   FrameParams frame_;
+  ContactModel contacts_;
+  double contact_power_ = 0;        // dissipated by contacts at the last evaluation [W]
+  double contact_dissipated_ = 0;   // [J]
 };
 
 }  // namespace rubble

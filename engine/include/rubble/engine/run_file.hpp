@@ -54,6 +54,7 @@ struct RunStatic {
   std::vector<std::int32_t> connectivity;  // 2 per element, node indices (0-based)
   std::vector<double> rest_length;
   // Frame generator classification (empty vectors when the scene is explicit)
+  bool has_plasticity = false;             // frames carry failure_cause, damage, plastic
   bool has_frame = false;
   FrameParams frame;
   std::vector<std::int8_t> node_kind;      // MemberKind as int
@@ -72,6 +73,10 @@ struct Frame {
   std::vector<Vec3> position, velocity, angular_velocity;
   std::vector<Quat> orientation;
   std::vector<double> failure_time;        // [E], +inf while the element is intact
+  // With the plastic law (RunStatic::has_plasticity), else empty:
+  std::vector<std::int8_t> failure_cause;  // [E] FailureCause as int (0 intact)
+  std::vector<double> damage;              // [E] failure-rule index, clamped to [0, 1]
+  std::vector<double> plastic;             // [E] normalised plastic deformation (plastic.hpp)
   Energies energies;
 };
 

@@ -115,10 +115,62 @@ struct FrameParams {
   Material concrete;                   // the paper's Table "tabMecPar" by default
 };
 
+// The plastic law and failure rule (paper Secs. "Plastic regime", "Element failure").
+struct PlasticityOptions {
+  bool enabled = false;    // true when the scene has a [plasticity] table
+  double beta = 0.0;       // plastic capacity (frames: [frame] beta by default)
+  double psi = 1.0;        // asymmetric reinforcement: psi A_s on the side not in tension
+                           // under service load (beams and slabs, vertical bending)
+  bool failure = true;     // remove elements that meet the failure rule
+};
+
+// A column segment by grid index (x = i L, y = j L) and storey (1 = ground storey).
+struct ColumnRef {
+  int i = 0, j = 0, storey = 1;
+};
+
+// The simulation protocol (paper Sec. "Simulating Progressive Collapse"): (i) equilibrate the
+// intact structure under its service load by damped dynamic relaxation, (ii) remove columns,
+// (iii) run until at rest or t_end.
+struct ProtocolOptions {
+  bool enabled = false;            // true when the scene has a [protocol] table
+  bool equilibrate = true;
+  double relax_damping = 20.0;     // [1/s] global damping during the equilibration
+  double relax_t_max = 1.0;        // [s] longest equilibration
+  double rest_kinetic_energy = 1.0;  // [J] "at rest" threshold
+  double rest_duration = 0.05;     // [s] kinetic energy below the threshold this long
+  std::vector<ColumnRef> remove;   // default: central column of the y = 0 facade, storey 1
+  double removal_delay = 0.0;      // [s] after the equilibrium
+  bool stop_at_rest = true;        // end the collapse phase once at rest
+};
+
+// Coefficients of one kind of contact (paper Table "tabMDimpacts"; law in contact.hpp and
+// docs/model.md, "Contacts").
+struct ContactCoefficients {
+  double Y = 1e7;        // overlap stiffness [N/m^3]: elastic force Y x overlap volume
+  double gamma_n = 5e4;  // normal damping [N s/m]
+  double mu = 5e3;       // Coulomb cap of the tangential force, mu x normal force [-]
+  double gamma_t = 5e3;  // dynamic (viscous) sliding friction [N s/m]
+  double gamma_w = 50;   // rolling friction [N m s]
+};
+
+// Contacts between spheres and with the ground plane z = 0 ([contact] table).
+struct ContactOptions {
+  bool enabled = false;  // the parser turns it on for a [contact] table or loose spheres
+  bool ground = true;    // spheres touch the ground plane z = 0
+  ContactCoefficients sphere_sphere;
+  ContactCoefficients sphere_ground{5e7, 1e5, 1e4, 1e4, 100};  // the paper's superscript g
+  double skin = 0;          // [m] Verlet-list skin; 0 = automatic (0.25 x mean radius)
+  double max_overlap = 0.1; // overlap / radius assumed by the time-step estimate [-]
+};
+
 struct Scene {
   std::string source_path;             // file it came from ("" when built in code)
   std::string source_text;             // the TOML text, stored in the run file
   SimulationOptions simulation;
+  PlasticityOptions plasticity;
+  ProtocolOptions protocol;
+  ContactOptions contact;
   std::optional<FrameParams> frame;    // set when the frame generator made the structure
   std::vector<Material> materials;
   std::vector<Section> sections;

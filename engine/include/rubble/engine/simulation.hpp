@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 
@@ -33,6 +34,11 @@ class Simulation {
   double dt_estimate() const { return dt_estimate_; }
   const StabilityEstimate& stability() const { return stability_; }
 
+  const ProtocolOptions& protocol() const { return protocol_; }
+  // Removes the protocol's columns (their elements, cause "removed") at the current time.
+  void RemoveColumns();
+  const std::vector<int>& removal_elements() const { return removal_elements_; }
+
   // Advances n steps. Allocation-free.
   void Advance(std::int64_t n);
   // Fills `frame` with the current state (reuses its buffers).
@@ -49,6 +55,8 @@ class Simulation {
   double dt_ = 0, dt_estimate_ = 0, time_ = 0;
   std::int64_t steps_ = 0;
   std::string scene_text_, scene_path_;
+  ProtocolOptions protocol_;
+  std::vector<int> removal_elements_;
 };
 
 struct RunProgress {
@@ -73,10 +81,24 @@ struct RunResult {
   int exit_code = 0;       // 0 done, 1 run failed
   std::int64_t steps = 0, frames = 0;
   double wall_s = 0, time = 0;
+  // What ended the run: "t_end" | "rest" | "service-failure" | "blow-up" | "interrupted".
+  std::string end_phase;
+  // With a [protocol]: "intact" | "plasticised" | "failed" (the intact structure under its
+  // service load), "" without; equilibrium and removal times (NaN when not reached).
+  std::string service_status;
+  bool equilibrium_converged = false;
+  double equilibrium_time = std::numeric_limits<double>::quiet_NaN();
+  double removal_time = std::numeric_limits<double>::quiet_NaN();
+  std::size_t failed_elements = 0;  // failures, not counting removed columns
 };
 
 // Runs to control.t_end, writing a frame at t = 0 and every output_interval to `writer`
 // (may be null). Output and checks happen between batches of steps, never inside them.
+// With the scene's [protocol]: (i) damped equilibration under the service load until at rest
+// (kinetic energy below rest_kinetic_energy for rest_duration) or relax_t_max; a failure
+// then ends the run ("service-failure"); (ii) the columns are removed after removal_delay;
+// (iii) the run goes on without the relaxation damping until at rest or t_end. The phases
+// are recorded as root attributes of the run file (docs/hdf5-schema.md).
 RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control);
 
 }  // namespace rubble
