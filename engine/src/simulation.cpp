@@ -273,6 +273,9 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   for (const FailureEvent& f : model.failures()) {
     if (f.cause != FailureCause::kRemoved) ++result.failed_elements;
   }
+  if (proto.enabled && result.service_status.empty()) {
+    result.service_status = "undetermined (the run ended while equilibrating)";
+  }
   set_attribute("end_phase", result.end_phase.c_str());
   if (proto.enabled) {
     set_attribute("service_status", result.service_status.c_str());

@@ -1,0 +1,300 @@
+// Contacts between spheres and with the ground (paper Sec. "Hertzian contact between the
+// spheres", Table "tabMDimpacts"; the law and its choices are in docs/model.md, "Contacts").
+//
+// Law (per contact, history-free):
+//   normal      F_n = max(0, Y V + gamma_n u)      V overlap volume, u approach speed
+//   tangential  F_t = -min(mu F_n, gamma_t |v_t|) v_t / |v_t|    v_t slip at the contact point
+//   rolling     T   = -gamma_w (w_b - w_a) on b, +gamma_w (w_b - w_a) on a
+// V is the exact lens volume of two spheres or the cap volume of a sphere below the ground
+// plane z = 0. The contact point is the centre of the intersection circle (the lens plane, or
+// the ground plane), so the tangential force gives torques on both spheres, and force and
+// torque balance exactly. The stored energy is Y times the integral of V over the overlap
+// (closed forms below), so F = dE/d delta.
+//
+// Who collides: every pair of spheres except (a) two spheres joined by an intact element, and
+// (b) two spheres that already overlap in the rest configuration and are joined through a
+// path of two intact elements. Nodes held in position (pinned or clamped) do not touch the
+// ground and not each other. See docs/model.md for the reasoning.
+//
+// Neighbour search: a Verlet list with skin over a cell grid, rebuilt only when some sphere
+// moved more than skin/2 since the last build (or after an element removal changed rule (b)).
+// Each pair is stored once; its loads are computed into per-pair storage and gathered per
+// sphere through a CSR, so forces do not depend on the thread count. Rebuilds reuse their
+// buffers and grow them geometrically, so after the first builds no step allocates.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/math.hpp"
+#include "rubble/engine/scene.hpp"
+#include "rubble/engine/types.hpp"
+
+namespace rubble {
+
+struct NodeState;
+struct NodeLoads;
+struct BeamParams;
+
+// ---- Overlap geometry (closed forms; docs/model.md "Contacts") -----------------------------
+
+// Lens volume of two spheres of radii r1, r2 at overlap delta = r1 + r2 - d (0 < delta):
+//   V = (pi / 12) delta^2 (3 S - delta - 3 D^2 / (S - delta)),  S = r1 + r2, D = r1 - r2,
+// which is the textbook pi (S - d)^2 (d^2 + 2 d S - 3 D^2) / (12 d). Once the smaller sphere
+// is inside the larger (d <= |D|) the volume stays that of the smaller sphere.
+inline double LensVolume(double r1, double r2, double delta) {
+  if (!(delta > 0.0)) return 0.0;
+  const double s = r1 + r2, dd = r1 - r2;
+  const double d = s - delta;
+  const double r_min = r1 < r2 ? r1 : r2;
+  if (d <= std::abs(dd)) return (4.0 / 3.0) * kPi * r_min * r_min * r_min;
+  return (kPi / 12.0) * delta * delta * (3.0 * s - delta - 3.0 * dd * dd / d);
+}
+
+// Squared radius of the intersection circle of two spheres at centre distance d, and the
+// distance from sphere 1's centre to the lens plane: l1 = (d^2 + r1^2 - r2^2) / (2 d).
+// dV/d delta = pi a^2 (the contact stiffness is Y pi a^2).
+inline double LensPlaneDistance(double r1, double r2, double d) {
+  return (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+}
+inline double LensContactRadius2(double r1, double r2, double delta) {
+  const double d = r1 + r2 - delta;
+  if (d <= std::abs(r1 - r2)) return 0.0;
+  const double l1 = LensPlaneDistance(r1, r2, d);
+  return r1 * r1 - l1 * l1;
+}
+
+// Integral of the lens volume over the overlap, int_0^delta V(x) dx, exactly:
+//   (pi / 12) [S delta^3 - delta^4 / 4 - 3 D^2 G],  G = int_0^delta x^2 / (S - x) dx
+//   G = S^2 (-ln(1 - t) - t - t^2 / 2) = S^2 sum_{k >= 3} t^k / k,  t = delta / S
+// (the series for small t, where the logarithm would cancel). Past full inclusion of the
+// smaller sphere the volume is constant and the integral grows linearly.
+double LensVolumeIntegral(double r1, double r2, double delta);
+
+// Cap of a sphere of radius r below a plane at depth h = r - (height of the centre):
+//   V = pi h^2 (3 r - h) / 3,  dV/dh = pi (2 r h - h^2) = pi a^2,
+//   int_0^h V = pi (r h^3 / 3 - h^4 / 12).
+// Past h = 2 r (the whole sphere below the plane) V stays 4/3 pi r^3.
+inline double CapVolume(double r, double h) {
+  if (!(h > 0.0)) return 0.0;
+  if (h >= 2.0 * r) return (4.0 / 3.0) * kPi * r * r * r;
+  return kPi * h * h * (3.0 * r - h) / 3.0;
+}
+inline double CapContactRadius2(double r, double h) {
+  if (!(h > 0.0) || h >= 2.0 * r) return 0.0;
+  return h * (2.0 * r - h);
+}
+double CapVolumeIntegral(double r, double h);
+
+// ---- Contact loads ---------------------------------------------------------------------------
+
+// Loads of one sphere pair (a, b): force on b (a gets -f), torques on a and b.
+struct PairLoads {
+  Vec3 f = Vec3::Zero();
+  Vec3 ta = Vec3::Zero();
+  Vec3 tb = Vec3::Zero();
+};
+
+// Contact of spheres a and b. Returns false (and leaves `out` alone) when they do not overlap.
+// `power` gets the dissipated power (normal damping, friction, rolling friction), >= 0.
+inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, const Vec3& xb,
+                              const Vec3& va, const Vec3& vb, const Vec3& wa, const Vec3& wb,
+                              double ra, double rb, PairLoads& out, double& power) {
+  const Vec3 dx = xb - xa;
+  const double d2 = dx.squaredNorm();
+  const double rs = ra + rb;
+  if (!(d2 < rs * rs)) return false;
+  const double d = std::sqrt(d2);
+  if (!(d > 1e-12 * rs)) return false;  // coincident centres: no direction
+  const double inv_d = 1.0 / d;
+  const Vec3 n = inv_d * dx;  // from a to b
+  const double delta = rs - d;
+  const double dr = ra - rb;
+  double volume, la;
+  if (d > std::abs(dr)) {
+    volume = (kPi / 12.0) * delta * delta * (3.0 * rs - delta - 3.0 * dr * dr * inv_d);
+    la = 0.5 * (d + dr * rs * inv_d);  // (d^2 + ra^2 - rb^2) / (2 d)
+  } else {                             // one sphere inside the other
+    const double r_min = ra < rb ? ra : rb;
+    volume = (4.0 / 3.0) * kPi * r_min * r_min * r_min;
+    la = ra < rb ? 0.0 : d;
+  }
+  const double lb = d - la;
+  // Velocity of b relative to a at the contact point (lever arms la n and -lb n).
+  const Vec3 vc = (vb - va) - lb * wb.cross(n) - la * wa.cross(n);
+  const double vn = vc.dot(n);
+  const double elastic = c.Y * volume;
+  const double fn_trial = elastic - c.gamma_n * vn;  // approach speed u = -vn
+  const double fn = fn_trial > 0.0 ? fn_trial : 0.0;
+  double p = -(fn - elastic) * vn;  // (F_n - Y V) u >= 0
+  Vec3 f = fn * n;
+  const Vec3 vt = vc - vn * n;
+  const double vt2 = vt.squaredNorm();
+  if (vt2 > 0.0) {
+    const double vt_abs = std::sqrt(vt2);
+    const double coulomb = c.mu * fn, viscous = c.gamma_t * vt_abs;
+    const double ft = coulomb < viscous ? coulomb : viscous;
+    const Vec3 ft_vec = (-ft / vt_abs) * vt;  // on b
+    f += ft_vec;
+    p += ft * vt_abs;
+    const Vec3 m = n.cross(ft_vec);
+    out.ta.noalias() = -la * m;  // (la n) x (-F_t)
+    out.tb.noalias() = -lb * m;  // (-lb n) x F_t
+  } else {
+    out.ta.setZero();
+    out.tb.setZero();
+  }
+  const Vec3 wrel = wb - wa;
+  out.ta += c.gamma_w * wrel;
+  out.tb -= c.gamma_w * wrel;
+  p += c.gamma_w * wrel.squaredNorm();
+  out.f = f;
+  power = p;
+  return true;
+}
+
+// Contact of a sphere with the ground plane z = 0 (normal +z, contact point at the plane
+// below the centre). Adds force and torque to f, t; returns false without contact.
+inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec3& v, const Vec3& w,
+                          double r, Vec3& f, Vec3& t, double& power) {
+  const double h = r - x.z();
+  if (!(h > 0.0)) return false;
+  const double volume = CapVolume(r, h);
+  const double lever = x.z();  // contact point = x - lever e_z
+  // v + w x (-lever e_z)
+  const Vec3 vc(v.x() - lever * w.y(), v.y() + lever * w.x(), v.z());
+  const double vn = vc.z();
+  const double elastic = c.Y * volume;
+  const double fn_trial = elastic - c.gamma_n * vn;
+  const double fn = fn_trial > 0.0 ? fn_trial : 0.0;
+  double p = -(fn - elastic) * vn;
+  Vec3 force(0.0, 0.0, fn);
+  Vec3 torque = (-c.gamma_w) * w;
+  p += c.gamma_w * w.squaredNorm();
+  const double vt2 = vc.x() * vc.x() + vc.y() * vc.y();
+  if (vt2 > 0.0) {
+    const double vt_abs = std::sqrt(vt2);
+    const double coulomb = c.mu * fn, viscous = c.gamma_t * vt_abs;
+    const double ft = coulomb < viscous ? coulomb : viscous;
+    const double s = -ft / vt_abs;
+    const double fx = s * vc.x(), fy = s * vc.y();
+    force.x() += fx;
+    force.y() += fy;
+    // (-lever e_z) x (fx, fy, 0) = lever (fy, -fx, 0)
+    torque.x() += lever * fy;
+    torque.y() -= lever * fx;
+    p += ft * vt_abs;
+  }
+  f += force;
+  t += torque;
+  power = p;
+  return true;
+}
+
+// ---- The contact module ----------------------------------------------------------------------
+
+// Diagnostics of the neighbour search.
+struct ContactStats {
+  std::int64_t rebuilds = 0;  // neighbour-list builds so far
+  std::int64_t pairs = 0;     // pairs in the list (within cut-off + skin)
+  std::int64_t excluded = 0;  // pairs in the list excluded while their element is intact
+  std::int64_t ground_candidates = 0;
+  std::int64_t active_spheres = 0;  // spheres with anything in the list
+  double skin = 0;                  // [m]
+  double cell = 0;                  // [m] cell edge of the last build
+};
+
+// Time-step bound from contacts (see ContactModel::EstimateStability).
+struct ContactStability {
+  double omega = 0;  // [rad/s] stiffness bound, sqrt(k / m)
+  std::int32_t omega_node = -1;
+  double damping_rate = 0;  // [1/s] damping bound, c / m
+  std::int32_t damping_node = -1;
+};
+
+class ContactModel {
+ public:
+  // Prepares the search for the spheres of `s` (radius, supports, rest positions = current
+  // positions) and the element graph (exclusion rule). Throws InputError (message naming
+  // `source` and the [contact] key) for a negative, zero or non-finite coefficient.
+  void Initialize(const ContactOptions& options, const NodeState& s,
+                  const std::vector<BeamParams>& elements, const std::string& source);
+
+  bool enabled() const { return options_.enabled; }
+  const ContactOptions& options() const { return options_; }
+
+  // Adds the contact forces and torques at the current state to `out` and returns the
+  // dissipated power [W]. `intact` is the element flag array. Allocation-free, except in a
+  // rebuild that outgrows the buffers.
+  double AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out, int threads);
+
+  // Y times the integral of the overlap volume over all current contacts [J].
+  double ElasticEnergy(const NodeState& s, const std::uint8_t* intact) const;
+
+  // Rule (b) may change when an element is removed: the next AddForces rebuilds the list.
+  void OnElementRemoved() { dirty_ = true; }
+
+  // Upper estimates for the explicit time step: per free sphere, the stiffness Y pi a^2 and
+  // the damping coefficients of kStabilityContacts sphere contacts along one line plus the
+  // ground, with a the intersection radius at an overlap of max_overlap x radius.
+  ContactStability EstimateStability(const NodeState& s) const;
+
+  const ContactStats& stats() const { return stats_; }
+
+  // Number of sphere contacts counted per sphere by EstimateStability (an alternating mode
+  // along a line of spheres, as the highest mode of a chain: 4 k / m).
+  static constexpr double kStabilityContacts = 2.0;
+
+ private:
+  // The Verlet list: every pair once, grouped by owner (CSR fwd_offset), with the reverse
+  // index (CSR rev_offset -> rev_entry) for the gather.
+  struct NeighbourList {
+    std::vector<std::int32_t> owner, other;  // [K]
+    std::vector<std::int32_t> bond0, bond1;  // [K] excluded while both intact; -1 = no bond
+    std::vector<std::int32_t> fwd_offset, rev_offset, rev_entry;
+    std::vector<std::int32_t> active;  // spheres with entries or near the ground
+    std::vector<std::uint8_t> ground;  // [N] 1 = ground candidate
+    std::vector<Vec3> x_build;         // positions at the build
+    std::int64_t excluded = 0;
+    double cell = 0;
+  };
+  struct Entry {
+    std::int32_t owner, other, bond0, bond1;
+  };
+  struct CellKey {
+    std::int32_t x, y, z;
+  };
+
+  void Build(const NodeState& s, const std::uint8_t* intact, NeighbourList& list,
+             int threads) const;
+  bool NeedsRebuild(const NodeState& s, const NeighbourList& list, int threads) const;
+  // Exclusion of a candidate pair: true = leave it out (rule b); otherwise (e0, e1) is the
+  // bond that excludes it while both are intact (rule a; e0 = e1), or -1.
+  bool Excluded(const NodeState& s, std::int32_t a, std::int32_t b, const std::uint8_t* intact,
+                std::int32_t& e0, std::int32_t& e1) const;
+
+  ContactOptions options_;
+  double skin_ = 0;
+  double r_max_ = 0;
+  bool built_ = false;
+  bool dirty_ = true;
+  bool rule_b_possible_ = false;           // some two-hop pair overlaps at rest
+  std::vector<std::int32_t> bond_offset_;  // CSR node -> (other node, element)
+  std::vector<std::int32_t> bond_node_, bond_element_;
+  std::vector<Vec3> x_rest_;
+  std::vector<std::uint8_t> held_;  // 1 = position fixed (pinned or clamped)
+  NeighbourList list_;
+  // Per-pair scratch, sized with the list.
+  std::vector<PairLoads> pair_loads_;
+  std::vector<std::uint8_t> pair_touch_;
+  std::vector<double> thread_partials_;
+  // Build scratch (hashed cell grid, per-thread entry buffers), reused between builds.
+  mutable std::vector<std::int32_t> cell_start_, cell_items_, cell_fill_;
+  mutable std::vector<CellKey> cell_key_;
+  mutable std::vector<std::vector<Entry>> thread_entries_;
+  ContactStats stats_;
+};
+
+}  // namespace rubble

@@ -1,0 +1,497 @@
+// Contacts: overlap-volume law, exclusion rule, Verlet list over a hashed cell grid.
+// Reference: contact.hpp and docs/model.md ("Contacts").
+#include "rubble/engine/contact.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "rubble/engine/beam.hpp"
+#include "rubble/engine/model.hpp"
+
+namespace rubble {
+
+namespace {
+
+// Below this t = delta / S the lens integral uses its series (the logarithm would cancel).
+constexpr double kLensSeriesLimit = 0.25;
+// Series terms: t^k / k with t < 0.25 is below 1e-17 relative for k > 30.
+constexpr int kLensSeriesTerms = 30;
+// Cell coordinates are clamped to this magnitude (positions of a blown-up run).
+constexpr double kMaxCellCoordinate = 1 << 29;
+// Automatic skin as a fraction of the mean radius.
+constexpr double kAutoSkinFraction = 0.25;
+
+int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
+
+// Resizes without shrinking the capacity; growth is geometric (amortised).
+template <typename T>
+void GrowTo(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() < n) v.reserve(std::max(n, v.capacity() + v.capacity() / 2));
+  v.resize(n);
+}
+
+inline std::uint32_t HashCell(std::int32_t x, std::int32_t y, std::int32_t z) {
+  // Large primes (Teschner et al., "Optimized spatial hashing for collision detection").
+  return (static_cast<std::uint32_t>(x) * 73856093u) ^ (static_cast<std::uint32_t>(y) * 19349663u) ^
+         (static_cast<std::uint32_t>(z) * 83492791u);
+}
+
+inline std::int32_t CellCoordinate(double x, double inv_cell) {
+  const double c = std::floor(x * inv_cell);
+  return static_cast<std::int32_t>(std::clamp(c, -kMaxCellCoordinate, kMaxCellCoordinate));
+}
+
+// The 13 neighbouring cells "after" a cell (half shell), plus the cell itself first.
+constexpr int kHalfShell[14][3] = {{0, 0, 0},   {1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},
+                                   {-1, -1, 1}, {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},
+                                   {1, 0, 1},   {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+
+void CheckCoefficient(double x, bool positive, const std::string& source, const char* key) {
+  const bool ok = std::isfinite(x) && (positive ? x > 0.0 : x >= 0.0);
+  if (!ok) {
+    throw InputError(InputErrorMessage(source, std::string("contact.") + key, FormatNumber(x),
+                                       positive ? "must be > 0" : "must be >= 0"));
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- geometry
+
+double LensVolumeIntegral(double r1, double r2, double delta) {
+  if (!(delta > 0.0)) return 0.0;
+  const double s = r1 + r2, dd = r1 - r2;
+  const double delta_full = s - std::abs(dd);  // smaller sphere fully inside beyond this
+  const double x = std::min(delta, delta_full);
+  const double t = x / s;
+  double g;  // int_0^x u^2 / (s - u) du
+  if (t < kLensSeriesLimit) {
+    double term = t * t * t, sum = 0.0;
+    for (int k = 3; k < 3 + kLensSeriesTerms; ++k) {
+      sum += term / k;
+      term *= t;
+    }
+    g = s * s * sum;
+  } else {
+    g = s * s * (-std::log1p(-t) - t - 0.5 * t * t);
+  }
+  double integral = (kPi / 12.0) * (s * x * x * x - 0.25 * x * x * x * x - 3.0 * dd * dd * g);
+  if (delta > delta_full) integral += LensVolume(r1, r2, delta) * (delta - delta_full);
+  return integral;
+}
+
+double CapVolumeIntegral(double r, double h) {
+  if (!(h > 0.0)) return 0.0;
+  const double x = std::min(h, 2.0 * r);
+  double integral = kPi * (r * x * x * x / 3.0 - x * x * x * x / 12.0);
+  if (h > x) integral += CapVolume(r, h) * (h - x);
+  return integral;
+}
+
+// ---------------------------------------------------------------- set-up
+
+void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
+                              const std::vector<BeamParams>& elements, const std::string& source) {
+  options_ = options;
+  built_ = false;
+  dirty_ = true;
+  if (!options_.enabled) return;
+  const std::string file = source.empty() ? std::string("<scene>") : source;
+  const struct {
+    const ContactCoefficients& c;
+    const char* suffix;
+  } sets[] = {{options_.sphere_sphere, ""}, {options_.sphere_ground, "_ground"}};
+  for (const auto& set : sets) {
+    const std::string sfx = set.suffix;
+    CheckCoefficient(set.c.Y, true, file, ("Y" + sfx).c_str());
+    CheckCoefficient(set.c.gamma_n, false, file, ("gamma_n" + sfx).c_str());
+    CheckCoefficient(set.c.mu, false, file, ("mu" + sfx).c_str());
+    CheckCoefficient(set.c.gamma_t, false, file, ("gamma_t" + sfx).c_str());
+    CheckCoefficient(set.c.gamma_w, false, file, ("gamma_w" + sfx).c_str());
+  }
+  CheckCoefficient(options_.skin, false, file, "skin");
+  CheckCoefficient(options_.max_overlap, true, file, "max_overlap");
+
+  const std::size_t n = s.size();
+  x_rest_ = s.x;
+  held_.resize(n);
+  double r_sum = 0.0;
+  r_max_ = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    held_[i] = s.inv_mass[i] == 0.0 ? 1 : 0;
+    r_sum += s.radius[i];
+    r_max_ = std::max(r_max_, s.radius[i]);
+  }
+  skin_ = options_.skin > 0.0 ? options_.skin
+                              : kAutoSkinFraction * (n > 0 ? r_sum / static_cast<double>(n) : 0.0);
+  if (!(skin_ > 0.0)) skin_ = kAutoSkinFraction * std::max(r_max_, 1e-3);
+
+  // Node -> (other node, element), in element order.
+  bond_offset_.assign(n + 1, 0);
+  for (const BeamParams& p : elements) {
+    ++bond_offset_[p.n0 + 1];
+    ++bond_offset_[p.n1 + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) bond_offset_[i + 1] += bond_offset_[i];
+  bond_node_.resize(bond_offset_[n]);
+  bond_element_.resize(bond_offset_[n]);
+  std::vector<std::int32_t> fill(bond_offset_.begin(), bond_offset_.end() - 1);
+  rule_b_possible_ = false;
+  for (std::size_t e = 0; e < elements.size(); ++e) {
+    const BeamParams& p = elements[e];
+    bond_node_[fill[p.n0]] = p.n1;
+    bond_element_[fill[p.n0]++] = static_cast<std::int32_t>(e);
+    bond_node_[fill[p.n1]] = p.n0;
+    bond_element_[fill[p.n1]++] = static_cast<std::int32_t>(e);
+  }
+  // Rule (b) can only matter if some two-hop pair overlaps at rest.
+  for (std::size_t a = 0; a < n && !rule_b_possible_; ++a) {
+    for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1] && !rule_b_possible_; ++k) {
+      const std::int32_t mid = bond_node_[k];
+      for (std::int32_t l = bond_offset_[mid]; l < bond_offset_[mid + 1]; ++l) {
+        const std::int32_t b = bond_node_[l];
+        if (b == static_cast<std::int32_t>(a)) continue;
+        const double rs = s.radius[a] + s.radius[b];
+        if ((x_rest_[a] - x_rest_[b]).squaredNorm() < rs * rs) {
+          rule_b_possible_ = true;
+          break;
+        }
+      }
+    }
+  }
+  thread_partials_.assign(static_cast<std::size_t>(Threads(0)) * 8, 0.0);
+  stats_ = ContactStats{};
+  stats_.skin = skin_;
+}
+
+// ---------------------------------------------------------------- exclusion rule
+
+bool ContactModel::Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
+                            const std::uint8_t* intact, std::int32_t& e0, std::int32_t& e1) const {
+  e0 = e1 = -1;
+  // (a) a direct element: kept in the list, skipped while the element is intact.
+  for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1]; ++k) {
+    if (bond_node_[k] != b) continue;
+    const std::int32_t e = bond_element_[k];
+    if (intact[e] && (e0 < 0 || !intact[e0])) e0 = e;
+  }
+  if (e0 >= 0) {
+    e1 = e0;
+    return false;
+  }
+  // (b) overlapping at rest and joined through two intact elements: left out of the list
+  // until an element is removed (OnElementRemoved triggers a rebuild).
+  if (!rule_b_possible_) return false;
+  const double rs = s.radius[a] + s.radius[b];
+  if (!((x_rest_[a] - x_rest_[b]).squaredNorm() < rs * rs)) return false;
+  for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1]; ++k) {
+    if (!intact[bond_element_[k]]) continue;
+    const std::int32_t mid = bond_node_[k];
+    for (std::int32_t l = bond_offset_[mid]; l < bond_offset_[mid + 1]; ++l) {
+      if (bond_node_[l] == b && intact[bond_element_[l]]) return true;
+    }
+  }
+  return false;
+}
+
+// ---------------------------------------------------------------- neighbour list
+
+bool ContactModel::NeedsRebuild(const NodeState& s, const NeighbourList& list, int threads) const {
+  if (list.x_build.size() != s.size()) return true;
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const double limit2 = 0.25 * skin_ * skin_;
+  double worst = 0.0;
+  const Vec3* x = s.x.data();
+  const Vec3* x0 = list.x_build.data();
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
+  for (std::int64_t i = 0; i < n; ++i) {
+    const double d2 = (x[i] - x0[i]).squaredNorm();
+    worst = d2 > worst ? d2 : worst;
+  }
+  return worst > limit2;
+}
+
+void ContactModel::Build(const NodeState& s, const std::uint8_t* intact, NeighbourList& list,
+                         int threads) const {
+  const std::size_t n = s.size();
+  const std::int64_t ni = static_cast<std::int64_t>(n);
+  list.x_build = s.x;
+  const double cell = 2.0 * r_max_ + skin_;
+  const double inv_cell = 1.0 / cell;
+  list.cell = cell;
+
+  // Hashed cell grid: buckets of a power-of-two table >= 2 n, spheres counting-sorted by
+  // bucket (in node order within a bucket). A bucket may hold several cells; the key check
+  // below keeps each cell's spheres apart.
+  std::size_t table = 64;
+  while (table < 2 * n) table <<= 1;
+  const std::uint32_t mask = static_cast<std::uint32_t>(table - 1);
+  GrowTo(cell_key_, n);
+  GrowTo(cell_items_, n);
+  cell_start_.assign(table + 1, 0);
+  CellKey* key = cell_key_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = s.x[i];
+    if (!std::isfinite(x.squaredNorm())) {
+      key[i] = CellKey{std::numeric_limits<std::int32_t>::min(), 0, 0};
+      continue;
+    }
+    key[i] = CellKey{CellCoordinate(x.x(), inv_cell), CellCoordinate(x.y(), inv_cell),
+                     CellCoordinate(x.z(), inv_cell)};
+    ++cell_start_[(HashCell(key[i].x, key[i].y, key[i].z) & mask) + 1];
+  }
+  for (std::size_t b = 0; b < table; ++b) cell_start_[b + 1] += cell_start_[b];
+  {
+    GrowTo(cell_fill_, table);
+    std::copy(cell_start_.begin(), cell_start_.end() - 1, cell_fill_.begin());
+    for (std::size_t i = 0; i < n; ++i) {
+      if (key[i].x == std::numeric_limits<std::int32_t>::min()) continue;
+      cell_items_[cell_fill_[HashCell(key[i].x, key[i].y, key[i].z) & mask]++] =
+          static_cast<std::int32_t>(i);
+    }
+  }
+
+  // Half-shell search, each pair once, owner = the sphere whose cell comes first. Threads
+  // take contiguous node ranges in order, so the concatenation is in node order for any
+  // thread count.
+  const int nt = threads;
+  if (thread_entries_.size() < static_cast<std::size_t>(nt)) thread_entries_.resize(nt);
+  for (std::vector<Entry>& buf : thread_entries_) buf.clear();  // also of threads not started
+  const std::int32_t* start = cell_start_.data();
+  const std::int32_t* items = cell_items_.data();
+  const double skin = skin_;
+#pragma omp parallel num_threads(nt)
+  {
+    std::vector<Entry>& buf = thread_entries_[omp_get_thread_num()];
+#pragma omp for schedule(static)
+    for (std::int64_t ii = 0; ii < ni; ++ii) {
+      const std::int32_t i = static_cast<std::int32_t>(ii);
+      const CellKey ki = key[i];
+      if (ki.x == std::numeric_limits<std::int32_t>::min()) continue;
+      const Vec3 xi = s.x[i];
+      const double ri = s.radius[i];
+      const bool held_i = held_[i] != 0;
+      for (const auto& o : kHalfShell) {
+        const std::int32_t cx = ki.x + o[0], cy = ki.y + o[1], cz = ki.z + o[2];
+        const std::uint32_t bucket = HashCell(cx, cy, cz) & mask;
+        const bool own = o[0] == 0 && o[1] == 0 && o[2] == 0;
+        for (std::int32_t m = start[bucket]; m < start[bucket + 1]; ++m) {
+          const std::int32_t j = items[m];
+          if (own && j <= i) continue;
+          const CellKey kj = key[j];
+          if (kj.x != cx || kj.y != cy || kj.z != cz) continue;
+          if (held_i && held_[j]) continue;
+          const double cut = ri + s.radius[j] + skin;
+          if (!((s.x[j] - xi).squaredNorm() < cut * cut)) continue;
+          Entry e{i, j, -1, -1};
+          if (Excluded(s, i, j, intact, e.bond0, e.bond1)) continue;
+          buf.push_back(e);
+        }
+      }
+    }
+  }
+  std::size_t k_total = 0;
+  for (int t = 0; t < nt; ++t) k_total += thread_entries_[t].size();
+  GrowTo(list.owner, k_total);
+  GrowTo(list.other, k_total);
+  GrowTo(list.bond0, k_total);
+  GrowTo(list.bond1, k_total);
+  std::size_t k = 0;
+  list.excluded = 0;
+  for (int t = 0; t < nt; ++t) {
+    for (const Entry& e : thread_entries_[t]) {
+      list.owner[k] = e.owner;
+      list.other[k] = e.other;
+      list.bond0[k] = e.bond0;
+      list.bond1[k] = e.bond1;
+      list.excluded += e.bond0 >= 0 ? 1 : 0;
+      ++k;
+    }
+  }
+  // Forward CSR (entries are grouped by owner in node order) and reverse CSR.
+  list.fwd_offset.assign(n + 1, 0);
+  list.rev_offset.assign(n + 1, 0);
+  for (std::size_t m = 0; m < k_total; ++m) {
+    ++list.fwd_offset[list.owner[m] + 1];
+    ++list.rev_offset[list.other[m] + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    list.fwd_offset[i + 1] += list.fwd_offset[i];
+    list.rev_offset[i + 1] += list.rev_offset[i];
+  }
+  GrowTo(list.rev_entry, k_total);
+  GrowTo(cell_fill_, n);
+  std::copy(list.rev_offset.begin(), list.rev_offset.end() - 1, cell_fill_.begin());
+  for (std::size_t m = 0; m < k_total; ++m) {
+    list.rev_entry[cell_fill_[list.other[m]]++] = static_cast<std::int32_t>(m);
+  }
+  // Ground candidates and the spheres the gather visits.
+  GrowTo(list.ground, n);
+  list.active.clear();
+  const bool ground = options_.ground;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool g = ground && !held_[i] && s.x[i].z() - s.radius[i] < skin;
+    list.ground[i] = g ? 1 : 0;
+    const bool any =
+        list.fwd_offset[i + 1] > list.fwd_offset[i] || list.rev_offset[i + 1] > list.rev_offset[i];
+    if (g || any) list.active.push_back(static_cast<std::int32_t>(i));
+  }
+}
+
+// ---------------------------------------------------------------- forces
+
+double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out,
+                               int threads) {
+  if (!options_.enabled) return 0.0;
+  const int nt = Threads(threads);
+  if (!built_ || (dirty_ && rule_b_possible_) || NeedsRebuild(s, list_, nt)) {
+    Build(s, intact, list_, nt);
+    built_ = true;
+    GrowTo(pair_loads_, list_.owner.size());
+    GrowTo(pair_touch_, list_.owner.size());
+    ++stats_.rebuilds;
+    stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
+    stats_.excluded = list_.excluded;
+    stats_.active_spheres = static_cast<std::int64_t>(list_.active.size());
+    std::int64_t g = 0;
+    for (std::uint8_t f : list_.ground) g += f;
+    stats_.ground_candidates = g;
+    stats_.cell = list_.cell;
+  }
+  dirty_ = false;
+  if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
+    thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
+  }
+  const std::int64_t npairs = static_cast<std::int64_t>(list_.owner.size());
+  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  const ContactCoefficients cs = options_.sphere_sphere, cg = options_.sphere_ground;
+  const std::int32_t* owner = list_.owner.data();
+  const std::int32_t* other = list_.other.data();
+  const std::int32_t* bond0 = list_.bond0.data();
+  const std::int32_t* bond1 = list_.bond1.data();
+  const std::int32_t* fwd = list_.fwd_offset.data();
+  const std::int32_t* rev = list_.rev_offset.data();
+  const std::int32_t* rev_entry = list_.rev_entry.data();
+  const std::int32_t* active = list_.active.data();
+  const std::uint8_t* ground = list_.ground.data();
+  PairLoads* loads = pair_loads_.data();
+  std::uint8_t* touch = pair_touch_.data();
+  const Vec3* x = s.x.data();
+  const Vec3* v = s.v.data();
+  const Vec3* w = s.w.data();
+  const double* radius = s.radius.data();
+  double* partials = thread_partials_.data();
+  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
+#pragma omp parallel num_threads(nt)
+  {
+    double power = 0.0;
+#pragma omp for schedule(static)
+    for (std::int64_t k = 0; k < npairs; ++k) {
+      const std::int32_t b0 = bond0[k];
+      if (b0 >= 0 && intact[b0] && intact[bond1[k]]) {
+        touch[k] = 0;
+        continue;
+      }
+      const std::int32_t a = owner[k], b = other[k];
+      double p = 0.0;
+      const bool hit = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
+                                         radius[b], loads[k], p);
+      touch[k] = hit ? 1 : 0;
+      power += p;
+    }
+#pragma omp for schedule(static)
+    for (std::int64_t m = 0; m < nactive; ++m) {
+      const std::int32_t i = active[m];
+      Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+      for (std::int32_t k = fwd[i]; k < fwd[i + 1]; ++k) {
+        if (!touch[k]) continue;
+        f -= loads[k].f;
+        t += loads[k].ta;
+      }
+      for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
+        const std::int32_t k = rev_entry[r];
+        if (!touch[k]) continue;
+        f += loads[k].f;
+        t += loads[k].tb;
+      }
+      if (ground[i]) {
+        double p = 0.0;
+        if (GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, p)) power += p;
+      }
+      out.f[i] += f;
+      out.t[i] += t;
+    }
+    partials[omp_get_thread_num() * 8] = power;
+  }
+  double total = 0.0;
+  for (int t = 0; t < nt; ++t) total += partials[t * 8];
+  return total;
+}
+
+// ---------------------------------------------------------------- energy, stability
+
+double ContactModel::ElasticEnergy(const NodeState& s, const std::uint8_t* intact) const {
+  if (!options_.enabled) return 0.0;
+  const NeighbourList* list = &list_;
+  NeighbourList fresh;  // output time only: allocation is fine here
+  if (!built_ || (dirty_ && rule_b_possible_) || NeedsRebuild(s, list_, 1)) {
+    Build(s, intact, fresh, 1);
+    list = &fresh;
+  }
+  double energy = 0.0;
+  for (std::size_t k = 0; k < list->owner.size(); ++k) {
+    const std::int32_t b0 = list->bond0[k];
+    if (b0 >= 0 && intact[b0] && intact[list->bond1[k]]) continue;
+    const std::int32_t a = list->owner[k], b = list->other[k];
+    const double delta = s.radius[a] + s.radius[b] - (s.x[b] - s.x[a]).norm();
+    if (delta > 0.0) {
+      energy += options_.sphere_sphere.Y * LensVolumeIntegral(s.radius[a], s.radius[b], delta);
+    }
+  }
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (!list->ground[i]) continue;
+    energy += options_.sphere_ground.Y * CapVolumeIntegral(s.radius[i], s.radius[i] - s.x[i].z());
+  }
+  return energy;
+}
+
+ContactStability ContactModel::EstimateStability(const NodeState& s) const {
+  ContactStability out;
+  if (!options_.enabled) return out;
+  const double z2 = 2.0 * kStabilityContacts;  // Gershgorin row of the alternating mode
+  const double f = options_.max_overlap;
+  const ContactCoefficients& c = options_.sphere_sphere;
+  const ContactCoefficients& g = options_.sphere_ground;
+  const double with_ground = options_.ground ? 1.0 : 0.0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s.inv_mass[i] == 0.0) continue;
+    const double r = s.radius[i];
+    const double inv_m = s.inv_mass[i];
+    const double inv_i = s.inv_inertia[i];
+    // Intersection radius^2 at overlap f r: lens of equal spheres, cap on the ground.
+    const double a2_lens = r * r * (f - 0.25 * f * f);
+    const double a2_cap = r * r * std::max(f * (2.0 - f), 0.0);
+    const double k = z2 * c.Y * kPi * a2_lens + with_ground * g.Y * kPi * a2_cap;
+    const double omega = std::sqrt(k * inv_m);
+    // Tangential slip is resisted with the translational and rotational mobility.
+    const double slip = inv_m + r * r * inv_i;
+    const double rate = std::max({(z2 * c.gamma_n + with_ground * g.gamma_n) * inv_m,
+                                  (z2 * c.gamma_t + with_ground * g.gamma_t) * slip,
+                                  (z2 * c.gamma_w + with_ground * g.gamma_w) * inv_i});
+    if (omega > out.omega) {
+      out.omega = omega;
+      out.omega_node = static_cast<std::int32_t>(i);
+    }
+    if (rate > out.damping_rate) {
+      out.damping_rate = rate;
+      out.damping_node = static_cast<std::int32_t>(i);
+    }
+  }
+  return out;
+}
+
+}  // namespace rubble

@@ -1,0 +1,79 @@
+// The simulation protocol on a small generated frame: equilibrate, remove a column, run on.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "rubble/engine/frame.hpp"
+#include "rubble/engine/simulation.hpp"
+
+namespace rubble {
+namespace {
+
+constexpr double kBudgetTol = 5e-3;  // energy budget error / gravitational work released
+
+Scene SmallFrame(double alpha, double beta) {
+  Scene sc;
+  sc.source_path = "<protocol>";
+  FrameParams fp;
+  fp.cells_x = 2;
+  fp.cells_y = 1;
+  fp.storeys = 1;
+  fp.alpha = alpha;
+  fp.beta = beta;
+  fp.n_column = 3;
+  fp.n_beam = 4;
+  GenerateFrame(fp, sc);
+  sc.simulation.t_end = 1.5;
+  sc.simulation.output_interval = 0.05;
+  sc.plasticity.enabled = true;
+  sc.plasticity.beta = beta;
+  sc.protocol.enabled = true;
+  sc.protocol.relax_damping = 40;
+  sc.protocol.remove = {ColumnRef{1, 0, 1}};
+  return sc;
+}
+
+TEST(Protocol, EquilibratesRemovesTheColumnAndRunsOn) {
+  const Scene sc = SmallFrame(1.0, 0.2);
+  Simulation sim(sc, 1);
+  const double e0 = sim.model().ComputeEnergies().Total();
+  const double g0 = sim.model().ComputeEnergies().gravitational;
+  RunControl control;
+  control.t_end = sc.simulation.t_end;
+  control.output_interval = sc.simulation.output_interval;
+  const RunResult r = RunSimulation(sim, nullptr, control);
+  EXPECT_EQ(r.exit_code, 0) << r.status;
+  EXPECT_TRUE(r.equilibrium_converged);
+  EXPECT_EQ(r.service_status, "intact");
+  EXPECT_GT(r.equilibrium_time, 0.0);
+  EXPECT_NEAR(r.removal_time, r.equilibrium_time, 1e-12);
+  EXPECT_TRUE(r.end_phase == "rest" || r.end_phase == "t_end") << r.end_phase;
+  const std::vector<int> removed = ColumnElements(sc, 1, 0, 1);
+  ASSERT_EQ(removed.size(), 3u);
+  for (int e : removed) {
+    EXPECT_FALSE(sim.model().IsIntact(e));
+    EXPECT_EQ(sim.model().failure_cause()[e], static_cast<std::int8_t>(FailureCause::kRemoved));
+    EXPECT_NEAR(sim.model().failure_time()[e], r.removal_time, 1e-12);
+  }
+  const Energies e = sim.model().ComputeEnergies();
+  const double released = (g0 - e.gravitational) - e.external;  // work of gravity and loads
+  ASSERT_GT(released, 0.0);
+  EXPECT_LT(std::abs(e.Total() - e0), kBudgetTol * released)
+      << "damping " << e.damping << " plastic " << e.plastic << " removed " << e.removed;
+}
+
+TEST(Protocol, ServiceFailureStopsTheRun) {
+  Scene sc = SmallFrame(0.1, 0.0);  // far too slender: fails under its own weight
+  Simulation sim(sc, 1);
+  RunControl control;
+  control.t_end = 1.0;
+  control.output_interval = 0.05;
+  const RunResult r = RunSimulation(sim, nullptr, control);
+  EXPECT_EQ(r.end_phase, "service-failure");
+  EXPECT_EQ(r.service_status, "failed");
+  EXPECT_GT(r.failed_elements, 0u);
+  EXPECT_TRUE(std::isnan(r.removal_time));
+}
+
+}  // namespace
+}  // namespace rubble
