@@ -129,7 +129,9 @@ Classification Classify(const FailureSummary& failures, double dr,
     const bool bad = v.find("fail") != std::string::npos ||
                      v.find("collapse") != std::string::npos ||
                      v.find("unstable") != std::string::npos;
-    const bool good = v == "intact" || v == "ok" || v == "passed" || v == "stable";
+    // "plasticised": the engine's word for a frame that carried the load with some yielding.
+    const bool good = v == "intact" || v == "ok" || v == "passed" || v == "stable" ||
+                      v == "plasticised" || v == "plasticized";
     if (bad) {
       c.intact_under_service = false;
     } else if (good) {

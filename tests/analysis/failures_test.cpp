@@ -80,6 +80,9 @@ TEST(Classify, ServiceStatusAttributeWins) {
   EXPECT_FALSE(*Classify(none, 0, std::string("failed: 3 elements"), {}, 0.1).intact_under_service);
   EXPECT_FALSE(
       Classify(none, 0, std::string("whatever"), {}, 0.1).intact_under_service.has_value());
+  EXPECT_TRUE(*Classify(none, 0, std::string("plasticised"), {}, 0.1).intact_under_service);
+  EXPECT_FALSE(
+      Classify(none, 0, std::string("not checked"), {}, 0.1).intact_under_service.has_value());
 }
 
 TEST(EnergyBudget, ClosureErrorRelativeToTheEnergyMoved) {

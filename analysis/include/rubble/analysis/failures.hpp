@@ -66,8 +66,9 @@ const char* ToString(CollapseExtent e);  // "unknown", "none", "partial", "total
 
 struct Classification {
   // Whether the intact structure carried the service load: the root attribute
-  // `service_status` when present ("intact", "ok", "passed", "stable" -> yes; anything with
-  // "fail", "collapse" or "unstable" -> no), otherwise "no element failed before
+  // `service_status` when present ("intact", "plasticised", "ok", "passed", "stable" -> yes;
+  // anything with "fail", "collapse" or "unstable" -> no; e.g. "not checked" -> unknown),
+  // otherwise "no element failed before
   // removal_time" when the run has a removal_time, otherwise unknown.
   std::optional<bool> intact_under_service;
   std::string service_basis;  // how intact_under_service was decided, in words
