@@ -11,9 +11,11 @@
 #include <string>
 #include <vector>
 
+#include "rubble/engine/run_file.hpp"
 #include "rubble/render/collapse_renderer.hpp"
 #include "rubble/render/movie.hpp"
 #include "rubble/render/plot.hpp"
+#include "rubble/render/run_render.hpp"
 
 namespace {
 
@@ -190,6 +192,60 @@ void BM_Movie(benchmark::State& state) {
   std::filesystem::remove(path);
 }
 
+// The whole `rubble render` pipeline (RenderRun): a run file of the building scene written with
+// RunWriter, read frame by frame, fragments labelled, rendered, piped into an MP4.
+void BM_RenderRunMovie(benchmark::State& state) {
+  static const Scene scene = BuildingScene();
+  const int frames = static_cast<int>(state.range(0));
+  const auto dir = std::filesystem::temp_directory_path() / "rubble_render_bench_run";
+  std::filesystem::create_directories(dir);
+  const std::string run_path = (dir / "run.h5").string();
+  {
+    rubble::RunStatic run;
+    run.scene_text = "# render benchmark\n";
+    run.integrator = "gear5";
+    run.dt = 1e-5;
+    const std::size_t n = scene.model.radius.size(), e = scene.model.connectivity.size() / 2;
+    run.initial_position = scene.model.initial_position;
+    run.radius = scene.model.radius;
+    run.connectivity = scene.model.connectivity;
+    run.mass.assign(n, 1.0);
+    run.inertia.assign(n, 1.0);
+    run.node_id.resize(n);
+    for (std::size_t i = 0; i < n; ++i) run.node_id[i] = static_cast<std::int64_t>(i);
+    run.support.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (run.initial_position[i].z() == 0) run.support[i] = 2;
+    }
+    run.rest_length.assign(e, 0.2);
+    rubble::RunWriter writer(run_path, run);
+    rubble::Frame f;
+    f.velocity.assign(n, Vec3::Zero());
+    f.angular_velocity.assign(n, Vec3::Zero());
+    f.orientation.assign(n, rubble::Quat::Identity());
+    for (int k = 0; k < frames; ++k) {
+      f.time = k / 30.0;
+      f.step = k;
+      Animate(scene, k % 50, f.position);
+      f.failure_time = scene.failure_time;
+      for (double& t : f.failure_time) t = t == 0.1 ? 0.5 : t;
+      writer.Append(f);
+    }
+    writer.Close("completed");
+  }
+  for (auto _ : state) {
+    RunRenderOptions opt;
+    opt.input = run_path;
+    opt.movie = (dir / "movie.mp4").string();
+    opt.camera = CameraView::kOrbit;
+    const RunRenderResult r = RenderRun(opt);
+    state.counters["render_ms_per_frame"] = 1e3 * r.render_seconds / r.frames;
+  }
+  state.counters["run_file_MB"] = std::filesystem::file_size(run_path) / 1e6;
+  state.counters["max_rss_MB"] = MaxRssMb();
+  std::filesystem::remove_all(dir);
+}
+
 void BM_Plot(benchmark::State& state) {
   PlotSpec spec;
   spec.title = "kinetic energy";
@@ -215,5 +271,6 @@ BENCHMARK(BM_FrameVelocity)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTi
 BENCHMARK(BM_FramePng)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK(BM_Plot)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Movie)->Arg(100)->Arg(300)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_RenderRunMovie)->Arg(60)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
 BENCHMARK_MAIN();

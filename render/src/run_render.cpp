@@ -181,11 +181,19 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
       model.removed[e] = cause[e] == kFailureCauseRemoved ? 1 : 0;
     }
   } else {
-    // Without /elements/failure_cause: elements failed at or before t = 0 were removed by the
-    // protocol, nothing fails earlier in a run.
+    // Without /elements/failure_cause (elastic law): the elements that failed at or before the
+    // protocol's removal time (root attribute removal_time, else t = 0) are the removed ones;
+    // the elastic law breaks nothing by itself.
+    double removal_time = 0.0;
+    if (const auto t = reader.NumberAttribute("removal_time"); t && std::isfinite(*t)) {
+      removal_time = *t;
+    }
     reader.ReadFrame(0, frame);
     model.removed.assign(ne, 0);
-    for (std::size_t e = 0; e < ne; ++e) model.removed[e] = frame.failure_time[e] <= 0.0 ? 1 : 0;
+    const double eps = 1e-12 * std::max(1.0, std::abs(removal_time));
+    for (std::size_t e = 0; e < ne; ++e) {
+      model.removed[e] = frame.failure_time[e] <= removal_time + eps ? 1 : 0;
+    }
   }
   if (std::none_of(model.removed.begin(), model.removed.end(), [](auto r) { return r != 0; })) {
     model.removed.clear();
