@@ -253,7 +253,8 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
       cf.fragment = label;
       cf.standing = standing;
       const auto falling = std::count(standing.begin(), standing.end(), 0);
-      cf.caption = std::to_string(falling) + (falling == 1 ? " fragment" : " fragments");
+      cf.caption =
+          std::to_string(falling) + (falling == 1 ? " falling fragment" : " falling fragments");
     } else if (opt.color == ColorBy::kDamage) {
       fields.ReadDamage(k, values);
       cf.element_value = values;
