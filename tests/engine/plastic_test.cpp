@@ -94,7 +94,9 @@ TEST(PlasticLaw, BendingPlateauAtByAndElasticUnloading) {
     const PlasticUpdate u =
         PlasticReturn(el.b, el.p, h, 0.0, Vec3::Zero(), Vec3(0, phi, 0), true);
     m_end1 = el.ei / el.b.L0 * (2 * u.theta0_el.y() + 4 * u.theta1_el.y());
-    if (phi <= phi_y1) EXPECT_NEAR(m_end1, el.ei / el.b.L0 * 4 * phi, kLawTol * by);
+    if (phi <= phi_y1) {
+      EXPECT_NEAR(m_end1, el.ei / el.b.L0 * 4 * phi, kLawTol * by);
+    }
   }
   EXPECT_NEAR(m_end1, by, kLawTol * by);                       // plateau
   EXPECT_NEAR(h.rot_pl[2], phi - phi_y1, 1e-9 * phi);          // accumulated at end 1
