@@ -24,6 +24,9 @@ constexpr int kLensSeriesTerms = 30;
 constexpr double kMaxCellCoordinate = 1 << 29;
 // Automatic skin as a fraction of the mean radius.
 constexpr double kAutoSkinFraction = 0.25;
+// Loops over fewer items run on one thread: a parallel region costs more than they do
+// (and much more on a loaded machine, where a descheduled thread stalls the barrier).
+constexpr std::int64_t kMinParallel = 4096;
 
 int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
 
@@ -207,7 +210,8 @@ bool ContactModel::NeedsRebuild(const NodeState& s, const NeighbourList& list, i
   double worst = 0.0;
   const Vec3* x = s.x.data();
   const Vec3* x0 = list.x_build.data();
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst)
+#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst) \
+    if (n >= kMinParallel)
   for (std::int64_t i = 0; i < n; ++i) {
     const double d2 = (x[i] - x0[i]).squaredNorm();
     worst = d2 > worst ? d2 : worst;
@@ -264,7 +268,7 @@ void ContactModel::Build(const NodeState& s, const std::uint8_t* intact, Neighbo
   const std::int32_t* start = cell_start_.data();
   const std::int32_t* items = cell_items_.data();
   const double skin = skin_;
-#pragma omp parallel num_threads(nt)
+#pragma omp parallel num_threads(nt) if (ni >= kMinParallel)
   {
     std::vector<Entry>& buf = thread_entries_[omp_get_thread_num()];
 #pragma omp for schedule(static)
@@ -353,6 +357,8 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     built_ = true;
     GrowTo(pair_loads_, list_.owner.size());
     GrowTo(pair_touch_, list_.owner.size());
+    node_fd_.assign(s.size(), Vec3::Zero());
+    node_t_.assign(s.size(), Vec3::Zero());
     ++stats_.rebuilds;
     stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
     stats_.excluded = list_.excluded;
@@ -379,6 +385,8 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
   const std::int32_t* active = list_.active.data();
   const std::uint8_t* ground = list_.ground.data();
   PairLoads* loads = pair_loads_.data();
+  Vec3* node_fd = node_fd_.data();
+  Vec3* node_t = node_t_.data();
   std::uint8_t* touch = pair_touch_.data();
   const Vec3* x = s.x.data();
   const Vec3* v = s.v.data();
@@ -386,7 +394,7 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
   const double* radius = s.radius.data();
   double* partials = thread_partials_.data();
   std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
-#pragma omp parallel num_threads(nt)
+#pragma omp parallel num_threads(nt) if (npairs + nactive >= kMinParallel)
   {
     double power = 0.0;
 #pragma omp for schedule(static)
@@ -406,30 +414,59 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
 #pragma omp for schedule(static)
     for (std::int64_t m = 0; m < nactive; ++m) {
       const std::int32_t i = active[m];
-      Vec3 f = Vec3::Zero(), t = Vec3::Zero();
+      Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
       for (std::int32_t k = fwd[i]; k < fwd[i + 1]; ++k) {
         if (!touch[k]) continue;
         f -= loads[k].f;
+        fd -= loads[k].fd;
         t += loads[k].ta;
       }
       for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
         const std::int32_t k = rev_entry[r];
         if (!touch[k]) continue;
         f += loads[k].f;
+        fd += loads[k].fd;
         t += loads[k].tb;
       }
       if (ground[i]) {
         double p = 0.0;
-        if (GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, p)) power += p;
+        if (GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p)) power += p;
       }
       out.f[i] += f;
       out.t[i] += t;
+      node_fd[i] = fd;
+      node_t[i] = t;
     }
     partials[omp_get_thread_num() * 8] = power;
   }
   double total = 0.0;
   for (int t = 0; t < nt; ++t) total += partials[t * 8];
   return total;
+}
+
+double ContactModel::DissipatedPower(const NodeState& s, int threads) const {
+  if (!options_.enabled || !built_) return 0.0;
+  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  const std::int32_t* active = list_.active.data();
+  const int nt = Threads(threads);
+  if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
+    thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
+  }
+  double* partials = thread_partials_.data();
+  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
+#pragma omp parallel num_threads(nt) if (nactive >= kMinParallel)
+  {
+    double p = 0.0;
+#pragma omp for schedule(static)
+    for (std::int64_t m = 0; m < nactive; ++m) {
+      const std::int32_t i = active[m];
+      p -= node_fd_[i].dot(s.v[i]) + node_t_[i].dot(s.w[i]);
+    }
+    partials[omp_get_thread_num() * 8 + 1] = p;
+  }
+  double power = 0.0;
+  for (int t = 0; t < nt; ++t) power += partials[t * 8 + 1];
+  return power;
 }
 
 // ---------------------------------------------------------------- energy, stability

@@ -319,7 +319,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     out.f[l.node] += l.force;
     out.t[l.node] += l.moment;
   }
-  contact_power_ = contacts_.AddForces(nodes_, intact_.data(), out, nt);
+  contacts_.AddForces(nodes_, intact_.data(), out, nt);
   double total = 0.0, any_failed = 0.0;
   for (int t = 0; t < nt; ++t) {
     total += partials[t * 8];
@@ -341,7 +341,7 @@ void Model::AccumulateExternalWork(double dt) {
   for (const LoadRecord& l : loads_) {
     if (l.moment.squaredNorm() > 0) moment_work_ += dt * l.moment.dot(nodes_.w[l.node]);
   }
-  contact_dissipated_ += dt * contact_power_;
+  contact_dissipated_ += dt * contacts_.DissipatedPower(nodes_, threads_);
 }
 
 double Model::KineticEnergy() const {

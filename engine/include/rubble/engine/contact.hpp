@@ -90,9 +90,11 @@ double CapVolumeIntegral(double r, double h);
 
 // ---- Contact loads ---------------------------------------------------------------------------
 
-// Loads of one sphere pair (a, b): force on b (a gets -f), torques on a and b.
+// Loads of one sphere pair (a, b): force on b (a gets -f) and its dissipative part (damping
+// and friction; the rest is the elastic Y V n), torques on a and b (all dissipative).
 struct PairLoads {
   Vec3 f = Vec3::Zero();
+  Vec3 fd = Vec3::Zero();
   Vec3 ta = Vec3::Zero();
   Vec3 tb = Vec3::Zero();
 };
@@ -129,7 +131,7 @@ inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, cons
   const double fn_trial = elastic - c.gamma_n * vn;  // approach speed u = -vn
   const double fn = fn_trial > 0.0 ? fn_trial : 0.0;
   double p = -(fn - elastic) * vn;  // (F_n - Y V) u >= 0
-  Vec3 f = fn * n;
+  Vec3 fd = (fn - elastic) * n;
   const Vec3 vt = vc - vn * n;
   const double vt2 = vt.squaredNorm();
   if (vt2 > 0.0) {
@@ -137,7 +139,7 @@ inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, cons
     const double coulomb = c.mu * fn, viscous = c.gamma_t * vt_abs;
     const double ft = coulomb < viscous ? coulomb : viscous;
     const Vec3 ft_vec = (-ft / vt_abs) * vt;  // on b
-    f += ft_vec;
+    fd += ft_vec;
     p += ft * vt_abs;
     const Vec3 m = n.cross(ft_vec);
     out.ta.noalias() = -la * m;  // (la n) x (-F_t)
@@ -150,15 +152,17 @@ inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, cons
   out.ta += c.gamma_w * wrel;
   out.tb -= c.gamma_w * wrel;
   p += c.gamma_w * wrel.squaredNorm();
-  out.f = f;
+  out.f = fd + elastic * n;
+  out.fd = fd;
   power = p;
   return true;
 }
 
 // Contact of a sphere with the ground plane z = 0 (normal +z, contact point at the plane
-// below the centre). Adds force and torque to f, t; returns false without contact.
-inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec3& v, const Vec3& w,
-                          double r, Vec3& f, Vec3& t, double& power) {
+// below the centre). Adds force and torque to f, t and the dissipative part of the force to
+// fd; returns false without contact.
+inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec3& v,
+                          const Vec3& w, double r, Vec3& f, Vec3& t, Vec3& fd, double& power) {
   const double h = r - x.z();
   if (!(h > 0.0)) return false;
   const double volume = CapVolume(r, h);
@@ -170,7 +174,7 @@ inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec
   const double fn_trial = elastic - c.gamma_n * vn;
   const double fn = fn_trial > 0.0 ? fn_trial : 0.0;
   double p = -(fn - elastic) * vn;
-  Vec3 force(0.0, 0.0, fn);
+  Vec3 force(0.0, 0.0, fn - elastic);  // dissipative part first
   Vec3 torque = (-c.gamma_w) * w;
   p += c.gamma_w * w.squaredNorm();
   const double vt2 = vc.x() * vc.x() + vc.y() * vc.y();
@@ -187,6 +191,8 @@ inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec
     torque.y() -= lever * fx;
     p += ft * vt_abs;
   }
+  fd += force;
+  force.z() += elastic;
   f += force;
   t += torque;
   power = p;
@@ -226,9 +232,14 @@ class ContactModel {
   const ContactOptions& options() const { return options_; }
 
   // Adds the contact forces and torques at the current state to `out` and returns the
-  // dissipated power [W]. `intact` is the element flag array. Allocation-free, except in a
-  // rebuild that outgrows the buffers.
+  // dissipated power [W] at the velocities of this evaluation. `intact` is the element flag
+  // array. Allocation-free, except in a rebuild that outgrows the buffers.
   double AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out, int threads);
+
+  // Power of the dissipative contact loads of the last AddForces at the velocities of `s`
+  // (the integrator's end-of-step velocities): -sum (f_d . v + t . w) [W]. For velocity
+  // Verlet this is the exact discrete work of those loads over the step (docs/model.md).
+  double DissipatedPower(const NodeState& s, int threads) const;
 
   // Y times the integral of the overlap volume over all current contacts [J].
   double ElasticEnergy(const NodeState& s, const std::uint8_t* intact) const;
@@ -289,7 +300,10 @@ class ContactModel {
   // Per-pair scratch, sized with the list.
   std::vector<PairLoads> pair_loads_;
   std::vector<std::uint8_t> pair_touch_;
-  std::vector<double> thread_partials_;
+  // Per-sphere dissipative contact force and contact torque of the last AddForces (zero
+  // outside the active set).
+  std::vector<Vec3> node_fd_, node_t_;
+  mutable std::vector<double> thread_partials_;
   // Build scratch (hashed cell grid, per-thread entry buffers), reused between builds.
   mutable std::vector<std::int32_t> cell_start_, cell_items_, cell_fill_;
   mutable std::vector<CellKey> cell_key_;

@@ -100,7 +100,8 @@ class Model {
   // Integrators call this after each step with the dissipated power of that step.
   void AccumulateDamping(double energy) { dissipated_damping_ += energy; }
   // Integrators call this after each step: the accounts that need dt (work of nodal moments,
-  // forces have a potential; contact dissipation at the power of the step's evaluation).
+  // forces have a potential; contact dissipation, the work of the step's dissipative contact
+  // loads at the end-of-step velocities).
   void AccumulateExternalWork(double dt);
 
   StabilityEstimate EstimateStability() const;
@@ -113,7 +114,13 @@ class Model {
   // Static part of the run file (node/element data, classification).
   void FillRunStatic(RunStatic& run) const;
   // Number of OpenMP threads used by ComputeForces (0 = OpenMP default).
-  void SetThreads(int n) { threads_ = n; }
+  void SetThreads(int n) {
+    threads_ = n;
+    // One cache line of partial sums per thread, also for more threads than OpenMP's default.
+    if (thread_partials_.size() < static_cast<std::size_t>(n) * 8) {
+      thread_partials_.assign(static_cast<std::size_t>(n) * 8, 0.0);
+    }
+  }
   int threads() const { return threads_; }
   // Contacts between spheres and with the ground (contact.hpp).
   const ContactModel& contacts() const { return contacts_; }
@@ -156,8 +163,7 @@ class Model {
   bool has_frame_ = false;
   FrameParams frame_;
   ContactModel contacts_;
-  double contact_power_ = 0;        // dissipated by contacts at the last evaluation [W]
-  double contact_dissipated_ = 0;   // [J]
+  double contact_dissipated_ = 0;  // [J]
 };
 
 }  // namespace rubble
