@@ -1,0 +1,302 @@
+// Engine speed on the paper's frame, examples/frame-4x4x4.toml (20,669 nodes, 39,236 elements,
+// elastic, gravity + dead and live loads). Numbers and commands in docs/PERFORMANCE.md.
+//
+//   Step/<integrator>/<threads>: one time step of the whole frame (force evaluation plus the
+//     integrator's node updates). Counters: node_steps (per CPU second of the benchmark thread),
+//     wall_node_steps (per wall second) and cpu_per_node_step (process CPU, all threads, ns).
+//   ComputeForces/<threads>: Model::ComputeForces alone on the same (deformed, moving) state.
+//   NodeUpdates/<integrator>/<threads>: one step of a model with the frame's nodes and no
+//     elements, i.e. the integrator's node loops plus the element-free rest of ComputeForces
+//     (gravity, global damping, loads); ComputeForcesNoElements/<threads> measures that rest.
+//   BeamKernel: BeamComputeKinematics + forces + damping + nodal loads of every element, one
+//     thread, without the gather: the per-element kernel cost.
+//
+// `engine_bench --omega-max [SCENE] [LANCZOS_STEPS]` instead estimates the true highest
+// eigenfrequency of the linearised scene at its initial state (Lanczos on M^-1/2 K M^-1/2, K by
+// central differences of Model::ComputeForces) and prints it beside the Gershgorin bound that
+// sets the default dt.
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <random>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "rubble/engine/beam.hpp"
+#include "rubble/engine/math.hpp"
+#include "rubble/engine/model.hpp"
+#include "rubble/engine/scene.hpp"
+#include "rubble/engine/scene_io.hpp"
+#include "rubble/engine/simulation.hpp"
+
+namespace {
+
+using rubble::IntegratorKind;
+using rubble::Model;
+using rubble::NodeLoads;
+using rubble::Quat;
+using rubble::Scene;
+using rubble::Simulation;
+using rubble::Vec3;
+
+constexpr const char* kFrameScene = RUBBLE_SOURCE_DIR "/examples/frame-4x4x4.toml";
+// Steps before timing: the frame has started to sag and vibrate, so rotations and rates are
+// non-zero (realistic branches in the kernels) but still small, as in a real run.
+constexpr int kWarmupSteps = 100;
+
+const Scene& FrameScene() {
+  static const Scene scene = rubble::LoadScene(kFrameScene);
+  return scene;
+}
+
+Scene FrameWith(IntegratorKind kind, bool elements) {
+  Scene scene = FrameScene();
+  scene.simulation.integrator = kind;
+  if (!elements) scene.elements.clear();
+  return scene;
+}
+
+double ProcessCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double WallSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// Sets the common counters of a loop that processed `items` items per iteration.
+void SetCounters(benchmark::State& state, const char* name, double items, double wall, double cpu) {
+  const double total = items * static_cast<double>(state.iterations());
+  state.counters[name] = benchmark::Counter(total, benchmark::Counter::kIsRate);
+  state.counters[std::string("wall_") + name] = total / wall;
+  state.counters[std::string("cpu_ns_per_") + name] = 1e9 * cpu / total;
+}
+
+void BM_Step(benchmark::State& state, IntegratorKind kind, bool elements) {
+  const int threads = static_cast<int>(state.range(0));
+  Simulation sim(FrameWith(kind, elements), threads);
+  sim.Advance(kWarmupSteps);
+  const double nodes = static_cast<double>(sim.model().NumNodes());
+  const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    sim.Advance(1);
+  }
+  SetCounters(state, "node_step", nodes, WallSeconds() - wall0, ProcessCpuSeconds() - cpu0);
+  std::string why;
+  if (elements && !sim.StateIsSane(1000.0, &why)) state.SkipWithError(why.c_str());
+}
+
+void BM_ComputeForces(benchmark::State& state, bool elements) {
+  const int threads = static_cast<int>(state.range(0));
+  Simulation sim(FrameWith(IntegratorKind::kGear5, elements), threads);
+  sim.Advance(kWarmupSteps);
+  Model& model = sim.model();
+  NodeLoads loads;
+  loads.Resize(model.NumNodes());
+  const double items = static_cast<double>(elements ? model.NumElements() : model.NumNodes());
+  const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model.ComputeForces(loads));
+    benchmark::ClobberMemory();
+  }
+  SetCounters(state, elements ? "element" : "node", items, WallSeconds() - wall0,
+              ProcessCpuSeconds() - cpu0);
+}
+
+// The element kernel alone (what BeamComputeKinematics and BeamNodalLoads cost), one thread,
+// element order as in the model, results to a scratch array as ComputeForces does.
+void BM_BeamKernel(benchmark::State& state) {
+  Simulation sim(FrameWith(IntegratorKind::kGear5, true), 1);
+  sim.Advance(kWarmupSteps);
+  const Model& model = sim.model();
+  const rubble::NodeState& s = model.nodes();
+  const std::vector<rubble::BeamParams>& elements = model.elements();
+  std::vector<rubble::BeamLoads> out(elements.size());
+  const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    double power = 0.0;
+    for (std::size_t e = 0; e < elements.size(); ++e) {
+      const rubble::BeamParams& p = elements[e];
+      rubble::BeamKinematics k;
+      rubble::BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
+                                    s.v[p.n1], s.w[p.n0], s.w[p.n1], k);
+      rubble::BeamForces f;
+      rubble::BeamElasticForces(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x(), f);
+      power += rubble::BeamAddDamping(p, k, f);
+      rubble::BeamNodalLoads(k, f, out[e]);
+    }
+    benchmark::DoNotOptimize(power);
+    benchmark::ClobberMemory();
+  }
+  SetCounters(state, "element", static_cast<double>(elements.size()), WallSeconds() - wall0,
+              ProcessCpuSeconds() - cpu0);
+}
+
+void ThreadArgs(benchmark::internal::Benchmark* b) {
+  b->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+}
+
+BENCHMARK_CAPTURE(BM_Step, gear5, IntegratorKind::kGear5, true)->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_Step, verlet, IntegratorKind::kVerlet, true)->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_ComputeForces, frame, true)->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_Step, gear5_no_elements, IntegratorKind::kGear5, false)->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_Step, verlet_no_elements, IntegratorKind::kVerlet, false)->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_ComputeForces, no_elements, false)->Apply(ThreadArgs);
+BENCHMARK(BM_BeamKernel)->Unit(benchmark::kMillisecond);
+
+// ---------------------------------------------------------------- --omega-max
+
+// Generalised coordinates z (6 per node: translation then rotation, scaled by sqrt(mass) and
+// sqrt(inertia); fixed degrees of freedom are 0). The operator is z -> M^-1/2 K M^-1/2 z, with
+// K u = -(F(x + h u) - F(x - h u)) / 2h about the initial state (rotations applied as
+// q <- exp(h u_rot) q). Constant loads (gravity, live load) cancel in the difference.
+class LinearisedOperator {
+ public:
+  explicit LinearisedOperator(Model& model) : model_(model) {
+    const rubble::NodeState& s = model.nodes();
+    x0_ = s.x;
+    q0_ = s.q;
+    loads_.Resize(s.size());
+  }
+
+  std::size_t Size() const { return 6 * model_.NumNodes(); }
+
+  void Apply(const Eigen::VectorXd& z, Eigen::VectorXd& out) {
+    rubble::NodeState& s = model_.nodes();
+    const std::size_t n = s.size();
+    // Perturbation amplitude: largest displacement or rotation 1e-7 (linear regime, far above
+    // the round-off of positions ~ 10 m).
+    double umax = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        umax = std::max(umax, std::abs(std::sqrt(s.inv_mass[i]) * z[6 * i + c]));
+        umax = std::max(umax, std::abs(std::sqrt(s.inv_inertia[i]) * z[6 * i + 3 + c]));
+      }
+    }
+    out.setZero(static_cast<Eigen::Index>(Size()));
+    if (umax == 0.0) return;
+    const double h = 1e-7 / umax;
+    for (int sign = 1; sign >= -1; sign -= 2) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const double sm = std::sqrt(s.inv_mass[i]), si = std::sqrt(s.inv_inertia[i]);
+        const Vec3 u = sm * z.segment<3>(6 * i), r = si * z.segment<3>(6 * i + 3);
+        s.x[i] = x0_[i] + (sign * h) * u;
+        s.q[i] = (rubble::QuatFromRotationVector((sign * h) * r) * q0_[i]).normalized();
+      }
+      model_.ComputeForces(loads_);
+      for (std::size_t i = 0; i < n; ++i) {
+        const double sm = std::sqrt(s.inv_mass[i]), si = std::sqrt(s.inv_inertia[i]);
+        out.segment<3>(6 * i) -= (sign * sm / (2 * h)) * loads_.f[i];
+        out.segment<3>(6 * i + 3) -= (sign * si / (2 * h)) * loads_.t[i];
+      }
+    }
+    s.x = x0_;
+    s.q = q0_;
+  }
+
+ private:
+  Model& model_;
+  std::vector<Vec3> x0_;
+  std::vector<Quat> q0_;
+  NodeLoads loads_;
+};
+
+int RunOmegaMax(const std::string& path, int steps) {
+  Scene scene = rubble::LoadScene(path);
+  scene.simulation.global_damping = 0.0;  // no velocities anyway; K only
+  Simulation sim(scene, 0);
+  Model& model = sim.model();
+  // Start from rest: zero velocities (the initial state of the scene).
+  LinearisedOperator op(model);
+  const auto size = static_cast<Eigen::Index>(op.Size());
+  // Lanczos with full reorthogonalisation (the basis is kept to locate the mode).
+  std::vector<Eigen::VectorXd> basis;
+  std::vector<double> alpha, beta;
+  Eigen::VectorXd v(size), w(size);
+  std::mt19937_64 rng(12345);
+  std::normal_distribution<double> normal;
+  for (Eigen::Index i = 0; i < size; ++i) v[i] = normal(rng);
+  v.normalize();
+  std::printf("scene %s: %zu nodes, %zu elements, %lld free coordinates at most\n", path.c_str(),
+              model.NumNodes(), model.NumElements(), static_cast<long long>(size));
+  double lambda = 0.0;
+  Eigen::VectorXd ritz_vector;
+  const double t0 = WallSeconds();
+  for (int j = 0; j < steps; ++j) {
+    basis.push_back(v);
+    op.Apply(v, w);
+    alpha.push_back(v.dot(w));
+    for (const Eigen::VectorXd& b : basis) w -= b.dot(w) * b;
+    for (const Eigen::VectorXd& b : basis) w -= b.dot(w) * b;  // twice is enough
+    const int k = static_cast<int>(alpha.size());
+    Eigen::MatrixXd t = Eigen::MatrixXd::Zero(k, k);
+    for (int i = 0; i < k; ++i) {
+      t(i, i) = alpha[i];
+      if (i + 1 < k) t(i, i + 1) = t(i + 1, i) = beta[i];
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(t);
+    lambda = eig.eigenvalues()[k - 1];
+    const double residual = std::abs(w.norm() * eig.eigenvectors()(k - 1, k - 1));
+    if ((j + 1) % 10 == 0 || j + 1 == steps) {
+      std::printf("  step %3d: omega_max = %.6e rad/s (residual %.2e of lambda)\n", j + 1,
+                  std::sqrt(lambda), residual / lambda);
+    }
+    if (j + 1 == steps) {
+      ritz_vector = Eigen::VectorXd::Zero(size);
+      for (int i = 0; i < k; ++i) ritz_vector += eig.eigenvectors()(i, k - 1) * basis[i];
+    }
+    beta.push_back(w.norm());
+    v = w / beta.back();
+  }
+  const rubble::StabilityEstimate est = model.EstimateStability();
+  const double omega = std::sqrt(lambda);
+  // Where the mode lives: the node with the largest share of the Ritz vector.
+  std::size_t node = 0;
+  double trans = 0.0, rot = 0.0, best = -1.0;
+  for (std::size_t i = 0; i < model.NumNodes(); ++i) {
+    const double a = ritz_vector.segment<6>(6 * i).squaredNorm();
+    trans += ritz_vector.segment<3>(6 * i).squaredNorm();
+    rot += ritz_vector.segment<3>(6 * i + 3).squaredNorm();
+    if (a > best) {
+      best = a;
+      node = i;
+    }
+  }
+  std::printf(
+      "omega_max (Lanczos, %d steps, %.1f s) = %.6e rad/s; mode energy %.1f %% "
+      "rotational, largest at node index %zu\n",
+      steps, WallSeconds() - t0, omega, 100.0 * rot / (trans + rot), node);
+  std::printf("omega_max (Gershgorin bound)   = %.6e rad/s (%s, %s); bound / true = %.3f\n",
+              est.omega_max, est.mode.c_str(), model.DescribeElement(est.element).c_str(),
+              est.omega_max / omega);
+  std::printf(
+      "stability limits: Verlet dt < 2/omega = %.4e s; Gear5 dt at omega dt = 0.33 "
+      "(growth 1e-6/step), 0.61 (1e-3), 0.81 (1%%): %.4e, %.4e, %.4e s\n",
+      2.0 / omega, 0.33 / omega, 0.61 / omega, 0.81 / omega);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc >= 2 && std::string_view(argv[1]) == "--omega-max") {
+    const std::string path = argc >= 3 ? argv[2] : kFrameScene;
+    const int steps = argc >= 4 ? std::max(2, std::atoi(argv[3])) : 60;
+    return RunOmegaMax(path, steps);
+  }
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
