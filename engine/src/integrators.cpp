@@ -19,6 +19,21 @@ std::unique_ptr<Integrator> MakeIntegrator(IntegratorKind kind) {
 
 // ---------------------------------------------------------------- Gear5
 
+namespace {
+
+// r <- A r for the upper-triangular Pascal matrix A (r0 + r1 + ... + r5, r1 + 2 r2 + 3 r3 +
+// 4 r4 + 5 r5, ...) by repeated additions (a Taylor shift): 15 additions per component instead
+// of 10 multiplications and 15 additions; same values up to round-off. r5 is unchanged.
+inline void PascalPredict(Vec3& r0, Vec3& r1, Vec3& r2, Vec3& r3, Vec3& r4, const Vec3& r5) {
+  r4 += r5, r3 += r4, r2 += r3, r1 += r2, r0 += r1;  // r0 is final
+  r4 += r5, r3 += r4, r2 += r3, r1 += r2;            // r1 is final
+  r4 += r5, r3 += r4, r2 += r3;
+  r4 += r5, r3 += r4;
+  r4 += r5;
+}
+
+}  // namespace
+
 void Gear5::Initialize(Model& model, double dt) {
   dt_ = dt;
   const std::size_t n = model.NumNodes();
@@ -93,32 +108,37 @@ void Gear5::Step(Model& model) {
        *r5 = r_[5].data();
   Vec3 *p0 = p_[0].data(), *p1 = p_[1].data(), *p2 = p_[2].data(), *p3 = p_[3].data(),
        *p4 = p_[4].data(), *p5 = p_[5].data();
+  Vec3 *x = s.x.data(), *v = s.v.data(), *w = s.w.data();
+  Quat *q = s.q.data(), *q_start = q_start_.data();
   // Predictor: Taylor series (Pascal matrix) on the scaled derivatives.
 #pragma omp parallel for schedule(static) num_threads(nt)
   for (std::int64_t i = 0; i < n; ++i) {
-    s.x[i] += r1[i] + r2[i] + r3[i] + r4[i] + r5[i];
-    r1[i] += 2.0 * r2[i] + 3.0 * r3[i] + 4.0 * r4[i] + 5.0 * r5[i];
-    r2[i] += 3.0 * r3[i] + 6.0 * r4[i] + 10.0 * r5[i];
-    r3[i] += 4.0 * r4[i] + 10.0 * r5[i];
-    r4[i] += 5.0 * r5[i];
-    s.v[i] = inv_dt * r1[i];
+    Vec3 a0 = x[i], a1 = r1[i], a2 = r2[i], a3 = r3[i], a4 = r4[i];
+    PascalPredict(a0, a1, a2, a3, a4, r5[i]);
+    x[i] = a0;
+    r1[i] = a1;
+    r2[i] = a2;
+    r3[i] = a3;
+    r4[i] = a4;
+    v[i] = inv_dt * a1;
     // Rotation increment over the step: the integral of w (the polynomial's increment) plus
     // the second Magnus term -1/2 int(phi x phi') ds, which makes the orientation update
     // fourth order when w changes direction (exact integrals of the Gear polynomial).
-    const Vec3 magnus =
-        (-0.5) * (p1[i].cross((1.0 / 3.0) * p2[i] + 0.5 * p3[i] + 0.6 * p4[i] +
-                              (2.0 / 3.0) * p5[i]) +
-                  p2[i].cross(0.2 * p3[i] + (1.0 / 3.0) * p4[i] + (3.0 / 7.0) * p5[i]) +
-                  p3[i].cross((1.0 / 7.0) * p4[i] + 0.25 * p5[i]) +
-                  p4[i].cross((1.0 / 9.0) * p5[i]));
-    p0[i] = p1[i] + p2[i] + p3[i] + p4[i] + p5[i] + magnus;  // predicted rotation increment
-    p1[i] += 2.0 * p2[i] + 3.0 * p3[i] + 4.0 * p4[i] + 5.0 * p5[i];
-    p2[i] += 3.0 * p3[i] + 6.0 * p4[i] + 10.0 * p5[i];
-    p3[i] += 4.0 * p4[i] + 10.0 * p5[i];
-    p4[i] += 5.0 * p5[i];
-    s.w[i] = inv_dt * p1[i];
-    q_start_[i] = s.q[i];
-    s.q[i] = (QuatFromRotationVector(p0[i]) * q_start_[i]).normalized();
+    Vec3 b1 = p1[i], b2 = p2[i], b3 = p3[i], b4 = p4[i];
+    const Vec3 b5 = p5[i];
+    Vec3 b0 = (-0.5) * (b1.cross((1.0 / 3.0) * b2 + 0.5 * b3 + 0.6 * b4 + (2.0 / 3.0) * b5) +
+                        b2.cross(0.2 * b3 + (1.0 / 3.0) * b4 + (3.0 / 7.0) * b5) +
+                        b3.cross((1.0 / 7.0) * b4 + 0.25 * b5) + b4.cross((1.0 / 9.0) * b5));
+    PascalPredict(b0, b1, b2, b3, b4, b5);  // b0 = Magnus term + polynomial increment
+    p0[i] = b0;                             // predicted rotation increment
+    p1[i] = b1;
+    p2[i] = b2;
+    p3[i] = b3;
+    p4[i] = b4;
+    w[i] = inv_dt * b1;
+    const Quat q0 = q[i];
+    q_start[i] = q0;
+    q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(b0), q0));
   }
   const double power = model.ComputeForces(loads_);
   // Corrector with the error in the second derivative.
@@ -140,7 +160,7 @@ void Gear5::Step(Model& model) {
     p4[i] += kC[4] * dr;
     p5[i] += kC[5] * dr;
     s.w[i] = inv_dt * p1[i];
-    s.q[i] = (QuatFromRotationVector(increment) * q_start_[i]).normalized();
+    q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(increment), q_start[i]));
   }
   model.AccumulateDamping(power * dt);
   model.AccumulateExternalWork(dt);
@@ -168,7 +188,7 @@ void VelocityVerlet::Step(Model& model) {
     s.v[i] += (half * s.inv_mass[i]) * loads_.f[i];
     s.w[i] += (half * s.inv_inertia[i]) * loads_.t[i];
     s.x[i] += dt * s.v[i];
-    s.q[i] = (QuatFromRotationVector(dt * s.w[i]) * s.q[i]).normalized();
+    s.q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(dt * s.w[i]), s.q[i]));
   }
   const double power = model.ComputeForces(loads_);
 #pragma omp parallel for schedule(static) num_threads(nt)

@@ -50,50 +50,65 @@ struct BeamLoads {
   Vec3 t1 = Vec3::Zero();
 };
 
+// The element frame and the end rotations follow docs/ARCHITECTURE.md (shared notes, sec. 1):
+// e1 along the chord, e2 the mean of the ends' second axes normal to e1, e3 = e1 x e2, and
+// theta = log(E^T T) at each end. The computation is arranged for a short dependency chain:
+// the chord is not normalised before the projection, e2's length comes from dot products, and
+// the quaternion of E is formed unnormalised from the unnormalised axes with its norm known
+// in closed form, so no sqrt or division waits on another (docs/PERFORMANCE.md).
 inline void BeamComputeKinematics(const BeamParams& p, const Vec3& x0, const Vec3& x1,
                                   const Quat& q0, const Quat& q1, const Vec3& v0, const Vec3& v1,
                                   const Vec3& w0, const Vec3& w1, BeamKinematics& k) {
   const Vec3 d = x1 - x0;
-  k.L = d.norm();
-  k.e1 = d / k.L;
-  const Quat t0 = q0 * p.b0;
-  const Quat t1 = q1 * p.b1;
-  Vec3 y = QuatAxisY(t0) + QuatAxisY(t1);
-  y -= y.dot(k.e1) * k.e1;
-  k.e2 = y.normalized();
-  k.e3 = k.e1.cross(k.e2);
-  Mat3 frame;
-  frame.col(0) = k.e1;
-  frame.col(1) = k.e2;
-  frame.col(2) = k.e3;
-  const Quat qe(frame);
-  const Quat qe_inv = qe.conjugate();
-  k.theta0 = RotationVectorFromQuat(qe_inv * t0);
-  k.theta1 = RotationVectorFromQuat(qe_inv * t1);
-  k.strain = (k.L - p.L0) / p.L0;
-  // Rates: elongation, rigid chord rotation rate, node spins relative to it.
+  const double l2 = d.squaredNorm();
+  const double length = std::sqrt(l2);
+  const double inv_l2 = 1.0 / l2, inv_l = 1.0 / length;
+  const Vec3 e1 = inv_l * d;
+  const Quat t0 = QuatMul(q0, p.b0);  // end frames in the world
+  const Quat t1 = QuatMul(q1, p.b1);
+  const Vec3 y = QuatAxisY(t0) + QuatAxisY(t1);
+  // u = y minus its chord component = |u| e2; g = e1 x y = e1 x u = |u| e3.
+  const double yd = y.dot(d);
+  const double nu = std::sqrt(y.squaredNorm() - yd * yd * inv_l2);
+  const Vec3 u = y - (yd * inv_l2) * d;
+  const Vec3 g = e1.cross(y);
+  double n2;
+  const Quat qe = ScaledFrameQuat(nu * e1, u, g, nu, n2);  // |qe|^2 = n2
+  const double inv_n2 = 1.0 / n2;
+  // conj(qe) t has the norm of qe (t is a unit quaternion).
+  k.theta0 = RotationVectorFromScaledQuat(QuatConjMul(qe, t0), inv_n2);
+  k.theta1 = RotationVectorFromScaledQuat(QuatConjMul(qe, t1), inv_n2);
+  const double inv_nu = 1.0 / nu;
+  const Vec3 e2 = inv_nu * u, e3 = inv_nu * g;
+  k.e1 = e1;
+  k.e2 = e2;
+  k.e3 = e3;
+  k.L = length;
+  const double inv_l0 = 1.0 / p.L0;
+  k.strain = (length - p.L0) * inv_l0;
+  // Rates: elongation, rigid chord rotation rate w_c = e1 x dv / L, node spins relative to it.
+  // Its components: w_c . e2 = dv . e3 / L, w_c . e3 = -dv . e2 / L.
   const Vec3 dv = v1 - v0;
-  k.strain_rate = dv.dot(k.e1) / p.L0;
-  const Vec3 w_chord = k.e1.cross(dv) / k.L;
-  const Vec3 r0 = w0 - w_chord;
-  const Vec3 r1 = w1 - w_chord;
-  k.twist_rate = (w1 - w0).dot(k.e1);
-  k.bend_rate[0] = r0.dot(k.e2);
-  k.bend_rate[1] = r0.dot(k.e3);
-  k.bend_rate[2] = r1.dot(k.e2);
-  k.bend_rate[3] = r1.dot(k.e3);
+  k.strain_rate = dv.dot(e1) * inv_l0;
+  const double chord2 = dv.dot(e3) * inv_l, chord3 = dv.dot(e2) * inv_l;
+  k.twist_rate = (w1 - w0).dot(e1);
+  k.bend_rate[0] = w0.dot(e2) + chord2;
+  k.bend_rate[1] = w0.dot(e3) - chord3;
+  k.bend_rate[2] = w1.dot(e2) + chord2;
+  k.bend_rate[3] = w1.dot(e3) - chord3;
 }
 
 // Elastic generalised forces (without damping) from elastic deformations.
 inline void BeamElasticForces(const BeamParams& p, double strain_el, const Vec3& theta0_el,
                               const Vec3& theta1_el, double twist_el, BeamForces& f) {
+  const double inv_l0 = 1.0 / p.L0;  // one division instead of three
   f.N = p.EA * strain_el;
-  const double ky = p.EIy / p.L0, kz = p.EIz / p.L0;
+  const double ky = p.EIy * inv_l0, kz = p.EIz * inv_l0;
   f.My0 = ky * (4.0 * theta0_el.y() + 2.0 * theta1_el.y());
   f.My1 = ky * (2.0 * theta0_el.y() + 4.0 * theta1_el.y());
   f.Mz0 = kz * (4.0 * theta0_el.z() + 2.0 * theta1_el.z());
   f.Mz1 = kz * (2.0 * theta0_el.z() + 4.0 * theta1_el.z());
-  f.Mt = p.GJ / p.L0 * twist_el;
+  f.Mt = (p.GJ * inv_l0) * twist_el;
 }
 
 // Strain energy of the elastic deformations.
