@@ -167,6 +167,8 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
     }
   }
   thread_partials_.assign(static_cast<std::size_t>(Threads(0)) * 8, 0.0);
+  extra_pairs_.clear();
+  extra_pairs_.reserve(256);
   stats_ = ContactStats{};
   stats_.skin = skin_;
 }
@@ -174,20 +176,14 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
 // ---------------------------------------------------------------- exclusion rule
 
 bool ContactModel::Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
-                            const std::uint8_t* intact, std::int32_t& e0, std::int32_t& e1) const {
-  e0 = e1 = -1;
-  // (a) a direct element: kept in the list, skipped while the element is intact.
+                            const std::uint8_t* intact) const {
+  // (a) an intact element joins them. When it is removed, OnElementRemoved puts the pair on
+  // the extra list until the next build.
   for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1]; ++k) {
-    if (bond_node_[k] != b) continue;
-    const std::int32_t e = bond_element_[k];
-    if (intact[e] && (e0 < 0 || !intact[e0])) e0 = e;
+    if (bond_node_[k] == b && intact[bond_element_[k]]) return true;
   }
-  if (e0 >= 0) {
-    e1 = e0;
-    return false;
-  }
-  // (b) overlapping at rest and joined through two intact elements: left out of the list
-  // until an element is removed (OnElementRemoved triggers a rebuild).
+  // (b) overlapping at rest and joined through two intact elements. A removal may end it:
+  // OnElementRemoved then asks for a rebuild.
   if (!rule_b_possible_) return false;
   const double rs = s.radius[a] + s.radius[b];
   if (!((x_rest_[a] - x_rest_[b]).squaredNorm() < rs * rs)) return false;
@@ -201,6 +197,21 @@ bool ContactModel::Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
   return false;
 }
 
+void ContactModel::OnElementRemoved(std::int32_t n0, std::int32_t n1, const std::uint8_t* intact) {
+  if (!options_.enabled) return;
+  if (rule_b_possible_) dirty_ = true;  // rule (b) exclusions may have ended
+  // Still joined by another intact element, or already freed: nothing changes.
+  for (std::int32_t k = bond_offset_[n0]; k < bond_offset_[n0 + 1]; ++k) {
+    if (bond_node_[k] == n1 && intact[bond_element_[k]]) return;
+  }
+  for (const auto& [a, b] : extra_pairs_) {
+    if ((a == n0 && b == n1) || (a == n1 && b == n0)) return;
+  }
+  // The pair joins the extra list (checked every step until the next build, which lists it
+  // normally). Amortised growth; each element is removed once.
+  extra_pairs_.push_back({n0, n1});
+}
+
 // ---------------------------------------------------------------- neighbour list
 
 bool ContactModel::NeedsRebuild(const NodeState& s, const NeighbourList& list, int threads) const {
@@ -210,8 +221,9 @@ bool ContactModel::NeedsRebuild(const NodeState& s, const NeighbourList& list, i
   double worst = 0.0;
   const Vec3* x = s.x.data();
   const Vec3* x0 = list.x_build.data();
-#pragma omp parallel for schedule(static) num_threads(threads) reduction(max : worst) \
-    if (n >= kMinParallel)
+#pragma omp parallel for schedule(static) num_threads(threads) \
+    reduction(max                                              \
+              : worst) if (n >= kMinParallel)
   for (std::int64_t i = 0; i < n; ++i) {
     const double d2 = (x[i] - x0[i]).squaredNorm();
     worst = d2 > worst ? d2 : worst;
@@ -219,37 +231,37 @@ bool ContactModel::NeedsRebuild(const NodeState& s, const NeighbourList& list, i
   return worst > limit2;
 }
 
-void ContactModel::Build(const NodeState& s, const std::uint8_t* intact, NeighbourList& list,
-                         int threads) const {
+void ContactModel::Build(const NodeState& s, const std::uint8_t* intact,
+                         NeighbourList& list) const {
   const std::size_t n = s.size();
   const std::int64_t ni = static_cast<std::int64_t>(n);
-  list.x_build = s.x;
-  const double cell = 2.0 * r_max_ + skin_;
-  const double inv_cell = 1.0 / cell;
-  list.cell = cell;
-
+  const double inv_cell = 1.0 / (2.0 * r_max_ + skin_);
   // Hashed cell grid: buckets of a power-of-two table >= 2 n, spheres counting-sorted by
   // bucket (in node order within a bucket). A bucket may hold several cells; the key check
   // below keeps each cell's spheres apart.
   std::size_t table = 64;
   while (table < 2 * n) table <<= 1;
   const std::uint32_t mask = static_cast<std::uint32_t>(table - 1);
-  GrowTo(cell_key_, n);
-  GrowTo(cell_items_, n);
-  cell_start_.assign(table + 1, 0);
-  CellKey* key = cell_key_.data();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& x = s.x[i];
-    if (!std::isfinite(x.squaredNorm())) {
-      key[i] = CellKey{std::numeric_limits<std::int32_t>::min(), 0, 0};
-      continue;
-    }
-    key[i] = CellKey{CellCoordinate(x.x(), inv_cell), CellCoordinate(x.y(), inv_cell),
-                     CellCoordinate(x.z(), inv_cell)};
-    ++cell_start_[(HashCell(key[i].x, key[i].y, key[i].z) & mask) + 1];
-  }
-  for (std::size_t b = 0; b < table; ++b) cell_start_[b + 1] += cell_start_[b];
+  const int nt = omp_get_num_threads();
+#pragma omp single
   {
+    list.x_build = s.x;
+    list.cell = 1.0 / inv_cell;
+    GrowTo(cell_key_, n);
+    GrowTo(cell_items_, n);
+    cell_start_.assign(table + 1, 0);
+    CellKey* key = cell_key_.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3& x = s.x[i];
+      if (!std::isfinite(x.squaredNorm())) {
+        key[i] = CellKey{std::numeric_limits<std::int32_t>::min(), 0, 0};
+        continue;
+      }
+      key[i] = CellKey{CellCoordinate(x.x(), inv_cell), CellCoordinate(x.y(), inv_cell),
+                       CellCoordinate(x.z(), inv_cell)};
+      ++cell_start_[(HashCell(key[i].x, key[i].y, key[i].z) & mask) + 1];
+    }
+    for (std::size_t b = 0; b < table; ++b) cell_start_[b + 1] += cell_start_[b];
     GrowTo(cell_fill_, table);
     std::copy(cell_start_.begin(), cell_start_.end() - 1, cell_fill_.begin());
     for (std::size_t i = 0; i < n; ++i) {
@@ -257,62 +269,58 @@ void ContactModel::Build(const NodeState& s, const std::uint8_t* intact, Neighbo
       cell_items_[cell_fill_[HashCell(key[i].x, key[i].y, key[i].z) & mask]++] =
           static_cast<std::int32_t>(i);
     }
-  }
+    if (thread_entries_.size() < static_cast<std::size_t>(nt)) thread_entries_.resize(nt);
+    for (std::vector<Entry>& buf : thread_entries_) buf.clear();
+  }  // barrier
 
   // Half-shell search, each pair once, owner = the sphere whose cell comes first. Threads
   // take contiguous node ranges in order, so the concatenation is in node order for any
   // thread count.
-  const int nt = threads;
-  if (thread_entries_.size() < static_cast<std::size_t>(nt)) thread_entries_.resize(nt);
-  for (std::vector<Entry>& buf : thread_entries_) buf.clear();  // also of threads not started
+  const CellKey* key = cell_key_.data();
   const std::int32_t* start = cell_start_.data();
   const std::int32_t* items = cell_items_.data();
   const double skin = skin_;
-#pragma omp parallel num_threads(nt) if (ni >= kMinParallel)
-  {
-    std::vector<Entry>& buf = thread_entries_[omp_get_thread_num()];
+  std::vector<Entry>& buf = thread_entries_[omp_get_thread_num()];
 #pragma omp for schedule(static)
-    for (std::int64_t ii = 0; ii < ni; ++ii) {
-      const std::int32_t i = static_cast<std::int32_t>(ii);
-      const CellKey ki = key[i];
-      if (ki.x == std::numeric_limits<std::int32_t>::min()) continue;
-      const Vec3 xi = s.x[i];
-      const double ri = s.radius[i];
-      const bool held_i = held_[i] != 0;
-      for (const auto& o : kHalfShell) {
-        const std::int32_t cx = ki.x + o[0], cy = ki.y + o[1], cz = ki.z + o[2];
-        const std::uint32_t bucket = HashCell(cx, cy, cz) & mask;
-        const bool own = o[0] == 0 && o[1] == 0 && o[2] == 0;
-        for (std::int32_t m = start[bucket]; m < start[bucket + 1]; ++m) {
-          const std::int32_t j = items[m];
-          if (own && j <= i) continue;
-          const CellKey kj = key[j];
-          if (kj.x != cx || kj.y != cy || kj.z != cz) continue;
-          if (held_i && held_[j]) continue;
-          const double cut = ri + s.radius[j] + skin;
-          if (!((s.x[j] - xi).squaredNorm() < cut * cut)) continue;
-          Entry e{i, j, -1, -1};
-          if (Excluded(s, i, j, intact, e.bond0, e.bond1)) continue;
-          buf.push_back(e);
-        }
+  for (std::int64_t ii = 0; ii < ni; ++ii) {
+    const std::int32_t i = static_cast<std::int32_t>(ii);
+    const CellKey ki = key[i];
+    if (ki.x == std::numeric_limits<std::int32_t>::min()) continue;
+    const Vec3 xi = s.x[i];
+    const double ri = s.radius[i];
+    const bool held_i = held_[i] != 0;
+    for (const auto& o : kHalfShell) {
+      const std::int32_t cx = ki.x + o[0], cy = ki.y + o[1], cz = ki.z + o[2];
+      const std::uint32_t bucket = HashCell(cx, cy, cz) & mask;
+      const bool own = o[0] == 0 && o[1] == 0 && o[2] == 0;
+      for (std::int32_t m = start[bucket]; m < start[bucket + 1]; ++m) {
+        const std::int32_t j = items[m];
+        if (own && j <= i) continue;
+        const CellKey kj = key[j];
+        if (kj.x != cx || kj.y != cy || kj.z != cz) continue;
+        if (held_i && held_[j]) continue;
+        const double cut = ri + s.radius[j] + skin;
+        if (!((s.x[j] - xi).squaredNorm() < cut * cut)) continue;
+        if (Excluded(s, i, j, intact)) continue;
+        buf.push_back(Entry{i, j});
       }
     }
-  }
+  }  // barrier
+#pragma omp single
+  { FinishBuild(s, list, nt); }  // barrier
+}
+
+void ContactModel::FinishBuild(const NodeState& s, NeighbourList& list, int nt) const {
+  const std::size_t n = s.size();
   std::size_t k_total = 0;
   for (int t = 0; t < nt; ++t) k_total += thread_entries_[t].size();
   GrowTo(list.owner, k_total);
   GrowTo(list.other, k_total);
-  GrowTo(list.bond0, k_total);
-  GrowTo(list.bond1, k_total);
   std::size_t k = 0;
-  list.excluded = 0;
   for (int t = 0; t < nt; ++t) {
     for (const Entry& e : thread_entries_[t]) {
       list.owner[k] = e.owner;
       list.other[k] = e.other;
-      list.bond0[k] = e.bond0;
-      list.bond1[k] = e.bond1;
-      list.excluded += e.bond0 >= 0 ? 1 : 0;
       ++k;
     }
   }
@@ -327,16 +335,17 @@ void ContactModel::Build(const NodeState& s, const std::uint8_t* intact, Neighbo
     list.fwd_offset[i + 1] += list.fwd_offset[i];
     list.rev_offset[i + 1] += list.rev_offset[i];
   }
-  GrowTo(list.rev_entry, k_total);
+  GrowTo(list.rev_slot, k_total);
   GrowTo(cell_fill_, n);
   std::copy(list.rev_offset.begin(), list.rev_offset.end() - 1, cell_fill_.begin());
   for (std::size_t m = 0; m < k_total; ++m) {
-    list.rev_entry[cell_fill_[list.other[m]]++] = static_cast<std::int32_t>(m);
+    list.rev_slot[m] = cell_fill_[list.other[m]]++;
   }
   // Ground candidates and the spheres the gather visits.
   GrowTo(list.ground, n);
   list.active.clear();
   const bool ground = options_.ground;
+  const double skin = skin_;
   for (std::size_t i = 0; i < n; ++i) {
     const bool g = ground && !held_[i] && s.x[i].z() - s.radius[i] < skin;
     list.ground[i] = g ? 1 : 0;
@@ -352,95 +361,146 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
                                int threads) {
   if (!options_.enabled) return 0.0;
   const int nt = Threads(threads);
-  if (!built_ || (dirty_ && rule_b_possible_) || NeedsRebuild(s, list_, nt)) {
-    Build(s, intact, list_, nt);
-    built_ = true;
-    GrowTo(pair_loads_, list_.owner.size());
-    GrowTo(pair_touch_, list_.owner.size());
-    node_fd_.assign(s.size(), Vec3::Zero());
-    node_t_.assign(s.size(), Vec3::Zero());
-    ++stats_.rebuilds;
-    stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
-    stats_.excluded = list_.excluded;
-    stats_.active_spheres = static_cast<std::int64_t>(list_.active.size());
-    std::int64_t g = 0;
-    for (std::uint8_t f : list_.ground) g += f;
-    stats_.ground_candidates = g;
-    stats_.cell = list_.cell;
-  }
-  dirty_ = false;
   if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
     thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
   }
-  const std::int64_t npairs = static_cast<std::int64_t>(list_.owner.size());
-  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const bool must_build =
+      !built_ || (dirty_ && rule_b_possible_) || list_.x_build.size() != s.size();
+  const double limit2 = 0.25 * skin_ * skin_;
   const ContactCoefficients cs = options_.sphere_sphere, cg = options_.sphere_ground;
-  const std::int32_t* owner = list_.owner.data();
-  const std::int32_t* other = list_.other.data();
-  const std::int32_t* bond0 = list_.bond0.data();
-  const std::int32_t* bond1 = list_.bond1.data();
-  const std::int32_t* fwd = list_.fwd_offset.data();
-  const std::int32_t* rev = list_.rev_offset.data();
-  const std::int32_t* rev_entry = list_.rev_entry.data();
-  const std::int32_t* active = list_.active.data();
-  const std::uint8_t* ground = list_.ground.data();
-  PairLoads* loads = pair_loads_.data();
-  Vec3* node_fd = node_fd_.data();
-  Vec3* node_t = node_t_.data();
-  std::uint8_t* touch = pair_touch_.data();
   const Vec3* x = s.x.data();
   const Vec3* v = s.v.data();
   const Vec3* w = s.w.data();
   const double* radius = s.radius.data();
   double* partials = thread_partials_.data();
-  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
-#pragma omp parallel num_threads(nt) if (npairs + nactive >= kMinParallel)
+  double worst = 0.0;  // largest squared displacement since the build
+  // One parallel region per evaluation: skin check, (rarely) the rebuild, the two passes.
+#pragma omp parallel num_threads(nt) if (n >= kMinParallel)
   {
-    double power = 0.0;
-#pragma omp for schedule(static)
-    for (std::int64_t k = 0; k < npairs; ++k) {
-      const std::int32_t b0 = bond0[k];
-      if (b0 >= 0 && intact[b0] && intact[bond1[k]]) {
-        touch[k] = 0;
-        continue;
+    if (!must_build) {
+      const Vec3* x0 = list_.x_build.data();
+#pragma omp for schedule(static) reduction(max : worst)
+      for (std::int64_t i = 0; i < n; ++i) {
+        const double d2 = (x[i] - x0[i]).squaredNorm();
+        worst = d2 > worst ? d2 : worst;
       }
-      const std::int32_t a = owner[k], b = other[k];
-      double p = 0.0;
-      const bool hit = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
-                                         radius[b], loads[k], p);
-      touch[k] = hit ? 1 : 0;
-      power += p;
+    }
+    if (must_build || worst > limit2) {  // the same decision in every thread
+      Build(s, intact, list_);
+#pragma omp single
+      {
+        built_ = true;
+        GrowTo(other_loads_, list_.owner.size());
+        node_fd_.assign(s.size(), Vec3::Zero());
+        node_t_.assign(s.size(), Vec3::Zero());
+        extra_pairs_.clear();  // pairs freed by removals are in the new list
+        ++stats_.rebuilds;
+        stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
+        stats_.active_spheres = static_cast<std::int64_t>(list_.active.size());
+        std::int64_t g = 0;
+        for (std::uint8_t f : list_.ground) g += f;
+        stats_.ground_candidates = g;
+        stats_.cell = list_.cell;
+      }  // barrier
+    }
+    const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+    const std::int32_t* other = list_.other.data();
+    const std::int32_t* fwd = list_.fwd_offset.data();
+    const std::int32_t* rev = list_.rev_offset.data();
+    const std::int32_t* rev_slot = list_.rev_slot.data();
+    const std::int32_t* active = list_.active.data();
+    const std::uint8_t* ground = list_.ground.data();
+    OtherLoads* other_loads = other_loads_.data();
+    Vec3* node_fd = node_fd_.data();
+    Vec3* node_t = node_t_.data();
+    // Pass 1, per sphere a: its pairs (a, b) as owner and the ground. a's side is summed here;
+    // b's side goes to the slot of the pair in b's reverse range, so pass 2 reads it
+    // contiguously. Pass 2, per sphere: its own sum plus its reverse range, in fixed order.
+    double power = 0.0, touching = 0.0, on_ground = 0.0;
+#pragma omp for schedule(static)
+    for (std::int64_t m = 0; m < nactive; ++m) {
+      const std::int32_t a = active[m];
+      const Vec3 xa = x[a], va = v[a], wa = w[a];
+      const double ra = radius[a];
+      Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
+      for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
+        OtherLoads& ob = other_loads[rev_slot[k]];
+        const std::int32_t b = other[k];
+        PairLoads pl;
+        double p = 0.0;
+        if (SpherePairContact(cs, xa, x[b], va, v[b], wa, w[b], ra, radius[b], pl, p)) {
+          f -= pl.f;
+          fd -= pl.fd;
+          t += pl.ta;
+          ob.f = pl.f;
+          ob.fd = pl.fd;
+          ob.t = pl.tb;
+          touching += 1.0;
+          power += p;
+        } else {
+          ob = OtherLoads{};
+        }
+      }
+      if (ground[a]) {
+        double p = 0.0;
+        if (GroundContact(cg, xa, va, wa, ra, f, t, fd, p)) {
+          power += p;
+          on_ground += 1.0;
+        }
+      }
+      out.f[a] += f;  // pass 2 adds the reverse side; no other thread writes a
+      out.t[a] += t;
+      node_fd[a] = fd;
+      node_t[a] = t;
     }
 #pragma omp for schedule(static)
     for (std::int64_t m = 0; m < nactive; ++m) {
       const std::int32_t i = active[m];
+      if (rev[i + 1] == rev[i]) continue;
       Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
-      for (std::int32_t k = fwd[i]; k < fwd[i + 1]; ++k) {
-        if (!touch[k]) continue;
-        f -= loads[k].f;
-        fd -= loads[k].fd;
-        t += loads[k].ta;
-      }
       for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
-        const std::int32_t k = rev_entry[r];
-        if (!touch[k]) continue;
-        f += loads[k].f;
-        fd += loads[k].fd;
-        t += loads[k].tb;
-      }
-      if (ground[i]) {
-        double p = 0.0;
-        if (GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p)) power += p;
+        f += other_loads[r].f;
+        fd += other_loads[r].fd;
+        t += other_loads[r].t;
       }
       out.f[i] += f;
       out.t[i] += t;
-      node_fd[i] = fd;
-      node_t[i] = t;
+      node_fd[i] += fd;
+      node_t[i] += t;
     }
-    partials[omp_get_thread_num() * 8] = power;
+    double* mine = partials + omp_get_thread_num() * 8;
+    mine[0] = power;
+    mine[2] = touching;
+    mine[3] = on_ground;
   }
-  double total = 0.0;
-  for (int t = 0; t < nt; ++t) total += partials[t * 8];
+  dirty_ = false;
+  double total = 0.0, touching = 0.0, on_ground = 0.0;
+  for (int t = 0; t < nt; ++t) {
+    total += partials[t * 8];
+    touching += partials[t * 8 + 2];
+    on_ground += partials[t * 8 + 3];
+  }
+  // Pairs freed by element removals since the build (few; serial, in removal order).
+  GrowTo(extra_loads_, extra_pairs_.size());
+  GrowTo(extra_touch_, extra_pairs_.size());
+  for (std::size_t k = 0; k < extra_pairs_.size(); ++k) {
+    const auto [a, b] = extra_pairs_[k];
+    PairLoads& pl = extra_loads_[k];
+    double p = 0.0;
+    extra_touch_[k] =
+        SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b], pl, p);
+    if (!extra_touch_[k]) continue;
+    out.f[a] -= pl.f;
+    out.t[a] += pl.ta;
+    out.f[b] += pl.f;
+    out.t[b] += pl.tb;
+    total += p;
+    touching += 1.0;
+  }
+  stats_.touching = static_cast<std::int64_t>(touching);
+  stats_.touching_ground = static_cast<std::int64_t>(on_ground);
   return total;
 }
 
@@ -466,6 +526,12 @@ double ContactModel::DissipatedPower(const NodeState& s, int threads) const {
   }
   double power = 0.0;
   for (int t = 0; t < nt; ++t) power += partials[t * 8 + 1];
+  for (std::size_t k = 0; k < extra_pairs_.size() && k < extra_touch_.size(); ++k) {
+    if (!extra_touch_[k]) continue;
+    const auto [a, b] = extra_pairs_[k];
+    const PairLoads& pl = extra_loads_[k];
+    power -= pl.fd.dot(s.v[b] - s.v[a]) + pl.ta.dot(s.w[a]) + pl.tb.dot(s.w[b]);
+  }
   return power;
 }
 
@@ -476,18 +542,19 @@ double ContactModel::ElasticEnergy(const NodeState& s, const std::uint8_t* intac
   const NeighbourList* list = &list_;
   NeighbourList fresh;  // output time only: allocation is fine here
   if (!built_ || (dirty_ && rule_b_possible_) || NeedsRebuild(s, list_, 1)) {
-    Build(s, intact, fresh, 1);
+    Build(s, intact, fresh);  // outside a parallel region: serial
     list = &fresh;
   }
   double energy = 0.0;
-  for (std::size_t k = 0; k < list->owner.size(); ++k) {
-    const std::int32_t b0 = list->bond0[k];
-    if (b0 >= 0 && intact[b0] && intact[list->bond1[k]]) continue;
-    const std::int32_t a = list->owner[k], b = list->other[k];
+  const auto pair_energy = [&](std::int32_t a, std::int32_t b) {
     const double delta = s.radius[a] + s.radius[b] - (s.x[b] - s.x[a]).norm();
     if (delta > 0.0) {
       energy += options_.sphere_sphere.Y * LensVolumeIntegral(s.radius[a], s.radius[b], delta);
     }
+  };
+  for (std::size_t k = 0; k < list->owner.size(); ++k) pair_energy(list->owner[k], list->other[k]);
+  if (list == &list_) {  // a fresh list already has the pairs freed by removals
+    for (const auto& [a, b] : extra_pairs_) pair_energy(a, b);
   }
   for (std::size_t i = 0; i < s.size(); ++i) {
     if (!list->ground[i]) continue;

@@ -198,7 +198,7 @@ void Model::RemoveElement(std::size_t e, double t, FailureCause cause) {
   failure_cause_[e] = static_cast<std::int8_t>(cause);
   failures_.push_back(FailureEvent{t, static_cast<std::int32_t>(e), cause});
   element_loads_[e] = BeamLoads{};
-  contacts_.OnElementRemoved();
+  contacts_.OnElementRemoved(elements_[e].n0, elements_[e].n1, intact_.data());
 }
 
 std::size_t Model::NumPlasticised() const {

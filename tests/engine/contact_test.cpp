@@ -431,6 +431,31 @@ TEST(ContactExclusion, IntactElementPreventsContactUntilRemoved) {
   EXPECT_GT(with.ComputeEnergies().contact_elastic, 0.0);
 }
 
+TEST(ContactExclusion, FreedPairRepelsWithClosedBudgetAcrossRebuilds) {
+  // The element fails with the spheres overlapping: they are pushed apart (first from the
+  // extra list, then, once they moved half the skin, from a rebuilt list).
+  Scene sc = test::LineScene(1, 0.3, 0.05, Vec3::UnitX(), 0.2, Support::kFree);
+  for (NodeRecord& r : sc.nodes) r.x.z() = 1.0;
+  sc.contact.enabled = true;
+  sc.contact.sphere_sphere.gamma_n = 20;
+  sc.contact.sphere_sphere.gamma_w = 0.01;
+  sc.nodes[0].w = Vec3(0, 0, 5);
+  sc.simulation.integrator = IntegratorKind::kVerlet;
+  sc.simulation.dt = 1e-6;
+  Simulation sim(sc, 1);
+  sim.model().RemoveElement(0, 0.0);
+  sim.integrator().Restart(sim.model());
+  const Energies e0 = sim.model().ComputeEnergies();
+  ASSERT_GT(e0.contact_elastic, 0.0);
+  sim.Advance(20000);
+  const Energies e = sim.model().ComputeEnergies();
+  const NodeState& s = sim.model().nodes();
+  EXPECT_GT((s.x[1] - s.x[0]).norm(), 0.4);  // separated
+  EXPECT_GE(sim.model().contacts().stats().rebuilds, 2);
+  EXPECT_GT(e.contact_dissipated, 0.0);
+  EXPECT_LT(std::abs(e.Total() - e0.Total()) / e0.contact_elastic, kBudgetTol);
+}
+
 TEST(ContactExclusion, RestOverlapThroughTwoIntactElementsIsExcluded) {
   // Line 0-1-2 with 0.3 m elements and radii 0.35 m: 0 and 2 overlap at rest (rule b).
   Scene sc = test::LineScene(2, 0.6, 0.05, Vec3::UnitX(), 0.35, Support::kFree);

@@ -16,13 +16,17 @@
 // path of two intact elements. Nodes held in position (pinned or clamped) do not touch the
 // ground and not each other. See docs/model.md for the reasoning.
 //
-// Neighbour search: a Verlet list with skin over a cell grid, rebuilt only when some sphere
-// moved more than skin/2 since the last build (or after an element removal changed rule (b)).
-// Each pair is stored once; its loads are computed into per-pair storage and gathered per
-// sphere through a CSR, so forces do not depend on the thread count. Rebuilds reuse their
-// buffers and grow them geometrically, so after the first builds no step allocates.
+// Neighbour search: a Verlet list (cut-off r_a + r_b + skin) over a hashed cell grid, rebuilt
+// only when some sphere moved more than skin/2 since the last build, or when a removal may
+// have ended a rule-(b) exclusion. Excluded pairs are not in the list, so an intact standing
+// structure costs only the skin check. A pair freed by an element removal goes on a short
+// extra list until the next build. Each pair is stored once, under its owner; the owner's
+// side is summed directly, the other side is written into a slot ordered by the receiving
+// sphere and gathered per sphere, so forces do not depend on the thread count. Builds reuse
+// their buffers and grow them geometrically: after the first builds no step allocates.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -101,9 +105,10 @@ struct PairLoads {
 
 // Contact of spheres a and b. Returns false (and leaves `out` alone) when they do not overlap.
 // `power` gets the dissipated power (normal damping, friction, rolling friction), >= 0.
-inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, const Vec3& xb,
-                              const Vec3& va, const Vec3& vb, const Vec3& wa, const Vec3& wb,
-                              double ra, double rb, PairLoads& out, double& power) {
+[[gnu::always_inline]] inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa,
+                                                     const Vec3& xb, const Vec3& va, const Vec3& vb,
+                                                     const Vec3& wa, const Vec3& wb, double ra,
+                                                     double rb, PairLoads& out, double& power) {
   const Vec3 dx = xb - xa;
   const double d2 = dx.squaredNorm();
   const double rs = ra + rb;
@@ -125,7 +130,7 @@ inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, cons
   }
   const double lb = d - la;
   // Velocity of b relative to a at the contact point (lever arms la n and -lb n).
-  const Vec3 vc = (vb - va) - lb * wb.cross(n) - la * wa.cross(n);
+  const Vec3 vc = (vb - va) - (lb * wb + la * wa).cross(n);
   const double vn = vc.dot(n);
   const double elastic = c.Y * volume;
   const double fn_trial = elastic - c.gamma_n * vn;  // approach speed u = -vn
@@ -134,20 +139,17 @@ inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, cons
   Vec3 fd = (fn - elastic) * n;
   const Vec3 vt = vc - vn * n;
   const double vt2 = vt.squaredNorm();
-  if (vt2 > 0.0) {
-    const double vt_abs = std::sqrt(vt2);
-    const double coulomb = c.mu * fn, viscous = c.gamma_t * vt_abs;
-    const double ft = coulomb < viscous ? coulomb : viscous;
-    const Vec3 ft_vec = (-ft / vt_abs) * vt;  // on b
-    fd += ft_vec;
-    p += ft * vt_abs;
-    const Vec3 m = n.cross(ft_vec);
-    out.ta.noalias() = -la * m;  // (la n) x (-F_t)
-    out.tb.noalias() = -lb * m;  // (-lb n) x F_t
-  } else {
-    out.ta.setZero();
-    out.tb.setZero();
-  }
+  // min(mu F_n, gamma_t |v_t|) compared squared: the viscous branch (always, with the
+  // paper's mu) needs neither |v_t| nor a division.
+  const double coulomb = c.mu * fn;
+  double scale = c.gamma_t;  // |F_t| / |v_t|
+  if (coulomb * coulomb < c.gamma_t * c.gamma_t * vt2) scale = coulomb / std::sqrt(vt2);
+  const Vec3 ft_vec = (-scale) * vt;  // on b
+  fd += ft_vec;
+  p += scale * vt2;
+  const Vec3 m = n.cross(ft_vec);
+  out.ta.noalias() = -la * m;  // (la n) x (-F_t)
+  out.tb.noalias() = -lb * m;  // (-lb n) x F_t
   const Vec3 wrel = wb - wa;
   out.ta += c.gamma_w * wrel;
   out.tb -= c.gamma_w * wrel;
@@ -161,8 +163,9 @@ inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa, cons
 // Contact of a sphere with the ground plane z = 0 (normal +z, contact point at the plane
 // below the centre). Adds force and torque to f, t and the dissipative part of the force to
 // fd; returns false without contact.
-inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec3& v,
-                          const Vec3& w, double r, Vec3& f, Vec3& t, Vec3& fd, double& power) {
+[[gnu::always_inline]] inline bool GroundContact(const ContactCoefficients& c, const Vec3& x,
+                                                 const Vec3& v, const Vec3& w, double r, Vec3& f,
+                                                 Vec3& t, Vec3& fd, double& power) {
   const double h = r - x.z();
   if (!(h > 0.0)) return false;
   const double volume = CapVolume(r, h);
@@ -178,19 +181,16 @@ inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec
   Vec3 torque = (-c.gamma_w) * w;
   p += c.gamma_w * w.squaredNorm();
   const double vt2 = vc.x() * vc.x() + vc.y() * vc.y();
-  if (vt2 > 0.0) {
-    const double vt_abs = std::sqrt(vt2);
-    const double coulomb = c.mu * fn, viscous = c.gamma_t * vt_abs;
-    const double ft = coulomb < viscous ? coulomb : viscous;
-    const double s = -ft / vt_abs;
-    const double fx = s * vc.x(), fy = s * vc.y();
-    force.x() += fx;
-    force.y() += fy;
-    // (-lever e_z) x (fx, fy, 0) = lever (fy, -fx, 0)
-    torque.x() += lever * fy;
-    torque.y() -= lever * fx;
-    p += ft * vt_abs;
-  }
+  const double coulomb = c.mu * fn;
+  double scale = c.gamma_t;  // |F_t| / |v_t|, as for a sphere pair
+  if (coulomb * coulomb < c.gamma_t * c.gamma_t * vt2) scale = coulomb / std::sqrt(vt2);
+  const double fx = -scale * vc.x(), fy = -scale * vc.y();
+  force.x() += fx;
+  force.y() += fy;
+  // (-lever e_z) x (fx, fy, 0) = lever (fy, -fx, 0)
+  torque.x() += lever * fy;
+  torque.y() -= lever * fx;
+  p += scale * vt2;
   fd += force;
   force.z() += elastic;
   f += force;
@@ -205,11 +205,12 @@ inline bool GroundContact(const ContactCoefficients& c, const Vec3& x, const Vec
 struct ContactStats {
   std::int64_t rebuilds = 0;  // neighbour-list builds so far
   std::int64_t pairs = 0;     // pairs in the list (within cut-off + skin)
-  std::int64_t excluded = 0;  // pairs in the list excluded while their element is intact
   std::int64_t ground_candidates = 0;
-  std::int64_t active_spheres = 0;  // spheres with anything in the list
-  double skin = 0;                  // [m]
-  double cell = 0;                  // [m] cell edge of the last build
+  std::int64_t active_spheres = 0;   // spheres with anything in the list
+  std::int64_t touching = 0;         // sphere pairs in contact at the last evaluation
+  std::int64_t touching_ground = 0;  // spheres on the ground at the last evaluation
+  double skin = 0;                   // [m]
+  double cell = 0;                   // [m] cell edge of the last build
 };
 
 // Time-step bound from contacts (see ContactModel::EstimateStability).
@@ -244,8 +245,9 @@ class ContactModel {
   // Y times the integral of the overlap volume over all current contacts [J].
   double ElasticEnergy(const NodeState& s, const std::uint8_t* intact) const;
 
-  // Rule (b) may change when an element is removed: the next AddForces rebuilds the list.
-  void OnElementRemoved() { dirty_ = true; }
+  // The Model calls this when the element joining spheres n0 and n1 is removed: from then on
+  // they may collide (rule a); rule (b) exclusions are re-evaluated by a rebuild.
+  void OnElementRemoved(std::int32_t n0, std::int32_t n1, const std::uint8_t* intact);
 
   // Upper estimates for the explicit time step: per free sphere, the stiffness Y pi a^2 and
   // the damping coefficients of kStabilityContacts sphere contacts along one line plus the
@@ -260,31 +262,30 @@ class ContactModel {
 
  private:
   // The Verlet list: every pair once, grouped by owner (CSR fwd_offset), with the reverse
-  // index (CSR rev_offset -> rev_entry) for the gather.
+  // side: pair k's loads on `other` go to slot rev_slot[k] of other's range in rev_offset.
   struct NeighbourList {
     std::vector<std::int32_t> owner, other;  // [K]
-    std::vector<std::int32_t> bond0, bond1;  // [K] excluded while both intact; -1 = no bond
-    std::vector<std::int32_t> fwd_offset, rev_offset, rev_entry;
+    std::vector<std::int32_t> fwd_offset, rev_offset, rev_slot;
     std::vector<std::int32_t> active;  // spheres with entries or near the ground
     std::vector<std::uint8_t> ground;  // [N] 1 = ground candidate
     std::vector<Vec3> x_build;         // positions at the build
-    std::int64_t excluded = 0;
     double cell = 0;
   };
   struct Entry {
-    std::int32_t owner, other, bond0, bond1;
+    std::int32_t owner, other;
   };
   struct CellKey {
     std::int32_t x, y, z;
   };
 
-  void Build(const NodeState& s, const std::uint8_t* intact, NeighbourList& list,
-             int threads) const;
+  // Builds `list` from the current positions. Called by every thread of a parallel region
+  // (the work is shared; results do not depend on the team size) or outside one (serial).
+  void Build(const NodeState& s, const std::uint8_t* intact, NeighbourList& list) const;
+  void FinishBuild(const NodeState& s, NeighbourList& list, int nt) const;  // CSRs, active set
   bool NeedsRebuild(const NodeState& s, const NeighbourList& list, int threads) const;
-  // Exclusion of a candidate pair: true = leave it out (rule b); otherwise (e0, e1) is the
-  // bond that excludes it while both are intact (rule a; e0 = e1), or -1.
-  bool Excluded(const NodeState& s, std::int32_t a, std::int32_t b, const std::uint8_t* intact,
-                std::int32_t& e0, std::int32_t& e1) const;
+  // True when the candidate pair (a, b) must not collide now (rules a and b).
+  bool Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
+                const std::uint8_t* intact) const;
 
   ContactOptions options_;
   double skin_ = 0;
@@ -298,8 +299,10 @@ class ContactModel {
   std::vector<std::uint8_t> held_;  // 1 = position fixed (pinned or clamped)
   NeighbourList list_;
   // Per-pair scratch, sized with the list.
-  std::vector<PairLoads> pair_loads_;
-  std::vector<std::uint8_t> pair_touch_;
+  struct OtherLoads {  // loads of a pair on its `other` sphere (zero when not touching)
+    Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
+  };
+  std::vector<OtherLoads> other_loads_;  // [K], in reverse-CSR order
   // Per-sphere dissipative contact force and contact torque of the last AddForces (zero
   // outside the active set).
   std::vector<Vec3> node_fd_, node_t_;
@@ -308,6 +311,10 @@ class ContactModel {
   mutable std::vector<std::int32_t> cell_start_, cell_items_, cell_fill_;
   mutable std::vector<CellKey> cell_key_;
   mutable std::vector<std::vector<Entry>> thread_entries_;
+  // Pairs freed by element removals since the last build, with their loads of the last step.
+  std::vector<std::array<std::int32_t, 2>> extra_pairs_;
+  std::vector<PairLoads> extra_loads_;
+  std::vector<std::uint8_t> extra_touch_;
   ContactStats stats_;
 };
 
