@@ -21,7 +21,8 @@
 //
 // `contact_bench --lammps-data N PATH` writes the state as a LAMMPS data file (atom_style
 // sphere, SI units) and exits; `--dt N` prints the derived Verlet time step; `--run N STEPS
-// THREADS` runs PileSteps' loop once without the benchmark library (for profilers).
+// THREADS` runs PileSteps' loop once (200 warm-up steps, then STEPS timed) without the
+// benchmark library, for profilers and bench/run_contact_comparison.sh.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -243,9 +244,13 @@ int main(int argc, char** argv) {
   }
   if (argc == 5 && std::string(argv[1]) == "--run") {  // for profilers: N STEPS THREADS
     Simulation sim(PileScene(std::atoi(argv[2])), std::atoi(argv[4]));
-    const double wall0 = WallSeconds();
+    sim.Advance(kWarmupSteps);
+    const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
     sim.Advance(std::atoi(argv[3]));
-    std::printf("%.6f s\n", WallSeconds() - wall0);
+    std::printf("%.6f s wall, %.6f s cpu, %zu spheres, %.3f contacts/sphere, %lld rebuilds\n",
+                WallSeconds() - wall0, ProcessCpuSeconds() - cpu0, sim.model().NumNodes(),
+                ContactsPerSphere(sim.model()),
+                static_cast<long long>(sim.model().contacts().stats().rebuilds));
     return 0;
   }
   if (argc == 3 && std::string(argv[1]) == "--dt") {

@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # Contact throughput of rubble and LAMMPS on the same settled block of spheres, run in the same
-# session, with the ratio (docs/PERFORMANCE.md, "Contacts").
+# session, interleaved, with the ratio (docs/PERFORMANCE.md, "Contacts").
 #
 #   bench/run_contact_comparison.sh [BUILD_DIR]      (default build-contact)
 #
-# Environment: SIZES (default "10000 50000 100000"), THREADS ("1 2"), REPS (5), STEPS (300,
-# LAMMPS steps per run after its 200 warm-up steps), LMP (lmp), MPIRUN (mpirun).
-# rubble: contact_bench PileSteps/<N>/<threads> (velocity Verlet, the paper's contact law),
-# median of REPS repetitions of the wall-clock rate. LAMMPS: bench/lammps/pile.in
-# (gran/hertz/history, wall/gran, nve/sphere; 1 thread = serial run, T threads = T MPI ranks),
-# median of REPS runs of atoms x steps / "Loop time". Both read the same positions
-# (contact_bench --lammps-data) and use the same dt (contact_bench --dt) and skin.
+# Environment: SIZES (default "10000 50000 100000"), THREADS ("1 2"), REPS (5), STEPS (300),
+# LMP (lmp), MPIRUN (mpirun).
+# Both codes read the same positions (contact_bench --lammps-data), use the same dt
+# (contact_bench --dt), skin (0.025 m) and step counts: 200 warm-up steps, then STEPS timed.
+# rubble: `contact_bench --run N STEPS THREADS` (velocity Verlet, the paper's contact law, T
+# OpenMP threads). LAMMPS: bench/lammps/pile.in (gran/hertz/history, wall/gran, nve/sphere,
+# gravity; T MPI ranks). Each repetition runs rubble then LAMMPS, so both see the same machine
+# load; the table gives medians over REPS of million particle-steps per wall second, and of the
+# per-repetition ratio.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -29,22 +31,19 @@ trap 'rm -rf "$work"' EXIT
 
 median() { python3 -c 'import sys, statistics; print(statistics.median(float(x) for x in sys.argv[1:]))' "$@"; }
 
-printf '%-8s %-8s %-16s %-16s %-8s %s\n' N threads rubble_Mps lammps_Mps ratio "lammps pair/neigh/modify %"
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores"
+printf '%-8s %-8s %-12s %-12s %-8s %-10s %s\n' N threads rubble_Mps lammps_Mps ratio contacts \
+  "lammps pair/neigh/modify %"
 for n in $sizes; do
   "$bench" --lammps-data "$n" "$work/pile.data" > /dev/null
   dt=$("$bench" --dt "$n")
   atoms=$(awk '/ atoms$/ {print $1; exit}' "$work/pile.data")
   for t in $threads; do
-    "$bench" --benchmark_filter="^PileSteps/N:$n/threads:$t/" --benchmark_repetitions="$reps" \
-      --benchmark_format=json --benchmark_min_time=1 > "$work/rubble.json" 2> /dev/null
-    rubble=$(python3 - "$work/rubble.json" <<'EOF'
-import json, statistics, sys
-runs = [b for b in json.load(open(sys.argv[1]))["benchmarks"] if b.get("run_type") == "iteration"]
-print(statistics.median(b["particle_steps"] for b in runs) / 1e6)
-EOF
-)
-    rates=() split=""
+    ours=() theirs=() ratios=() split="" contacts=""
     for ((r = 0; r < reps; ++r)); do
+      line=$("$bench" --run "$n" "$steps" "$t")
+      wall=$(awk '{print $1}' <<< "$line")
+      contacts=$(awk '{print $9}' <<< "$line")
       cmd=("$lmp" -in "$here/lammps/pile.in" -var data "$work/pile.data" -var dt "$dt"
            -var steps "$steps" -log "$work/lammps.log" -screen none)
       if [[ $t -gt 1 ]]; then
@@ -53,12 +52,14 @@ EOF
         "${cmd[@]}" > /dev/null
       fi
       loop=$(awk '/^Loop time of/ {t = $4} END {print t}' "$work/lammps.log")
-      rates+=("$(python3 -c "print($atoms * $steps / $loop / 1e6)")")
       split=$(awk '/^(Pair|Neigh|Modify) +\|/ {p[$1] = $NF} END {printf "%s/%s/%s", p["Pair"], p["Neigh"], p["Modify"]}' "$work/lammps.log")
+      a=$(python3 -c "print($atoms * $steps / $wall / 1e6)")
+      b=$(python3 -c "print($atoms * $steps / $loop / 1e6)")
+      ours+=("$a") theirs+=("$b") ratios+=("$(python3 -c "print($a / $b)")")
     done
-    lammps=$(median "${rates[@]}")
-    ratio=$(python3 -c "print(round($rubble / $lammps, 3))")
-    printf '%-8s %-8s %-16.4g %-16.4g %-8s %s\n' "$atoms" "$t" "$rubble" "$lammps" "$ratio" "$split"
+    printf '%-8s %-8s %-12.4g %-12.4g %-8.3f %-10s %s\n' "$atoms" "$t" "$(median "${ours[@]}")" \
+      "$(median "${theirs[@]}")" "$(median "${ratios[@]}")" "$contacts" "$split"
   done
 done
-echo "(Mps = million particle-steps per wall second, medians of $reps; ratio > 1: rubble faster)"
+echo "(Mps = million particle-steps per wall second; medians of $reps interleaved runs;"
+echo " ratio = median of rubble/LAMMPS per repetition, > 1: rubble faster)"

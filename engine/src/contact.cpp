@@ -4,6 +4,10 @@
 
 #include <omp.h>
 
+#if defined(__GNUC__) && defined(__SSE2__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -29,6 +33,112 @@ constexpr double kAutoSkinFraction = 0.25;
 constexpr std::int64_t kMinParallel = 4096;
 
 int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
+
+// ---- Two sphere pairs at once, in the lanes of SSE2 registers ---------------------------------
+//
+// SpherePairContact is bound by one dependent chain per pair (sqrt, division, the relative
+// velocity, the friction); two pairs in the lanes of one set of registers run two chains for
+// about the price of one. The formulas are SpherePairContact's. Every listed pair goes through
+// these lanes (a lone pair with a copy of itself in the second lane), so a pair's result never
+// depends on its partner or on how the list is split among threads. Lanes off the common path
+// (coincident centres, one sphere inside the other) are flagged and redone by
+// SpherePairContact.
+struct PairBatch {
+  PairLoads loads[2];
+  double power[2] = {0.0, 0.0};
+  bool hit[2] = {false, false};
+  bool fallback[2] = {false, false};
+};
+
+#if defined(__GNUC__) && defined(__SSE2__)
+using V2 = double __attribute__((vector_size(16)));
+struct V3 {
+  V2 x, y, z;
+};
+inline V2 Splat(double a) { return V2{a, a}; }
+inline V2 Sqrt(V2 a) { return reinterpret_cast<V2>(_mm_sqrt_pd(reinterpret_cast<__m128d>(a))); }
+inline V2 Dot(const V3& a, const V3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline V3 Cross(const V3& a, const V3& b) {
+  return V3{a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline V3 Lanes(const Vec3& p, const Vec3& q) {
+  return V3{V2{p.x(), q.x()}, V2{p.y(), q.y()}, V2{p.z(), q.z()}};
+}
+inline V3 Scale(V2 s, const V3& a) { return V3{s * a.x, s * a.y, s * a.z}; }
+inline V3 Sub(const V3& a, const V3& b) { return V3{a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline V3 Add(const V3& a, const V3& b) { return V3{a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline Vec3 Lane(const V3& a, int l) { return Vec3(a.x[l], a.y[l], a.z[l]); }
+
+[[gnu::always_inline]] inline void SpherePairBatch(const ContactCoefficients& c, const Vec3* x,
+                                                   const Vec3* v, const Vec3* w,
+                                                   const double* radius, const std::int32_t a[2],
+                                                   const std::int32_t b[2], PairBatch& out) {
+  const V3 xa = Lanes(x[a[0]], x[a[1]]), xb = Lanes(x[b[0]], x[b[1]]);
+  const V2 ra{radius[a[0]], radius[a[1]]}, rb{radius[b[0]], radius[b[1]]};
+  const V3 dx = Sub(xb, xa);
+  const V2 d2 = Dot(dx, dx);
+  const V2 rs = ra + rb;
+  const auto touch = d2 < rs * rs;  // lane masks: all ones or zero
+  if (!touch[0] && !touch[1]) return;
+  const V2 d = Sqrt(d2);
+  const V2 dr = ra - rb;
+  const V2 abs_dr = dr < Splat(0.0) ? -dr : dr;
+  const auto common = (d > abs_dr) & (d > Splat(1e-12) * rs);
+  const V2 inv_d = Splat(1.0) / d;
+  const V3 n = Scale(inv_d, dx);
+  const V2 delta = rs - d;
+  const V2 volume =
+      Splat(kPi / 12.0) * delta * delta * (Splat(3.0) * rs - delta - Splat(3.0) * dr * dr * inv_d);
+  const V2 la = Splat(0.5) * (d + dr * rs * inv_d);
+  const V2 lb = d - la;
+  const V3 va = Lanes(v[a[0]], v[a[1]]), vb = Lanes(v[b[0]], v[b[1]]);
+  const V3 wa = Lanes(w[a[0]], w[a[1]]), wb = Lanes(w[b[0]], w[b[1]]);
+  const V3 vc = Sub(Sub(vb, va), Cross(Add(Scale(lb, wb), Scale(la, wa)), n));
+  const V2 vn = Dot(vc, n);
+  const V2 elastic = Splat(c.Y) * volume;
+  const V2 fn_trial = elastic - Splat(c.gamma_n) * vn;
+  const V2 fn = fn_trial > Splat(0.0) ? fn_trial : Splat(0.0);
+  const V2 dn = fn - elastic;
+  V2 p = -dn * vn;
+  V3 fd = Scale(dn, n);
+  const V3 vt = Sub(vc, Scale(vn, n));
+  const V2 vt2 = Dot(vt, vt);
+  const V2 coulomb = Splat(c.mu) * fn;
+  const V2 gt = Splat(c.gamma_t);
+  // Both branches in both lanes; the Coulomb one is discarded where it is not taken (also
+  // where vt2 = 0, which it would divide by).
+  const V2 scale = coulomb * coulomb < gt * gt * vt2 ? coulomb / Sqrt(vt2) : gt;
+  const V3 ft = Scale(-scale, vt);
+  fd = Add(fd, ft);
+  p += scale * vt2;
+  const V3 m = Cross(n, ft);
+  const V3 wrel = Sub(wb, wa);
+  const V2 gw = Splat(c.gamma_w);
+  const V3 ta = Add(Scale(-la, m), Scale(gw, wrel));
+  const V3 tb = Sub(Scale(-lb, m), Scale(gw, wrel));
+  p += gw * Dot(wrel, wrel);
+  const V3 f = Add(fd, Scale(elastic, n));
+  for (int l = 0; l < 2; ++l) {
+    if (!touch[l]) continue;
+    if (!common[l]) {
+      out.fallback[l] = true;
+      continue;
+    }
+    out.hit[l] = true;
+    out.power[l] = p[l];
+    out.loads[l].f = Lane(f, l);
+    out.loads[l].fd = Lane(fd, l);
+    out.loads[l].ta = Lane(ta, l);
+    out.loads[l].tb = Lane(tb, l);
+  }
+}
+#else
+inline void SpherePairBatch(const ContactCoefficients& c, const Vec3* x, const Vec3* v,
+                            const Vec3* w, const double* radius, const std::int32_t a[2],
+                            const std::int32_t b[2], PairBatch& out) {
+  for (int l = 0; l < 2; ++l) out.fallback[l] = true;  // no vector extensions: one at a time
+}
+#endif
 
 // Resizes without shrinking the capacity; growth is geometric (amortised).
 template <typename T>
@@ -415,55 +525,76 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     OtherLoads* other_loads = other_loads_.data();
     Vec3* node_fd = node_fd_.data();
     Vec3* node_t = node_t_.data();
-    // Pass 1, per sphere a: its pairs (a, b) as owner and the ground. a's side is summed here;
-    // b's side goes to the slot of the pair in b's reverse range, so pass 2 reads it
-    // contiguously. Pass 2, per sphere: its own sum plus its reverse range, in fixed order.
+    // Pass 1, over the spheres in order: each sphere's pairs as owner, two at a time
+    // (SpherePairBatch). The owner's side is added to its loads here (each thread has its own
+    // range of owners); the other side goes to the pair's slot in the receiver's reverse
+    // range. Pass 2, per sphere: its reverse range in order, then the ground.
     double power = 0.0, touching = 0.0, on_ground = 0.0;
-#pragma omp for schedule(static)
+    std::int32_t lane_k[2] = {0, 0}, lane_a[2] = {0, 0}, lane_b[2] = {0, 0};
+    int lanes = 0;
+    const auto flush = [&](int count) {
+      if (count == 1) {  // a lone pair: its copy fills the second lane
+        lane_k[1] = lane_k[0];
+        lane_a[1] = lane_a[0];
+        lane_b[1] = lane_b[0];
+      }
+      PairBatch r;
+      SpherePairBatch(cs, x, v, w, radius, lane_a, lane_b, r);
+      for (int l = 0; l < count; ++l) {
+        const std::int32_t a = lane_a[l], b = lane_b[l];
+        if (r.fallback[l]) {
+          r.hit[l] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
+                                       r.loads[l], r.power[l]);
+        }
+        OtherLoads& ob = other_loads[rev_slot[lane_k[l]]];
+        if (!r.hit[l]) {
+          ob = OtherLoads{};
+          continue;
+        }
+        const PairLoads& pl = r.loads[l];
+        out.f[a] -= pl.f;  // no other thread writes a in this pass
+        out.t[a] += pl.ta;
+        node_fd[a] -= pl.fd;
+        node_t[a] += pl.ta;
+        ob.f = pl.f;
+        ob.fd = pl.fd;
+        ob.t = pl.tb;
+        touching += 1.0;
+        power += r.power[l];
+      }
+    };
+#pragma omp for schedule(static) nowait
     for (std::int64_t m = 0; m < nactive; ++m) {
       const std::int32_t a = active[m];
-      const Vec3 xa = x[a], va = v[a], wa = w[a];
-      const double ra = radius[a];
-      Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
+      node_fd[a].setZero();
+      node_t[a].setZero();
       for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
-        OtherLoads& ob = other_loads[rev_slot[k]];
-        const std::int32_t b = other[k];
-        PairLoads pl;
-        double p = 0.0;
-        if (SpherePairContact(cs, xa, x[b], va, v[b], wa, w[b], ra, radius[b], pl, p)) {
-          f -= pl.f;
-          fd -= pl.fd;
-          t += pl.ta;
-          ob.f = pl.f;
-          ob.fd = pl.fd;
-          ob.t = pl.tb;
-          touching += 1.0;
-          power += p;
-        } else {
-          ob = OtherLoads{};
+        lane_k[lanes] = k;
+        lane_a[lanes] = a;
+        lane_b[lanes] = other[k];
+        if (++lanes == 2) {
+          flush(2);
+          lanes = 0;
         }
       }
-      if (ground[a]) {
-        double p = 0.0;
-        if (GroundContact(cg, xa, va, wa, ra, f, t, fd, p)) {
-          power += p;
-          on_ground += 1.0;
-        }
-      }
-      out.f[a] += f;  // pass 2 adds the reverse side; no other thread writes a
-      out.t[a] += t;
-      node_fd[a] = fd;
-      node_t[a] = t;
     }
+    if (lanes > 0) flush(lanes);
+#pragma omp barrier
 #pragma omp for schedule(static)
     for (std::int64_t m = 0; m < nactive; ++m) {
       const std::int32_t i = active[m];
-      if (rev[i + 1] == rev[i]) continue;
       Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
       for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
         f += other_loads[r].f;
         fd += other_loads[r].fd;
         t += other_loads[r].t;
+      }
+      if (ground[i]) {
+        double p = 0.0;
+        if (GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p)) {
+          power += p;
+          on_ground += 1.0;
+        }
       }
       out.f[i] += f;
       out.t[i] += t;
