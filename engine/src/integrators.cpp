@@ -1,5 +1,6 @@
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdint>
 
 #include "rubble/engine/integrator.hpp"
@@ -24,13 +25,18 @@ namespace {
 // r <- A r for the upper-triangular Pascal matrix A (r0 + r1 + ... + r5, r1 + 2 r2 + 3 r3 +
 // 4 r4 + 5 r5, ...) by repeated additions (a Taylor shift): 15 additions per component instead
 // of 10 multiplications and 15 additions; same values up to round-off. r5 is unchanged.
-inline void PascalPredict(Vec3& r0, Vec3& r1, Vec3& r2, Vec3& r3, Vec3& r4, const Vec3& r5) {
+inline void PascalPredict(double& r0, double& r1, double& r2, double& r3, double& r4, double r5) {
   r4 += r5, r3 += r4, r2 += r3, r1 += r2, r0 += r1;  // r0 is final
   r4 += r5, r3 += r4, r2 += r3, r1 += r2;            // r1 is final
   r4 += r5, r3 += r4, r2 += r3;
   r4 += r5, r3 += r4;
   r4 += r5;
 }
+
+// Nodes per block of the predictor: its three passes over a block (Magnus terms, Pascal
+// matrix on flat components, orientations) stay in the L1 cache.
+constexpr std::int64_t kPredictorBlock = 32;
+static_assert(sizeof(Vec3) == 3 * sizeof(double), "Vec3 arrays are read as flat doubles");
 
 }  // namespace
 
@@ -110,35 +116,54 @@ void Gear5::Step(Model& model) {
        *p4 = p_[4].data(), *p5 = p_[5].data();
   Vec3 *x = s.x.data(), *v = s.v.data(), *w = s.w.data();
   Quat *q = s.q.data(), *q_start = q_start_.data();
-  // Predictor: Taylor series (Pascal matrix) on the scaled derivatives.
+  // Predictor: Taylor series (Pascal matrix) on the scaled derivatives, by blocks of nodes.
+  const std::int64_t blocks = (n + kPredictorBlock - 1) / kPredictorBlock;
 #pragma omp parallel for schedule(static) num_threads(nt)
-  for (std::int64_t i = 0; i < n; ++i) {
-    Vec3 a0 = x[i], a1 = r1[i], a2 = r2[i], a3 = r3[i], a4 = r4[i];
-    PascalPredict(a0, a1, a2, a3, a4, r5[i]);
-    x[i] = a0;
-    r1[i] = a1;
-    r2[i] = a2;
-    r3[i] = a3;
-    r4[i] = a4;
-    v[i] = inv_dt * a1;
+  for (std::int64_t block = 0; block < blocks; ++block) {
+    const std::int64_t i0 = block * kPredictorBlock;
+    const std::int64_t i1 = std::min(n, i0 + kPredictorBlock);
     // Rotation increment over the step: the integral of w (the polynomial's increment) plus
     // the second Magnus term -1/2 int(phi x phi') ds, which makes the orientation update
-    // fourth order when w changes direction (exact integrals of the Gear polynomial).
-    Vec3 b1 = p1[i], b2 = p2[i], b3 = p3[i], b4 = p4[i];
-    const Vec3 b5 = p5[i];
-    Vec3 b0 = (-0.5) * (b1.cross((1.0 / 3.0) * b2 + 0.5 * b3 + 0.6 * b4 + (2.0 / 3.0) * b5) +
+    // fourth order when w changes direction (exact integrals of the Gear polynomial). The
+    // Magnus term needs this step's p1..p5: into p0 first, the increment is added below.
+    for (std::int64_t i = i0; i < i1; ++i) {
+      const Vec3 b1 = p1[i], b2 = p2[i], b3 = p3[i], b4 = p4[i], b5 = p5[i];
+      p0[i] = (-0.5) * (b1.cross((1.0 / 3.0) * b2 + 0.5 * b3 + 0.6 * b4 + (2.0 / 3.0) * b5) +
                         b2.cross(0.2 * b3 + (1.0 / 3.0) * b4 + (3.0 / 7.0) * b5) +
                         b3.cross((1.0 / 7.0) * b4 + 0.25 * b5) + b4.cross((1.0 / 9.0) * b5));
-    PascalPredict(b0, b1, b2, b3, b4, b5);  // b0 = Magnus term + polynomial increment
-    p0[i] = b0;                             // predicted rotation increment
-    p1[i] = b1;
-    p2[i] = b2;
-    p3[i] = b3;
-    p4[i] = b4;
-    w[i] = inv_dt * b1;
-    const Quat q0 = q[i];
-    q_start[i] = q0;
-    q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(b0), q0));
+    }
+    // The Pascal matrix acts on every Cartesian component alike: flat arrays, vectorised
+    // across nodes. p0 becomes the predicted rotation increment.
+    double* __restrict xs = x[i0].data();
+    double* __restrict vs = v[i0].data();
+    double* __restrict ws = w[i0].data();
+    double* __restrict r1s = r1[i0].data();
+    double* __restrict r2s = r2[i0].data();
+    double* __restrict r3s = r3[i0].data();
+    double* __restrict r4s = r4[i0].data();
+    const double* __restrict r5s = r5[i0].data();
+    double* __restrict p0s = p0[i0].data();
+    double* __restrict p1s = p1[i0].data();
+    double* __restrict p2s = p2[i0].data();
+    double* __restrict p3s = p3[i0].data();
+    double* __restrict p4s = p4[i0].data();
+    const double* __restrict p5s = p5[i0].data();
+    const std::int64_t components = 3 * (i1 - i0);
+    for (std::int64_t j = 0; j < components; ++j) {
+      double a0 = xs[j], a1 = r1s[j], a2 = r2s[j], a3 = r3s[j], a4 = r4s[j];
+      PascalPredict(a0, a1, a2, a3, a4, r5s[j]);
+      xs[j] = a0, r1s[j] = a1, r2s[j] = a2, r3s[j] = a3, r4s[j] = a4;
+      vs[j] = inv_dt * a1;
+      double b0 = p0s[j], b1 = p1s[j], b2 = p2s[j], b3 = p3s[j], b4 = p4s[j];
+      PascalPredict(b0, b1, b2, b3, b4, p5s[j]);
+      p0s[j] = b0, p1s[j] = b1, p2s[j] = b2, p3s[j] = b3, p4s[j] = b4;
+      ws[j] = inv_dt * b1;
+    }
+    for (std::int64_t i = i0; i < i1; ++i) {
+      const Quat q0 = q[i];
+      q_start[i] = q0;
+      q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(p0[i]), q0));
+    }
   }
   const double power = model.ComputeForces(loads_);
   // Corrector with the error in the second derivative.
