@@ -9,7 +9,8 @@
 //     elements, i.e. the integrator's node loops plus the element-free rest of ComputeForces
 //     (gravity, global damping, loads); ComputeForcesNoElements/<threads> measures that rest.
 //   BeamKernel: BeamComputeKinematics + forces + damping + nodal loads of every element, one
-//     thread, without the gather: the per-element kernel cost.
+//     thread, without the gather: the per-element kernel cost. BeamKernelBatch: the same with
+//     BeamComputeKinematicsBatch (kBeamBatch elements in SIMD lanes).
 //
 // `engine_bench --omega-max [SCENE] [LANCZOS_STEPS]` instead estimates the true highest
 // eigenfrequency of the linearised scene at its initial state (Lanczos on M^-1/2 K M^-1/2, K by
@@ -31,6 +32,7 @@
 #include <vector>
 
 #include "rubble/engine/beam.hpp"
+#include "rubble/engine/beam_batch.hpp"
 #include "rubble/engine/math.hpp"
 #include "rubble/engine/model.hpp"
 #include "rubble/engine/scene.hpp"
@@ -142,6 +144,49 @@ void BM_BeamKernel(benchmark::State& state) {
               ProcessCpuSeconds() - cpu0);
 }
 
+// The same with the kinematics of kBeamBatch elements at a time in SIMD lanes
+// (BeamComputeKinematicsBatch), as the element loop of ComputeForces could call it.
+void BM_BeamKernelBatch(benchmark::State& state) {
+  Simulation sim(FrameWith(IntegratorKind::kGear5, true), 1);
+  sim.Advance(kWarmupSteps);
+  const Model& model = sim.model();
+  const rubble::NodeState& s = model.nodes();
+  const std::vector<rubble::BeamParams>& elements = model.elements();
+  const std::size_t m = elements.size();
+  std::vector<rubble::BeamLoads> out(m);
+  const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
+  for (auto _ : state) {
+    double power = 0.0;
+    for (std::size_t e0 = 0; e0 < m; e0 += rubble::kBeamBatch) {
+      const int count = static_cast<int>(std::min<std::size_t>(rubble::kBeamBatch, m - e0));
+      rubble::BeamKinematics kinematics[rubble::kBeamBatch];
+      if (count == rubble::kBeamBatch) {
+        rubble::BeamComputeKinematicsBatch(&elements[e0], s.x.data(), s.q.data(), s.v.data(),
+                                           s.w.data(), kinematics);
+      } else {
+        for (int j = 0; j < count; ++j) {
+          const rubble::BeamParams& p = elements[e0 + j];
+          rubble::BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
+                                        s.v[p.n1], s.w[p.n0], s.w[p.n1], kinematics[j]);
+        }
+      }
+      for (int j = 0; j < count; ++j) {
+        const rubble::BeamParams& p = elements[e0 + j];
+        const rubble::BeamKinematics& k = kinematics[j];
+        rubble::BeamForces f;
+        rubble::BeamElasticForces(p, k.strain, k.theta0, k.theta1, k.theta1.x() - k.theta0.x(), f);
+        power += rubble::BeamAddDamping(p, k, f);
+        rubble::BeamNodalLoads(k, f, out[e0 + j]);
+      }
+    }
+    benchmark::DoNotOptimize(power);
+    benchmark::ClobberMemory();
+  }
+  SetCounters(state, "element", static_cast<double>(m), WallSeconds() - wall0,
+              ProcessCpuSeconds() - cpu0);
+  state.SetLabel("batch of " + std::to_string(rubble::kBeamBatch));
+}
+
 void ThreadArgs(benchmark::internal::Benchmark* b) {
   b->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 }
@@ -153,6 +198,7 @@ BENCHMARK_CAPTURE(BM_Step, gear5_no_elements, IntegratorKind::kGear5, false)->Ap
 BENCHMARK_CAPTURE(BM_Step, verlet_no_elements, IntegratorKind::kVerlet, false)->Apply(ThreadArgs);
 BENCHMARK_CAPTURE(BM_ComputeForces, no_elements, false)->Apply(ThreadArgs);
 BENCHMARK(BM_BeamKernel)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BeamKernelBatch)->Unit(benchmark::kMillisecond);
 
 // ---------------------------------------------------------------- --omega-max
 
@@ -272,10 +318,12 @@ int RunOmegaMax(const std::string& path, int steps) {
       node = i;
     }
   }
+  const Vec3 where = model.nodes().x[node];
   std::printf(
       "omega_max (Lanczos, %d steps, %.1f s) = %.6e rad/s; mode energy %.1f %% "
-      "rotational, largest at node index %zu\n",
-      steps, WallSeconds() - t0, omega, 100.0 * rot / (trans + rot), node);
+      "rotational, largest at node index %zu (x = %.3f %.3f %.3f m)\n",
+      steps, WallSeconds() - t0, omega, 100.0 * rot / (trans + rot), node, where.x(), where.y(),
+      where.z());
   std::printf("omega_max (Gershgorin bound)   = %.6e rad/s (%s, %s); bound / true = %.3f\n",
               est.omega_max, est.mode.c_str(), model.DescribeElement(est.element).c_str(),
               est.omega_max / omega);

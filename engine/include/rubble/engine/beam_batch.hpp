@@ -1,0 +1,221 @@
+// The element kinematics of several elements at once, in the lanes of SIMD registers.
+//
+// BeamComputeKinematics is bound by the latency of one long dependent chain per element (three
+// sqrt, four divisions, quaternion products, the log map), not by its operation count: the
+// core cannot reach the next element's independent work while one element's chain is in
+// flight. Evaluating kBeamBatch elements in the lanes of one set of registers runs that many
+// chains for about the price of one (docs/PERFORMANCE.md, "Element kernel").
+//
+// The formulas and the order of every operation are those of BeamComputeKinematics, so each
+// lane gives that function's result to round-off (bit for bit with the default x86-64 flags).
+// The lanes take the common path only (Shepperd's trace pivot, end rotations below the
+// series' bound, about 96 % of the elements of a standing frame); when one lane leaves it, all
+// lanes of the batch are evaluated by BeamComputeKinematics.
+#pragma once
+
+#include <bit>
+#include <cstdint>
+#include <limits>
+
+#include "rubble/engine/beam.hpp"
+
+#if defined(__GNUC__) && defined(__SSE2__)
+#include <immintrin.h>
+#define RUBBLE_BEAM_SIMD 1
+#else
+#define RUBBLE_BEAM_SIMD 0
+#endif
+
+namespace rubble {
+
+// Elements per BeamComputeKinematicsBatch call: 4 with AVX (one 256-bit register per
+// quantity), 2 with SSE2, 1 without GCC vector extensions. Wider batches run out of registers.
+#if RUBBLE_BEAM_SIMD && defined(__AVX__)
+inline constexpr int kBeamBatch = 4;
+#elif RUBBLE_BEAM_SIMD
+inline constexpr int kBeamBatch = 2;
+#else
+inline constexpr int kBeamBatch = 1;
+#endif
+
+#if RUBBLE_BEAM_SIMD
+namespace beam_simd {
+
+using Lanes = double __attribute__((vector_size(8 * kBeamBatch)));
+using Mask = long long __attribute__((vector_size(8 * kBeamBatch)));
+
+struct V3 {
+  Lanes x, y, z;
+};
+struct Q4 {
+  Lanes w, x, y, z;
+};
+
+inline Lanes Sqrt(Lanes a) {
+#if defined(__AVX__)
+  return _mm256_sqrt_pd(a);
+#else
+  return _mm_sqrt_pd(a);
+#endif
+}
+inline bool All(Mask m) {
+  bool all = true;
+  for (int i = 0; i < kBeamBatch; ++i) all = all && m[i] != 0;
+  return all;
+}
+// -a where m is set, a elsewhere (exact: flips the sign bit).
+inline Lanes NegateWhere(Mask m, Lanes a) {
+  constexpr long long kSignBit = std::numeric_limits<long long>::min();
+  return std::bit_cast<Lanes>(std::bit_cast<Mask>(a) ^ (m & kSignBit));
+}
+
+inline V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline V3 operator*(Lanes s, const V3& a) { return {s * a.x, s * a.y, s * a.z}; }
+// Same association as Eigen's dot and cross of Vec3: (x + y) + z.
+inline Lanes Dot(const V3& a, const V3& b) { return (a.x * b.x + a.y * b.y) + a.z * b.z; }
+inline V3 Cross(const V3& a, const V3& b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+// QuatMul, QuatConjMul, QuatAxisY of math.hpp, lane-wise.
+inline Q4 Mul(const Q4& a, const Q4& b) {
+  return {(a.w * b.w - a.x * b.x) - (a.y * b.y + a.z * b.z),
+          (a.w * b.x + a.x * b.w) + (a.y * b.z - a.z * b.y),
+          (a.w * b.y - a.x * b.z) + (a.y * b.w + a.z * b.x),
+          (a.w * b.z + a.x * b.y) - (a.y * b.x - a.z * b.w)};
+}
+inline Q4 ConjMul(const Q4& a, const Q4& b) {
+  return {(a.w * b.w + a.x * b.x) + (a.y * b.y + a.z * b.z),
+          (a.w * b.x - a.x * b.w) - (a.y * b.z - a.z * b.y),
+          (a.w * b.y - a.y * b.w) - (a.z * b.x - a.x * b.z),
+          (a.w * b.z - a.z * b.w) - (a.x * b.y - a.y * b.x)};
+}
+inline V3 AxisY(const Q4& q) {
+  return {2.0 * (q.x * q.y - q.w * q.z), 1.0 - 2.0 * (q.x * q.x + q.z * q.z),
+          2.0 * (q.y * q.z + q.w * q.x)};
+}
+// RotationVectorFromScaledQuat's series branch; false when a lane needs the other branch.
+inline bool RotationVector(const Q4& q, Lanes inv_n2, V3& out) {
+  const Lanes v2 = (q.x * q.x + q.y * q.y) + q.z * q.z;
+  const Lanes s2 = v2 * inv_n2;
+  if (!All(s2 < 2.5e-3)) return false;
+  const Lanes s4 = s2 * s2;
+  const Lanes lo = 2.0 + s2 * (1.0 / 3.0);
+  const Lanes hi = 3.0 / 20.0 + s2 * (5.0 / 56.0);
+  const Lanes f = NegateWhere(q.w < 0.0, (lo + s4 * (hi + s4 * (35.0 / 576.0))) * Sqrt(inv_n2));
+  out = {f * q.x, f * q.y, f * q.z};
+  return true;
+}
+
+template <typename Get>
+inline V3 Gather3(Get get) {
+  V3 r;
+  for (int i = 0; i < kBeamBatch; ++i) {
+    const Vec3& a = get(i);
+    r.x[i] = a.x();
+    r.y[i] = a.y();
+    r.z[i] = a.z();
+  }
+  return r;
+}
+template <typename Get>
+inline Q4 GatherQ(Get get) {
+  Q4 r;
+  for (int i = 0; i < kBeamBatch; ++i) {
+    const Quat& a = get(i);
+    r.w[i] = a.w();
+    r.x[i] = a.x();
+    r.y[i] = a.y();
+    r.z[i] = a.z();
+  }
+  return r;
+}
+inline Vec3 Lane(const V3& a, int i) { return Vec3(a.x[i], a.y[i], a.z[i]); }
+
+// BeamComputeKinematics for p[0 .. kBeamBatch), lane-wise; false (k untouched) when a lane
+// leaves the common path.
+inline bool Kinematics(const BeamParams* p, const Vec3* x, const Quat* q, const Vec3* v,
+                       const Vec3* w, BeamKinematics* k) {
+  const V3 x0 = Gather3([&](int i) -> const Vec3& { return x[p[i].n0]; });
+  const V3 x1 = Gather3([&](int i) -> const Vec3& { return x[p[i].n1]; });
+  const Q4 q0 = GatherQ([&](int i) -> const Quat& { return q[p[i].n0]; });
+  const Q4 q1 = GatherQ([&](int i) -> const Quat& { return q[p[i].n1]; });
+  const Q4 b0 = GatherQ([&](int i) -> const Quat& { return p[i].b0; });
+  const Q4 b1 = GatherQ([&](int i) -> const Quat& { return p[i].b1; });
+  const V3 d = x1 - x0;
+  const Lanes l2 = Dot(d, d);
+  const Lanes length = Sqrt(l2);
+  const Lanes inv_l2 = 1.0 / l2, inv_l = 1.0 / length;
+  const V3 e1 = inv_l * d;
+  const Q4 t0 = Mul(q0, b0), t1 = Mul(q1, b1);
+  const V3 y = AxisY(t0) + AxisY(t1);
+  const Lanes yd = Dot(y, d);
+  const Lanes nu = Sqrt(Dot(y, y) - yd * yd * inv_l2);
+  const V3 u = y - (yd * inv_l2) * d;
+  const V3 g = Cross(e1, y);
+  const V3 c0 = nu * e1;
+  // ScaledFrameQuat(c0, u, g, nu), trace pivot.
+  const Lanes tr = (c0.x + u.y) + g.z;
+  if (!All(tr > 0.0)) return false;
+  const Lanes t = nu + tr;
+  const Q4 qe{t, u.z - g.y, g.x - c0.z, c0.y - u.x};
+  const Lanes inv_n2 = 1.0 / (4.0 * nu * t);
+  V3 theta0, theta1;
+  if (!RotationVector(ConjMul(qe, t0), inv_n2, theta0) ||
+      !RotationVector(ConjMul(qe, t1), inv_n2, theta1)) {
+    return false;
+  }
+  const Lanes inv_nu = 1.0 / nu;
+  const V3 e2 = inv_nu * u, e3 = inv_nu * g;
+  Lanes l0;
+  for (int i = 0; i < kBeamBatch; ++i) l0[i] = p[i].L0;
+  const Lanes inv_l0 = 1.0 / l0;
+  const Lanes strain = (length - l0) * inv_l0;
+  const V3 v0 = Gather3([&](int i) -> const Vec3& { return v[p[i].n0]; });
+  const V3 v1 = Gather3([&](int i) -> const Vec3& { return v[p[i].n1]; });
+  const V3 w0 = Gather3([&](int i) -> const Vec3& { return w[p[i].n0]; });
+  const V3 w1 = Gather3([&](int i) -> const Vec3& { return w[p[i].n1]; });
+  const V3 dv = v1 - v0;
+  const Lanes strain_rate = Dot(dv, e1) * inv_l0;
+  const Lanes chord2 = Dot(dv, e3) * inv_l, chord3 = Dot(dv, e2) * inv_l;
+  const Lanes twist_rate = Dot(w1 - w0, e1);
+  const Lanes bend0 = Dot(w0, e2) + chord2, bend1 = Dot(w0, e3) - chord3;
+  const Lanes bend2 = Dot(w1, e2) + chord2, bend3 = Dot(w1, e3) - chord3;
+  for (int i = 0; i < kBeamBatch; ++i) {
+    BeamKinematics& o = k[i];
+    o.e1 = Lane(e1, i);
+    o.e2 = Lane(e2, i);
+    o.e3 = Lane(e3, i);
+    o.L = length[i];
+    o.strain = strain[i];
+    o.theta0 = Lane(theta0, i);
+    o.theta1 = Lane(theta1, i);
+    o.strain_rate = strain_rate[i];
+    o.twist_rate = twist_rate[i];
+    o.bend_rate[0] = bend0[i];
+    o.bend_rate[1] = bend1[i];
+    o.bend_rate[2] = bend2[i];
+    o.bend_rate[3] = bend3[i];
+  }
+  return true;
+}
+
+}  // namespace beam_simd
+#endif  // RUBBLE_BEAM_SIMD
+
+// BeamComputeKinematics of the kBeamBatch consecutive elements p[0 .. kBeamBatch) into
+// k[0 .. kBeamBatch), with the node arrays x, q, v, w indexed by the elements' n0 and n1.
+// Elements that are not evaluated afterwards (failed ones) may be included: their lanes are
+// computed and ignored (a degenerate one sends the whole batch down the scalar path).
+inline void BeamComputeKinematicsBatch(const BeamParams* p, const Vec3* x, const Quat* q,
+                                       const Vec3* v, const Vec3* w, BeamKinematics* k) {
+#if RUBBLE_BEAM_SIMD
+  if (beam_simd::Kinematics(p, x, q, v, w, k)) return;
+#endif
+  for (int i = 0; i < kBeamBatch; ++i) {
+    const std::int32_t a = p[i].n0, b = p[i].n1;
+    BeamComputeKinematics(p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
+  }
+}
+
+}  // namespace rubble
