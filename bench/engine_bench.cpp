@@ -15,7 +15,8 @@
 // `engine_bench --omega-max [SCENE] [LANCZOS_STEPS]` instead estimates the true highest
 // eigenfrequency of the linearised scene at its initial state (Lanczos on M^-1/2 K M^-1/2, K by
 // central differences of Model::ComputeForces) and prints it beside the Gershgorin bound that
-// sets the default dt.
+// sets the default dt, the damping ratio of that mode (C by differences in the velocities) and
+// Gear5's growth per step on it for a range of dt.
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Eigenvalues>
@@ -217,11 +218,13 @@ class LinearisedOperator {
 
   std::size_t Size() const { return 6 * model_.NumNodes(); }
 
-  void Apply(const Eigen::VectorXd& z, Eigen::VectorXd& out) {
+  // out = M^-1/2 K M^-1/2 z (stiffness, positions perturbed) or M^-1/2 C M^-1/2 z (damping,
+  // velocities perturbed about rest).
+  void Apply(const Eigen::VectorXd& z, Eigen::VectorXd& out, bool damping = false) {
     rubble::NodeState& s = model_.nodes();
     const std::size_t n = s.size();
     // Perturbation amplitude: largest displacement or rotation 1e-7 (linear regime, far above
-    // the round-off of positions ~ 10 m).
+    // the round-off of positions ~ 10 m); the same for velocities.
     double umax = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) {
@@ -236,10 +239,15 @@ class LinearisedOperator {
       for (std::size_t i = 0; i < n; ++i) {
         const double sm = std::sqrt(s.inv_mass[i]), si = std::sqrt(s.inv_inertia[i]);
         const Vec3 u = sm * z.segment<3>(6 * i), r = si * z.segment<3>(6 * i + 3);
-        s.x[i] = x0_[i] + (sign * h) * u;
-        s.q[i] = (rubble::QuatFromRotationVector((sign * h) * r) * q0_[i]).normalized();
+        if (damping) {
+          s.v[i] = (sign * h) * u;
+          s.w[i] = (sign * h) * r;
+        } else {
+          s.x[i] = x0_[i] + (sign * h) * u;
+          s.q[i] = (rubble::QuatFromRotationVector((sign * h) * r) * q0_[i]).normalized();
+        }
       }
-      model_.ComputeForces(loads_);
+      model_.ComputeForces(loads_, /*commit=*/false);
       for (std::size_t i = 0; i < n; ++i) {
         const double sm = std::sqrt(s.inv_mass[i]), si = std::sqrt(s.inv_inertia[i]);
         out.segment<3>(6 * i) -= (sign * sm / (2 * h)) * loads_.f[i];
@@ -248,6 +256,8 @@ class LinearisedOperator {
     }
     s.x = x0_;
     s.q = q0_;
+    std::fill(s.v.begin(), s.v.end(), Vec3::Zero());
+    std::fill(s.w.begin(), s.w.end(), Vec3::Zero());
   }
 
  private:
@@ -257,9 +267,29 @@ class LinearisedOperator {
   NodeLoads loads_;
 };
 
+// Growth per step (spectral radius - 1) of Gear5 (velocity-dependent coefficients) on
+// x'' = -omega^2 x - 2 zeta omega x' at h = omega dt: the step matrix of the scaled derivatives.
+double GearGrowth(double h, double zeta) {
+  Eigen::Matrix<double, 6, 6> pascal = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < 6; ++i) {
+    double binomial = 1.0;  // C(j, i) for j = i, i + 1, ...
+    for (int j = i; j < 6; ++j) {
+      pascal(i, j) = binomial;
+      binomial = binomial * (j + 1) / (j + 1 - i);
+    }
+  }
+  Eigen::Matrix<double, 6, 1> c, d = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int k = 0; k < 6; ++k) c[k] = rubble::Gear5::kC[k];
+  d[0] = -0.5 * h * h;  // (dt^2/2) a - r2 with a = -omega^2 x - 2 zeta omega v
+  d[1] = -zeta * h;
+  d[2] = -1.0;
+  const Eigen::Matrix<double, 6, 6> step =
+      (Eigen::Matrix<double, 6, 6>::Identity() + c * d.transpose()) * pascal;
+  return step.eigenvalues().cwiseAbs().maxCoeff() - 1.0;
+}
+
 int RunOmegaMax(const std::string& path, int steps) {
-  Scene scene = rubble::LoadScene(path);
-  scene.simulation.global_damping = 0.0;  // no velocities anyway; K only
+  const Scene scene = rubble::LoadScene(path);
   Simulation sim(scene, 0);
   Model& model = sim.model();
   // Start from rest: zero velocities (the initial state of the scene).
@@ -327,10 +357,19 @@ int RunOmegaMax(const std::string& path, int steps) {
   std::printf("omega_max (Gershgorin bound)   = %.6e rad/s (%s, %s); bound / true = %.3f\n",
               est.omega_max, est.mode.c_str(), model.DescribeElement(est.element).c_str(),
               est.omega_max / omega);
-  std::printf(
-      "stability limits: Verlet dt < 2/omega = %.4e s; Gear5 dt at omega dt = 0.33 "
-      "(growth 1e-6/step), 0.61 (1e-3), 0.81 (1%%): %.4e, %.4e, %.4e s\n",
-      2.0 / omega, 0.33 / omega, 0.61 / omega, 0.81 / omega);
+  // Damping ratio of that mode: zeta = z^T M^-1/2 C M^-1/2 z / (2 omega) for the unit mode z.
+  Eigen::VectorXd cz(size);
+  op.Apply(ritz_vector, cz, /*damping=*/true);
+  const double zeta = ritz_vector.dot(cz) / (2.0 * omega * ritz_vector.squaredNorm());
+  std::printf("damping ratio of that mode (element + global damping) zeta = %.3e\n", zeta);
+  std::printf("linear stability: Verlet dt < 2/omega = %.4e s (undamped)\n", 2.0 / omega);
+  std::printf("Gear5 growth per step on that mode (spectral radius - 1):\n");
+  std::printf("  %10s %8s %12s %12s\n", "dt [s]", "omega dt", "undamped", "with zeta");
+  for (double dt : {sim.dt(), 0.33 / omega, 0.5 / omega, 4e-6, 6e-6, 8e-6, 9e-6, 1e-5, 1.05e-5,
+                    1.1e-5, 1.2e-5}) {
+    std::printf("  %10.4e %8.4f %12.3e %12.3e\n", dt, omega * dt, GearGrowth(omega * dt, 0.0),
+                GearGrowth(omega * dt, zeta));
+  }
   return 0;
 }
 
