@@ -467,6 +467,33 @@ void ContactModel::FinishBuild(const NodeState& s, NeighbourList& list, int nt) 
 
 // ---------------------------------------------------------------- forces
 
+// End of thread t's range of owners (active spheres) in pass 1; t = -1 gives 0.
+std::int64_t ContactModel::OwnerRangeEnd(std::int64_t nactive, int team, int t) {
+  return nactive * (t + 1) / team;
+}
+
+void ContactModel::MarkSharedReceivers(int team) {
+  const std::size_t n = list_.fwd_offset.size() - 1;
+  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  shared_receiver_.assign(n, 0);
+  GrowTo(cell_fill_, n);  // scratch: first owner range seen per receiver
+  std::fill(cell_fill_.begin(), cell_fill_.begin() + static_cast<std::ptrdiff_t>(n), -1);
+  for (int t = 0; t < team; ++t) {
+    for (std::int64_t m = OwnerRangeEnd(nactive, team, t - 1); m < OwnerRangeEnd(nactive, team, t);
+         ++m) {
+      const std::int32_t a = list_.active[m];
+      for (std::int32_t k = list_.fwd_offset[a]; k < list_.fwd_offset[a + 1]; ++k) {
+        const std::int32_t b = list_.other[k];
+        if (cell_fill_[b] < 0) {
+          cell_fill_[b] = t;
+        } else if (cell_fill_[b] != t) {
+          shared_receiver_[b] = 1;
+        }
+      }
+    }
+  }
+}
+
 double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out,
                                int threads) {
   if (!options_.enabled) return 0.0;
@@ -505,7 +532,9 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
         GrowTo(other_loads_, list_.owner.size());
         node_fd_.assign(s.size(), Vec3::Zero());
         node_t_.assign(s.size(), Vec3::Zero());
-        extra_pairs_.clear();  // pairs freed by removals are in the new list
+        rev_acc_.assign(s.size(), OtherLoads{});
+        partition_threads_ = 0;  // receivers' flags are recomputed below
+        extra_pairs_.clear();    // pairs freed by removals are in the new list
         ++stats_.rebuilds;
         stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
         stats_.active_spheres = static_cast<std::int64_t>(list_.active.size());
@@ -516,6 +545,18 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
       }  // barrier
     }
     const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+    const int team = omp_get_num_threads(), tid = omp_get_thread_num();
+    // Owners are split into contiguous ranges, one per thread. A receiver whose pairs all
+    // have owners in one range is summed by scatter (in pair order, the order of its reverse
+    // range); one with owners in several ranges gets its pairs through the slots.
+    if (partition_threads_ != team) {
+#pragma omp barrier
+#pragma omp single
+      {
+        MarkSharedReceivers(team);
+        partition_threads_ = team;
+      }
+    }
     const std::int32_t* other = list_.other.data();
     const std::int32_t* fwd = list_.fwd_offset.data();
     const std::int32_t* rev = list_.rev_offset.data();
@@ -523,12 +564,16 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     const std::int32_t* active = list_.active.data();
     const std::uint8_t* ground = list_.ground.data();
     OtherLoads* other_loads = other_loads_.data();
+    OtherLoads* rev_acc = rev_acc_.data();
+    const std::uint8_t* shared = shared_receiver_.data();
     Vec3* node_fd = node_fd_.data();
     Vec3* node_t = node_t_.data();
     // Pass 1, over the spheres in order: each sphere's pairs as owner, two at a time
     // (SpherePairBatch). The owner's side is added to its loads here (each thread has its own
-    // range of owners); the other side goes to the pair's slot in the receiver's reverse
-    // range. Pass 2, per sphere: its reverse range in order, then the ground.
+    // range of owners); the other side is scattered to the receiver's accumulator, or, for a
+    // receiver shared between ranges, written to the pair's slot in its reverse range.
+    // Pass 2, per sphere: the accumulator or the slots (the same sum, bit for bit), then the
+    // ground.
     double power = 0.0, touching = 0.0, on_ground = 0.0;
     std::int32_t lane_k[2] = {0, 0}, lane_a[2] = {0, 0}, lane_b[2] = {0, 0};
     int lanes = 0;
@@ -546,9 +591,8 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
           r.hit[l] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
                                        r.loads[l], r.power[l]);
         }
-        OtherLoads& ob = other_loads[rev_slot[lane_k[l]]];
         if (!r.hit[l]) {
-          ob = OtherLoads{};
+          if (shared[b]) other_loads[rev_slot[lane_k[l]]] = OtherLoads{};
           continue;
         }
         const PairLoads& pl = r.loads[l];
@@ -556,15 +600,22 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
         out.t[a] += pl.ta;
         node_fd[a] -= pl.fd;
         node_t[a] += pl.ta;
-        ob.f = pl.f;
-        ob.fd = pl.fd;
-        ob.t = pl.tb;
+        OtherLoads& ob = shared[b] ? other_loads[rev_slot[lane_k[l]]] : rev_acc[b];
+        if (shared[b]) {
+          ob.f = pl.f;
+          ob.fd = pl.fd;
+          ob.t = pl.tb;
+        } else {  // only this thread writes b's accumulator, in pair order
+          ob.f += pl.f;
+          ob.fd += pl.fd;
+          ob.t += pl.tb;
+        }
         touching += 1.0;
         power += r.power[l];
       }
     };
-#pragma omp for schedule(static) nowait
-    for (std::int64_t m = 0; m < nactive; ++m) {
+    const std::int64_t m_end = OwnerRangeEnd(nactive, team, tid);
+    for (std::int64_t m = OwnerRangeEnd(nactive, team, tid - 1); m < m_end; ++m) {
       const std::int32_t a = active[m];
       node_fd[a].setZero();
       node_t[a].setZero();
@@ -584,10 +635,17 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     for (std::int64_t m = 0; m < nactive; ++m) {
       const std::int32_t i = active[m];
       Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
-      for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
-        f += other_loads[r].f;
-        fd += other_loads[r].fd;
-        t += other_loads[r].t;
+      if (shared[i]) {
+        for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
+          f += other_loads[r].f;
+          fd += other_loads[r].fd;
+          t += other_loads[r].t;
+        }
+      } else {
+        f = rev_acc[i].f;
+        fd = rev_acc[i].fd;
+        t = rev_acc[i].t;
+        rev_acc[i] = OtherLoads{};  // zero for the next evaluation
       }
       if (ground[i]) {
         double p = 0.0;

@@ -302,7 +302,12 @@ class ContactModel {
   struct OtherLoads {  // loads of a pair on its `other` sphere (zero when not touching)
     Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
   };
-  std::vector<OtherLoads> other_loads_;  // [K], in reverse-CSR order
+  std::vector<OtherLoads> other_loads_;        // [K], in reverse-CSR order (shared receivers only)
+  std::vector<OtherLoads> rev_acc_;            // [N] scatter accumulators of the other receivers
+  std::vector<std::uint8_t> shared_receiver_;  // [N] 1 = pairs from several owner ranges
+  int partition_threads_ = 0;                  // team size shared_receiver_ was computed for
+  static std::int64_t OwnerRangeEnd(std::int64_t nactive, int team, int t);
+  void MarkSharedReceivers(int team);
   // Per-sphere dissipative contact force and contact torque of the last AddForces (zero
   // outside the active set).
   std::vector<Vec3> node_fd_, node_t_;
