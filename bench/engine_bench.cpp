@@ -4,6 +4,10 @@
 //   Step/<integrator>/<threads>: one time step of the whole frame (force evaluation plus the
 //     integrator's node updates). Counters: node_steps (per CPU second of the benchmark thread),
 //     wall_node_steps (per wall second) and cpu_per_node_step (process CPU, all threads, ns).
+//   Step/gear5_plastic, gear5_contacts, gear5_plastic_contacts: the same step with the plastic
+//     law and failure rule of examples/frame-column-removal.toml (beta = 0.2), with contacts
+//     (the paper's coefficients, ground on) on the intact frame, or both: the overheads of
+//     issues 3 and 4 against Step/gear5.
 //   ComputeForces/<threads>: Model::ComputeForces alone on the same (deformed, moving) state.
 //   NodeUpdates/<integrator>/<threads>: one step of a model with the frame's nodes and no
 //     elements, i.e. the integrator's node loops plus the element-free rest of ComputeForces
@@ -11,6 +15,9 @@
 //   BeamKernel: BeamComputeKinematics + forces + damping + nodal loads of every element, one
 //     thread, without the gather: the per-element kernel cost. BeamKernelBatch: the same with
 //     BeamComputeKinematicsBatch (kBeamBatch elements in SIMD lanes).
+//
+// `engine_bench --overhead [THREADS] [ROUNDS] [BLOCK]` prints the plastic and contact
+// overheads of the step as interleaved medians (RunOverhead).
 //
 // `engine_bench --omega-max [SCENE] [LANCZOS_STEPS]` instead estimates the true highest
 // eigenfrequency of the linearised scene at its initial state (Lanczos on M^-1/2 K M^-1/2, K by
@@ -27,6 +34,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
+#include <memory>
 #include <random>
 #include <string>
 #include <string_view>
@@ -60,10 +68,21 @@ const Scene& FrameScene() {
   return scene;
 }
 
-Scene FrameWith(IntegratorKind kind, bool elements) {
+// What the frame's step carries besides the elastic elements.
+enum class Extras { kNone, kPlastic, kContacts, kPlasticContacts };
+
+Scene FrameWith(IntegratorKind kind, bool elements, Extras extras = Extras::kNone) {
   Scene scene = FrameScene();
   scene.simulation.integrator = kind;
   if (!elements) scene.elements.clear();
+  if (extras == Extras::kPlastic || extras == Extras::kPlasticContacts) {
+    // examples/frame-column-removal.toml's law: beta = 0.2, psi = 1, failure on.
+    scene.plasticity.enabled = true;
+    scene.plasticity.beta = 0.2;
+  }
+  // The paper's contact coefficients (the defaults), ground included: the intact frame, where
+  // every sphere pair is bonded or apart, so this is the standing structure's contact overhead.
+  if (extras == Extras::kContacts || extras == Extras::kPlasticContacts) scene.contact.enabled = true;
   return scene;
 }
 
@@ -85,9 +104,10 @@ void SetCounters(benchmark::State& state, const char* name, double items, double
   state.counters[std::string("cpu_ns_per_") + name] = 1e9 * cpu / total;
 }
 
-void BM_Step(benchmark::State& state, IntegratorKind kind, bool elements) {
+void BM_Step(benchmark::State& state, IntegratorKind kind, bool elements,
+             Extras extras = Extras::kNone) {
   const int threads = static_cast<int>(state.range(0));
-  Simulation sim(FrameWith(kind, elements), threads);
+  Simulation sim(FrameWith(kind, elements, extras), threads);
   sim.Advance(kWarmupSteps);
   const double nodes = static_cast<double>(sim.model().NumNodes());
   const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
@@ -194,6 +214,13 @@ void ThreadArgs(benchmark::internal::Benchmark* b) {
 
 BENCHMARK_CAPTURE(BM_Step, gear5, IntegratorKind::kGear5, true)->Apply(ThreadArgs);
 BENCHMARK_CAPTURE(BM_Step, verlet, IntegratorKind::kVerlet, true)->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_Step, gear5_plastic, IntegratorKind::kGear5, true, Extras::kPlastic)
+    ->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_Step, gear5_contacts, IntegratorKind::kGear5, true, Extras::kContacts)
+    ->Apply(ThreadArgs);
+BENCHMARK_CAPTURE(BM_Step, gear5_plastic_contacts, IntegratorKind::kGear5, true,
+                  Extras::kPlasticContacts)
+    ->Apply(ThreadArgs);
 BENCHMARK_CAPTURE(BM_ComputeForces, frame, true)->Apply(ThreadArgs);
 BENCHMARK_CAPTURE(BM_Step, gear5_no_elements, IntegratorKind::kGear5, false)->Apply(ThreadArgs);
 BENCHMARK_CAPTURE(BM_Step, verlet_no_elements, IntegratorKind::kVerlet, false)->Apply(ThreadArgs);
@@ -373,9 +400,69 @@ int RunOmegaMax(const std::string& path, int steps) {
   return 0;
 }
 
+// ---------------------------------------------------------------- --overhead
+
+// The cost of the plastic law and of contacts as ratios to the elastic step, measured robustly
+// on a noisy machine: the four variants of the frame (elastic, plastic, contacts, both) are
+// stepped in turn, BLOCK steps each, ROUNDS times, so each round sees the same machine state;
+// the ratio of each round is formed against that round's elastic block and the medians are
+// reported (time per step is wall time; with 1 thread it equals the thread's CPU time).
+int RunOverhead(int threads, int rounds, int block) {
+  const Extras variants[] = {Extras::kNone, Extras::kPlastic, Extras::kContacts,
+                             Extras::kPlasticContacts};
+  const char* names[] = {"elastic", "plastic", "contacts", "plastic+contacts"};
+  std::vector<std::unique_ptr<Simulation>> sims;
+  for (Extras v : variants) {
+    sims.push_back(std::make_unique<Simulation>(FrameWith(IntegratorKind::kGear5, true, v),
+                                                threads));
+    sims.back()->Advance(kWarmupSteps);
+  }
+  const std::size_t k = sims.size();
+  std::vector<std::vector<double>> per_step(k), ratio(k);
+  for (int r = 0; r < rounds; ++r) {
+    std::vector<double> t(k);
+    for (std::size_t j = 0; j < k; ++j) {
+      const std::size_t v = (j + static_cast<std::size_t>(r)) % k;  // rotate the order
+      const double w0 = WallSeconds();
+      sims[v]->Advance(block);
+      t[v] = (WallSeconds() - w0) / block;
+    }
+    for (std::size_t v = 0; v < k; ++v) {
+      per_step[v].push_back(t[v]);
+      ratio[v].push_back(t[v] / t[0]);
+    }
+  }
+  auto median = [](std::vector<double> a) {
+    std::sort(a.begin(), a.end());
+    const std::size_t n = a.size();
+    return n % 2 ? a[n / 2] : 0.5 * (a[n / 2 - 1] + a[n / 2]);
+  };
+  const double nodes = static_cast<double>(sims[0]->model().NumNodes());
+  std::printf("frame %s: %.0f nodes, %zu elements, gear5, %d thread(s), %d rounds x %d steps\n",
+              kFrameScene, nodes, sims[0]->model().NumElements(), threads, rounds, block);
+  std::printf("%-18s %12s %16s %10s\n", "variant", "ms/step", "M node-steps/s", "ratio");
+  for (std::size_t v = 0; v < k; ++v) {
+    const double ms = 1e3 * median(per_step[v]);
+    std::printf("%-18s %12.3f %16.3f %10.3f\n", names[v], ms, nodes / ms * 1e-3,
+                median(ratio[v]));
+    std::string why;
+    if (!sims[v]->StateIsSane(1000.0, &why)) {
+      std::fprintf(stderr, "%s: state not sane: %s\n", names[v], why.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::string_view(argv[1]) == "--overhead") {
+    const int threads = argc >= 3 ? std::max(1, std::atoi(argv[2])) : 1;
+    const int rounds = argc >= 4 ? std::max(1, std::atoi(argv[3])) : 15;
+    const int block = argc >= 5 ? std::max(1, std::atoi(argv[4])) : 20;
+    return RunOverhead(threads, rounds, block);
+  }
   if (argc >= 2 && std::string_view(argv[1]) == "--omega-max") {
     const std::string path = argc >= 3 ? argv[2] : kFrameScene;
     const int steps = argc >= 4 ? std::max(2, std::atoi(argv[3])) : 60;

@@ -3,7 +3,9 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 #include <sstream>
 
 namespace rubble {
@@ -138,7 +140,9 @@ Model::Model(const Scene& scene) {
 void Model::BuildPlasticity(const Scene& scene) {
   const std::size_t m = elements_.size();
   plastic_ = true;
-  plastic_params_.resize(m);
+  plastic_table_.clear();
+  plastic_index_.resize(m);
+  std::map<std::array<double, 12>, std::uint32_t> table_of;  // exact values -> table entry
   plastic_state_.assign(m, PlasticState{});
   damage_.assign(m, 0.0f);
   pending_failure_.assign(m, 0);
@@ -154,7 +158,7 @@ void Model::BuildPlasticity(const Scene& scene) {
                        "': the plastic law needs a rectangle (b, h) with rho_s > 0");
     }
     const BeamParams& b = elements_[e];
-    PlasticParams& p = plastic_params_[e];
+    PlasticParams p;
     p.enabled = true;
     const double ea = mat.E * sec.A;
     p.eps_y = sec.rho_s * sec.A * mat.f_y / ea;  // N^y = rho_s A f_y
@@ -173,6 +177,14 @@ void Model::BuildPlasticity(const Scene& scene) {
     p.eps_thc = mat.eps_uc;
     p.phi_th = 2.0 * mat.eps_us * b.L0 / sec.h;
     p.failure = opt.failure;
+    const std::array<double, 12> key = {p.eps_y,     p.eps_yc,      p.phi_y[0], p.phi_y[1],
+                                        p.comp_coef[0], p.comp_coef[1], p.psi,   p.beta,
+                                        p.eps_th,    p.eps_thc,     p.phi_th,
+                                        p.failure ? 1.0 : 0.0};
+    const auto [it, added] =
+        table_of.try_emplace(key, static_cast<std::uint32_t>(plastic_table_.size()));
+    if (added) plastic_table_.push_back(p);
+    plastic_index_[e] = it->second;
   }
 }
 
@@ -186,7 +198,7 @@ double Model::ElasticEnergyOf(std::size_t e) const {
   if (!plastic_) return BeamElasticEnergy(p, k.strain, k.theta0, k.theta1, twist);
   PlasticState h = plastic_state_[e];
   const PlasticUpdate u =
-      PlasticReturn(p, plastic_params_[e], h, k.strain, k.theta0, k.theta1, /*commit=*/false);
+      PlasticReturn(p, plastic_params(e), h, k.strain, k.theta0, k.theta1, /*commit=*/false);
   return BeamElasticEnergy(p, u.strain_el, u.theta0_el, u.theta1_el, twist);
 }
 
@@ -215,13 +227,13 @@ void Model::RecordServiceMoments() {
   if (!plastic_) return;
   const NodeState& s = nodes_;
   for (std::size_t e = 0; e < elements_.size(); ++e) {
-    if (!intact_[e] || plastic_params_[e].psi == 1.0) continue;
+    if (!intact_[e] || plastic_params(e).psi == 1.0) continue;
     const BeamParams& p = elements_[e];
     BeamKinematics k;
     BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
                           s.w[p.n0], s.w[p.n1], k);
     PlasticState& h = plastic_state_[e];
-    const PlasticUpdate u = PlasticReturn(p, plastic_params_[e], h, k.strain, k.theta0,
+    const PlasticUpdate u = PlasticReturn(p, plastic_params(e), h, k.strain, k.theta0,
                                           k.theta1, /*commit=*/false);
     const double f0 = 4 * u.theta0_el.y() + 2 * u.theta1_el.y();
     const double f1 = 2 * u.theta0_el.y() + 4 * u.theta1_el.y();
@@ -236,7 +248,7 @@ void Model::FillDamage(std::vector<double>& damage, std::vector<double>& plastic
   plastic.resize(m);
   for (std::size_t e = 0; e < m; ++e) {
     damage[e] = plastic_ ? (intact_[e] ? damage_[e] : 1.0) : 0.0;
-    plastic[e] = plastic_ ? PlasticMeasure(plastic_params_[e], plastic_state_[e]) : 0.0;
+    plastic[e] = plastic_ ? PlasticMeasure(plastic_params(e), plastic_state_[e]) : 0.0;
   }
 }
 
@@ -264,11 +276,13 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
       const double twist = k.theta1.x() - k.theta0.x();
       if (plastic_) {
         PlasticState& h = plastic_state_[e];
-        const PlasticParams& pp = plastic_params_[e];
+        const PlasticParams& pp = plastic_table_[plastic_index_[e]];
         const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
         if (commit) {
           plastic_work += u.plastic_work;
-          if (pp.failure) {
+          // For beta > 0 the failure index depends on the plastic history alone: it changes
+          // only in a step that yields. For beta = 0 it follows the elastic state every step.
+          if (pp.failure && (pp.beta <= 0 || u.yielded)) {
             FailureCause cause;
             const double index =
                 FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);

@@ -143,7 +143,14 @@ class Model {
   std::vector<double> thread_partials_;
   // Plastic law (empty when the scene has no [plasticity])
   bool plastic_ = false;
-  std::vector<PlasticParams> plastic_params_;
+  // Yield and failure data are shared by every element of a member kind with the same length,
+  // so they live in a small table (a few entries for a frame, in cache) indexed per element:
+  // the element loop then streams 4 bytes per element instead of the whole record.
+  std::vector<PlasticParams> plastic_table_;
+  std::vector<std::uint32_t> plastic_index_;
+  const PlasticParams& plastic_params(std::size_t e) const {
+    return plastic_table_[plastic_index_[e]];
+  }
   std::vector<PlasticState> plastic_state_;
   std::vector<float> damage_;
   std::vector<std::int8_t> pending_failure_;  // per element, set inside the parallel loop

@@ -85,7 +85,7 @@ inline PlasticUpdate PlasticReturn(const BeamParams& b, const PlasticParams& p, 
   const double d_eps = eps_pl - h.eps_pl;
   u.plastic_work += b.EA * el * d_eps * b.L0;
   u.yielded = d_eps != 0;
-  if (commit) h.eps_pl = eps_pl;
+  if (commit && d_eps != 0) h.eps_pl = eps_pl;  // no store (no dirty line) when elastic
   u.theta0_el = theta0;
   u.theta1_el = theta1;
   const double ei[2] = {b.EIy, b.EIz};
