@@ -1,5 +1,7 @@
 #include "rubble/engine/model.hpp"
 
+#include "rubble/engine/beam_batch.hpp"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -255,6 +257,7 @@ void Model::FillDamage(std::vector<double>& damage, std::vector<double>& plastic
 double Model::ComputeForces(NodeLoads& out, bool commit) {
   NodeState& s = nodes_;
   const std::int64_t m = static_cast<std::int64_t>(elements_.size());
+  const std::int64_t batches = (m + kBeamBatch - 1) / kBeamBatch;
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
   const Vec3 g = gravity_;
@@ -265,42 +268,64 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   {
     const int tid = omp_get_thread_num();
     double power = 0.0, plastic_work = 0.0, failed = 0.0;
+    // Elements in batches of kBeamBatch consecutive indices: the kinematics of a full batch
+    // in SIMD lanes (beam_batch.hpp), the laws per element. Batches, not elements, are split
+    // between threads, so the lanes an element shares do not depend on the thread count.
 #pragma omp for schedule(static)
-    for (std::int64_t e = 0; e < m; ++e) {
-      if (!intact_[e]) continue;
-      const BeamParams& p = elements_[e];
-      BeamKinematics k;
-      BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
-                            s.v[p.n1], s.w[p.n0], s.w[p.n1], k);
-      BeamForces f;
-      const double twist = k.theta1.x() - k.theta0.x();
-      if (plastic_) {
-        PlasticState& h = plastic_state_[e];
-        const PlasticParams& pp = plastic_table_[plastic_index_[e]];
-        const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
-        if (commit) {
-          plastic_work += u.plastic_work;
-          // For beta > 0 the failure index depends on the plastic history alone: it changes
-          // only in a step that yields. For beta = 0 it follows the elastic state every step.
-          if (pp.failure && (pp.beta <= 0 || u.yielded)) {
-            FailureCause cause;
-            const double index =
-                FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
-            damage_[e] = static_cast<float>(std::min(index, 1.0));
-            if (index >= 1.0) {  // fails now: removed after the loop, no load this step
-              pending_failure_[e] = static_cast<std::int8_t>(cause);
-              element_loads_[e] = BeamLoads{};
-              failed = 1.0;
-              continue;
-            }
+    for (std::int64_t bi = 0; bi < batches; ++bi) {
+      const std::int64_t e0 = bi * kBeamBatch;
+      const int count = static_cast<int>(std::min<std::int64_t>(kBeamBatch, m - e0));
+      int live = 0;
+      for (int j = 0; j < count; ++j) live += intact_[e0 + j];
+      if (live == 0) continue;
+      BeamKinematics kin[kBeamBatch];
+      if (count == kBeamBatch) {
+        BeamComputeKinematicsBatch(&elements_[e0], s.x.data(), s.q.data(), s.v.data(),
+                                   s.w.data(), kin);
+      } else {
+        for (int j = 0; j < count; ++j) {
+          const BeamParams& p = elements_[e0 + j];
+          if (intact_[e0 + j]) {
+            BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
+                                  s.v[p.n1], s.w[p.n0], s.w[p.n1], kin[j]);
           }
         }
-        BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
-      } else {
-        BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
       }
-      power += BeamAddDamping(p, k, f);
-      BeamNodalLoads(k, f, element_loads_[e]);
+      for (int j = 0; j < count; ++j) {
+        const std::int64_t e = e0 + j;
+        if (!intact_[e]) continue;
+        const BeamParams& p = elements_[e];
+        const BeamKinematics& k = kin[j];
+        BeamForces f;
+        const double twist = k.theta1.x() - k.theta0.x();
+        if (plastic_) {
+          PlasticState& h = plastic_state_[e];
+          const PlasticParams& pp = plastic_table_[plastic_index_[e]];
+          const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
+          if (commit) {
+            plastic_work += u.plastic_work;
+            // For beta > 0 the failure index depends on the plastic history alone: it changes
+            // only in a step that yields. For beta = 0 it follows the elastic state every step.
+            if (pp.failure && (pp.beta <= 0 || u.yielded)) {
+              FailureCause cause;
+              const double index =
+                  FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
+              damage_[e] = static_cast<float>(std::min(index, 1.0));
+              if (index >= 1.0) {  // fails now: removed after the loop, no load this step
+                pending_failure_[e] = static_cast<std::int8_t>(cause);
+                element_loads_[e] = BeamLoads{};
+                failed = 1.0;
+                continue;
+              }
+            }
+          }
+          BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
+        } else {
+          BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
+        }
+        power += BeamAddDamping(p, k, f);
+        BeamNodalLoads(k, f, element_loads_[e]);
+      }
     }
 #pragma omp for schedule(static)
     for (std::int64_t i = 0; i < n; ++i) {
