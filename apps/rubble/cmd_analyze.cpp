@@ -105,6 +105,9 @@ void WritePlots(const analysis::AnalysisReport& r, const std::string& dir) {
     en.title = "Energy budget (change since t = 0)";
     en.x_label = "t [s]";
     en.y_label = "E(t) - E(0) [J]";
+    // Every curve starts at 0 and the budget's terms grow away from it, so the upper left
+    // corner stays free longest.
+    en.legend = render::LegendCorner::kTopLeft;
     for (std::size_t k = 0; k < analysis::kEnergyComponentNames.size(); ++k) {
       render::PlotSeries s{analysis::kEnergyComponentNames[k], r.energy.time, {}, false};
       const double e0 = r.energy.series[k].front();

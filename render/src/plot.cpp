@@ -28,15 +28,20 @@ namespace rubble::render {
 
 namespace {
 
-// Series colours (RGB), cycled.
-constexpr std::array<std::array<unsigned char, 3>, 8> kSeriesColors = {{{31, 90, 170},
-                                                                        {214, 96, 20},
-                                                                        {40, 150, 60},
-                                                                        {190, 30, 45},
-                                                                        {120, 80, 170},
-                                                                        {110, 70, 50},
-                                                                        {210, 90, 170},
-                                                                        {90, 90, 90}}};
+// Series colours (RGB), cycled: twelve that stay apart on white, so the ten components of the
+// energy budget get ten different colours.
+constexpr std::array<std::array<unsigned char, 3>, 12> kSeriesColors = {{{31, 90, 170},
+                                                                         {214, 96, 20},
+                                                                         {40, 150, 60},
+                                                                         {190, 30, 45},
+                                                                         {120, 80, 170},
+                                                                         {130, 85, 60},
+                                                                         {210, 90, 170},
+                                                                         {90, 90, 90},
+                                                                         {175, 165, 20},
+                                                                         {20, 170, 190},
+                                                                         {0, 0, 0},
+                                                                         {250, 170, 60}}};
 
 bool Plottable(double v, bool log) { return std::isfinite(v) && (!log || v > 0); }
 
@@ -118,7 +123,16 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
                              std::string(spec.log_x || spec.log_y ? " (log axes need > 0)" : ""));
   }
   chart->SetShowLegend(any_label);
-  if (any_label) detail::StyleText(chart->GetLegend()->GetLabelProperties(), 13);
+  if (any_label) {
+    vtkChartLegend* legend = chart->GetLegend();
+    detail::StyleText(legend->GetLabelProperties(), 13);
+    const bool left = spec.legend == LegendCorner::kTopLeft ||
+                      spec.legend == LegendCorner::kBottomLeft;
+    const bool top = spec.legend == LegendCorner::kTopLeft ||
+                     spec.legend == LegendCorner::kTopRight;
+    legend->SetHorizontalAlignment(left ? vtkChartLegend::LEFT : vtkChartLegend::RIGHT);
+    legend->SetVerticalAlignment(top ? vtkChartLegend::TOP : vtkChartLegend::BOTTOM);
+  }
 
   // The first render settles the axes (log scale becomes active only once the axis range is
   // known); plots cache their transformed points, so render a second time.

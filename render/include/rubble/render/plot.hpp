@@ -13,12 +13,16 @@ struct PlotSeries {
   bool points = false;       // markers instead of a line
 };
 
+// Corner of the plot area that holds the legend.
+enum class LegendCorner { kTopRight, kTopLeft, kBottomLeft, kBottomRight };
+
 struct PlotSpec {
   std::string title, x_label, y_label;
   bool log_x = false, log_y = false;  // points with a non-positive coordinate on a log axis are
                                       // left out
   std::vector<PlotSeries> series;
   int width = 900, height = 600;
+  LegendCorner legend = LegendCorner::kTopRight;
 };
 
 // Renders `spec` and writes it to `path` (PNG). Throws std::runtime_error on invalid input
