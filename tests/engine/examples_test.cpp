@@ -1,0 +1,91 @@
+// Every shipped example parses, builds a simulation (model, stability estimate, protocol
+// columns resolved) and says what its header promises. An example that drifts from the scene
+// format or the engine fails here, not in a user's hands.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/scene_io.hpp"
+#include "rubble/engine/simulation.hpp"
+
+namespace rubble {
+namespace {
+
+std::vector<std::string> ExampleScenes() {
+  std::vector<std::string> paths;
+  for (const auto& entry : std::filesystem::directory_iterator(RUBBLE_SOURCE_DIR "/examples")) {
+    if (entry.path().extension() == ".toml") paths.push_back(entry.path().string());
+  }
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
+TEST(Examples, EveryExampleBuildsASimulation) {
+  const std::vector<std::string> paths = ExampleScenes();
+  ASSERT_GE(paths.size(), 5u);  // cantilever, frame, two column removals, sphere pile
+  for (const std::string& path : paths) {
+    SCOPED_TRACE(path);
+    Scene scene;
+    ASSERT_NO_THROW(scene = LoadScene(path));
+    std::unique_ptr<Simulation> sim;
+    ASSERT_NO_THROW(sim = std::make_unique<Simulation>(scene, 1));
+    EXPECT_GT(sim->dt(), 0.0);
+    EXPECT_LT(sim->dt(), scene.simulation.output_interval);
+    EXPECT_GT(scene.simulation.t_end, 0.0);
+    EXPECT_TRUE(sim->StateIsSane(1e3, nullptr));
+  }
+}
+
+// The paper's scenario (Sec. "Simulating Progressive Collapse"): alpha = 0.6, beta = 0.2,
+// equilibrated, the central column of the y = 0 facade removed at the ground storey, run to
+// rest. With and without contacts the structure and protocol are the same.
+void ExpectPaperScenario(const std::string& name, bool contacts) {
+  SCOPED_TRACE(name);
+  const Scene s = LoadScene(std::string(RUBBLE_SOURCE_DIR "/examples/") + name);
+  ASSERT_TRUE(s.frame.has_value());
+  EXPECT_EQ(s.frame->alpha, 0.6);
+  EXPECT_EQ(s.frame->beta, 0.2);
+  EXPECT_EQ(s.nodes.size(), 20669u);
+  EXPECT_EQ(s.elements.size(), 39236u);
+  EXPECT_TRUE(s.plasticity.enabled);
+  EXPECT_TRUE(s.plasticity.failure);
+  EXPECT_EQ(s.plasticity.beta, 0.2);
+  EXPECT_EQ(s.plasticity.psi, 1.0);
+  EXPECT_TRUE(s.protocol.enabled);
+  EXPECT_TRUE(s.protocol.equilibrate);
+  EXPECT_TRUE(s.protocol.stop_at_rest);
+  ASSERT_EQ(s.protocol.remove.size(), 1u);
+  EXPECT_EQ(s.protocol.remove[0].i, s.frame->cells_x / 2);
+  EXPECT_EQ(s.protocol.remove[0].j, 0);
+  EXPECT_EQ(s.protocol.remove[0].storey, 1);
+  EXPECT_EQ(s.simulation.integrator, IntegratorKind::kGear5);
+  EXPECT_EQ(s.simulation.global_damping, 0.0);
+  EXPECT_EQ(s.contact.enabled, contacts);
+  const Simulation sim(s, 1);
+  // The removed column segment: its elements are columns of the ground storey at x = 2 L, y = 0.
+  ASSERT_FALSE(sim.removal_elements().empty());
+  const double L = s.frame->L, H = s.frame->H;
+  for (int e : sim.removal_elements()) {
+    const ElementRecord& el = s.elements[static_cast<std::size_t>(e)];
+    EXPECT_EQ(el.kind, MemberKind::kColumn);
+    EXPECT_EQ(el.storey, 1);
+    for (int n : {el.n0, el.n1}) {
+      const Vec3& x = s.nodes[static_cast<std::size_t>(n)].x;
+      EXPECT_NEAR(x.x(), 2 * L, 1e-9);
+      EXPECT_NEAR(x.y(), 0.0, 1e-9);
+      EXPECT_GE(x.z(), -1e-9);
+      EXPECT_LE(x.z(), H + 1e-9);
+    }
+  }
+}
+
+TEST(Examples, ColumnRemovalExamplesAreThePapersScenario) {
+  ExpectPaperScenario("frame-column-removal.toml", false);
+  ExpectPaperScenario("frame-column-removal-contacts.toml", true);
+}
+
+}  // namespace
+}  // namespace rubble
