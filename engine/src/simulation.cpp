@@ -228,6 +228,12 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
           result.equilibrium_converged = at_rest;
           result.equilibrium_time = t;
           result.service_status = model.NumPlasticised() > 0 ? "plasticised" : "intact";
+          // Recorded now, not only at the end, so that a run killed later (SIGKILL, a machine
+          // shut down) still says how its intact structure carried the service load.
+          set_attribute("service_status", result.service_status.c_str());
+          set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
+          set_attribute("equilibrium_time", result.equilibrium_time);
+          set_attribute("plasticised_elements", static_cast<double>(model.NumPlasticised()));
           model.set_global_damping(collapse_damping);
           model.RecordServiceMoments();
           phase = Phase::kWaitRemoval;
@@ -243,6 +249,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
         rest.Reset(t);
         frame_now = true;
         set_attribute("phase", "collapse");
+        set_attribute("removal_time", t);
       } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
         result.end_phase = "rest";
         frame_now = stop = true;

@@ -1,9 +1,16 @@
 // The simulation protocol on a small generated frame: equilibrate, remove a column, run on.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
 
 #include "rubble/engine/frame.hpp"
+#include "rubble/engine/run_file.hpp"
 #include "rubble/engine/simulation.hpp"
 
 namespace rubble {
@@ -73,6 +80,60 @@ TEST(Protocol, ServiceFailureStopsTheRun) {
   EXPECT_EQ(r.service_status, "failed");
   EXPECT_GT(r.failed_elements, 0u);
   EXPECT_TRUE(std::isnan(r.removal_time));
+}
+
+// A run killed after the removal (SIGKILL: no destructor, no end-of-run attributes) still
+// tells how the intact structure carried its service load and when the column went: the
+// protocol's attributes are written when they become known.
+TEST(Protocol, KilledRunKeepsTheProtocolAttributes) {
+  const Scene sc = SmallFrame(1.0, 0.2);
+  RunControl control;
+  control.t_end = sc.simulation.t_end;
+  control.output_interval = sc.simulation.output_interval;
+  double removal_time = 0;
+  {
+    Simulation sim(sc, 1);
+    const RunResult r = RunSimulation(sim, nullptr, control);
+    ASSERT_EQ(r.exit_code, 0) << r.status;
+    ASSERT_EQ(r.service_status, "intact");
+    ASSERT_LT(r.removal_time + 0.2, control.t_end);
+    removal_time = r.removal_time;
+  }
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("rubble_killed_protocol_" + std::to_string(::getpid()) + ".h5"))
+                               .string();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {  // the child runs until 0.2 s after the removal, then dies uncleanly
+    try {
+      Simulation sim(sc, 1);
+      RunStatic run;
+      sim.FillRunStatic(run);
+      RunWriter writer(path, run);
+      RunControl c = control;
+      c.progress_interval_s = 0;  // a callback after every batch of steps
+      c.progress = [&](const RunProgress& p) {
+        if (p.time > removal_time + 0.2) ::raise(SIGKILL);
+      };
+      RunSimulation(sim, &writer, c);
+    } catch (...) {
+    }
+    ::_exit(3);  // not reached when the kill came
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the child ended by itself";
+  {
+    RunReader reader(path);
+    EXPECT_EQ(reader.Status(), "running");
+    EXPECT_EQ(reader.StringAttribute("phase").value_or(""), "collapse");
+    EXPECT_EQ(reader.StringAttribute("service_status").value_or(""), "intact");
+    EXPECT_EQ(reader.NumberAttribute("equilibrium_converged").value_or(-1), 1.0);
+    EXPECT_NEAR(reader.NumberAttribute("equilibrium_time").value_or(-1), removal_time, 1e-12);
+    EXPECT_NEAR(reader.NumberAttribute("removal_time").value_or(-1), removal_time, 1e-12);
+    EXPECT_FALSE(reader.StringAttribute("end_phase").has_value());  // only at the end
+  }
+  std::filesystem::remove(path);
 }
 
 }  // namespace
