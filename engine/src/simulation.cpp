@@ -17,8 +17,7 @@ Simulation::Simulation(const Scene& scene, int threads)
       scene_path_(scene.source_path) {
   model_->SetThreads(threads);
   stability_ = model_->EstimateStability();
-  const double safety =
-      options_.dt_safety > 0 ? options_.dt_safety : integrator_->DefaultSafety();
+  const double safety = options_.dt_safety > 0 ? options_.dt_safety : integrator_->DefaultSafety();
   dt_estimate_ = stability_.omega_max > 0 ? safety / stability_.omega_max : kInf;
   if (stability_.damping_rate > 0) {
     // Strong damping (contacts) bounds dt on the negative real axis: c dt < ~0.17 for Gear-6
@@ -108,9 +107,8 @@ bool Simulation::StateIsSane(double max_speed, std::string* why) const {
           os << "a non-finite state";
         else
           os << "speed " << std::sqrt(v2) << " m/s > " << max_speed << " m/s";
-        os << " (dt = " << dt_ << " s, stability estimate " << dt_estimate_
-           << " s from the " << stability_.mode << " mode of "
-           << model_->DescribeElement(stability_.element) << ")";
+        os << " (dt = " << dt_ << " s, stability estimate " << dt_estimate_ << " s from the "
+           << stability_.mode << " mode of " << model_->DescribeElement(stability_.element) << ")";
         *why = os.str();
       }
       return false;
@@ -164,8 +162,8 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   const double dt = sim.dt();
   const std::int64_t steps_per_frame =
       std::max<std::int64_t>(1, std::llround(control.output_interval / dt));
-  const std::int64_t total_steps = std::max<std::int64_t>(
-      0, static_cast<std::int64_t>(std::ceil(control.t_end / dt - 1e-9)));
+  const std::int64_t total_steps =
+      std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil(control.t_end / dt - 1e-9)));
   // Checks and progress between chunks of at most this many steps.
   const std::int64_t chunk = std::min<std::int64_t>(steps_per_frame, 200);
   const std::int64_t first_step = sim.steps();
@@ -262,8 +260,9 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     const double w = wall();
     if (control.progress && w - last_progress >= control.progress_interval_s) {
       last_progress = w;
-      RunProgress p{sim.time(), control.t_end, sim.steps(), w,
-                    w > 0 ? (sim.steps() - first_step) / w : 0.0, result.frames};
+      RunProgress p{
+          sim.time(),   control.t_end, sim.steps(), w, w > 0 ? (sim.steps() - first_step) / w : 0.0,
+          result.frames};
       control.progress(p);
     }
     if (control.stop && control.stop->load()) {
@@ -293,8 +292,12 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   }
   set_attribute("failed_elements", static_cast<double>(result.failed_elements));
   if (control.progress) {
-    RunProgress p{sim.time(), control.t_end, sim.steps(), result.wall_s,
-                  result.wall_s > 0 ? result.steps / result.wall_s : 0.0, result.frames};
+    RunProgress p{sim.time(),
+                  control.t_end,
+                  sim.steps(),
+                  result.wall_s,
+                  result.wall_s > 0 ? result.steps / result.wall_s : 0.0,
+                  result.frames};
     control.progress(p);
   }
   return result;
