@@ -177,6 +177,16 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   auto set_attribute = [&](const char* name, auto value) {
     if (writer) writer->SetAttribute(name, value);
   };
+  // The protocol's record as known so far. Written when a phase ends, not only at the end, so
+  // that a run killed later (SIGKILL, a machine shut down) still says how its intact structure
+  // carried the service load and when the columns went.
+  auto record_protocol = [&] {
+    set_attribute("service_status", result.service_status.c_str());
+    set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
+    set_attribute("equilibrium_time", result.equilibrium_time);
+    set_attribute("removal_time", result.removal_time);
+    set_attribute("plasticised_elements", static_cast<double>(model.NumPlasticised()));
+  };
 
   Phase phase = Phase::kRun;
   RestDetector rest(proto.rest_kinetic_energy, proto.rest_duration);
@@ -226,12 +236,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
           result.equilibrium_converged = at_rest;
           result.equilibrium_time = t;
           result.service_status = model.NumPlasticised() > 0 ? "plasticised" : "intact";
-          // Recorded now, not only at the end, so that a run killed later (SIGKILL, a machine
-          // shut down) still says how its intact structure carried the service load.
-          set_attribute("service_status", result.service_status.c_str());
-          set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
-          set_attribute("equilibrium_time", result.equilibrium_time);
-          set_attribute("plasticised_elements", static_cast<double>(model.NumPlasticised()));
+          record_protocol();
           model.set_global_damping(collapse_damping);
           model.RecordServiceMoments();
           phase = Phase::kWaitRemoval;
@@ -247,7 +252,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
         rest.Reset(t);
         frame_now = true;
         set_attribute("phase", "collapse");
-        set_attribute("removal_time", t);
+        record_protocol();
       } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
         result.end_phase = "rest";
         frame_now = stop = true;
@@ -283,13 +288,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     result.service_status = "undetermined (the run ended while equilibrating)";
   }
   set_attribute("end_phase", result.end_phase.c_str());
-  if (proto.enabled) {
-    set_attribute("service_status", result.service_status.c_str());
-    set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
-    set_attribute("equilibrium_time", result.equilibrium_time);
-    set_attribute("removal_time", result.removal_time);
-    set_attribute("plasticised_elements", static_cast<double>(model.NumPlasticised()));
-  }
+  if (proto.enabled) record_protocol();
   set_attribute("failed_elements", static_cast<double>(result.failed_elements));
   if (control.progress) {
     RunProgress p{sim.time(),
