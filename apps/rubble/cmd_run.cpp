@@ -8,6 +8,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "progress.hpp"
@@ -24,6 +25,7 @@ extern "C" void OnSignal(int) { g_stop.store(true); }
 
 struct RunArgs {
   std::string scene, output, summary_json, integrator;
+  std::vector<std::string> overrides;  // --set KEY=VALUE
   double t_end = 0, dt = 0;
   int threads = 0;
   bool quiet = false;
@@ -54,7 +56,7 @@ std::string JsonNumber(double v) {
 }
 
 int Run(const RunArgs& a) {
-  Scene scene = LoadScene(a.scene);
+  Scene scene = LoadScene(a.scene, a.overrides);
   SimulationOptions& opt = scene.simulation;
   if (a.t_end != 0) {
     if (!(a.t_end > 0) || !std::isfinite(a.t_end))
@@ -137,6 +139,7 @@ int Run(const RunArgs& a) {
        << "  \"equilibrium_time\": " << JsonNumber(result.equilibrium_time) << ",\n"
        << "  \"removal_time\": " << JsonNumber(result.removal_time) << ",\n"
        << "  \"failed_elements\": " << result.failed_elements << ",\n"
+       << "  \"peak_kinetic_energy\": " << JsonNumber(result.peak_kinetic_energy) << ",\n"
        << "  \"exit_code\": " << result.exit_code << ",\n"
        << "  \"scene\": \"" << JsonEscape(a.scene) << "\",\n"
        << "  \"output\": \"" << JsonEscape(a.output) << "\",\n"
@@ -171,6 +174,11 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
   sub->add_option("--dt", args->dt, "Time step [s] (overrides the scene and the estimate)");
   sub->add_option("--integrator", args->integrator, "Integrator")
       ->check(CLI::IsMember({"gear5", "verlet"}));
+  sub->add_option("--set", args->overrides,
+                  "Override a scene key, KEY=VALUE with a dotted key and a TOML value "
+                  "(repeatable): --set frame.alpha=0.7 --set 'protocol.equilibrium=\"dynamic\"'")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   sub->add_option("--threads", args->threads, "OpenMP threads (default: all)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--summary-json", args->summary_json,

@@ -1,10 +1,34 @@
 // rubble: progressive-collapse simulation of RC frames (see README.md).
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 
 #include "commands.hpp"
 
+namespace {
+
+// OpenMP threads that wait at a barrier spin for a long while by default (libgomp: 300,000
+// iterations). On a machine where another process holds a core, the spinning thread takes
+// the core its partner needs, and `--threads 2` ran 14x slower than `--threads 1`
+// (docs/PERFORMANCE.md, "Shared machines"). A short spin keeps the quiet-machine speed and
+// sleeps when contended. libgomp reads its settings once, when it is loaded, before main:
+// so when the user set none, set them and start the program again (once; the variables
+// are then set).
+constexpr const char* kSpinCount = "10000";  // measured: docs/PERFORMANCE.md
+
+void UseShortOpenMPSpin(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return;
+  if (setenv("GOMP_SPINCOUNT", kSpinCount, 0) != 0) return;
+  execv("/proc/self/exe", argv);
+  // exec failed (no /proc): carry on with the long spin.
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  UseShortOpenMPSpin(argv);
   CLI::App app{"rubble: DEM simulation of progressive collapse in RC frames"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("rubble ") + RUBBLE_APP_VERSION);

@@ -61,7 +61,8 @@ Model::Model(const Scene& scene) {
     s.x[i] = r.x;
     s.mass[i] = *r.mass;
     s.radius[i] = *r.radius;
-    s.inertia[i] = 0.4 * s.mass[i] * s.radius[i] * s.radius[i];  // uniform sphere
+    // Uniform sphere, times the scene's rotational-inertia scale (1 unless asked).
+    s.inertia[i] = 0.4 * s.mass[i] * s.radius[i] * s.radius[i] * scene.simulation.inertia_scale;
     s.support[i] = r.support;
     const bool fixed_x = r.support != Support::kFree;
     const bool fixed_r = r.support == Support::kClamped;

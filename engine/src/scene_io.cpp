@@ -397,11 +397,16 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   const std::string path = "simulation";
   r.CheckKeys(
       *t, path,
-      {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity", "global_damping"});
+      {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity", "global_damping",
+       "inertia_scale"});
   SimulationOptions s;
   s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kPositive);
   s.dt = r.Number(*t, path, "dt", Range::kPositive);
-  r.ReadNumber(*t, path, "dt_safety", Range::kUnit, s.dt_safety);
+  // Fraction of 1/omega_max: Gear-6 is stable to ~0.6, velocity Verlet to 2 (docs/model.md).
+  if (const auto f = r.Number(*t, path, "dt_safety", Range::kPositive)) {
+    if (*f > 2.0) r.Fail(Join(path, "dt_safety"), *t->get("dt_safety"), "must be in (0, 2]");
+    s.dt_safety = *f;
+  }
   if (const auto name = r.String(*t, path, "integrator")) {
     const auto kind = ParseIntegratorKind(*name);
     if (!kind) {
@@ -412,6 +417,13 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   r.ReadNumber(*t, path, "output_interval", Range::kPositive, s.output_interval);
   if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
   r.ReadNumber(*t, path, "global_damping", Range::kNonNegative, s.global_damping);
+  if (const auto k = r.Number(*t, path, "inertia_scale", Range::kPositive)) {
+    if (*k < 1.0) {
+      r.Fail(Join(path, "inertia_scale"), *t->get("inertia_scale"),
+             "must be >= 1 (it scales the rotational inertia up, never down)");
+    }
+    s.inertia_scale = *k;
+  }
   return s;
 }
 
@@ -439,7 +451,8 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   const std::string path = "protocol";
   r.CheckKeys(t, path,
               {"equilibrate", "relax_damping", "relax_t_max", "rest_kinetic_energy",
-               "rest_duration", "remove", "removal_delay", "stop_at_rest"});
+               "rest_duration", "remove", "removal_delay", "stop_at_rest",
+               "rest_relative", "perturbation", "seed"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
@@ -447,6 +460,9 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   r.ReadNumber(t, path, "relax_t_max", Range::kPositive, p.relax_t_max);
   r.ReadNumber(t, path, "rest_kinetic_energy", Range::kPositive, p.rest_kinetic_energy);
   r.ReadNumber(t, path, "rest_duration", Range::kPositive, p.rest_duration);
+  r.ReadNumber(t, path, "rest_relative", Range::kRatio, p.rest_relative);
+  r.ReadNumber(t, path, "perturbation", Range::kNonNegative, p.perturbation);
+  if (const toml::node* node = t.get("seed")) p.seed = r.IntValue(*node, Join(path, "seed"));
   r.ReadNumber(t, path, "removal_delay", Range::kNonNegative, p.removal_delay);
   if (const auto b = r.Bool(t, path, "stop_at_rest")) p.stop_at_rest = *b;
   if (const toml::node* node = t.get("remove")) {
@@ -868,7 +884,9 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
   return scene;
 }
 
-Scene LoadScene(const std::string& path) {
+namespace {
+
+std::string ReadSceneText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw InputError((path.empty() ? std::string("<scene>") : path) +
@@ -879,7 +897,64 @@ Scene LoadScene(const std::string& path) {
   if (in.bad()) {
     throw InputError(path + ": cannot read the scene file (" + std::strerror(errno) + ")");
   }
-  return ParseScene(text.str(), path);
+  return text.str();
+}
+
+}  // namespace
+
+Scene LoadScene(const std::string& path) { return ParseScene(ReadSceneText(path), path); }
+
+std::string ApplySceneOverrides(std::string_view toml_text, const std::string& path,
+                                const std::vector<std::string>& overrides,
+                                std::string_view origin) {
+  if (overrides.empty()) return std::string(toml_text);
+  toml::table root = ParseToml(toml_text, path);
+  for (const std::string& item : overrides) {
+    const std::size_t eq = item.find('=');
+    const std::string key = eq == std::string::npos ? item : item.substr(0, eq);
+    auto fail = [&](const std::string& what) {
+      throw InputError(InputErrorMessage(origin, key, eq == std::string::npos ? "" : item.substr(eq + 1), what));
+    };
+    if (eq == std::string::npos || eq == 0) fail("expected KEY=VALUE, e.g. frame.alpha=0.7");
+    // The value as TOML: parse "v = VALUE" so numbers, strings, arrays and inline tables work.
+    toml::table holder;
+#if TOML_EXCEPTIONS
+    try {
+      holder = toml::parse("v = " + item.substr(eq + 1));
+    } catch (const toml::parse_error&) {
+      fail("not a TOML value (strings need quotes: key=\"text\")");
+    }
+#else
+    toml::parse_result parsed = toml::parse("v = " + item.substr(eq + 1));
+    if (!parsed) fail("not a TOML value (strings need quotes: key=\"text\")");
+    holder = std::move(parsed).table();
+#endif
+    toml::table* t = &root;
+    std::size_t start = 0;
+    for (;;) {
+      const std::size_t dot = key.find('.', start);
+      const std::string part = key.substr(start, dot == std::string::npos ? dot : dot - start);
+      if (part.empty()) fail("empty component in the dotted key");
+      if (dot == std::string::npos) {
+        t->insert_or_assign(part, std::move(*holder.get("v")));
+        break;
+      }
+      toml::node* next = t->get(part);
+      if (!next) next = &t->insert_or_assign(part, toml::table{}).first->second;
+      t = next->as_table();
+      if (!t) fail("'" + part + "' is not a table in " + (path.empty() ? "the scene" : path));
+      start = dot + 1;
+    }
+  }
+  std::ostringstream out;
+  out << toml::toml_formatter(root) << '\n';
+  return out.str();
+}
+
+Scene LoadScene(const std::string& path, const std::vector<std::string>& overrides,
+                std::string_view origin) {
+  const std::string text = ReadSceneText(path);
+  return ParseScene(ApplySceneOverrides(text, path, overrides, origin), path);
 }
 
 }  // namespace rubble

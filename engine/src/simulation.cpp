@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
 #include <sstream>
 
 #include "rubble/engine/frame.hpp"
@@ -57,6 +58,22 @@ Simulation::Simulation(const Scene& scene, int threads)
 
 void Simulation::RemoveColumns() {
   for (int e : removal_elements_) model_->RemoveElement(e, time_, FailureCause::kRemoved);
+  if (protocol_.perturbation > 0) {
+    // Isotropic directions by rejection from the unit ball (the same draws for a seed and a
+    // standard library, whatever the thread count).
+    std::mt19937_64 rng(static_cast<std::uint64_t>(protocol_.seed));
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    NodeState& s = model_->nodes();
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      Vec3 d;
+      do {
+        d = Vec3(u(rng), u(rng), u(rng));
+      } while (d.squaredNorm() > 1.0 || d.squaredNorm() < 1e-6);
+      if (s.inv_mass[i] > 0) s.v[i] += protocol_.perturbation * d.normalized();
+    }
+  }
+  // The integrator's history (Gear's higher derivatives) belongs to the state before.
+  integrator_->Restart(*model_);
 }
 
 void Simulation::Advance(std::int64_t n) {
@@ -119,17 +136,24 @@ bool Simulation::StateIsSane(double max_speed, std::string* why) const {
 
 namespace {
 
-// "At rest": kinetic energy below a threshold for a sustained time.
+// "At rest": kinetic energy below a threshold for a sustained time. The threshold is the
+// larger of an absolute one and, when `relative` > 0, that fraction of the peak kinetic
+// energy since the last Reset (a collapse releases MJ; its heap creeps on at a small fraction
+// of the peak under history-free friction and never reaches a few joules).
 class RestDetector {
  public:
-  RestDetector(double threshold, double duration) : threshold_(threshold), duration_(duration) {}
+  RestDetector(double threshold, double duration, double relative = 0)
+      : threshold_(threshold), duration_(duration), relative_(relative) {}
   void Reset(double t) {
     start_ = t;
     below_since_ = -1;
     exceeded_ = false;
+    peak_ = 0;
   }
   bool Update(double t, double kinetic) {
-    if (kinetic >= threshold_) {
+    peak_ = std::max(peak_, kinetic);
+    const double threshold = std::max(threshold_, relative_ * peak_);
+    if (kinetic >= threshold) {
       exceeded_ = true;
       below_since_ = -1;
       return false;
@@ -140,10 +164,11 @@ class RestDetector {
     const bool settled = exceeded_ || t - start_ >= 2 * duration_;
     return settled && t - below_since_ >= duration_;
   }
+  double peak() const { return peak_; }
 
  private:
-  double threshold_, duration_;
-  double start_ = 0, below_since_ = -1;
+  double threshold_, duration_, relative_;
+  double start_ = 0, below_since_ = -1, peak_ = 0;
   bool exceeded_ = false;
 };
 
@@ -189,7 +214,9 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   };
 
   Phase phase = Phase::kRun;
+  // The relative threshold applies to the collapse only: equilibration starts from rest.
   RestDetector rest(proto.rest_kinetic_energy, proto.rest_duration);
+  RestDetector collapse_rest(proto.rest_kinetic_energy, proto.rest_duration, proto.rest_relative);
   rest.Reset(sim.time());
   double removal_at = 0;
   if (proto.enabled) {
@@ -225,7 +252,9 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     bool frame_now = sim.steps() == next_frame || sim.steps() - first_step == total_steps;
     if (phase != Phase::kRun) {
       const double t = sim.time();
-      const bool at_rest = rest.Update(t, model.KineticEnergy());
+      const bool at_rest = phase == Phase::kCollapse
+                               ? collapse_rest.Update(t, model.KineticEnergy())
+                               : rest.Update(t, model.KineticEnergy());
       if (phase == Phase::kEquilibrate) {
         if (!model.failures().empty()) {
           result.service_status = "failed";
@@ -249,7 +278,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
         sim.RemoveColumns();
         result.removal_time = t;
         phase = Phase::kCollapse;
-        rest.Reset(t);
+        collapse_rest.Reset(t);
         frame_now = true;
         set_attribute("phase", "collapse");
         record_protocol();
@@ -278,6 +307,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
       break;
     }
   }
+  result.peak_kinetic_energy = collapse_rest.peak();
   result.steps = sim.steps() - first_step;
   result.wall_s = wall();
   result.time = sim.time();

@@ -41,6 +41,10 @@ struct SimulationOptions {
   double output_interval = 0.01;       // [s] between frames written to the run file
   Vec3 gravity{0.0, 0.0, -9.81};       // [m/s^2]
   double global_damping = 0.0;         // [1/s] mass-proportional damping: F = -c m v, T = -c I w
+  // Rotational-inertia scaling (docs/model.md, "Rotational-inertia scaling"): every free
+  // sphere's inertia 2/5 m r^2 is multiplied by this factor (>= 1), which lowers the
+  // rotational eigenfrequencies that bound dt; 1 = the paper's uniform spheres.
+  double inertia_scale = 1.0;
 };
 
 // Concrete (or any isotropic material) of an element. Damping coefficients are the paper's
@@ -139,6 +143,13 @@ struct ProtocolOptions {
   double relax_t_max = 1.0;        // [s] longest equilibration
   double rest_kinetic_energy = 1.0;  // [J] "at rest" threshold
   double rest_duration = 0.05;     // [s] kinetic energy below the threshold this long
+  // Collapse phase: "at rest" also when the kinetic energy stays below this fraction of its
+  // peak since the removal (a creeping heap never reaches an absolute threshold); 0 = off.
+  double rest_relative = 0.0;
+  // Ensembles of a chaotic collapse: at the removal every free node gets a random velocity of
+  // this magnitude [m/s] in a random direction, drawn from `seed` (0 = no perturbation).
+  double perturbation = 0.0;
+  std::int64_t seed = 1;
   std::vector<ColumnRef> remove;   // default: central column of the y = 0 facade, storey 1
   double removal_delay = 0.0;      // [s] after the equilibrium
   bool stop_at_rest = true;        // end the collapse phase once at rest

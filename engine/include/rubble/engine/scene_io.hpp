@@ -3,6 +3,7 @@
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "rubble/engine/scene.hpp"
 
@@ -13,5 +14,18 @@ namespace rubble {
 Scene LoadScene(const std::string& path);
 // Same, from text; `path` is only used in messages and stored in Scene::source_path.
 Scene ParseScene(std::string_view toml_text, const std::string& path);
+
+// The scene text with overrides applied, each "dotted.key=VALUE" with VALUE a TOML value
+// (`simulation.t_end=2`, `frame.cells=[4,4,2]`, `protocol.equilibrium="dynamic"`); missing
+// tables on the path are created. The result is TOML text (comments dropped) that
+// ParseScene validates as usual, so a misspelt key fails there, naming the key. `origin` names
+// the source of the overrides in messages (e.g. "--set"). Throws InputError for an override
+// that is not KEY=VALUE, a VALUE that is not TOML, or a path through a non-table.
+std::string ApplySceneOverrides(std::string_view toml_text, const std::string& path,
+                                const std::vector<std::string>& overrides,
+                                std::string_view origin);
+// LoadScene with ApplySceneOverrides (no overrides: the file's text, as LoadScene).
+Scene LoadScene(const std::string& path, const std::vector<std::string>& overrides,
+                std::string_view origin = "--set");
 
 }  // namespace rubble

@@ -90,6 +90,7 @@ struct RunResult {
   double equilibrium_time = std::numeric_limits<double>::quiet_NaN();
   double removal_time = std::numeric_limits<double>::quiet_NaN();
   std::size_t failed_elements = 0;  // failures, not counting removed columns
+  double peak_kinetic_energy = 0;   // [J] largest kinetic energy after the removal (at checks)
 };
 
 // Runs to control.t_end, writing a frame at t = 0 and every output_interval to `writer`
