@@ -33,10 +33,7 @@ EnergyBudget ComputeEnergyBudget(const std::vector<double>& time,
                                e.damping, e.plastic, e.contact_elastic, e.contact_dissipated,
                                e.removed, e.Total()};
     for (std::size_t k = 0; k < 10; ++k) b.series[k].push_back(values[k]);
-    const double moved = e.kinetic + e.elastic + e.contact_elastic +
-                         std::abs(e.gravitational - e0.gravitational) +
-                         std::abs(e.external - e0.external);
-    b.scale = std::max(b.scale, moved);
+    b.scale = std::max(b.scale, e.MovedSince(e0));
     const double error = std::abs(e.Total() - total0);
     b.closure_error.push_back(error);
     b.max_closure_error = std::max(b.max_closure_error, error);

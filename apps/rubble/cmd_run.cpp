@@ -73,7 +73,13 @@ int Run(const RunArgs& a) {
   }
   if (a.threads < 0) throw InputError("--threads: value '" + std::to_string(a.threads) +
                                       "': must be >= 1");
-  const int threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+  // Default: all cores, except for small models, where a step (~0.15 us per node) is
+  // shorter than what the threads' barriers cost: a 9-node cantilever took 74 s on 2 threads
+  // beside another process, 1.6 s on 1.
+  constexpr std::size_t kNodesPerExtraThread = 1000;
+  const int threads =
+      a.threads > 0 ? a.threads
+                    : (scene.nodes.size() < kNodesPerExtraThread ? 1 : omp_get_max_threads());
 
   Simulation sim(scene, threads);
   const Model& model = sim.model();
@@ -179,7 +185,7 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
                   "(repeatable): --set frame.alpha=0.7 --set 'protocol.equilibrium=\"dynamic\"'")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  sub->add_option("--threads", args->threads, "OpenMP threads (default: all)")
+  sub->add_option("--threads", args->threads, "OpenMP threads (default: all; 1 below 1000 nodes)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--summary-json", args->summary_json,
                   "Write a JSON summary (wall time, steps, rate, status)");

@@ -398,7 +398,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   r.CheckKeys(
       *t, path,
       {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity", "global_damping",
-       "inertia_scale"});
+       "inertia_scale", "energy_tolerance"});
   SimulationOptions s;
   s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kPositive);
   s.dt = r.Number(*t, path, "dt", Range::kPositive);
@@ -417,6 +417,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   r.ReadNumber(*t, path, "output_interval", Range::kPositive, s.output_interval);
   if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
   r.ReadNumber(*t, path, "global_damping", Range::kNonNegative, s.global_damping);
+  r.ReadNumber(*t, path, "energy_tolerance", Range::kNonNegative, s.energy_tolerance);
   if (const auto k = r.Number(*t, path, "inertia_scale", Range::kPositive)) {
     if (*k < 1.0) {
       r.Fail(Join(path, "inertia_scale"), *t->get("inertia_scale"),

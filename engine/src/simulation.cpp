@@ -192,12 +192,45 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   // Checks and progress between chunks of at most this many steps.
   const std::int64_t chunk = std::min<std::int64_t>(steps_per_frame, 200);
   const std::int64_t first_step = sim.steps();
+  // Energy budget watch (blow-up by slow growth): the budget's total may drift by integrator
+  // error, never grow by more than energy_tolerance of the energy moved so far.
+  const double energy_tolerance = sim.options().energy_tolerance;
+  const Energies energy_start = model.ComputeEnergies();
+  const double total_start = energy_start.Total();
+  // Round-off of the budget's terms (gravitational energies of ~1e8 J carry ~1e-8 J).
+  const double energy_noise =
+      1e-9 * (std::abs(energy_start.gravitational) + std::abs(total_start)) + 1e-12;
+  double energy_scale = 0;
+  std::string energy_why;
+  auto energy_grew = [&](const Energies& e) {
+    energy_scale = std::max(energy_scale, e.MovedSince(energy_start));
+    const double growth = e.Total() - total_start;
+    if (energy_tolerance <= 0 || growth <= energy_noise ||
+        growth <= energy_tolerance * energy_scale) {
+      return false;
+    }
+    std::ostringstream os;
+    os << "the total energy grew by " << growth << " J, " << 100 * growth / energy_scale
+       << " % of the energy moved (" << energy_scale << " J; tolerance "
+       << 100 * energy_tolerance << " %) by t = " << sim.time() << " s (dt = " << dt
+       << " s, stability estimate " << sim.dt_estimate() << " s from the "
+       << sim.stability().mode << " mode of "
+       << model.DescribeElement(sim.stability().element) << ")";
+    energy_why = os.str();
+    return true;
+  };
   auto write_frame = [&] {
     if (writer) {
       sim.FillFrame(frame);
       writer->Append(frame);
     }
     ++result.frames;
+  };
+  // The state of a frame about to be written passes the energy watch first (a blown-up
+  // state is not written).
+  auto frame_is_sane = [&] {
+    if (energy_tolerance <= 0) return true;
+    return !energy_grew(model.ComputeEnergies());
   };
   auto set_attribute = [&](const char* name, auto value) {
     if (writer) writer->SetAttribute(name, value);
@@ -286,6 +319,12 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
         result.end_phase = "rest";
         frame_now = stop = true;
       }
+    }
+    if (frame_now && !frame_is_sane()) {
+      result.status = "failed: integration blew up: " + energy_why;
+      result.end_phase = "blow-up";
+      result.exit_code = 1;
+      break;
     }
     if (frame_now) {
       write_frame();

@@ -6,7 +6,10 @@
 #include <string>
 #include <vector>
 
+#include <cstdio>
+
 #include "rubble/engine/frame.hpp"
+#include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
 
@@ -222,6 +225,110 @@ TEST(Perturbation, SeededVelocitiesOfTheGivenSizeAtTheRemoval) {
   double differ = 0;
   for (std::size_t i = 0; i < s.size(); ++i) differ += (v[0][i] - v[2][i]).norm();
   EXPECT_GT(differ, 1e-7);
+}
+
+}  // namespace
+}  // namespace rubble
+
+namespace rubble {
+namespace {
+
+// ---- Stability where methods fail (the speed-accuracy issue): the largest stable dt of the
+// cantilever example found by bisection, with blow-up detected by speed or energy growth.
+
+Scene Cantilever(const std::vector<std::string>& overrides) {
+  return LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/cantilever.toml", overrides);
+}
+
+RunResult RunCantilever(const std::string& integrator, double dt, double t_end) {
+  Scene sc = Cantilever({"simulation.integrator=\"" + integrator + "\""});
+  sc.simulation.dt = dt;
+  Simulation sim(sc, 1);
+  RunControl control;
+  control.t_end = t_end;
+  control.output_interval = sc.simulation.output_interval;
+  return RunSimulation(sim, nullptr, control);
+}
+
+double DerivedDt(const std::string& integrator) {
+  const Scene sc = Cantilever({"simulation.integrator=\"" + integrator + "\""});
+  const Simulation sim(sc, 1);
+  return sim.dt();
+}
+
+// Largest dt (to 2 %) whose run to t_end is not stopped as a blow-up, from a stable dt up.
+double StableLimit(const std::string& integrator, double stable, double t_end) {
+  double lo = stable, hi = stable;
+  while (RunCantilever(integrator, hi, t_end).end_phase != "blow-up") {
+    lo = hi;
+    hi *= 2;
+  }
+  while (hi / lo > 1.02) {
+    const double mid = std::sqrt(lo * hi);
+    (RunCantilever(integrator, mid, t_end).end_phase == "blow-up" ? hi : lo) = mid;
+  }
+  return lo;
+}
+
+class StabilityLimit : public ::testing::TestWithParam<const char*> {};
+
+// The derived dt keeps a margin to the measured limit (Gear: 0.25 / omega_max against a
+// limit near 0.6 / omega_true; Verlet: 1 / omega_max against 2 / omega_true), a dt just below
+// the limit runs clean, one 30 % above it is caught.
+TEST_P(StabilityLimit, DerivedDtHasAMarginAndAboveTheLimitIsCaught) {
+  const std::string integrator = GetParam();
+  constexpr double kTEnd = 0.25;  // [s] ~ 30 periods of the first mode
+  const double derived = DerivedDt(integrator);
+  const double limit = StableLimit(integrator, derived, kTEnd);
+  std::printf("%s: derived dt %.4g s, measured limit %.4g s (margin %.2f)\n", integrator.c_str(),
+              derived, limit, limit / derived);
+  EXPECT_GE(limit / derived, integrator == "verlet" ? 1.5 : 2.0);
+  EXPECT_EQ(RunCantilever(integrator, 0.95 * limit, kTEnd).exit_code, 0);
+  const RunResult above = RunCantilever(integrator, 1.3 * limit, kTEnd);
+  EXPECT_EQ(above.exit_code, 1);
+  EXPECT_EQ(above.end_phase, "blow-up");
+  EXPECT_NE(above.status.find("dt = "), std::string::npos) << above.status;
+  EXPECT_NE(above.status.find("stability estimate"), std::string::npos) << above.status;
+  EXPECT_NE(above.status.find("mode of element"), std::string::npos) << above.status;
+}
+
+INSTANTIATE_TEST_SUITE_P(Integrators, StabilityLimit, ::testing::Values("gear5", "verlet"));
+
+// Slow growth: at 3.4x the estimate Gear's energy grows for a long time before any speed
+// reaches the speed limit; the energy watch stops the run early, keeps the frames, and
+// the message says what grew.
+TEST(StabilityLimit, EnergyGrowthIsCaughtBeforeTheSpeedLimit) {
+  const double dt = 3.4 * DerivedDt("gear5");
+  Scene sc = Cantilever({});
+  sc.simulation.dt = dt;
+  const std::string path = ::testing::TempDir() + "/rubble_energy_growth.h5";
+  Simulation sim(sc, 1);
+  RunStatic run;
+  sim.FillRunStatic(run);
+  RunResult r;
+  {
+    RunWriter writer(path, run);
+    RunControl control;
+    control.t_end = sc.simulation.t_end;
+    control.output_interval = sc.simulation.output_interval;
+    r = RunSimulation(sim, &writer, control);
+    writer.Close(r.status);
+  }
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.end_phase, "blow-up");
+  EXPECT_NE(r.status.find("total energy grew"), std::string::npos) << r.status;
+  EXPECT_LT(r.time, sc.simulation.t_end);
+  EXPECT_GT(r.frames, 2);
+  RunReader reader(path);
+  EXPECT_EQ(reader.NumFrames(), r.frames);
+  // Without the energy watch the same run goes on (the speed limit is not reached as soon).
+  sc.simulation.energy_tolerance = 0;
+  Simulation blind(sc, 1);
+  RunControl control;
+  control.t_end = r.time + 0.02;
+  control.output_interval = sc.simulation.output_interval;
+  EXPECT_NE(RunSimulation(blind, nullptr, control).end_phase, "blow-up");
+  std::remove(path.c_str());
 }
 
 }  // namespace

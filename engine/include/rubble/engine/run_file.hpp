@@ -6,6 +6,7 @@
 // schema and throws InputError (one line naming the file and the dataset) on anything wrong.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -35,6 +36,12 @@ struct Energies {
   double Total() const {
     return kinetic + elastic + gravitational + external + damping + plastic + contact_elastic +
            contact_dissipated + removed;
+  }
+  // The energy set in motion since `start`: stored (kinetic, elastic, contact) plus the work
+  // of gravity and of the loads. The scale of budget errors (analysis, blow-up detection).
+  double MovedSince(const Energies& start) const {
+    return kinetic + elastic + contact_elastic + std::abs(gravitational - start.gravitational) +
+           std::abs(external - start.external);
   }
 };
 

@@ -45,6 +45,10 @@ struct SimulationOptions {
   // sphere's inertia 2/5 m r^2 is multiplied by this factor (>= 1), which lowers the
   // rotational eigenfrequencies that bound dt; 1 = the paper's uniform spheres.
   double inertia_scale = 1.0;
+  // Blow-up detection by the energy budget, checked at every frame: the run fails when the
+  // total energy has grown by more than this fraction of the energy moved so far (a slowly
+  // growing instability never reaches the speed limit); 0 = off.
+  double energy_tolerance = 0.01;
 };
 
 // Concrete (or any isotropic material) of an element. Damping coefficients are the paper's
