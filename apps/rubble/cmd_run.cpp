@@ -3,7 +3,9 @@
 
 #include <atomic>
 #include <cmath>
+#include <cerrno>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -27,6 +29,7 @@ struct RunArgs {
   std::string scene, output, summary_json, integrator;
   std::vector<std::string> overrides;  // --set KEY=VALUE
   double t_end = 0, dt = 0;
+  bool t_end_given = false, dt_given = false;
   int threads = 0;
   bool quiet = false;
 };
@@ -58,15 +61,24 @@ std::string JsonNumber(double v) {
 int Run(const RunArgs& a) {
   Scene scene = LoadScene(a.scene, a.overrides);
   SimulationOptions& opt = scene.simulation;
-  if (a.t_end != 0) {
+  // Given on the command line (also as 0: an explicit 0 is an error, not "use the scene's").
+  if (a.t_end_given) {
     if (!(a.t_end > 0) || !std::isfinite(a.t_end))
-      throw InputError("--t-end: value '" + std::to_string(a.t_end) + "': must be positive");
+      throw InputError("--t-end: value '" + FormatNumber(a.t_end) + "': must be positive");
     opt.t_end = a.t_end;
   }
-  if (a.dt != 0) {
+  if (a.dt_given) {
     if (!(a.dt > 0) || !std::isfinite(a.dt))
-      throw InputError("--dt: value '" + std::to_string(a.dt) + "': must be positive");
+      throw InputError("--dt: value '" + FormatNumber(a.dt) + "': must be positive");
     opt.dt = a.dt;
+  }
+  // A summary that cannot be written is found out now, not after the run.
+  if (!a.summary_json.empty()) {
+    std::ofstream probe(a.summary_json, std::ios::app);
+    if (!probe) {
+      throw InputError("--summary-json: value '" + a.summary_json + "': cannot write (" +
+                       std::strerror(errno) + ")");
+    }
   }
   if (!a.integrator.empty()) {
     opt.integrator = a.integrator == "verlet" ? IntegratorKind::kVerlet : IntegratorKind::kGear5;
@@ -176,8 +188,9 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
   CLI::App* sub = app.add_subcommand("run", "Simulate a scene and write its HDF5 run file");
   sub->add_option("scene", args->scene, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
   sub->add_option("-o,--output", args->output, "Output run file (HDF5)")->required();
-  sub->add_option("--t-end", args->t_end, "End time [s] (overrides the scene)");
-  sub->add_option("--dt", args->dt, "Time step [s] (overrides the scene and the estimate)");
+  CLI::Option* t_end = sub->add_option("--t-end", args->t_end, "End time [s] (overrides the scene)");
+  CLI::Option* dt =
+      sub->add_option("--dt", args->dt, "Time step [s] (overrides the scene and the estimate)");
   sub->add_option("--integrator", args->integrator, "Integrator")
       ->check(CLI::IsMember({"gear5", "verlet"}));
   sub->add_option("--set", args->overrides,
@@ -190,7 +203,11 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
   sub->add_option("--summary-json", args->summary_json,
                   "Write a JSON summary (wall time, steps, rate, status)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress display");
-  sub->callback([args, &exit_code] { exit_code = Run(*args); });
+  sub->callback([args, t_end, dt, &exit_code] {
+    args->t_end_given = t_end->count() > 0;
+    args->dt_given = dt->count() > 0;
+    exit_code = Run(*args);
+  });
 }
 
 }  // namespace rubble::app
