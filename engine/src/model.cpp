@@ -204,6 +204,27 @@ double Model::ElasticEnergyOf(std::size_t e) const {
   return BeamElasticEnergy(p, u.strain_el, u.theta0_el, u.theta1_el, twist);
 }
 
+BeamLoads Model::ElementLoads(std::size_t e, const Vec3& x0, const Quat& q0, const Vec3& x1,
+                              const Quat& q1) const {
+  const BeamParams& p = elements_[e];
+  const Vec3 zero = Vec3::Zero();
+  BeamKinematics k;
+  BeamComputeKinematics(p, x0, x1, q0, q1, zero, zero, zero, zero, k);
+  const double twist = k.theta1.x() - k.theta0.x();
+  BeamForces f;
+  if (plastic_) {
+    PlasticState h = plastic_state_[e];
+    const PlasticUpdate u =
+        PlasticReturn(p, plastic_params(e), h, k.strain, k.theta0, k.theta1, /*commit=*/false);
+    BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
+  } else {
+    BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
+  }
+  BeamLoads out;
+  BeamNodalLoads(k, f, out);
+  return out;
+}
+
 void Model::RemoveElement(std::size_t e, double t, FailureCause cause) {
   if (!intact_[e]) return;
   removed_energy_ += ElasticEnergyOf(e);
@@ -260,7 +281,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   const std::int64_t batches = (m + kBeamBatch - 1) / kBeamBatch;
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
-  const Vec3 g = gravity_;
+  const Vec3 g = load_factor_ * gravity_;
   const double c = global_damping_;
   std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
   double* partials = thread_partials_.data();
@@ -355,8 +376,8 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     partials[tid * 8 + 2] = failed;
   }
   for (const LoadRecord& l : loads_) {
-    out.f[l.node] += l.force;
-    out.t[l.node] += l.moment;
+    out.f[l.node] += load_factor_ * l.force;
+    out.t[l.node] += load_factor_ * l.moment;
   }
   contacts_.AddForces(nodes_, intact_.data(), out, nt);
   double total = 0.0, any_failed = 0.0;

@@ -82,6 +82,17 @@ class Model {
   void set_time(double t) { time_ = t; }
   double time() const { return time_; }
   void set_global_damping(double c) { global_damping_ = c; }
+  // Scales gravity and the nodal loads in ComputeForces (the static solver's load stepping;
+  // 1 otherwise). Energies always use the full loads.
+  void set_load_factor(double f) { load_factor_ = f; }
+  double load_factor() const { return load_factor_; }
+
+  // End loads of intact element e for the given states of its two nodes, at zero velocity,
+  // with the trial return mapping from the committed plastic history (which is not changed):
+  // what ComputeForces(commit = false) gathers from that element at that state. The static
+  // solver differentiates it for the tangent stiffness.
+  BeamLoads ElementLoads(std::size_t e, const Vec3& x0, const Quat& q0, const Vec3& x1,
+                         const Quat& q1) const;
 
   bool plastic() const { return plastic_; }
   const std::vector<FailureEvent>& failures() const { return failures_; }
@@ -159,6 +170,7 @@ class Model {
   double plastic_work_ = 0;
   double time_ = 0;
   Vec3 gravity_;
+  double load_factor_ = 1;
   double global_damping_ = 0;
   double dissipated_damping_ = 0;
   double removed_energy_ = 0;
