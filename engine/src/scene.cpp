@@ -18,6 +18,16 @@ const char* ToString(IntegratorKind k) {
   return "unknown";
 }
 
+const char* ToString(EquilibriumMethod m) {
+  switch (m) {
+    case EquilibriumMethod::kStatic:
+      return "static";
+    case EquilibriumMethod::kDynamic:
+      return "dynamic";
+  }
+  return "unknown";
+}
+
 const char* ToString(Support s) {
   switch (s) {
     case Support::kFree:
@@ -47,6 +57,13 @@ const char* ToString(MemberKind m) {
 std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s) {
   for (IntegratorKind k : {IntegratorKind::kGear5, IntegratorKind::kVerlet}) {
     if (s == ToString(k)) return k;
+  }
+  return std::nullopt;
+}
+
+std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s) {
+  for (EquilibriumMethod m : {EquilibriumMethod::kStatic, EquilibriumMethod::kDynamic}) {
+    if (s == ToString(m)) return m;
   }
   return std::nullopt;
 }

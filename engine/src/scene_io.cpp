@@ -438,11 +438,19 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
                              const std::optional<FrameParams>& frame) {
   const std::string path = "protocol";
   r.CheckKeys(t, path,
-              {"equilibrate", "relax_damping", "relax_t_max", "rest_kinetic_energy",
+              {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
                "rest_duration", "remove", "removal_delay", "stop_at_rest"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
+  if (const auto name = r.String(t, path, "equilibrium")) {
+    const auto method = ParseEquilibriumMethod(*name);
+    if (!method) {
+      r.Fail(Join(path, "equilibrium"), *t.get("equilibrium"),
+             "expected \"static\" or \"dynamic\"");
+    }
+    p.equilibrium = *method;
+  }
   r.ReadNumber(t, path, "relax_damping", Range::kPositive, p.relax_damping);
   r.ReadNumber(t, path, "relax_t_max", Range::kPositive, p.relax_t_max);
   r.ReadNumber(t, path, "rest_kinetic_energy", Range::kPositive, p.rest_kinetic_energy);

@@ -25,11 +25,15 @@ class InputError : public std::runtime_error {
 };
 
 enum class IntegratorKind { kGear5, kVerlet };
+// How the [protocol] equilibrates the intact structure: Newton on the static equations
+// (static_solver.hpp) or damped dynamic relaxation.
+enum class EquilibriumMethod { kStatic, kDynamic };
 enum class Support : std::int8_t { kFree = 0, kPinned = 1, kClamped = 2 };
 // Member kind of an element or node in a generated frame; kNone for explicit scenes.
 enum class MemberKind : std::int8_t { kNone = -1, kColumn = 0, kBeam = 1, kSlab = 2 };
 
 const char* ToString(IntegratorKind k);
+const char* ToString(EquilibriumMethod m);
 const char* ToString(Support s);
 const char* ToString(MemberKind m);
 
@@ -130,13 +134,14 @@ struct ColumnRef {
 };
 
 // The simulation protocol (paper Sec. "Simulating Progressive Collapse"): (i) equilibrate the
-// intact structure under its service load by damped dynamic relaxation, (ii) remove columns,
-// (iii) run until at rest or t_end.
+// intact structure under its service load (a static solve, or damped dynamic relaxation),
+// (ii) remove columns, (iii) run until at rest or t_end.
 struct ProtocolOptions {
   bool enabled = false;            // true when the scene has a [protocol] table
   bool equilibrate = true;
-  double relax_damping = 20.0;     // [1/s] global damping during the equilibration
-  double relax_t_max = 1.0;        // [s] longest equilibration
+  EquilibriumMethod equilibrium = EquilibriumMethod::kStatic;
+  double relax_damping = 20.0;     // [1/s] global damping during the dynamic equilibration
+  double relax_t_max = 1.0;        // [s] longest dynamic equilibration
   double rest_kinetic_energy = 1.0;  // [J] "at rest" threshold
   double rest_duration = 0.05;     // [s] kinetic energy below the threshold this long
   std::vector<ColumnRef> remove;   // default: central column of the y = 0 facade, storey 1
@@ -193,6 +198,7 @@ std::string FormatVec3(const Vec3& v);
 // Inverses of ToString: the lower-case names "gear5" | "verlet", "free" | "pinned" | "clamped",
 // "none" | "column" | "beam" | "slab". std::nullopt for anything else.
 std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s);
+std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s);  // "static" | "dynamic"
 std::optional<Support> ParseSupport(std::string_view s);
 std::optional<MemberKind> ParseMemberKind(std::string_view s);
 
