@@ -110,6 +110,14 @@ int Run(const RunArgs& a) {
   const double node_steps =
       static_cast<double>(result.steps) * static_cast<double>(model.NumNodes());
   const double rate = result.wall_s > 0 ? node_steps / result.wall_s : 0.0;
+  if (const auto& st = result.static_equilibrium) {
+    std::fprintf(stderr,
+                 "rubble: static equilibrium: %s after %d Newton iterations in %d load step(s), "
+                 "residual %.3g x |F_ext|%s, %.3f s%s%s\n",
+                 st->converged ? "converged" : "NOT converged", st->iterations, st->load_steps,
+                 st->residual, st->used_lu ? " (SparseLU fallback)" : "", st->wall_s,
+                 st->message.empty() ? "" : ": ", st->message.c_str());
+  }
   if (sim.protocol().enabled) {
     std::fprintf(stderr,
                  "rubble: service load: %s (equilibrium %s at t = %.4g s); columns removed at "

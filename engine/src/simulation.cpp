@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "rubble/engine/frame.hpp"
+#include "rubble/engine/static_solver.hpp"
 
 namespace rubble {
 
@@ -192,11 +193,62 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   RestDetector rest(proto.rest_kinetic_energy, proto.rest_duration);
   rest.Reset(sim.time());
   double removal_at = 0;
+  bool stop = false;
+  result.status = "completed";
+  result.end_phase = "t_end";
+  auto remove_columns = [&](double t) {
+    sim.RemoveColumns();
+    result.removal_time = t;
+    phase = Phase::kCollapse;
+    rest.Reset(t);
+    set_attribute("phase", "collapse");
+    record_protocol();
+  };
+  // The equilibrium reached at time t (either method): the service state and the wait for the
+  // removal begin.
+  auto at_equilibrium = [&](double t, bool converged) {
+    result.equilibrium_converged = converged;
+    result.equilibrium_time = t;
+    result.service_status = model.NumPlasticised() > 0 ? "plasticised" : "intact";
+    record_protocol();
+    model.RecordServiceMoments();
+    phase = Phase::kWaitRemoval;
+    removal_at = t + proto.removal_delay;
+  };
+  auto service_failure = [&](double t) {
+    result.service_status = "failed";
+    result.end_phase = "service-failure";
+    result.equilibrium_time = t;
+    stop = true;
+  };
   if (proto.enabled) {
     if (proto.equilibrate) {
       phase = Phase::kEquilibrate;
-      model.set_global_damping(proto.relax_damping);
       set_attribute("phase", "equilibrate");
+      set_attribute("equilibrium_method", ToString(proto.equilibrium));
+      if (proto.equilibrium == EquilibriumMethod::kDynamic) {
+        model.set_global_damping(proto.relax_damping);
+      } else {
+        // Static: solved now; the first frame is the equilibrium (with v = w = 0).
+        const double t = sim.time();
+        model.set_time(t);  // a failure in the solve is stamped now
+        StaticSolver solver;
+        const StaticResult& st = result.static_equilibrium.emplace(solver.Solve(model));
+        set_attribute("equilibrium_residual", st.residual);
+        if (st.element_failed) {
+          service_failure(t);
+        } else if (!st.converged) {
+          result.service_status = "not converged";
+          result.status = "failed: no static equilibrium: " + st.message;
+          result.end_phase = "no-equilibrium";
+          result.exit_code = 1;
+          stop = true;
+        } else {
+          sim.integrator().Restart(model);  // the history from the equilibrium
+          at_equilibrium(t, true);
+          if (t >= removal_at - 0.5 * dt) remove_columns(t);
+        }
+      }
     } else {
       phase = Phase::kWaitRemoval;
       removal_at = sim.time() + proto.removal_delay;
@@ -208,9 +260,6 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   write_frame();
   double last_progress = -1e30;
   std::int64_t next_frame = first_step + steps_per_frame;
-  result.status = "completed";
-  result.end_phase = "t_end";
-  bool stop = false;
   while (!stop && sim.steps() - first_step < total_steps) {
     const std::int64_t remaining = first_step + total_steps - sim.steps();
     const std::int64_t n = std::min({chunk, remaining, next_frame - sim.steps()});
@@ -228,31 +277,18 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
       const bool at_rest = rest.Update(t, model.KineticEnergy());
       if (phase == Phase::kEquilibrate) {
         if (!model.failures().empty()) {
-          result.service_status = "failed";
-          result.end_phase = "service-failure";
-          result.equilibrium_time = t;
-          frame_now = stop = true;
+          service_failure(t);
+          frame_now = true;
         } else if (at_rest || t >= proto.relax_t_max) {
-          result.equilibrium_converged = at_rest;
-          result.equilibrium_time = t;
-          result.service_status = model.NumPlasticised() > 0 ? "plasticised" : "intact";
-          record_protocol();
           model.set_global_damping(collapse_damping);
-          model.RecordServiceMoments();
-          phase = Phase::kWaitRemoval;
-          removal_at = t + proto.removal_delay;
+          at_equilibrium(t, at_rest);
           frame_now = true;
         }
       }
       if (phase == Phase::kWaitRemoval && t >= removal_at - 0.5 * dt) {
         if (!frame_now) write_frame();  // the state just before the removal
-        sim.RemoveColumns();
-        result.removal_time = t;
-        phase = Phase::kCollapse;
-        rest.Reset(t);
+        remove_columns(t);
         frame_now = true;
-        set_attribute("phase", "collapse");
-        record_protocol();
       } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
         result.end_phase = "rest";
         frame_now = stop = true;

@@ -1,4 +1,5 @@
-// The simulation protocol on a small generated frame: equilibrate, remove a column, run on.
+// The simulation protocol on a small generated frame: equilibrate (statically, or by dynamic
+// relaxation), remove a column, run on.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -17,7 +18,7 @@ namespace {
 
 constexpr double kBudgetTol = 5e-3;  // energy budget error / gravitational work released
 
-Scene SmallFrame(double alpha, double beta) {
+Scene SmallFrame(double alpha, double beta, EquilibriumMethod method = EquilibriumMethod::kStatic) {
   Scene sc;
   sc.source_path = "<protocol>";
   FrameParams fp;
@@ -34,13 +35,20 @@ Scene SmallFrame(double alpha, double beta) {
   sc.plasticity.enabled = true;
   sc.plasticity.beta = beta;
   sc.protocol.enabled = true;
+  sc.protocol.equilibrium = method;
   sc.protocol.relax_damping = 40;
   sc.protocol.remove = {ColumnRef{1, 0, 1}};
   return sc;
 }
 
-TEST(Protocol, EquilibratesRemovesTheColumnAndRunsOn) {
-  const Scene sc = SmallFrame(1.0, 0.2);
+class ProtocolByMethod : public ::testing::TestWithParam<EquilibriumMethod> {};
+
+INSTANTIATE_TEST_SUITE_P(Methods, ProtocolByMethod,
+                         ::testing::Values(EquilibriumMethod::kStatic, EquilibriumMethod::kDynamic),
+                         [](const auto& p) { return std::string(ToString(p.param)); });
+
+TEST_P(ProtocolByMethod, EquilibratesRemovesTheColumnAndRunsOn) {
+  const Scene sc = SmallFrame(1.0, 0.2, GetParam());
   Simulation sim(sc, 1);
   const double e0 = sim.model().ComputeEnergies().Total();
   const double g0 = sim.model().ComputeEnergies().gravitational;
@@ -51,7 +59,14 @@ TEST(Protocol, EquilibratesRemovesTheColumnAndRunsOn) {
   EXPECT_EQ(r.exit_code, 0) << r.status;
   EXPECT_TRUE(r.equilibrium_converged);
   EXPECT_EQ(r.service_status, "intact");
-  EXPECT_GT(r.equilibrium_time, 0.0);
+  if (GetParam() == EquilibriumMethod::kStatic) {
+    EXPECT_EQ(r.equilibrium_time, 0.0);  // solved at the start
+    ASSERT_TRUE(r.static_equilibrium.has_value());
+    EXPECT_TRUE(r.static_equilibrium->converged);
+  } else {
+    EXPECT_GT(r.equilibrium_time, 0.0);
+    EXPECT_FALSE(r.static_equilibrium.has_value());
+  }
   EXPECT_NEAR(r.removal_time, r.equilibrium_time, 1e-12);
   EXPECT_TRUE(r.end_phase == "rest" || r.end_phase == "t_end") << r.end_phase;
   const std::vector<int> removed = ColumnElements(sc, 1, 0, 1);
@@ -68,17 +83,26 @@ TEST(Protocol, EquilibratesRemovesTheColumnAndRunsOn) {
       << "damping " << e.damping << " plastic " << e.plastic << " removed " << e.removed;
 }
 
-TEST(Protocol, ServiceFailureStopsTheRun) {
-  Scene sc = SmallFrame(0.1, 0.0);  // far too slender: fails under its own weight
+// Far too slender (alpha = 0.1): the columns' Euler load (~0.5 kN) is far below their share of
+// the weight (~15 kN). Dynamic relaxation sees elements fail as it sags; the static solve
+// finds no equilibrium at any load step above its smallest and says so.
+TEST_P(ProtocolByMethod, ServiceFailureStopsTheRun) {
+  Scene sc = SmallFrame(0.1, 0.0, GetParam());
   Simulation sim(sc, 1);
   RunControl control;
   control.t_end = 1.0;
   control.output_interval = 0.05;
   const RunResult r = RunSimulation(sim, nullptr, control);
-  EXPECT_EQ(r.end_phase, "service-failure");
-  EXPECT_EQ(r.service_status, "failed");
-  EXPECT_GT(r.failed_elements, 0u);
   EXPECT_TRUE(std::isnan(r.removal_time));
+  if (GetParam() == EquilibriumMethod::kStatic) {
+    EXPECT_EQ(r.end_phase, "no-equilibrium");
+    EXPECT_EQ(r.service_status, "not converged");
+    EXPECT_EQ(r.exit_code, 1);
+  } else {
+    EXPECT_EQ(r.end_phase, "service-failure");
+    EXPECT_EQ(r.service_status, "failed");
+    EXPECT_GT(r.failed_elements, 0u);
+  }
 }
 
 // A run killed after the removal (SIGKILL: no destructor, no end-of-run attributes) still

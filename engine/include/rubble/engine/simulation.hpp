@@ -7,12 +7,14 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "rubble/engine/integrator.hpp"
 #include "rubble/engine/model.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
+#include "rubble/engine/static_solver.hpp"
 
 namespace rubble {
 
@@ -81,22 +83,28 @@ struct RunResult {
   int exit_code = 0;       // 0 done, 1 run failed
   std::int64_t steps = 0, frames = 0;
   double wall_s = 0, time = 0;
-  // What ended the run: "t_end" | "rest" | "service-failure" | "blow-up" | "interrupted".
+  // What ended the run: "t_end" | "rest" | "service-failure" | "no-equilibrium" (the static
+  // solve did not converge) | "blow-up" | "interrupted".
   std::string end_phase;
-  // With a [protocol]: "intact" | "plasticised" | "failed" (the intact structure under its
-  // service load), "" without; equilibrium and removal times (NaN when not reached).
+  // With a [protocol]: "intact" | "plasticised" | "failed" | "not converged" (the intact
+  // structure under its service load), "" without; equilibrium and removal times (NaN when
+  // not reached).
   std::string service_status;
   bool equilibrium_converged = false;
   double equilibrium_time = std::numeric_limits<double>::quiet_NaN();
   double removal_time = std::numeric_limits<double>::quiet_NaN();
   std::size_t failed_elements = 0;  // failures, not counting removed columns
+  // The static solve, when the protocol equilibrated statically.
+  std::optional<StaticResult> static_equilibrium;
 };
 
 // Runs to control.t_end, writing a frame at t = 0 and every output_interval to `writer`
 // (may be null). Output and checks happen between batches of steps, never inside them.
-// With the scene's [protocol]: (i) damped equilibration under the service load until at rest
-// (kinetic energy below rest_kinetic_energy for rest_duration) or relax_t_max; a failure
-// then ends the run ("service-failure"); (ii) the columns are removed after removal_delay;
+// With the scene's [protocol]: (i) equilibration under the service load, by a static solve at
+// the start (StaticSolver; without convergence the run ends, "no-equilibrium", exit code 1)
+// or by damped dynamic relaxation until at rest (kinetic energy below rest_kinetic_energy for
+// rest_duration) or relax_t_max; a failure then ends the run ("service-failure"); (ii) the
+// columns are removed after removal_delay;
 // (iii) the run goes on without the relaxation damping until at rest or t_end. The phases
 // are recorded as root attributes of the run file (docs/hdf5-schema.md).
 RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control);
