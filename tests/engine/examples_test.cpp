@@ -57,6 +57,7 @@ void ExpectPaperScenario(const std::string& name, bool contacts) {
   EXPECT_EQ(s.plasticity.psi, 1.0);
   EXPECT_TRUE(s.protocol.enabled);
   EXPECT_TRUE(s.protocol.equilibrate);
+  EXPECT_EQ(s.protocol.equilibrium, EquilibriumMethod::kDynamic);  // static: docs/model.md
   EXPECT_TRUE(s.protocol.stop_at_rest);
   ASSERT_EQ(s.protocol.remove.size(), 1u);
   EXPECT_EQ(s.protocol.remove[0].i, s.frame->cells_x / 2);
