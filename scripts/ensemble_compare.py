@@ -4,7 +4,8 @@
 Each run is a pair NAME-sSEED.json (rubble run --summary-json) and NAME-sSEED.analysis.json
 (rubble analyze --json) in DIR. For every measure the reference ensemble gives mean and
 spread (sample standard deviation); a variant's error is |variant mean - reference mean| in
-units of the reference spread (the "z" column), alongside its own spread, steps and wall time.
+units of the reference spread (the "z" column; the spread is floored at 1 % of the reference
+mean), alongside its own spread, steps and wall time.
 
   scripts/ensemble_compare.py DIR --reference ref [--csv out.csv] [--markdown]
 """
@@ -18,6 +19,8 @@ import os
 import re
 import statistics
 import sys
+
+RESOLUTION = 0.01  # smallest yardstick, as a fraction of the reference mean
 
 MEASURES = [
     ("dr", "demolition ratio DR"),
@@ -39,7 +42,7 @@ def measures(summary, analysis):
         "failed": summary.get("failed_elements"),
         "first_failure": None if first is None else first - removal,
         "fragments": analysis["fragments"].get("count"),
-        "ml_exponent": ml.get("exponent") if isinstance(ml, dict) else None,
+        "ml_exponent": ml.get("alpha") if isinstance(ml, dict) and ml.get("valid") else None,
         "m1_mf": analysis["fragments"].get("M1_over_MF"),
         "end_time": summary.get("time", 0.0) - removal,
         "collapse": analysis["classification"].get("collapse"),
@@ -99,10 +102,12 @@ def main():
             mean, spread, count = stats([r[key] for r in rs])
             if mean is None or rmean is None:
                 z = None
-            elif rspread and rspread > 0:
-                z = abs(mean - rmean) / rspread
             else:
-                z = 0.0 if mean == rmean else math.inf
+                # The yardstick is the ensemble's spread, but never below 1 % of the mean:
+                # a measure the perturbation does not move (the first failure, DR = 1) is
+                # not resolved finer than that.
+                scale = max(rspread or 0.0, RESOLUTION * abs(rmean))
+                z = abs(mean - rmean) / scale if scale > 0 else (0.0 if mean == rmean else math.inf)
             rows.append({
                 "variant": name, "runs": count, "measure": key, "mean": mean, "spread": spread,
                 "ref_mean": rmean, "ref_spread": rspread, "z": z, "dt": rs[0]["dt"],

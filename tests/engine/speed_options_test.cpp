@@ -203,8 +203,6 @@ TEST(Perturbation, SeededVelocitiesOfTheGivenSizeAtTheRemoval) {
   for (std::int64_t seed : {1, 1, 2}) {
     sc.protocol.seed = seed;
     Simulation sim(sc, 1);
-    const RunResult r = RunToEnd(sim, 0.0);  // nothing but set-up
-    (void)r;
     sim.RemoveColumns();
     v.push_back(sim.model().nodes().v);
   }
