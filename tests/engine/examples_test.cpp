@@ -63,7 +63,12 @@ void ExpectPaperScenario(const std::string& name, bool contacts) {
   EXPECT_EQ(s.protocol.remove[0].i, s.frame->cells_x / 2);
   EXPECT_EQ(s.protocol.remove[0].j, 0);
   EXPECT_EQ(s.protocol.remove[0].storey, 1);
-  EXPECT_EQ(s.simulation.integrator, IntegratorKind::kGear5);
+  // The speed levers the ensembles support (docs/ACCURACY.md): Verlet at 1.6 / omega_max
+  // with the rotational inertia x 4.
+  EXPECT_EQ(s.simulation.integrator, IntegratorKind::kVerlet);
+  EXPECT_EQ(s.simulation.dt_safety, 1.6);
+  EXPECT_EQ(s.simulation.inertia_scale, 4.0);
+  if (contacts) EXPECT_EQ(s.protocol.rest_relative, 0.01);
   EXPECT_EQ(s.simulation.global_damping, 0.0);
   EXPECT_EQ(s.contact.enabled, contacts);
   const Simulation sim(s, 1);
