@@ -183,6 +183,7 @@ TEST(StaticSolver, PlasticClampedBeamMatchesDynamicRelaxation) {
 
 RunResult RunProtocol(Scene sc) {
   sc.protocol.enabled = true;
+  sc.protocol.equilibrium = EquilibriumMethod::kStatic;
   sc.simulation.t_end = 0.01;
   Simulation sim(sc, 1);
   RunControl control;
@@ -248,7 +249,7 @@ TEST(StaticSolver, BadEquilibriumValueIsAnInputError) {
   EXPECT_EQ(
       ParseScene("[simulation]\nt_end = 1\n[frame]\ncells = [1, 1, 1]\n[protocol]\n", "ok.toml")
           .protocol.equilibrium,
-      EquilibriumMethod::kStatic);
+      EquilibriumMethod::kDynamic);  // the default
   EXPECT_EQ(ParseScene("[simulation]\nt_end = 1\n[frame]\ncells = [1, 1, "
                        "1]\n[protocol]\nequilibrium = \"dynamic\"\n",
                        "ok.toml")

@@ -147,7 +147,9 @@ struct ColumnRef {
 struct ProtocolOptions {
   bool enabled = false;            // true when the scene has a [protocol] table
   bool equilibrate = true;
-  EquilibriumMethod equilibrium = EquilibriumMethod::kStatic;
+  // Dynamic by default: the static solve does not converge on the paper's plasticised frame
+  // (461 s spent before giving up at load factor 0.61; docs/model.md).
+  EquilibriumMethod equilibrium = EquilibriumMethod::kDynamic;
   // A static solve that does not reach the full load hands its last converged state to damped
   // dynamic relaxation (true) or stops the run with end_phase "no-equilibrium" (false).
   bool static_fallback = true;
