@@ -16,7 +16,7 @@ namespace {
 // sleeps when contended. libgomp reads its settings once, when it is loaded, before main:
 // so when the user set none, set them and start the program again (once; the variables
 // are then set).
-constexpr const char* kSpinCount = "10000";  // measured: docs/PERFORMANCE.md
+constexpr const char* kSpinCount = "1000";  // measured: docs/PERFORMANCE.md, "Shared machines"
 
 void UseShortOpenMPSpin(char** argv) {
   if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT")) return;
