@@ -2,11 +2,11 @@
 #include <omp.h>
 
 #include <atomic>
-#include <cmath>
 #include <cerrno>
+#include <cmath>
 #include <csignal>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
@@ -83,15 +83,15 @@ int Run(const RunArgs& a) {
   if (!a.integrator.empty()) {
     opt.integrator = a.integrator == "verlet" ? IntegratorKind::kVerlet : IntegratorKind::kGear5;
   }
-  if (a.threads < 0) throw InputError("--threads: value '" + std::to_string(a.threads) +
-                                      "': must be >= 1");
+  if (a.threads < 0)
+    throw InputError("--threads: value '" + std::to_string(a.threads) + "': must be >= 1");
   // Default: all cores, except for small models, where a step (~0.15 us per node) is
   // shorter than what the threads' barriers cost: a 9-node cantilever took 74 s on 2 threads
   // beside another process, 1.6 s on 1.
   constexpr std::size_t kNodesPerExtraThread = 1000;
-  const int threads =
-      a.threads > 0 ? a.threads
-                    : (scene.nodes.size() < kNodesPerExtraThread ? 1 : omp_get_max_threads());
+  const int threads = a.threads > 0
+                          ? a.threads
+                          : (scene.nodes.size() < kNodesPerExtraThread ? 1 : omp_get_max_threads());
 
   Simulation sim(scene, threads);
   const Model& model = sim.model();
@@ -100,8 +100,8 @@ int Run(const RunArgs& a) {
                "rubble: dt = %.4g s (%s); stability estimate %.4g s (omega_max = %.4g rad/s, "
                "%s mode of %s)\n",
                model.NumNodes(), model.NumElements(), sim.integrator().Name(), threads, sim.dt(),
-               opt.dt ? "from the scene" : "derived", sim.dt_estimate(),
-               sim.stability().omega_max, sim.stability().mode.c_str(),
+               opt.dt ? "from the scene" : "derived", sim.dt_estimate(), sim.stability().omega_max,
+               sim.stability().mode.c_str(),
                model.DescribeElement(sim.stability().element).c_str());
   if (opt.dt && *opt.dt > sim.dt_estimate()) {
     std::fprintf(stderr, "rubble: warning: dt %.4g s exceeds the stability estimate %.4g s\n",
@@ -143,14 +143,14 @@ int Run(const RunArgs& a) {
                  "rubble: service load: %s (equilibrium %s at t = %.4g s); columns removed at "
                  "t = %.4g s; %zu elements failed; run ended by: %s\n",
                  result.service_status.c_str(),
-                 result.equilibrium_converged ? "reached" : "NOT reached",
-                 result.equilibrium_time, result.removal_time, result.failed_elements,
-                 result.end_phase.c_str());
+                 result.equilibrium_converged ? "reached" : "NOT reached", result.equilibrium_time,
+                 result.removal_time, result.failed_elements, result.end_phase.c_str());
   } else if (model.plastic()) {
-    std::fprintf(stderr, "rubble: %zu elements failed; run ended by: %s\n",
-                 result.failed_elements, result.end_phase.c_str());
+    std::fprintf(stderr, "rubble: %zu elements failed; run ended by: %s\n", result.failed_elements,
+                 result.end_phase.c_str());
   }
-  std::fprintf(stderr, "rubble: %s: %lld steps, %lld frames, %.3f s wall, %.3g node-steps/s -> %s\n",
+  std::fprintf(stderr,
+               "rubble: %s: %lld steps, %lld frames, %.3f s wall, %.3g node-steps/s -> %s\n",
                result.status.c_str(), static_cast<long long>(result.steps),
                static_cast<long long>(result.frames), result.wall_s, rate, a.output.c_str());
   if (!a.summary_json.empty()) {
@@ -196,7 +196,8 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
   CLI::App* sub = app.add_subcommand("run", "Simulate a scene and write its HDF5 run file");
   sub->add_option("scene", args->scene, "Scene file (TOML)")->required()->check(CLI::ExistingFile);
   sub->add_option("-o,--output", args->output, "Output run file (HDF5)")->required();
-  CLI::Option* t_end = sub->add_option("--t-end", args->t_end, "End time [s] (overrides the scene)");
+  CLI::Option* t_end =
+      sub->add_option("--t-end", args->t_end, "End time [s] (overrides the scene)");
   CLI::Option* dt =
       sub->add_option("--dt", args->dt, "Time step [s] (overrides the scene and the estimate)");
   sub->add_option("--integrator", args->integrator, "Integrator")

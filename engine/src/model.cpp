@@ -1,7 +1,5 @@
 #include "rubble/engine/model.hpp"
 
-#include "rubble/engine/beam_batch.hpp"
-
 #include <omp.h>
 
 #include <algorithm>
@@ -9,6 +7,8 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+
+#include "rubble/engine/beam_batch.hpp"
 
 namespace rubble {
 
@@ -164,15 +164,14 @@ void Model::BuildPlasticity(const Scene& scene) {
     PlasticParams p;
     p.enabled = true;
     const double ea = mat.E * sec.A;
-    p.eps_y = sec.rho_s * sec.A * mat.f_y / ea;  // N^y = rho_s A f_y
-    p.eps_yc = sec.A * mat.f_c / ea;             // N^y_c = A f_c
+    p.eps_y = sec.rho_s * sec.A * mat.f_y / ea;                        // N^y = rho_s A f_y
+    p.eps_yc = sec.A * mat.f_c / ea;                                   // N^y_c = A f_c
     const double b_y = sec.t_s * sec.rho_s * sec.A * mat.f_y * sec.h;  // Eq. (BY)
     const double inertia[2] = {sec.Iy, sec.Iz};
     for (int a = 0; a < 2; ++a) {
       p.phi_y[a] = b_y * b.L0 / (mat.E * inertia[a]);
       // Eq. (DMy): Delta M^y = -eps t_s rho_s A h E_s, as an effective rotation.
-      p.comp_coef[a] =
-          sec.t_s * sec.rho_s * sec.A * sec.h * mat.E_s * b.L0 / (mat.E * inertia[a]);
+      p.comp_coef[a] = sec.t_s * sec.rho_s * sec.A * sec.h * mat.E_s * b.L0 / (mat.E * inertia[a]);
     }
     p.psi = (r.kind == MemberKind::kBeam || r.kind == MemberKind::kSlab) ? opt.psi : 1.0;
     p.beta = opt.beta;
@@ -180,10 +179,9 @@ void Model::BuildPlasticity(const Scene& scene) {
     p.eps_thc = mat.eps_uc;
     p.phi_th = 2.0 * mat.eps_us * b.L0 / sec.h;
     p.failure = opt.failure;
-    const std::array<double, 12> key = {p.eps_y,     p.eps_yc,      p.phi_y[0], p.phi_y[1],
-                                        p.comp_coef[0], p.comp_coef[1], p.psi,   p.beta,
-                                        p.eps_th,    p.eps_thc,     p.phi_th,
-                                        p.failure ? 1.0 : 0.0};
+    const std::array<double, 12> key = {
+        p.eps_y, p.eps_yc, p.phi_y[0], p.phi_y[1], p.comp_coef[0], p.comp_coef[1],
+        p.psi,   p.beta,   p.eps_th,   p.eps_thc,  p.phi_th,       p.failure ? 1.0 : 0.0};
     const auto [it, added] =
         table_of.try_emplace(key, static_cast<std::uint32_t>(plastic_table_.size()));
     if (added) plastic_table_.push_back(p);
@@ -257,8 +255,8 @@ void Model::RecordServiceMoments() {
     BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
                           s.w[p.n0], s.w[p.n1], k);
     PlasticState& h = plastic_state_[e];
-    const PlasticUpdate u = PlasticReturn(p, plastic_params(e), h, k.strain, k.theta0,
-                                          k.theta1, /*commit=*/false);
+    const PlasticUpdate u =
+        PlasticReturn(p, plastic_params(e), h, k.strain, k.theta0, k.theta1, /*commit=*/false);
     const double f0 = 4 * u.theta0_el.y() + 2 * u.theta1_el.y();
     const double f1 = 2 * u.theta0_el.y() + 4 * u.theta1_el.y();
     h.service_sign[0] = f0 >= 0 ? 1 : -1;
@@ -302,8 +300,8 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
       if (live == 0) continue;
       BeamKinematics kin[kBeamBatch];
       if (count == kBeamBatch) {
-        BeamComputeKinematicsBatch(&elements_[e0], s.x.data(), s.q.data(), s.v.data(),
-                                   s.w.data(), kin);
+        BeamComputeKinematicsBatch(&elements_[e0], s.x.data(), s.q.data(), s.v.data(), s.w.data(),
+                                   kin);
       } else {
         for (int j = 0; j < count; ++j) {
           const BeamParams& p = elements_[e0 + j];

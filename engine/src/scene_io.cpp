@@ -295,7 +295,8 @@ class Reader {
     const toml::node* node = t.get(key);
     if (!node) return std::nullopt;
     const auto* b = node->as_boolean();
-    if (!b) Fail(Join(path, key), *node, std::string("expected true or false, got ") + TypeName(*node));
+    if (!b)
+      Fail(Join(path, key), *node, std::string("expected true or false, got ") + TypeName(*node));
     return b->get();
   }
 
@@ -395,10 +396,9 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   const toml::table* t = r.Table(root, "", "simulation");
   if (!t) r.Fail("simulation", kMissing, "missing required table [simulation]");
   const std::string path = "simulation";
-  r.CheckKeys(
-      *t, path,
-      {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity", "global_damping",
-       "inertia_scale", "energy_tolerance"});
+  r.CheckKeys(*t, path,
+              {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity",
+               "global_damping", "inertia_scale", "energy_tolerance"});
   SimulationOptions s;
   s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kPositive);
   s.dt = r.Number(*t, path, "dt", Range::kPositive);
@@ -451,9 +451,9 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
                              const std::optional<FrameParams>& frame) {
   const std::string path = "protocol";
   r.CheckKeys(t, path,
-              {"equilibrate", "equilibrium", "relax_damping", "relax_t_max",
-               "rest_kinetic_energy", "rest_duration", "remove", "removal_delay", "stop_at_rest",
-               "rest_relative", "perturbation", "seed", "static_fallback"});
+              {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
+               "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative",
+               "perturbation", "seed", "static_fallback"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
@@ -491,8 +491,8 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
           c.storey > frame->storeys) {
         r.Fail(ikey, item,
                "outside the frame (0 <= i <= " + std::to_string(frame->cells_x) +
-                   ", 0 <= j <= " + std::to_string(frame->cells_y) + ", 1 <= storey <= " +
-                   std::to_string(frame->storeys) + ")");
+                   ", 0 <= j <= " + std::to_string(frame->cells_y) +
+                   ", 1 <= storey <= " + std::to_string(frame->storeys) + ")");
       }
       p.remove.push_back(c);
     }
@@ -508,18 +508,19 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
   ContactOptions c;
   std::vector<bool> connected(scene.nodes.size(), false);
   for (const ElementRecord& e : scene.elements) connected[e.n0] = connected[e.n1] = true;
-  c.enabled = t != nullptr || std::find(connected.begin(), connected.end(), false) !=
-                                  connected.end();
+  c.enabled =
+      t != nullptr || std::find(connected.begin(), connected.end(), false) != connected.end();
   if (!t) return c;
   const std::string path = "contact";
-  r.CheckKeys(*t, path,
-              {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
-               "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin",
-               "max_overlap"});
+  r.CheckKeys(
+      *t, path,
+      {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
+       "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin", "max_overlap"});
   if (const auto b = r.Bool(*t, path, "enabled")) c.enabled = *b;
   if (const auto b = r.Bool(*t, path, "ground")) c.ground = *b;
-  for (const auto& [suffix, law] : {std::pair<std::string, ContactCoefficients*>{"", &c.sphere_sphere},
-                                    {"_ground", &c.sphere_ground}}) {
+  for (const auto& [suffix, law] :
+       {std::pair<std::string, ContactCoefficients*>{"", &c.sphere_sphere},
+        {"_ground", &c.sphere_ground}}) {
     r.ReadNumber(*t, path, "Y" + suffix, Range::kPositive, law->Y);
     r.ReadNumber(*t, path, "gamma_n" + suffix, Range::kNonNegative, law->gamma_n);
     r.ReadNumber(*t, path, "mu" + suffix, Range::kNonNegative, law->mu);
@@ -843,8 +844,9 @@ toml::table ParseToml(std::string_view text, const std::string& path) {
 Scene ParseScene(std::string_view toml_text, const std::string& path) {
   const toml::table root = ParseToml(toml_text, path);
   const Reader r(path);
-  r.CheckKeys(root, "", {"simulation", "frame", "material", "section", "node", "element", "load",
-                         "plasticity", "protocol", "contact"});
+  r.CheckKeys(root, "",
+              {"simulation", "frame", "material", "section", "node", "element", "load",
+               "plasticity", "protocol", "contact"});
 
   Scene scene;
   scene.source_path = path;
@@ -923,7 +925,8 @@ std::string ApplySceneOverrides(std::string_view toml_text, const std::string& p
     const std::size_t eq = item.find('=');
     const std::string key = eq == std::string::npos ? item : item.substr(0, eq);
     auto fail = [&](const std::string& what) {
-      throw InputError(InputErrorMessage(origin, key, eq == std::string::npos ? "" : item.substr(eq + 1), what));
+      throw InputError(
+          InputErrorMessage(origin, key, eq == std::string::npos ? "" : item.substr(eq + 1), what));
     };
     if (eq == std::string::npos || eq == 0) fail("expected KEY=VALUE, e.g. frame.alpha=0.7");
     // The value as TOML: parse "v = VALUE" so numbers, strings, arrays and inline tables work.

@@ -216,26 +216,30 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     }
     std::ostringstream os;
     os << "the total energy grew by " << growth << " J, " << 100 * growth / energy_scale
-       << " % of the energy moved (" << energy_scale << " J; tolerance "
-       << 100 * energy_tolerance << " %) by t = " << sim.time() << " s (dt = " << dt
-       << " s, stability estimate " << sim.dt_estimate() << " s from the "
-       << sim.stability().mode << " mode of "
+       << " % of the energy moved (" << energy_scale << " J; tolerance " << 100 * energy_tolerance
+       << " %) by t = " << sim.time() << " s (dt = " << dt << " s, stability estimate "
+       << sim.dt_estimate() << " s from the " << sim.stability().mode << " mode of "
        << model.DescribeElement(sim.stability().element) << ")";
     energy_why = os.str();
     return true;
   };
+  bool frame_filled = false;  // `frame` already holds the current state (and its energies)
   auto write_frame = [&] {
     if (writer) {
-      sim.FillFrame(frame);
+      if (!frame_filled) sim.FillFrame(frame);
       writer->Append(frame);
     }
+    frame_filled = false;
     ++result.frames;
   };
   // The state of a frame about to be written passes the energy watch first (a blown-up
-  // state is not written).
+  // state is not written); with a writer the frame's own energies are used, not computed twice.
   auto frame_is_sane = [&] {
     if (energy_tolerance <= 0) return true;
-    return !energy_grew(model.ComputeEnergies());
+    if (!writer) return !energy_grew(model.ComputeEnergies());
+    sim.FillFrame(frame);
+    frame_filled = true;
+    return !energy_grew(frame.energies);
   };
   auto set_attribute = [&](const char* name, auto value) {
     if (writer) writer->SetAttribute(name, value);

@@ -3,10 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
-
-#include <cstdio>
 
 #include "rubble/engine/frame.hpp"
 #include "rubble/engine/run_file.hpp"
@@ -49,11 +48,11 @@ section = "bar"
 )";
 
 TEST(SceneOverrides, SetNumbersStringsArraysAndNewTables) {
-  const std::string text = ApplySceneOverrides(
-      kCantilever, "c.toml",
-      {"simulation.t_end=0.5", "simulation.integrator=\"verlet\"", "simulation.gravity=[0,0,-1]",
-       "protocol.rest_relative=0.01"},
-      "--set");
+  const std::string text =
+      ApplySceneOverrides(kCantilever, "c.toml",
+                          {"simulation.t_end=0.5", "simulation.integrator=\"verlet\"",
+                           "simulation.gravity=[0,0,-1]", "protocol.rest_relative=0.01"},
+                          "--set");
   const Scene s = ParseScene(text, "c.toml");
   EXPECT_EQ(s.simulation.t_end, 0.5);
   EXPECT_EQ(s.simulation.integrator, IntegratorKind::kVerlet);
@@ -74,11 +73,13 @@ TEST(SceneOverrides, BadOverridesGiveOneLineNamingTheKey) {
   const std::vector<Case> cases = {
       {"simulation.t_end", "--set: key 'simulation.t_end': value '': expected KEY=VALUE"},
       {"=3", "--set: key '': value '3': expected KEY=VALUE"},
-      {"simulation.integrator=verlet", "--set: key 'simulation.integrator': value 'verlet': "
-                                       "not a TOML value"},
+      {"simulation.integrator=verlet",
+       "--set: key 'simulation.integrator': value 'verlet': "
+       "not a TOML value"},
       {"simulation..t_end=1", "--set: key 'simulation..t_end': value '1': empty component"},
-      {"simulation.t_end.x=1", "--set: key 'simulation.t_end.x': value '1': 't_end' is not a "
-                               "table"},
+      {"simulation.t_end.x=1",
+       "--set: key 'simulation.t_end.x': value '1': 't_end' is not a "
+       "table"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.item);
@@ -113,8 +114,7 @@ TEST(SceneOverrides, BadOverridesGiveOneLineNamingTheKey) {
 // one (EA/(L m) here) not at all.
 TEST(InertiaScale, ScalesTheSphereInertiaAndTheRotationalLimit) {
   const std::string stocky =
-      ApplySceneOverrides(kCantilever, "c.toml", {"section=[{name=\"bar\",b=0.1,h=0.1}]"},
-                          "--set");
+      ApplySceneOverrides(kCantilever, "c.toml", {"section=[{name=\"bar\",b=0.1,h=0.1}]"}, "--set");
   const Model m1(ParseScene(stocky, "c.toml"));
   const Model m2(ParseScene(
       ApplySceneOverrides(stocky, "c.toml", {"simulation.inertia_scale=2"}, "--set"), "c.toml"));
@@ -124,7 +124,8 @@ TEST(InertiaScale, ScalesTheSphereInertiaAndTheRotationalLimit) {
   EXPECT_NEAR(m2.nodes().inertia[1], 2 * i1, 1e-15);
   EXPECT_EQ(m2.nodes().mass[1], m);  // translation untouched
   auto row = [&](double inertia) {
-    return std::sqrt(4 * E * I_sec / (L * inertia) + 6 * E * I_sec / (L * L * std::sqrt(m * inertia)));
+    return std::sqrt(4 * E * I_sec / (L * inertia) +
+                     6 * E * I_sec / (L * L * std::sqrt(m * inertia)));
   };
   const StabilityEstimate e1 = m1.EstimateStability(), e2 = m2.EstimateStability();
   EXPECT_EQ(e1.mode, "rotational");
@@ -173,8 +174,8 @@ RunResult RunToEnd(Simulation& sim, double t_end) {
 TEST(RestRule, RelativeThresholdEndsALightlyDampedRun) {
   // One element per column: the removed column leaves no free spheres falling for ever.
   Scene sc = SmallFrame(/*n_column=*/1);
-  sc.plasticity.enabled = false;  // an elastic frame that swings after the removal
-  sc.simulation.global_damping = 5;  // [1/s]: the kinetic energy decays like exp(-10 t)
+  sc.plasticity.enabled = false;           // an elastic frame that swings after the removal
+  sc.simulation.global_damping = 5;        // [1/s]: the kinetic energy decays like exp(-10 t)
   sc.protocol.rest_kinetic_energy = 1e-9;  // unreachable in a second
   sc.protocol.rest_duration = 0.02;
   {

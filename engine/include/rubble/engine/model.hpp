@@ -17,12 +17,12 @@ namespace rubble {
 
 // Node state, struct of arrays. Integrators read and write x, v, q, w; forces read them.
 struct NodeState {
-  std::vector<Vec3> x;        // position [m]
-  std::vector<Vec3> v;        // velocity [m/s]
-  std::vector<Quat> q;        // orientation, body -> world
-  std::vector<Vec3> w;        // angular velocity, world frame [rad/s]
-  std::vector<double> mass, inertia, radius;       // [kg], [kg m^2] (2/5 m r^2), [m]
-  std::vector<double> inv_mass, inv_inertia;       // 0 for fixed degrees of freedom
+  std::vector<Vec3> x;                        // position [m]
+  std::vector<Vec3> v;                        // velocity [m/s]
+  std::vector<Quat> q;                        // orientation, body -> world
+  std::vector<Vec3> w;                        // angular velocity, world frame [rad/s]
+  std::vector<double> mass, inertia, radius;  // [kg], [kg m^2] (2/5 m r^2), [m]
+  std::vector<double> inv_mass, inv_inertia;  // 0 for fixed degrees of freedom
   std::vector<Support> support;
   std::size_t size() const { return x.size(); }
 };
@@ -38,10 +38,10 @@ struct NodeLoads {
 
 // Where the stability estimate came from (printed by the CLI, and in blow-up messages).
 struct StabilityEstimate {
-  double omega_max = 0;      // [rad/s], upper estimate of the highest eigenfrequency
-  std::int32_t node = -1;    // node whose row gave it
-  std::int32_t element = -1; // stiffest element at that node
-  std::string mode;          // "translational" | "rotational" | "contact"
+  double omega_max = 0;       // [rad/s], upper estimate of the highest eigenfrequency
+  std::int32_t node = -1;     // node whose row gave it
+  std::int32_t element = -1;  // stiffest element at that node
+  std::string mode;           // "translational" | "rotational" | "contact"
   // Contact and global damping: rate c / m [1/s] (bounds dt on the real axis; simulation.cpp).
   double damping_rate = 0;
   std::int32_t damping_node = -1;
@@ -146,8 +146,8 @@ class Model {
   std::vector<double> failure_time_;
   std::vector<MemberKind> element_kind_;
   std::vector<std::int32_t> element_storey_;
-  std::vector<BeamLoads> element_loads_;     // per-element scratch, gathered per node
-  std::vector<std::int32_t> adj_offset_;     // CSR node -> (element << 1 | end)
+  std::vector<BeamLoads> element_loads_;  // per-element scratch, gathered per node
+  std::vector<std::int32_t> adj_offset_;  // CSR node -> (element << 1 | end)
   std::vector<std::int32_t> adj_;
   std::vector<LoadRecord> loads_;
   std::vector<Vec3> x_initial_;
@@ -166,7 +166,7 @@ class Model {
   std::vector<float> damage_;
   std::vector<std::int8_t> pending_failure_;  // per element, set inside the parallel loop
   std::vector<std::int8_t> failure_cause_;
-  std::vector<FailureEvent> failures_;        // reserved to the element count
+  std::vector<FailureEvent> failures_;  // reserved to the element count
   double plastic_work_ = 0;
   double time_ = 0;
   Vec3 gravity_;

@@ -47,24 +47,24 @@ struct Energies {
 
 // Everything about a run that does not change with time.
 struct RunStatic {
-  std::string scene_text;         // the input TOML
+  std::string scene_text;  // the input TOML
   std::string scene_path;
-  std::string integrator;         // "gear5" | "verlet"
-  double dt = 0;                  // [s]
-  double dt_estimate = 0;         // [s] stability estimate the engine computed
+  std::string integrator;  // "gear5" | "verlet"
+  double dt = 0;           // [s]
+  double dt_estimate = 0;  // [s] stability estimate the engine computed
   // Nodes [N]
   std::vector<std::int64_t> node_id;
   std::vector<double> mass, radius, inertia;
-  std::vector<std::int8_t> support;      // Support as int
+  std::vector<std::int8_t> support;  // Support as int
   std::vector<Vec3> initial_position;
   // Elements [E]
   std::vector<std::int32_t> connectivity;  // 2 per element, node indices (0-based)
   std::vector<double> rest_length;
   // Frame generator classification (empty vectors when the scene is explicit)
-  bool has_plasticity = false;             // frames carry failure_cause, damage, plastic
+  bool has_plasticity = false;  // frames carry failure_cause, damage, plastic
   bool has_frame = false;
   FrameParams frame;
-  std::vector<std::int8_t> node_kind;      // MemberKind as int
+  std::vector<std::int8_t> node_kind;  // MemberKind as int
   std::vector<std::int32_t> node_storey, node_panel;
   std::vector<std::int8_t> element_kind;
   std::vector<std::int32_t> element_storey;
@@ -79,7 +79,7 @@ struct Frame {
   std::int64_t step = 0;
   std::vector<Vec3> position, velocity, angular_velocity;
   std::vector<Quat> orientation;
-  std::vector<double> failure_time;        // [E], +inf while the element is intact
+  std::vector<double> failure_time;  // [E], +inf while the element is intact
   // With the plastic law (RunStatic::has_plasticity), else empty:
   std::vector<std::int8_t> failure_cause;  // [E] FailureCause as int (0 intact)
   std::vector<double> damage;              // [E] failure-rule index, clamped to [0, 1]
@@ -134,7 +134,7 @@ class RunReader {
   const RunStatic& Static() const;
   std::int64_t NumFrames() const;
   std::vector<double> Times() const;
-  std::string Status() const;               // root attribute `status`
+  std::string Status() const;  // root attribute `status`
   // Reads frame k (0 <= k < NumFrames()) into `frame`, reusing its buffers.
   // failure_time is the final one (the dataset is kept current at every frame); compare it
   // with frame.time to know which elements were intact at that frame.

@@ -38,13 +38,13 @@ const char* ToString(Support s);
 const char* ToString(MemberKind m);
 
 struct SimulationOptions {
-  double t_end = 1.0;                  // [s]
-  std::optional<double> dt;            // [s]; derived from the stiffest element when absent
-  double dt_safety = 0.0;              // fraction of the stability limit; 0 = integrator default
+  double t_end = 1.0;        // [s]
+  std::optional<double> dt;  // [s]; derived from the stiffest element when absent
+  double dt_safety = 0.0;    // fraction of the stability limit; 0 = integrator default
   IntegratorKind integrator = IntegratorKind::kGear5;
-  double output_interval = 0.01;       // [s] between frames written to the run file
-  Vec3 gravity{0.0, 0.0, -9.81};       // [m/s^2]
-  double global_damping = 0.0;         // [1/s] mass-proportional damping: F = -c m v, T = -c I w
+  double output_interval = 0.01;  // [s] between frames written to the run file
+  Vec3 gravity{0.0, 0.0, -9.81};  // [m/s^2]
+  double global_damping = 0.0;    // [1/s] mass-proportional damping: F = -c m v, T = -c I w
   // Rotational-inertia scaling (docs/model.md, "Rotational-inertia scaling"): every free
   // sphere's inertia 2/5 m r^2 is multiplied by this factor (>= 1), which lowers the
   // rotational eigenfrequencies that bound dt; 1 = the paper's uniform spheres.
@@ -66,11 +66,11 @@ struct Material {
   double gamma_T = 1;     // torsional damping [N m s]
   double gamma_B = 10;    // bending damping [N m s]
   // Plasticity and failure (used once the plastic law is enabled; see docs/scene-format.md).
-  double f_c = 20e6;      // compressive yield stress of concrete [Pa]
-  double eps_uc = 0.0035; // ultimate shortening of concrete [-]
-  double E_s = 200e9;     // steel Young's modulus [Pa]
-  double f_y = 440e6;     // steel yield stress [Pa]
-  double eps_us = 0.05;   // ultimate strain of steel [-]
+  double f_c = 20e6;       // compressive yield stress of concrete [Pa]
+  double eps_uc = 0.0035;  // ultimate shortening of concrete [-]
+  double E_s = 200e9;      // steel Young's modulus [Pa]
+  double f_y = 440e6;      // steel yield stress [Pa]
+  double eps_us = 0.05;    // ultimate strain of steel [-]
 };
 
 // Cross section. Local axes: x along the element, bending about y uses Iy, about z uses Iz.
@@ -87,53 +87,53 @@ struct NodeRecord {
   std::int64_t id = 0;  // the scene's id (frame generator: 0..N-1)
   Vec3 x = Vec3::Zero();
   Vec3 v = Vec3::Zero();
-  Vec3 w = Vec3::Zero();               // initial angular velocity [rad/s]
-  std::optional<double> radius;        // default: 0.45 x shortest connected element
-  std::optional<double> mass;          // default: Eq. (1), half of each connected element's mass
+  Vec3 w = Vec3::Zero();         // initial angular velocity [rad/s]
+  std::optional<double> radius;  // default: 0.45 x shortest connected element
+  std::optional<double> mass;    // default: Eq. (1), half of each connected element's mass
   Support support = Support::kFree;
   // Frame classification (frame generator only).
   MemberKind kind = MemberKind::kNone;
-  std::int32_t storey = -1;            // floor level 1..n for floor nodes, column storey for columns
-  std::int32_t panel = -1;             // slab panel id for interior slab nodes, else -1
+  std::int32_t storey = -1;  // floor level 1..n for floor nodes, column storey for columns
+  std::int32_t panel = -1;   // slab panel id for interior slab nodes, else -1
 };
 
 struct ElementRecord {
-  std::int32_t n0 = 0, n1 = 0;         // indices into Scene::nodes (not ids)
-  std::int32_t material = 0;           // index into Scene::materials
-  std::int32_t section = 0;            // index into Scene::sections
+  std::int32_t n0 = 0, n1 = 0;  // indices into Scene::nodes (not ids)
+  std::int32_t material = 0;    // index into Scene::materials
+  std::int32_t section = 0;     // index into Scene::sections
   MemberKind kind = MemberKind::kNone;
   std::int32_t storey = -1;
 };
 
 struct LoadRecord {
-  std::int32_t node = 0;               // index into Scene::nodes
-  Vec3 force = Vec3::Zero();           // [N], constant, world frame
-  Vec3 moment = Vec3::Zero();          // [N m]
+  std::int32_t node = 0;       // index into Scene::nodes
+  Vec3 force = Vec3::Zero();   // [N], constant, world frame
+  Vec3 moment = Vec3::Zero();  // [N m]
 };
 
 // Parameters of the paper's regular frame (Sec. "Construction of the framed structures").
 struct FrameParams {
   int cells_x = 4, cells_y = 4, storeys = 4;
   double L = 4.0, H = 3.0;
-  double alpha = 1.0;                  // cross-sectional scale factor
-  double beta = 0.0;                   // plastic capacity (plastic law)
+  double alpha = 1.0;                                      // cross-sectional scale factor
+  double beta = 0.0;                                       // plastic capacity (plastic law)
   double lambda_c = 0.1, lambda_b = 0.1, lambda_s = 0.02;  // h = lambda * length * alpha
   double delta_c = 1.0, delta_b = 2.0 / 3.0;               // b = delta * h
   double rho_c = 0.0178, rho_b = 0.0058, rho_s = 0.0126;   // reinforcement ratios
-  double dead_load = 285.0;            // G_d [kg/m^2], extra mass on the floors
-  double live_load = 667.0;            // Q [N/m^2], downward force on the floors
-  int n_column = 0;                    // elements per column; 0 = from h^e/L^e ~ 1
-  int n_beam = 0;                      // elements per beam (= slab grid n_b); 0 = from h^e/L^e ~ 1
-  Material concrete;                   // the paper's Table "tabMecPar" by default
+  double dead_load = 285.0;                                // G_d [kg/m^2], extra mass on the floors
+  double live_load = 667.0;  // Q [N/m^2], downward force on the floors
+  int n_column = 0;          // elements per column; 0 = from h^e/L^e ~ 1
+  int n_beam = 0;            // elements per beam (= slab grid n_b); 0 = from h^e/L^e ~ 1
+  Material concrete;         // the paper's Table "tabMecPar" by default
 };
 
 // The plastic law and failure rule (paper Secs. "Plastic regime", "Element failure").
 struct PlasticityOptions {
-  bool enabled = false;    // true when the scene has a [plasticity] table
-  double beta = 0.0;       // plastic capacity (frames: [frame] beta by default)
-  double psi = 1.0;        // asymmetric reinforcement: psi A_s on the side not in tension
-                           // under service load (beams and slabs, vertical bending)
-  bool failure = true;     // remove elements that meet the failure rule
+  bool enabled = false;  // true when the scene has a [plasticity] table
+  double beta = 0.0;     // plastic capacity (frames: [frame] beta by default)
+  double psi = 1.0;      // asymmetric reinforcement: psi A_s on the side not in tension
+                         // under service load (beams and slabs, vertical bending)
+  bool failure = true;   // remove elements that meet the failure rule
 };
 
 // A column segment by grid index (x = i L, y = j L) and storey (1 = ground storey).
@@ -145,7 +145,7 @@ struct ColumnRef {
 // intact structure under its service load (a static solve, or damped dynamic relaxation),
 // (ii) remove columns, (iii) run until at rest or t_end.
 struct ProtocolOptions {
-  bool enabled = false;            // true when the scene has a [protocol] table
+  bool enabled = false;  // true when the scene has a [protocol] table
   bool equilibrate = true;
   // Dynamic by default: the static solve does not converge on the paper's plasticised frame
   // (461 s spent before giving up at load factor 0.61; docs/model.md).
@@ -153,10 +153,10 @@ struct ProtocolOptions {
   // A static solve that does not reach the full load hands its last converged state to damped
   // dynamic relaxation (true) or stops the run with end_phase "no-equilibrium" (false).
   bool static_fallback = true;
-  double relax_damping = 20.0;     // [1/s] global damping during the dynamic equilibration
-  double relax_t_max = 1.0;        // [s] longest dynamic equilibration
+  double relax_damping = 20.0;       // [1/s] global damping during the dynamic equilibration
+  double relax_t_max = 1.0;          // [s] longest dynamic equilibration
   double rest_kinetic_energy = 1.0;  // [J] "at rest" threshold
-  double rest_duration = 0.05;     // [s] kinetic energy below the threshold this long
+  double rest_duration = 0.05;       // [s] kinetic energy below the threshold this long
   // Collapse phase: "at rest" also when the kinetic energy stays below this fraction of its
   // peak since the removal (a creeping heap never reaches an absolute threshold); 0 = off.
   double rest_relative = 0.0;
@@ -164,9 +164,9 @@ struct ProtocolOptions {
   // this magnitude [m/s] in a random direction, drawn from `seed` (0 = no perturbation).
   double perturbation = 0.0;
   std::int64_t seed = 1;
-  std::vector<ColumnRef> remove;   // default: central column of the y = 0 facade, storey 1
-  double removal_delay = 0.0;      // [s] after the equilibrium
-  bool stop_at_rest = true;        // end the collapse phase once at rest
+  std::vector<ColumnRef> remove;  // default: central column of the y = 0 facade, storey 1
+  double removal_delay = 0.0;     // [s] after the equilibrium
+  bool stop_at_rest = true;       // end the collapse phase once at rest
 };
 
 // Coefficients of one kind of contact (paper Table "tabMDimpacts"; law in contact.hpp and
@@ -185,18 +185,18 @@ struct ContactOptions {
   bool ground = true;    // spheres touch the ground plane z = 0
   ContactCoefficients sphere_sphere;
   ContactCoefficients sphere_ground{5e7, 1e5, 1e4, 1e4, 100};  // the paper's superscript g
-  double skin = 0;          // [m] Verlet-list skin; 0 = automatic (0.25 x mean radius)
-  double max_overlap = 0.1; // overlap / radius assumed by the time-step estimate [-]
+  double skin = 0;           // [m] Verlet-list skin; 0 = automatic (0.25 x mean radius)
+  double max_overlap = 0.1;  // overlap / radius assumed by the time-step estimate [-]
 };
 
 struct Scene {
-  std::string source_path;             // file it came from ("" when built in code)
-  std::string source_text;             // the TOML text, stored in the run file
+  std::string source_path;  // file it came from ("" when built in code)
+  std::string source_text;  // the TOML text, stored in the run file
   SimulationOptions simulation;
   PlasticityOptions plasticity;
   ProtocolOptions protocol;
   ContactOptions contact;
-  std::optional<FrameParams> frame;    // set when the frame generator made the structure
+  std::optional<FrameParams> frame;  // set when the frame generator made the structure
   std::vector<Material> materials;
   std::vector<Section> sections;
   std::vector<NodeRecord> nodes;
@@ -218,7 +218,8 @@ std::string FormatVec3(const Vec3& v);
 // Inverses of ToString: the lower-case names "gear5" | "verlet", "free" | "pinned" | "clamped",
 // "none" | "column" | "beam" | "slab". std::nullopt for anything else.
 std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s);
-std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s);  // "static" | "dynamic"
+std::optional<EquilibriumMethod> ParseEquilibriumMethod(
+    std::string_view s);  // "static" | "dynamic"
 std::optional<Support> ParseSupport(std::string_view s);
 std::optional<MemberKind> ParseMemberKind(std::string_view s);
 

@@ -22,8 +22,7 @@ Scene ParseScene(std::string_view toml_text, const std::string& path);
 // the source of the overrides in messages (e.g. "--set"). Throws InputError for an override
 // that is not KEY=VALUE, a VALUE that is not TOML, or a path through a non-table.
 std::string ApplySceneOverrides(std::string_view toml_text, const std::string& path,
-                                const std::vector<std::string>& overrides,
-                                std::string_view origin);
+                                const std::vector<std::string>& overrides, std::string_view origin);
 // LoadScene with ApplySceneOverrides (no overrides: the file's text, as LoadScene).
 Scene LoadScene(const std::string& path, const std::vector<std::string>& overrides,
                 std::string_view origin = "--set");

@@ -79,8 +79,8 @@ struct RunControl {
 };
 
 struct RunResult {
-  std::string status;      // "completed" | "failed: ..." | "interrupted"
-  int exit_code = 0;       // 0 done, 1 run failed
+  std::string status;  // "completed" | "failed: ..." | "interrupted"
+  int exit_code = 0;   // 0 done, 1 run failed
   std::int64_t steps = 0, frames = 0;
   double wall_s = 0, time = 0;
   // What ended the run: "t_end" | "rest" | "service-failure" | "no-equilibrium" (the static
