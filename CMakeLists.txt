@@ -35,6 +35,8 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Boost 1.74 REQUIRED)  # Boost.Graph is header-only
+find_package(nlohmann_json 3 REQUIRED)
+option(RUBBLE_WITH_MPI "rubble sweep farms points over MPI ranks when MPI is found" ON)
 
 add_subdirectory(engine)
 add_subdirectory(analysis)

@@ -8,7 +8,8 @@ PKGS=(
   build-essential cmake pkg-config git
   libeigen3-dev libhdf5-dev hdf5-tools libboost-graph-dev
   libvtk9-dev libosmesa6-dev
-  libtomlplusplus-dev libcli11-dev
+  libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
+  libopenmpi-dev openmpi-bin
   libgtest-dev libgmock-dev libbenchmark-dev
   ffmpeg python3 python3-h5py python3-numpy
 )

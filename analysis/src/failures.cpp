@@ -88,7 +88,10 @@ FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, 
     }
     if (!(t <= up_to)) continue;
     ++s.failed;
-    const bool before = data.removal_time && t < *data.removal_time;
+    // A protocol run whose columns were never removed (service failure: removal_time NaN)
+    // failed before the removal, all of it.
+    const bool before =
+        data.removal_time && (std::isnan(*data.removal_time) || t < *data.removal_time);
     if (before) {
       ++s.failed_before_removal;
     } else {

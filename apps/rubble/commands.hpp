@@ -14,6 +14,9 @@ void AddInfoCommand(CLI::App& app, int& exit_code);
 #ifdef RUBBLE_HAVE_ANALYZE
 void AddAnalyzeCommand(CLI::App& app, int& exit_code);
 #endif
+#ifdef RUBBLE_HAVE_SWEEP
+void AddSweepCommand(CLI::App& app, int& exit_code);
+#endif
 #ifdef RUBBLE_HAVE_RENDER
 void AddRenderCommand(CLI::App& app, int& exit_code);
 #endif

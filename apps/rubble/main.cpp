@@ -43,6 +43,9 @@ int main(int argc, char** argv) {
 #ifdef RUBBLE_HAVE_RENDER
   rubble::app::AddRenderCommand(app, exit_code);
 #endif
+#ifdef RUBBLE_HAVE_SWEEP
+  rubble::app::AddSweepCommand(app, exit_code);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

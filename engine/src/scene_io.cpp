@@ -453,7 +453,8 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   r.CheckKeys(t, path,
               {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
                "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative",
-               "perturbation", "seed", "static_fallback"});
+               "perturbation", "seed", "static_fallback", "stop_at_equilibrium",
+               "stop_at_failure"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
@@ -475,6 +476,8 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   r.ReadNumber(t, path, "removal_delay", Range::kNonNegative, p.removal_delay);
   if (const auto b = r.Bool(t, path, "stop_at_rest")) p.stop_at_rest = *b;
   if (const auto b = r.Bool(t, path, "static_fallback")) p.static_fallback = *b;
+  if (const auto b = r.Bool(t, path, "stop_at_equilibrium")) p.stop_at_equilibrium = *b;
+  if (const auto b = r.Bool(t, path, "stop_at_failure")) p.stop_at_failure = *b;
   if (const toml::node* node = t.get("remove")) {
     const std::string key = Join(path, "remove");
     const auto* list = node->as_array();

@@ -264,8 +264,10 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   bool stop = false;
   result.status = "completed";
   result.end_phase = "t_end";
+  std::size_t events_at_removal = 0;  // failure events (removals included) after the removal
   auto remove_columns = [&](double t) {
     sim.RemoveColumns();
+    events_at_removal = model.failures().size();
     result.removal_time = t;
     phase = Phase::kCollapse;
     collapse_rest.Reset(t);
@@ -282,6 +284,10 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     model.RecordServiceMoments();
     phase = Phase::kWaitRemoval;
     removal_at = t + proto.removal_delay;
+    if (proto.stop_at_equilibrium) {
+      result.end_phase = "equilibrium";
+      stop = true;
+    }
   };
   auto service_failure = [&](double t) {
     result.service_status = "failed";
@@ -324,7 +330,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
         } else {
           sim.integrator().Restart(model);  // the history from the equilibrium
           at_equilibrium(t, true);
-          if (t >= removal_at - 0.5 * dt) remove_columns(t);
+          if (!stop && t >= removal_at - 0.5 * dt) remove_columns(t);
         }
       }
     } else {
@@ -366,10 +372,16 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
           frame_now = true;
         }
       }
-      if (phase == Phase::kWaitRemoval && t >= removal_at - 0.5 * dt) {
+      if (stop) {
+        // ended by the equilibrium (stop_at_equilibrium) or a service failure
+      } else if (phase == Phase::kWaitRemoval && t >= removal_at - 0.5 * dt) {
         if (!frame_now) write_frame();  // the state just before the removal
         remove_columns(t);
         frame_now = true;
+      } else if (phase == Phase::kCollapse && proto.stop_at_failure &&
+                 model.failures().size() > events_at_removal) {
+        result.end_phase = "failure";
+        frame_now = stop = true;
       } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
         result.end_phase = "rest";
         frame_now = stop = true;

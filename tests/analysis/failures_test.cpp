@@ -64,6 +64,19 @@ TEST(SummariseFailures, FailureBeforeRemovalIsAServiceFailure) {
   EXPECT_FALSE(*c.intact_under_service);
 }
 
+TEST(SummariseFailures, RunWhoseColumnsWereNeverRemovedFailedBeforeTheRemoval) {
+  // A service failure ends the run before the removal: removal_time is NaN in the file.
+  SceneB scene;
+  scene.failure_time[scene.tie[0]] = 0.05;
+  scene.cause[scene.tie[0]] = 2;
+  const FailureData data{scene.failure_time, scene.cause, std::nan("")};
+  const FailureSummary s = SummariseFailures(scene.run, data, 1.0);
+  EXPECT_GE(s.failed, 1);
+  EXPECT_EQ(s.failed_before_removal, s.failed);
+  EXPECT_EQ(s.failed_after_removal, 0);
+  EXPECT_TRUE(std::isnan(s.first_failure_after_removal));
+}
+
 TEST(Classify, ExtentFollowsDR) {
   const FailureSummary none{};
   EXPECT_EQ(Classify(none, 0.0, {}, {}, {}).extent, CollapseExtent::kNone);

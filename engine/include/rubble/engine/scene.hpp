@@ -167,6 +167,11 @@ struct ProtocolOptions {
   std::vector<ColumnRef> remove;  // default: central column of the y = 0 facade, storey 1
   double removal_delay = 0.0;     // [s] after the equilibrium
   bool stop_at_rest = true;       // end the collapse phase once at rest
+  // Runs that decide a boundary (`rubble sweep`): end once the service equilibrium is reached
+  // (end_phase "equilibrium"), or at the first element failure after the removal
+  // (end_phase "failure").
+  bool stop_at_equilibrium = false;
+  bool stop_at_failure = false;
 };
 
 // Coefficients of one kind of contact (paper Table "tabMDimpacts"; law in contact.hpp and

@@ -1,0 +1,835 @@
+// `rubble sweep`: the sweep file, its points and chains, the local job pool and the tables.
+#include "sweep.hpp"
+
+#include <fcntl.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <toml++/toml.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "rubble/analysis/report.hpp"
+#include "rubble/engine/scene.hpp"
+#include "rubble/engine/scene_io.hpp"
+
+namespace rubble::app::sweep {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+[[noreturn]] void Fail(const std::string& file, const std::string& key, const std::string& value,
+                       const std::string& what) {
+  throw InputError(InputErrorMessage(file, key, value, what));
+}
+
+// A TOML value as the text `--set KEY=VALUE` takes.
+std::string TomlText(const toml::node& value) {
+  if (const auto* f = value.as_floating_point()) {
+    // Shortest text that reads back exactly (0.6, not 0.59999999999999998), still a float.
+    std::string s = FormatNumber(f->get());
+    if (s.find_first_of(".eni") == std::string::npos) s += ".0";
+    return s;
+  }
+  toml::table holder;
+  holder.insert("v", value);
+  std::ostringstream os;
+  os << toml::toml_formatter(holder);
+  const std::string s = os.str();
+  const std::size_t eq = s.find('=');
+  std::string v = s.substr(eq + 1);
+  const auto first = v.find_first_not_of(" \t\n");
+  const auto last = v.find_last_not_of(" \t\n");
+  return first == std::string::npos ? "" : v.substr(first, last - first + 1);
+}
+
+// The value for a table cell: strings without their quotes.
+std::string Display(const std::string& toml_text) {
+  if (toml_text.size() >= 2 && (toml_text.front() == '\'' || toml_text.front() == '"') &&
+      toml_text.back() == toml_text.front()) {
+    return toml_text.substr(1, toml_text.size() - 2);
+  }
+  return toml_text;
+}
+
+// A number cell of the JSON row: the value when it is a number, else the text.
+Json SettingJson(const std::string& toml_text) {
+  char* end = nullptr;
+  const double v = std::strtod(toml_text.c_str(), &end);
+  if (end && *end == '\0' && !toml_text.empty()) return v;
+  return Display(toml_text);
+}
+
+std::string FormatValue(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+std::string Describe(const std::vector<Setting>& settings) {
+  std::string s;
+  for (const Setting& k : settings) s += (s.empty() ? "" : " ") + k.key + "=" + Display(k.toml);
+  return s;
+}
+
+// Every combination of the grid's values, the first key varying slowest.
+std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
+  std::vector<std::vector<Setting>> points(1);
+  for (const auto& [key, values] : spec.grid) {
+    std::vector<std::vector<Setting>> next;
+    for (const auto& p : points) {
+      for (const std::string& v : values) {
+        next.push_back(p);
+        next.back().push_back({key, v});
+      }
+    }
+    points = std::move(next);
+  }
+  return points;
+}
+
+std::vector<Setting> BoundaryExtra(BoundaryKind kind) {
+  if (kind == BoundaryKind::kUltimateIntact) return {{"protocol.stop_at_equilibrium", "true"}};
+  return {{"protocol.stop_at_failure", "true"}, {"protocol.stop_at_rest", "true"}};
+}
+
+// --- chains ------------------------------------------------------------------------------
+
+class GridChain : public Chain {
+ public:
+  explicit GridChain(Point p) : point_(std::move(p)) {}
+  std::vector<Point> Next() override {
+    if (issued_) return {};
+    issued_ = true;
+    return {point_};
+  }
+  void Done(const Point&, const Json&) override { done_ = true; }
+  bool Finished() const override { return done_; }
+
+ private:
+  Point point_;
+  bool issued_ = false, done_ = false;
+};
+
+// Bisection of `spec.boundary->key` at one grid point: low fails, high holds.
+class BisectionChain : public Chain {
+ public:
+  BisectionChain(std::size_t index, std::size_t over_index, std::vector<Setting> over,
+                 BoundaryKind kind, const BoundarySpec& b)
+      : index_(index),
+        over_index_(over_index),
+        over_(std::move(over)),
+        kind_(kind),
+        b_(b),
+        low_(b.low),
+        high_(b.high) {}
+
+  std::vector<Point> Next() override {
+    if (finished_ || in_flight_ > 0) return {};
+    if (step_ == 0) {
+      step_ = 2;
+      in_flight_ = 2;
+      return {MakePoint(0, b_.low), MakePoint(1, b_.high)};
+    }
+    if (high_ - low_ <= b_.tolerance * (1 + 1e-9)) {
+      finished_ = true;
+      note_ = "bracketed";
+      return {};
+    }
+    ++in_flight_;
+    return {MakePoint(step_++, 0.5 * (low_ + high_))};
+  }
+
+  void Done(const Point& p, const Json& row) override {
+    --in_flight_;
+    const double value = std::strtod(p.grid.back().toml.c_str(), nullptr);
+    ++runs_;
+    const std::optional<bool> fails = Fails(row);
+    if (!fails) {
+      finished_ = true;
+      note_ = "undecided: point " + p.id + " " + row.value("status", std::string("?"));
+      return;
+    }
+    if (p.id.ends_with("-s00")) {
+      low_fails_ = *fails;
+    } else if (p.id.ends_with("-s01")) {
+      high_holds_ = !*fails;
+    } else if (*fails) {
+      low_ = value;
+    } else {
+      high_ = value;
+    }
+    if (in_flight_ == 0 && step_ == 2) {
+      if (!low_fails_) {
+        finished_ = true;
+        note_ = "not bracketed: the low end " + FormatValue(b_.low) + " holds";
+      } else if (!high_holds_) {
+        finished_ = true;
+        note_ = "not bracketed: the high end " + FormatValue(b_.high) + " fails";
+      }
+    }
+  }
+
+  bool Finished() const override { return finished_ && in_flight_ == 0; }
+
+  Json Result() const override {
+    Json r;
+    for (const Setting& s : over_) r[s.key] = SettingJson(s.toml);
+    r["boundary"] = ToString(kind_);
+    const bool ok = note_ == "bracketed";
+    r["estimate"] = ok ? Json(0.5 * (low_ + high_)) : Json(nullptr);
+    r["low"] = ok ? Json(low_) : Json(nullptr);
+    r["high"] = ok ? Json(high_) : Json(nullptr);
+    r["runs"] = runs_;
+    r["note"] = note_;
+    return r;
+  }
+
+ private:
+  // Whether the run at a point is on the failing side; nullopt when it cannot tell.
+  std::optional<bool> Fails(const Json& row) const {
+    const std::string service = row.value("service_status", std::string());
+    const std::string end = row.value("end_phase", std::string());
+    if (service == "failed") return true;
+    if (kind_ == BoundaryKind::kUltimateIntact) {
+      if (end == "equilibrium" || end == "rest" || end == "t_end" || end == "failure") return false;
+      return std::nullopt;
+    }
+    if (end == "failure") return true;
+    const Json& after = row["failed_after_removal"];
+    if (after.is_number() && after.get<double>() > 0) return true;
+    if (end == "rest" || end == "t_end") return false;
+    return std::nullopt;
+  }
+
+  Point MakePoint(int step, double value) const {
+    Point p;
+    char id[64];
+    std::snprintf(id, sizeof id, "%s-o%02zu-s%02d", ToString(kind_), over_index_, step);
+    p.id = id;
+    p.chain = index_;
+    p.grid = over_;
+    p.grid.push_back({b_.key, FormatValue(value)});
+    p.extra = BoundaryExtra(kind_);
+    p.boundary = ToString(kind_);
+    return p;
+  }
+
+  std::size_t index_, over_index_;
+  std::vector<Setting> over_;
+  BoundaryKind kind_;
+  BoundarySpec b_;
+  double low_, high_;
+  int step_ = 0, in_flight_ = 0, runs_ = 0;
+  bool low_fails_ = false, high_holds_ = false, finished_ = false;
+  std::string note_;
+};
+
+// --- child processes ---------------------------------------------------------------------
+
+std::string SelfExe() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("/proc/self/exe") : p.string();
+}
+
+pid_t Launch(const std::string& exe, const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(exe.c_str()));
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(std::string("cannot start a run: ") + std::strerror(errno));
+  if (pid == 0) {
+    // A run dies with its sweep (a killed sweep must not leave runs writing into DIR).
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(127);
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd >= 0) {
+      dup2(fd, STDOUT_FILENO);
+      dup2(fd, STDERR_FILENO);
+      close(fd);
+    }
+    const int in = open("/dev/null", O_RDONLY);
+    if (in >= 0) dup2(in, STDIN_FILENO);
+    execv(exe.c_str(), argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+std::string LastLine(const std::string& path) {
+  std::ifstream in(path);
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+  }
+  return last;
+}
+
+Json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  try {
+    return Json::parse(in);
+  } catch (const Json::exception&) {
+    return nullptr;
+  }
+}
+
+void WriteAtomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+    out.flush();
+    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error("cannot write '" + path + "': " + ec.message());
+}
+
+Json NumberOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+// The analysis columns of a row, from the run file's last frame.
+void AddAnalysis(const std::string& h5, Json& row) {
+  analysis::AnalyzeOptions opt;
+  opt.history = false;
+  const analysis::AnalysisReport r = analysis::AnalyzeRun(h5, opt);
+  row["collapse_class"] = analysis::ToString(r.classification.extent);
+  row["robust"] = r.classification.robust;
+  row["dr"] = r.dr_available ? NumberOrNull(r.dr.total) : Json(nullptr);
+  const analysis::FailureSummary& f = r.failures;
+  row["failed"] = f.failed;
+  row["failed_before_removal"] = f.failed_before_removal;
+  row["failed_after_removal"] = f.failed_after_removal;
+  auto at = [](const std::vector<int>& v, std::size_t i) { return i < v.size() ? v[i] : 0; };
+  row["failed_column"] = at(f.failed_by_kind, 1);
+  row["failed_beam"] = at(f.failed_by_kind, 2);
+  row["failed_slab"] = at(f.failed_by_kind, 3);
+  row["failed_tension"] = at(f.failed_by_cause, 2);
+  row["failed_compression"] = at(f.failed_by_cause, 3);
+  row["failed_rotation"] = at(f.failed_by_cause, 4);
+  row["first_failure_after_removal"] = NumberOrNull(f.first_failure_after_removal);
+  row["fragments"] = r.fragments.fragments.size();
+  row["ml_exponent"] = r.power_law.valid ? Json(r.power_law.alpha) : Json(nullptr);
+  row["ml_sigma"] = r.power_law.valid ? Json(r.power_law.sigma) : Json(nullptr);
+  row["ml_x_min"] = r.power_law.valid ? Json(r.power_law.x_min) : Json(nullptr);
+  row["regression_slope"] = r.log_bin_line.valid ? Json(r.log_bin_line.slope) : Json(nullptr);
+  row["m1_over_mf"] =
+      r.fragments.fragment_mass > 0 ? NumberOrNull(r.fragments.SingleSphereShare()) : Json(nullptr);
+  // p(m / M_tot), for the fragment-mass figure (table.json only).
+  Json centre = Json::array(), density = Json::array();
+  for (std::size_t b = 0; b < r.mass_density.count.size(); ++b) {
+    if (r.mass_density.count[b] == 0) continue;
+    centre.push_back(r.mass_density.centre[b]);
+    density.push_back(r.mass_density.density[b]);
+  }
+  row["mass_density"] = Json{{"centre", centre}, {"density", density}};
+}
+
+const std::vector<std::string> kResultColumns = {
+    "status",
+    "exit_code",
+    "service_status",
+    "end_phase",
+    "collapse_class",
+    "robust",
+    "dr",
+    "failed",
+    "failed_before_removal",
+    "failed_after_removal",
+    "failed_column",
+    "failed_beam",
+    "failed_slab",
+    "failed_tension",
+    "failed_compression",
+    "failed_rotation",
+    "first_failure_after_removal",
+    "fragments",
+    "ml_exponent",
+    "ml_sigma",
+    "ml_x_min",
+    "regression_slope",
+    "m1_over_mf",
+    "time",
+    "steps",
+    "wall_s",
+    "node_steps_per_s",
+    "run_file",
+    "error",
+};
+
+std::string CsvCell(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number_integer() || v.is_number_unsigned()) return v.dump();
+  if (v.is_number()) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v.get<double>());
+    return buf;
+  }
+  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"') q += '"';
+    q += c == '\n' ? ' ' : c;
+  }
+  return q + "\"";
+}
+
+std::string ShortName(const std::string& key) {
+  const std::size_t dot = key.rfind('.');
+  return dot == std::string::npos ? key : key.substr(dot + 1);
+}
+
+}  // namespace
+
+const char* ToString(BoundaryKind k) {
+  return k == BoundaryKind::kUltimateIntact ? "alpha_u_I" : "alpha_c_D";
+}
+
+std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name) {
+  if (name == "alpha_u_I") return BoundaryKind::kUltimateIntact;
+  if (name == "alpha_c_D") return BoundaryKind::kCollapseDamage;
+  return std::nullopt;
+}
+
+void RequestStop() { g_stop.store(true); }
+
+std::vector<std::string> Point::Overrides(const SweepSpec& spec) const {
+  std::vector<std::string> out;
+  for (const Setting& s : spec.set) out.push_back(s.key + "=" + s.toml);
+  for (const Setting& s : grid) out.push_back(s.key + "=" + s.toml);
+  for (const Setting& s : extra) out.push_back(s.key + "=" + s.toml);
+  return out;
+}
+
+SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option) {
+  SweepSpec spec;
+  spec.path = path;
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << path << ":" << e.source().begin.line << ": " << e.description();
+    throw InputError(os.str());
+  }
+  for (const auto& [k, v] : root) {
+    const std::string key(k.str());
+    if (key != "base" && key != "threads" && key != "grid" && key != "set" && key != "boundary")
+      Fail(path, key, "", "unknown key (expected base, threads, [grid], [set], [boundary])");
+  }
+  const auto base = root["base"].value<std::string>();
+  if (!base || base->empty()) Fail(path, "base", "", "missing: the base scene file (a string)");
+  fs::path bp(*base);
+  if (bp.is_relative()) bp = fs::path(path).parent_path() / bp;
+  spec.base = bp.lexically_normal().string();
+  if (!fs::is_regular_file(spec.base)) Fail(path, "base", *base, "no such file: " + spec.base);
+  if (const toml::node* t = root.get("threads")) {
+    const auto n = t->value<std::int64_t>();
+    if (!n || *n < 1 || *n > 4096) Fail(path, "threads", TomlText(*t), "expected an integer >= 1");
+    spec.threads = static_cast<int>(*n);
+  }
+  auto table = [&](const char* name) -> const toml::table* {
+    const toml::node* n = root.get(name);
+    if (n && !n->is_table()) Fail(path, name, TomlText(*n), "expected a table");
+    return n ? n->as_table() : nullptr;
+  };
+  if (const toml::table* g = table("grid")) {
+    for (const auto& [k, v] : *g) {
+      const std::string key = "grid." + std::string(k.str());
+      const toml::array* a = v.as_array();
+      if (!a || a->empty()) Fail(path, key, TomlText(v), "expected a non-empty array of values");
+      std::vector<std::string> values;
+      for (const toml::node& x : *a) values.push_back(TomlText(x));
+      spec.grid.emplace_back(std::string(k.str()), std::move(values));
+    }
+  }
+  if (const toml::table* s = table("set")) {
+    for (const auto& [k, v] : *s) spec.set.push_back({std::string(k.str()), TomlText(v)});
+  }
+  std::vector<std::string> kinds;
+  if (const toml::table* b = table("boundary")) {
+    BoundarySpec bs;
+    for (const auto& [k, v] : *b) {
+      const std::string key(k.str());
+      const std::string full = "boundary." + key;
+      if (key == "key") {
+        const auto s = v.value<std::string>();
+        if (!s || s->empty()) Fail(path, full, TomlText(v), "expected a dotted scene key");
+        bs.key = *s;
+      } else if (key == "low" || key == "high" || key == "tolerance") {
+        const auto x = v.value<double>();
+        if (!x || !std::isfinite(*x)) Fail(path, full, TomlText(v), "expected a number");
+        (key == "low" ? bs.low : key == "high" ? bs.high : bs.tolerance) = *x;
+      } else if (key == "find") {
+        const toml::array* a = v.as_array();
+        if (!a) Fail(path, full, TomlText(v), "expected an array of \"alpha_u_I\", \"alpha_c_D\"");
+        for (const toml::node& x : *a) kinds.push_back(x.value<std::string>().value_or("?"));
+      } else {
+        Fail(path, full, TomlText(v), "unknown key (expected key, low, high, tolerance, find)");
+      }
+    }
+    if (!(bs.tolerance > 0))
+      Fail(path, "boundary.tolerance", FormatValue(bs.tolerance), "must be > 0");
+    if (!(bs.low < bs.high))
+      Fail(path, "boundary.low", FormatValue(bs.low), "must be below boundary.high");
+    spec.boundary = bs;
+  }
+  if (!boundary_option.empty()) {
+    kinds.clear();
+    std::stringstream ss(boundary_option);
+    std::string item;
+    while (std::getline(ss, item, ',')) kinds.push_back(item);
+    if (!spec.boundary) spec.boundary = BoundarySpec{};
+  }
+  if (spec.boundary) {
+    const std::string origin = boundary_option.empty() ? path : std::string("--boundary");
+    const std::string key = boundary_option.empty() ? "boundary.find" : "";
+    for (const std::string& k : kinds) {
+      const auto kind = ParseBoundaryKind(k);
+      if (!kind) Fail(origin, key, k, "expected alpha_u_I or alpha_c_D");
+      if (std::find(spec.boundary->find.begin(), spec.boundary->find.end(), *kind) ==
+          spec.boundary->find.end())
+        spec.boundary->find.push_back(*kind);
+    }
+    std::sort(spec.boundary->find.begin(), spec.boundary->find.end());
+    if (spec.boundary->find.empty())
+      Fail(path, "boundary.find", "[]", "name at least one of alpha_u_I, alpha_c_D");
+    for (const auto& axis : spec.grid) {
+      if (axis.first == spec.boundary->key)
+        Fail(path, "grid." + axis.first, "",
+             "is the bisected key of [boundary]: not also a grid axis");
+    }
+  }
+  return spec;
+}
+
+std::vector<std::unique_ptr<Chain>> MakeChains(const SweepSpec& spec) {
+  std::vector<std::unique_ptr<Chain>> chains;
+  const auto points = GridPoints(spec);
+  if (!spec.boundary) {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      Point p;
+      char id[32];
+      std::snprintf(id, sizeof id, "p%03zu", i);
+      p.id = id;
+      p.chain = chains.size();
+      p.grid = points[i];
+      chains.push_back(std::make_unique<GridChain>(std::move(p)));
+    }
+    return chains;
+  }
+  for (BoundaryKind kind : spec.boundary->find) {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      chains.push_back(
+          std::make_unique<BisectionChain>(chains.size(), i, points[i], kind, *spec.boundary));
+    }
+  }
+  return chains;
+}
+
+void ValidatePoints(const SweepSpec& spec) {
+  for (auto& chain : MakeChains(spec)) {
+    for (const Point& p : chain->Next()) {
+      try {
+        LoadScene(spec.base, p.Overrides(spec), spec.path);
+      } catch (const InputError& e) {
+        throw InputError(spec.path + ": point " + p.id + " (" + Describe(p.grid) +
+                         "): " + e.what());
+      }
+    }
+  }
+}
+
+Json Manifest(const SweepSpec& spec) {
+  Json m;
+  m["base"] = fs::absolute(spec.base).lexically_normal().string();
+  m["threads"] = spec.threads;
+  Json grid = Json::object();
+  for (const auto& [k, v] : spec.grid) grid[k] = v;
+  m["grid"] = grid;
+  Json set = Json::object();
+  for (const Setting& s : spec.set) set[s.key] = s.toml;
+  m["set"] = set;
+  if (spec.boundary) {
+    Json b;
+    b["key"] = spec.boundary->key;
+    b["low"] = spec.boundary->low;
+    b["high"] = spec.boundary->high;
+    b["tolerance"] = spec.boundary->tolerance;
+    Json find = Json::array();
+    for (BoundaryKind k : spec.boundary->find) find.push_back(ToString(k));
+    b["find"] = find;
+    m["boundary"] = b;
+  } else {
+    m["boundary"] = nullptr;
+  }
+  return m;
+}
+
+std::vector<std::string> TableColumns(const SweepSpec& spec) {
+  std::vector<std::string> cols = {"id"};
+  for (const auto& g : spec.grid) cols.push_back(g.first);
+  if (spec.boundary) {
+    cols.push_back("boundary");
+    cols.push_back(spec.boundary->key);
+  }
+  cols.insert(cols.end(), kResultColumns.begin(), kResultColumns.end());
+  return cols;
+}
+
+Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
+  const fs::path runs = fs::path(options.dir) / "runs";
+  std::error_code ec;
+  fs::create_directories(runs, ec);
+  if (ec)
+    throw InputError("-o: value '" + options.dir + "': cannot create directory (" + ec.message() +
+                     ")");
+  const std::string exe = SelfExe();
+  auto chains = MakeChains(spec);
+  std::vector<std::size_t> mine;
+  for (std::size_t i = options.offset; i < chains.size(); i += options.stride) mine.push_back(i);
+
+  struct Running {
+    Point point;
+    std::chrono::steady_clock::time_point start;
+  };
+  std::map<pid_t, Running> running;
+  std::vector<Point> ready;
+  Outcome out;
+  int finished = 0;
+
+  // A point whose row exists with the same settings is not run again.
+  auto stored_row = [&](const Point& p) -> Json {
+    const std::string path = (runs / (p.id + ".row.json")).string();
+    Json row = ReadJson(path);
+    if (row.is_null()) return nullptr;
+    if (row.value("overrides", Json::array()) != Json(p.Overrides(spec))) {
+      throw InputError(path + ": holds point " + p.id +
+                       " of another sweep (other settings): use a new -o directory");
+    }
+    return row;
+  };
+  auto finish = [&](const Point& p, Json row, bool resumed) {
+    ++finished;
+    if (!options.quiet) {
+      std::string what = row.value("status", std::string("?"));
+      if (row.contains("end_phase") && row["end_phase"].is_string())
+        what += ", " + row["end_phase"].get<std::string>();
+      if (row.contains("failed_after_removal") && row["failed_after_removal"].is_number())
+        what += ", " + row["failed_after_removal"].dump() + " failed after removal";
+      if (row.contains("dr") && row["dr"].is_number())
+        what += ", DR " + FormatValue(row["dr"].get<double>());
+      if (row.contains("wall_s") && row["wall_s"].is_number())
+        what += ", " + FormatValue(row["wall_s"].get<double>()) + " s";
+      std::fprintf(stderr, "sweep: [%d] %s %s: %s%s\n", finished, p.id.c_str(),
+                   Describe(p.grid).c_str(), what.c_str(), resumed ? " (done before)" : "");
+    }
+    chains[p.chain]->Done(p, row);
+    out.rows.push_back(std::move(row));
+  };
+  auto start_point = [&](const Point& p) {
+    const std::string stem = (runs / p.id).string();
+    // A point without its row was killed (or never ran): its files are redone.
+    for (const char* ext : {".h5", ".xmf", ".run.json", ".log"}) fs::remove(stem + ext, ec);
+    std::vector<std::string> args = {"run",        spec.base,        "-o",
+                                     stem + ".h5", "--summary-json", stem + ".run.json",
+                                     "-q",         "--threads",      std::to_string(spec.threads)};
+    for (const std::string& o : p.Overrides(spec)) {
+      args.push_back("--set");
+      args.push_back(o);
+    }
+    const pid_t pid = Launch(exe, args, stem + ".log");
+    running.emplace(pid, Running{p, std::chrono::steady_clock::now()});
+  };
+  auto complete = [&](const Running& r, int wstatus) {
+    const Point& p = r.point;
+    const std::string stem = (runs / p.id).string();
+    Json row;
+    row["id"] = p.id;
+    for (const Setting& s : p.grid) row[s.key] = SettingJson(s.toml);
+    if (spec.boundary) row["boundary"] = p.boundary;
+    for (const std::string& c : kResultColumns) row[c] = nullptr;
+    row["run_file"] = "runs/" + p.id + ".h5";
+    row["wall_s"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
+    const Json summary = ReadJson(stem + ".run.json");
+    const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
+    row["exit_code"] = code;
+    if (!summary.is_null()) {
+      for (const char* k :
+           {"status", "end_phase", "service_status", "time", "steps", "node_steps_per_s"}) {
+        if (summary.contains(k)) row[k] = summary[k];
+      }
+    } else if (WIFSIGNALED(wstatus)) {
+      row["status"] = "crashed: signal " + std::to_string(WTERMSIG(wstatus));
+      row["error"] = LastLine(stem + ".log");
+    } else {
+      row["status"] = "error";
+      row["error"] = LastLine(stem + ".log");
+    }
+    if (fs::exists(stem + ".h5") && code != 2) {
+      try {
+        AddAnalysis(stem + ".h5", row);
+      } catch (const std::exception& e) {
+        row["error"] = std::string("analysis: ") + e.what();
+      }
+    }
+    row["overrides"] = p.Overrides(spec);
+    WriteAtomically(stem + ".row.json", row.dump(1) + "\n");
+    finish(p, std::move(row), false);
+  };
+
+  for (;;) {
+    // Refill: ask every unfinished chain of ours for what it can run now.
+    if (!g_stop.load()) {
+      for (std::size_t i : mine) {
+        for (Point& p : chains[i]->Next()) ready.push_back(std::move(p));
+      }
+    }
+    // Resumed points complete at once, and may make their chains ready again.
+    bool resumed = false;
+    for (auto it = ready.begin(); it != ready.end();) {
+      Json row = stored_row(*it);
+      if (row.is_null()) {
+        ++it;
+        continue;
+      }
+      Point p = *it;
+      it = ready.erase(it);
+      finish(p, std::move(row), true);
+      resumed = true;
+    }
+    if (resumed) continue;
+    while (!g_stop.load() && !ready.empty() && static_cast<int>(running.size()) < options.jobs) {
+      start_point(ready.front());
+      ready.erase(ready.begin());
+    }
+    if (running.empty()) break;
+    int wstatus = 0;
+    const pid_t pid = waitpid(-1, &wstatus, 0);
+    if (pid < 0) {
+      if (errno == EINTR) {
+        if (g_stop.load()) {
+          for (const auto& [child, r] : running) kill(child, SIGTERM);
+        }
+        continue;
+      }
+      throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+    }
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const Running r = it->second;
+    running.erase(it);
+    if (g_stop.load()) continue;  // interrupted: the point stays unfinished and is redone
+    complete(r, wstatus);
+  }
+  out.interrupted = g_stop.load();
+  for (std::size_t i : mine) {
+    if (chains[i]->Finished()) {
+      const Json r = chains[i]->Result();
+      if (!r.is_null()) out.boundaries.push_back(r);
+    }
+  }
+  return out;
+}
+
+void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json> rows,
+                 std::vector<Json> boundaries) {
+  std::sort(rows.begin(), rows.end(), [](const Json& a, const Json& b) {
+    return a["id"].get<std::string>() < b["id"].get<std::string>();
+  });
+  const std::vector<std::string> cols = TableColumns(spec);
+  std::ostringstream csv;
+  for (std::size_t c = 0; c < cols.size(); ++c) csv << (c ? "," : "") << CsvCell(cols[c]);
+  csv << '\n';
+  for (const Json& row : rows) {
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      csv << (c ? "," : "") << (row.contains(cols[c]) ? CsvCell(row[cols[c]]) : "");
+    }
+    csv << '\n';
+  }
+  const fs::path d(dir);
+  WriteAtomically((d / "table.csv").string(), csv.str());
+  Json table;
+  table["sweep"] = Manifest(spec);
+  table["columns"] = cols;
+  table["rows"] = rows;
+  WriteAtomically((d / "table.json").string(), table.dump(1) + "\n");
+  if (!spec.boundary) return;
+
+  // boundaries.csv: one row per grid point, each boundary with its bracket.
+  std::vector<std::string> over_keys;
+  for (const auto& g : spec.grid) over_keys.push_back(g.first);
+  std::map<std::string, std::map<std::string, Json>> by_point;  // over values -> kind -> result
+  std::vector<std::string> order;
+  for (const Json& b : boundaries) {
+    std::string key;
+    for (const std::string& k : over_keys) key += b[k].dump() + ",";
+    if (!by_point.count(key)) order.push_back(key);
+    by_point[key][b["boundary"].get<std::string>()] = b;
+  }
+  std::sort(order.begin(), order.end(), [&](const std::string& a, const std::string& b) {
+    const Json& ja = by_point[a].begin()->second;
+    const Json& jb = by_point[b].begin()->second;
+    for (const std::string& k : over_keys) {
+      if (ja[k] != jb[k]) return ja[k] < jb[k];
+    }
+    return false;
+  });
+  std::ostringstream bcsv;
+  std::vector<std::string> header;
+  for (const std::string& k : over_keys) header.push_back(ShortName(k));
+  for (BoundaryKind kind : spec.boundary->find) {
+    const std::string n = ToString(kind);
+    header.insert(header.end(), {n, n + "_low", n + "_high"});
+  }
+  for (std::size_t c = 0; c < header.size(); ++c) bcsv << (c ? "," : "") << header[c];
+  bcsv << '\n';
+  for (const std::string& key : order) {
+    const auto& kinds = by_point[key];
+    const Json& any = kinds.begin()->second;
+    std::vector<std::string> cells;
+    for (const std::string& k : over_keys) cells.push_back(CsvCell(any[k]));
+    for (BoundaryKind kind : spec.boundary->find) {
+      auto it = kinds.find(ToString(kind));
+      for (const char* f : {"estimate", "low", "high"})
+        cells.push_back(it == kinds.end() ? "" : CsvCell(it->second[f]));
+    }
+    for (std::size_t c = 0; c < cells.size(); ++c) bcsv << (c ? "," : "") << cells[c];
+    bcsv << '\n';
+  }
+  WriteAtomically((d / "boundaries.csv").string(), bcsv.str());
+  std::sort(boundaries.begin(), boundaries.end(), [&](const Json& a, const Json& b) {
+    for (const std::string& k : over_keys) {
+      if (a[k] != b[k]) return a[k] < b[k];
+    }
+    return a["boundary"] < b["boundary"];
+  });
+  Json bj;
+  bj["sweep"] = Manifest(spec);
+  bj["boundaries"] = boundaries;
+  WriteAtomically((d / "boundaries.json").string(), bj.dump(1) + "\n");
+}
+
+}  // namespace rubble::app::sweep

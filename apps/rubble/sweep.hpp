@@ -1,0 +1,113 @@
+// `rubble sweep`: many runs of one scene over a grid of dotted-key overrides, and collapse
+// boundaries by bisection (docs/STUDIES.md). A point is one `rubble run` child process with
+// its own run file; a sweep directory is resumable: a point whose row file exists is not run
+// again. Points are grouped in chains: a grid point is a chain of one; a boundary is a chain
+// of bisection steps whose next point depends on the last result. Chains are what local jobs
+// and MPI ranks share out.
+#pragma once
+
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace rubble::app::sweep {
+
+using Json = nlohmann::ordered_json;
+
+// One key = value of a grid axis or of [set], the value as TOML text ("0.6", "'dynamic'").
+struct Setting {
+  std::string key, toml;
+};
+
+// The boundaries the sweep can bisect for (paper, Sec. "Phase diagram of final states").
+enum class BoundaryKind {
+  kUltimateIntact,  // alpha_u_I: below it the intact structure fails under the service load
+  kCollapseDamage,  // alpha_c_D: above it the removal causes no further failure
+};
+const char* ToString(BoundaryKind k);  // "alpha_u_I", "alpha_c_D"
+std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name);
+
+struct BoundarySpec {
+  std::string key = "frame.alpha";  // the bisected scene key
+  double low = 0.2, high = 2.0;     // initial bracket: low must fail, high must hold
+  double tolerance = 0.01;          // bisection ends when high - low <= tolerance
+  std::vector<BoundaryKind> find;
+};
+
+struct SweepSpec {
+  std::string path;  // the sweep file
+  std::string base;  // the base scene, resolved against the sweep file's directory
+  int threads = 1;   // per run
+  std::vector<std::pair<std::string, std::vector<std::string>>> grid;  // key -> TOML values
+  std::vector<Setting> set;
+  std::optional<BoundarySpec> boundary;
+};
+
+// Reads and checks a sweep file (one-line InputError naming file, key and value).
+// `boundary_option` (`--boundary alpha_c_D,alpha_u_I`) adds or replaces the [boundary] kinds.
+SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option);
+
+// One run of the sweep.
+struct Point {
+  std::string id;              // file stem under DIR/runs
+  std::size_t chain = 0;       // index of its chain
+  std::vector<Setting> grid;   // the grid coordinates (and the bisected key for boundaries)
+  std::vector<Setting> extra;  // protocol settings a boundary run needs
+  std::string boundary;        // "" or ToString(BoundaryKind)
+  std::vector<std::string> Overrides(const SweepSpec& spec) const;  // set, grid, extra
+};
+
+// A sequence of points; Next() gives the points that can run now (none while waiting for a
+// result), Done() takes a finished point's row.
+class Chain {
+ public:
+  virtual ~Chain() = default;
+  virtual std::vector<Point> Next() = 0;
+  virtual void Done(const Point& p, const Json& row) = 0;
+  virtual bool Finished() const = 0;
+  // A boundary's result (empty for a grid point).
+  virtual Json Result() const { return nullptr; }
+};
+
+std::vector<std::unique_ptr<Chain>> MakeChains(const SweepSpec& spec);
+
+// Every point the sweep can know before it runs (grid points, bisection ends), loaded as
+// scenes: a bad key or value fails here, before any run starts.
+void ValidatePoints(const SweepSpec& spec);
+
+struct RunOptions {
+  std::string dir;
+  int jobs = 1;
+  bool quiet = false;
+  // Chains this process runs: chain index % stride == offset (MPI ranks).
+  std::size_t offset = 0, stride = 1;
+};
+
+struct Outcome {
+  std::vector<Json> rows;        // this process's points, any order
+  std::vector<Json> boundaries;  // this process's boundary chains
+  bool interrupted = false;
+};
+
+// Runs the chains this process owns and returns their rows. Throws InputError when DIR holds
+// another sweep.
+Outcome RunChains(const SweepSpec& spec, const RunOptions& options);
+
+// Writes DIR/table.csv, DIR/table.json and (with boundaries) DIR/boundaries.csv/.json from all
+// rows; sorted by point id. Atomic (written beside, then renamed).
+void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json> rows,
+                 std::vector<Json> boundaries);
+
+// The columns of table.csv, in order.
+std::vector<std::string> TableColumns(const SweepSpec& spec);
+
+// The manifest DIR/sweep.json: what the sweep is; a resume must match it.
+Json Manifest(const SweepSpec& spec);
+
+// Interrupt flag (SIGINT/SIGTERM): running points are left unfinished, nothing new starts.
+void RequestStop();
+
+}  // namespace rubble::app::sweep

@@ -1,0 +1,179 @@
+// The figures of a sweep, drawn with the renderer's plotting API (render/plot.hpp).
+#include "sweep_plots.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#ifdef RUBBLE_HAVE_RENDER
+#include "rubble/render/plot.hpp"
+#endif
+
+namespace rubble::app::sweep {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+Json Load(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  try {
+    return Json::parse(in);
+  } catch (const Json::exception&) {
+    return nullptr;
+  }
+}
+
+double Number(const Json& row, const std::string& key) {
+  if (!row.contains(key) || !row[key].is_number()) return NAN;
+  return row[key].get<double>();
+}
+
+// The outcome class of a run, as the phase diagram marks it.
+std::string OutcomeClass(const Json& row) {
+  const std::string service = row.value("service_status", std::string());
+  const std::string end = row.is_object() && row["end_phase"].is_string()
+                              ? row["end_phase"].get<std::string>()
+                              : std::string();
+  if (service == "failed") return "intact structure fails (service load)";
+  if (end == "equilibrium") return "carries the service load";
+  if (end == "failure") return "further failure after the removal";
+  const double after = Number(row, "failed_after_removal");
+  const std::string cls =
+      row["collapse_class"].is_string() ? row["collapse_class"].get<std::string>() : std::string();
+  if (after == 0) return "no further failure (robust)";
+  if (cls == "total") return "total collapse";
+  if (cls == "partial") return "partial collapse";
+  if (cls == "none") return "failures, DR = 0";
+  return "other (" + row.value("status", std::string("?")) + ")";
+}
+
+}  // namespace
+
+void WritePlots(const SweepSpec& spec, const std::string& dir) {
+#ifndef RUBBLE_HAVE_RENDER
+  std::fprintf(stderr, "sweep: built without the renderer: no figures\n");
+  (void)spec;
+  (void)dir;
+#else
+  const fs::path d(dir);
+  const Json table = Load(d / "table.json");
+  if (table.is_null()) return;
+  const std::string alpha = spec.boundary ? spec.boundary->key : std::string("frame.alpha");
+  const std::string beta = "frame.beta";
+  std::vector<Json> rows;
+  for (const Json& r : table["rows"]) {
+    if (!std::isnan(Number(r, alpha)) && !std::isnan(Number(r, beta))) rows.push_back(r);
+  }
+  if (rows.empty()) return;
+
+  // Phase diagram: a marker per run, a curve per boundary.
+  render::PlotSpec phase;
+  phase.title = "Final states in the (beta, alpha) plane";
+  phase.x_label = "beta";
+  phase.y_label = "alpha";
+  std::map<std::string, render::PlotSeries> by_class;
+  for (const Json& r : rows) {
+    render::PlotSeries& s = by_class[OutcomeClass(r)];
+    s.label = OutcomeClass(r);
+    s.points = true;
+    s.x.push_back(Number(r, beta));
+    s.y.push_back(Number(r, alpha));
+  }
+  for (auto& [name, s] : by_class) phase.series.push_back(s);
+  const Json bounds = Load(d / "boundaries.json");
+  if (!bounds.is_null()) {
+    std::map<std::string, render::PlotSeries> curves;
+    for (const Json& b : bounds["boundaries"]) {
+      const double x = Number(b, beta), y = Number(b, "estimate");
+      if (std::isnan(x) || std::isnan(y)) continue;
+      render::PlotSeries& s = curves[b["boundary"].get<std::string>()];
+      s.label = b["boundary"].get<std::string>() + " (bisection)";
+      s.x.push_back(x);
+      s.y.push_back(y);
+    }
+    for (auto& [name, s] : curves) {
+      if (s.x.size() >= 2) phase.series.push_back(s);
+    }
+  }
+  render::WritePlotPng(phase, (d / "phase_diagram.png").string());
+
+  // DR against alpha, one curve per beta (runs to the end only).
+  render::PlotSpec dr;
+  dr.title = "Demolition ratio against alpha";
+  dr.x_label = "alpha";
+  dr.y_label = "DR";
+  std::map<double, std::map<double, double> > dr_by_beta;
+  for (const Json& r : rows) {
+    const double v = Number(r, "dr");
+    const std::string end = r["end_phase"].is_string() ? r["end_phase"].get<std::string>() : "";
+    if (std::isnan(v) || end == "failure" || end == "equilibrium") continue;
+    if (r.value("service_status", std::string()) == "failed") continue;
+    dr_by_beta[Number(r, beta)][Number(r, alpha)] = v;
+  }
+  for (const auto& [b, points] : dr_by_beta) {
+    char label[32];
+    std::snprintf(label, sizeof label, "beta = %g", b);
+    render::PlotSeries s{label, {}, {}, points.size() < 2};
+    for (const auto& [a, v] : points) {
+      s.x.push_back(a);
+      s.y.push_back(v);
+    }
+    dr.series.push_back(s);
+  }
+  if (!dr.series.empty()) render::WritePlotPng(dr, (d / "dr_alpha.png").string());
+
+  // p(m / M_tot) per beta: every run's log-binned density, and the least-squares line through
+  // all of a beta's bins (log-log).
+  render::PlotSpec mass;
+  mass.title = "Fragment-mass distribution per beta";
+  mass.x_label = "m / M_tot";
+  mass.y_label = "p(m / M_tot)";
+  mass.log_x = mass.log_y = true;
+  std::map<double, render::PlotSeries> pts;
+  for (const Json& r : rows) {
+    if (!r.contains("mass_density") || !r["mass_density"].is_object()) continue;
+    if (r["end_phase"].is_string() && r["end_phase"].get<std::string>() == "failure") continue;
+    const Json& md = r["mass_density"];
+    const double b = Number(r, beta);
+    render::PlotSeries& s = pts[b];
+    char label[32];
+    std::snprintf(label, sizeof label, "beta = %g", b);
+    s.label = label;
+    s.points = true;
+    for (std::size_t i = 0; i < md["centre"].size(); ++i) {
+      s.x.push_back(md["centre"][i].get<double>());
+      s.y.push_back(md["density"][i].get<double>());
+    }
+  }
+  for (auto& [b, s] : pts) {
+    if (s.x.size() < 2) continue;
+    mass.series.push_back(s);
+    double sx = 0, sy = 0, sxx = 0, sxy = 0, lo = INFINITY, hi = -INFINITY;
+    int n = 0;
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      if (!(s.x[i] > 0 && s.y[i] > 0)) continue;
+      const double x = std::log10(s.x[i]), y = std::log10(s.y[i]);
+      sx += x, sy += y, sxx += x * x, sxy += x * y, ++n;
+      lo = std::min(lo, x), hi = std::max(hi, x);
+    }
+    if (n < 2 || hi <= lo) continue;
+    const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx);
+    const double icpt = (sy - slope * sx) / n;
+    char label[64];
+    std::snprintf(label, sizeof label, "beta = %g: slope %.2f", b, slope);
+    render::PlotSeries line{label, {}, {}, false};
+    for (const double x : {lo, hi}) {
+      line.x.push_back(std::pow(10.0, x));
+      line.y.push_back(std::pow(10.0, icpt + slope * x));
+    }
+    mass.series.push_back(line);
+  }
+  if (!mass.series.empty()) render::WritePlotPng(mass, (d / "mass_distribution.png").string());
+#endif
+}
+
+}  // namespace rubble::app::sweep

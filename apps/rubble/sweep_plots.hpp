@@ -1,0 +1,16 @@
+// The figures of a sweep (docs/STUDIES.md), PNG, headless, from DIR/table.json and
+// DIR/boundaries.json: the phase diagram, DR against alpha per beta and p(m / M_tot) per beta.
+#pragma once
+
+#include <string>
+
+#include "sweep.hpp"
+
+namespace rubble::app::sweep {
+
+// Writes DIR/phase_diagram.png, DIR/dr_alpha.png and DIR/mass_distribution.png where the table
+// has what they need (an alpha and a beta axis, runs with a DR, runs with fragments). Without
+// the renderer (RUBBLE_WITH_RENDER=OFF) it writes nothing and says so once.
+void WritePlots(const SweepSpec& spec, const std::string& dir);
+
+}  // namespace rubble::app::sweep

@@ -1,0 +1,234 @@
+// `rubble sweep`: grid tables, resume, refusals, MPI farming and boundary bisection, run as a
+// user runs them (the rubble binary), on a small frame (2 x 1 x 1 cells, ~0.5 s per run).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Sweep : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("rubble_sweep_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+
+  // A sweep file over the small frame with `body` appended (grid, set, boundary tables).
+  std::string Write(const std::string& name, const std::string& body) const {
+    const fs::path p = dir_ / name;
+    std::ofstream out(p);
+    out << "base = \"" << RUBBLE_SOURCE_DIR << "/examples/frame-column-removal.toml\"\n" << body;
+    return p.string();
+  }
+  static std::string SmallFrame(double t_end) {
+    return "\"frame.cells\" = [2, 1, 1]\n\"protocol.remove\" = [[1, 0, 1]]\n"
+           "\"protocol.relax_t_max\" = 0.05\n\"simulation.t_end\" = " +
+           std::to_string(t_end) + "\n";
+  }
+  // Runs `PREFIX rubble sweep ARGS`; returns the exit status, stderr in *err.
+  int Run(const std::string& args, std::string* err = nullptr, const std::string& prefix = "") {
+    const fs::path e = dir_ / "stderr.txt";
+    const std::string cmd =
+        prefix + " '" + RUBBLE_BINARY + "' sweep " + args + " 2>'" + e.string() + "' >/dev/null";
+    const int status = std::system(cmd.c_str());
+    if (err) *err = ReadText(e);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  // table.csv without the timing columns (wall_s, node_steps_per_s).
+  static std::vector<std::vector<std::string>> Table(const fs::path& csv) {
+    std::vector<std::vector<std::string>> rows;
+    std::istringstream in(ReadText(csv));
+    std::string line;
+    std::vector<int> keep;
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::stringstream ss(line);
+      std::string c;
+      while (std::getline(ss, c, ',')) cells.push_back(c);
+      if (line.back() == ',') cells.push_back("");
+      if (rows.empty()) {
+        for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
+          if (cells[i] != "wall_s" && cells[i] != "node_steps_per_s") keep.push_back(i);
+        }
+      }
+      std::vector<std::string> kept;
+      for (int i : keep) kept.push_back(i < static_cast<int>(cells.size()) ? cells[i] : "");
+      rows.push_back(kept);
+    }
+    return rows;
+  }
+  fs::path dir_;
+};
+
+const char* kGrid = "[grid]\n\"frame.alpha\" = [0.6, 1.2]\n\"frame.beta\" = [0.0, 0.2]\n[set]\n";
+
+TEST_F(Sweep, GridWritesOneRowPerPointAndResumesWithoutRunningAgain) {
+  const std::string file = Write("grid.toml", kGrid + SmallFrame(0.3));
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "' --jobs 2", &err), 0) << err;
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  ASSERT_EQ(table["rows"].size(), 4u);
+  // The first grid key varies slowest; every point has its run file and a finished status.
+  const double alpha[] = {0.6, 0.6, 1.2, 1.2}, beta[] = {0.0, 0.2, 0.0, 0.2};
+  for (int i = 0; i < 4; ++i) {
+    const Json& r = table["rows"][i];
+    EXPECT_DOUBLE_EQ(r["frame.alpha"].get<double>(), alpha[i]);
+    EXPECT_DOUBLE_EQ(r["frame.beta"].get<double>(), beta[i]);
+    EXPECT_EQ(r["status"], "completed");
+    EXPECT_TRUE(fs::exists(out / r["run_file"].get<std::string>()));
+    EXPECT_TRUE(r["failed"].is_number());
+  }
+  // alpha = 0.6, beta = 0 cannot carry the service load on this frame; alpha = 1.2, beta = 0.2
+  // loses the column without any further failure.
+  EXPECT_EQ(table["rows"][0]["service_status"], "failed");
+  EXPECT_EQ(table["rows"][0]["failed_after_removal"], 0);
+  EXPECT_EQ(table["rows"][3]["failed"], 0);
+  EXPECT_EQ(table["rows"][3]["robust"], true);
+  const auto csv = Table(out / "table.csv");
+  ASSERT_EQ(csv.size(), 5u);  // header + 4 rows
+  EXPECT_EQ(csv[0][0], "id");
+  EXPECT_EQ(csv[0][1], "frame.alpha");
+
+  // Again: nothing runs, the table is the same, byte for byte.
+  const std::string before = ReadText(out / "table.csv");
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  EXPECT_EQ(ReadText(out / "table.csv"), before);
+  int resumed = 0;
+  for (std::size_t p = err.find("(done before)"); p != std::string::npos;
+       p = err.find("(done before)", p + 1))
+    ++resumed;
+  EXPECT_EQ(resumed, 4) << err;
+
+  // A point that was killed (no row file) is run again, and only it.
+  fs::remove(out / "runs" / "p002.row.json");
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  std::istringstream lines(err);
+  int reran = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.find("done before") == std::string::npos && line.find(" p0") != std::string::npos) {
+      ++reran;
+      EXPECT_NE(line.find("p002 frame.alpha=1.2 frame.beta=0.0: completed"), std::string::npos)
+          << line;
+    }
+  }
+  EXPECT_EQ(reran, 1) << err;
+  EXPECT_EQ(Table(out / "table.csv"), csv);
+}
+
+TEST_F(Sweep, BadKeyOrValueFailsBeforeAnyRunWithOneLine) {
+  for (const std::string& body :
+       {std::string("[grid]\n\"frame.alpah\" = [0.6]\n"),
+        std::string("[grid]\n\"frame.alpha\" = [-1.0]\n"),
+        std::string("[grid]\n\"frame.alpha\" = 0.6\n"),
+        std::string("[boundary]\nfind = [\"alpha_x\"]\n"), std::string("colour = 1\n")}) {
+    const std::string file = Write("bad.toml", body);
+    const fs::path out = dir_ / "bad_out";
+    std::string err;
+    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 2) << body;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("bad.toml"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(out / "runs")) << body;
+  }
+}
+
+TEST_F(Sweep, DirectoryOfAnotherSweepIsRefused) {
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(
+      Run("'" + Write("a.toml", "[grid]\n\"frame.alpha\" = [1.2]\n[set]\n" + SmallFrame(0.1)) +
+              "' -o '" + out.string() + "'",
+          &err),
+      0)
+      << err;
+  EXPECT_EQ(
+      Run("'" + Write("b.toml", "[grid]\n\"frame.alpha\" = [1.3]\n[set]\n" + SmallFrame(0.1)) +
+              "' -o '" + out.string() + "'",
+          &err),
+      2);
+  EXPECT_NE(err.find("holds another sweep"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+}
+
+TEST_F(Sweep, TwoMpiRanksGiveTheLocalTable) {
+  if (std::system("command -v mpirun >/dev/null 2>&1") != 0) {
+    GTEST_FAIL() << "mpirun not found: scripts/install-deps.sh installs openmpi-bin";
+  }
+  const std::string file = Write("grid.toml", kGrid + SmallFrame(0.3));
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + (dir_ / "local").string() + "' --jobs 2", &err), 0) << err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + (dir_ / "mpi").string() + "'", &err,
+                "mpirun --allow-run-as-root --oversubscribe -n 2"),
+            0)
+      << err;
+  EXPECT_EQ(Table(dir_ / "mpi" / "table.csv"), Table(dir_ / "local" / "table.csv"));
+  // Both ranks ran points: each prints its own progress counter from [1].
+  EXPECT_GE(std::count(err.begin(), err.end(), '['), 4) << err;
+}
+
+TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
+  const std::string file =
+      Write("b.toml", "[grid]\n\"frame.beta\" = [0.0]\n[set]\n" + SmallFrame(2.0) +
+                          "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 2.0\n"
+                          "tolerance = 0.1\nfind = [\"alpha_u_I\", \"alpha_c_D\"]\n");
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  const auto b = Table(out / "boundaries.csv");
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_EQ(b[0], (std::vector<std::string>{"beta", "alpha_u_I", "alpha_u_I_low", "alpha_u_I_high",
+                                            "alpha_c_D", "alpha_c_D_low", "alpha_c_D_high"}));
+  const double u = std::stod(b[1][1]), u_lo = std::stod(b[1][2]), u_hi = std::stod(b[1][3]);
+  const double c_lo = std::stod(b[1][5]), c_hi = std::stod(b[1][6]);
+  EXPECT_LT(u_lo, u_hi);
+  EXPECT_LE(u_hi - u_lo, 0.1 + 1e-9);
+  EXPECT_NEAR(u, 0.5 * (u_lo + u_hi), 1e-6);
+  EXPECT_LE(c_hi - c_lo, 0.1 + 1e-9);
+  EXPECT_NEAR(std::stod(b[1][4]), 0.5 * (c_lo + c_hi), 1e-6);
+  // The removal cannot be survived by a frame that fails before it.
+  EXPECT_GE(c_hi, u_lo);
+  // The bracketing runs are in the table: at the low end the structure fails, at the high end
+  // it holds.
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  bool low_seen = false, high_seen = false;
+  for (const Json& r : table["rows"]) {
+    const double a = r["frame.alpha"].get<double>();
+    if (r["boundary"] == "alpha_u_I" && std::abs(a - u_lo) < 1e-6) {
+      low_seen = true;
+      EXPECT_EQ(r["service_status"], "failed");
+    }
+    if (r["boundary"] == "alpha_c_D" && std::abs(a - c_hi) < 1e-6) {
+      high_seen = true;
+      EXPECT_EQ(r["failed_after_removal"], 0);
+      EXPECT_NE(r["service_status"], "failed");
+    }
+  }
+  EXPECT_TRUE(low_seen && high_seen);
+}
+
+}  // namespace
