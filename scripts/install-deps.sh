@@ -10,6 +10,7 @@ PKGS=(
   libvtk9-dev libosmesa6-dev
   libtomlplusplus-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libxdmf-dev
   ffmpeg python3 python3-h5py python3-numpy
 )
 missing=()

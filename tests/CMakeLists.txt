@@ -30,3 +30,31 @@ if(TARGET rubble_render)
     rubble_link_render(rubble_render_tests)
   endif()
 endif()
+
+# The XDMF sidecar read back with a real XDMF reader: the Xdmf 3 library (libxdmf-dev, which
+# ParaView's Xdmf3 readers are built on) through tests/xdmf/xdmf3_dump, compared dataset by
+# dataset with h5py (tests/xdmf/test_xdmf_sidecar.py). Without the library the test is still
+# registered and fails, saying what to install.
+find_path(RUBBLE_XDMF_INCLUDE_DIR XdmfReader.hpp)
+find_library(RUBBLE_XDMF_LIBRARY Xdmf HINTS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/xdmf/serial)
+find_library(RUBBLE_XDMF_CORE_LIBRARY XdmfCore
+  HINTS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/xdmf/serial)
+find_package(LibXml2 QUIET)
+set(_xdmf3_dump "missing")
+if(RUBBLE_XDMF_INCLUDE_DIR AND RUBBLE_XDMF_LIBRARY AND RUBBLE_XDMF_CORE_LIBRARY AND LibXml2_FOUND)
+  add_executable(rubble_xdmf3_dump xdmf/xdmf3_dump.cpp)
+  target_include_directories(rubble_xdmf3_dump SYSTEM PRIVATE ${RUBBLE_XDMF_INCLUDE_DIR})
+  target_link_libraries(rubble_xdmf3_dump PRIVATE ${RUBBLE_XDMF_LIBRARY}
+    ${RUBBLE_XDMF_CORE_LIBRARY} LibXml2::LibXml2 Boost::headers)
+  set(_xdmf3_dump "$<TARGET_FILE:rubble_xdmf3_dump>")
+else()
+  message(WARNING "libxdmf-dev not found: the test xdmf_sidecar_reads_back will fail "
+                  "(scripts/install-deps.sh installs it)")
+endif()
+# The Debian python3 first: a pyenv python3 on PATH may lack h5py.
+find_program(RUBBLE_TEST_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(RUBBLE_TEST_PYTHON python3)
+add_test(NAME xdmf_sidecar_reads_back
+  COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/xdmf/test_xdmf_sidecar.py
+          --rubble $<TARGET_FILE:rubble> --dump=${_xdmf3_dump} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(xdmf_sidecar_reads_back PROPERTIES TIMEOUT 300)
