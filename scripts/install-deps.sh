@@ -11,6 +11,7 @@ PKGS=(
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libopenmpi-dev openmpi-bin
   libgtest-dev libgmock-dev libbenchmark-dev
+  libxdmf-dev
   ffmpeg python3 python3-h5py python3-numpy
 )
 missing=()
