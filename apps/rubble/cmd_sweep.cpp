@@ -33,7 +33,7 @@ using sweep::Json;
 struct SweepArgs {
   std::string file, dir, boundary;
   int jobs = 0;
-  bool quiet = false, no_plots = false;
+  bool quiet = false, no_plots = false, dry_run = false;
 };
 
 extern "C" void OnSweepSignal(int) { sweep::RequestStop(); }
@@ -109,6 +109,10 @@ int Finish(const sweep::SweepSpec& spec, const SweepArgs& a, sweep::Outcome all)
 
 int RunLocal(const sweep::SweepSpec& spec, const SweepArgs& a) {
   sweep::ValidatePoints(spec);
+  if (a.dry_run) {
+    for (const std::string& line : sweep::DescribePoints(spec)) std::printf("%s\n", line.c_str());
+    return 0;
+  }
   const int lock = LockDirectory(a.dir);
   CheckManifest(spec, a.dir);
   sweep::RunOptions opt;
@@ -233,6 +237,8 @@ void AddSweepCommand(CLI::App& app, int& exit_code) {
   sub->add_option("--boundary", args->boundary,
                   "Bisect for alpha_u_I and/or alpha_c_D (comma-separated) at every grid point");
   sub->add_flag("--no-plots", args->no_plots, "No PNG figures");
+  sub->add_flag("--dry-run", args->dry_run,
+                "Check every point's scene and list the points known before running; run nothing");
   sub->add_flag("-q,--quiet", args->quiet, "No progress lines");
   sub->callback([args, &exit_code] { exit_code = Sweep(*args); });
 }

@@ -561,6 +561,14 @@ void ValidatePoints(const SweepSpec& spec) {
   }
 }
 
+std::vector<std::string> DescribePoints(const SweepSpec& spec) {
+  std::vector<std::string> lines;
+  for (auto& chain : MakeChains(spec)) {
+    for (const Point& p : chain->Next()) lines.push_back(p.id + "  " + Describe(p.grid));
+  }
+  return lines;
+}
+
 Json Manifest(const SweepSpec& spec) {
   Json m;
   m["base"] = fs::absolute(spec.base).lexically_normal().string();

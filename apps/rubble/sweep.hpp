@@ -77,6 +77,8 @@ std::vector<std::unique_ptr<Chain>> MakeChains(const SweepSpec& spec);
 // Every point the sweep can know before it runs (grid points, bisection ends), loaded as
 // scenes: a bad key or value fails here, before any run starts.
 void ValidatePoints(const SweepSpec& spec);
+// One line per point known before the runs: "ID  key=value ..." (grid points, bracket ends).
+std::vector<std::string> DescribePoints(const SweepSpec& spec);
 
 struct RunOptions {
   std::string dir;

@@ -157,6 +157,20 @@ TEST_F(Sweep, BadKeyOrValueFailsBeforeAnyRunWithOneLine) {
   }
 }
 
+TEST_F(Sweep, ExampleSweepFilesAreValid) {
+  std::string err;
+  const std::string ex = std::string(RUBBLE_SOURCE_DIR) + "/examples/";
+  EXPECT_EQ(
+      Run("'" + ex + "sweep-boundaries.toml' -o '" + (dir_ / "b").string() + "' --dry-run", &err),
+      0)
+      << err;
+  EXPECT_EQ(
+      Run("'" + ex + "sweep-alpha-beta.toml' -o '" + (dir_ / "g").string() + "' --dry-run", &err),
+      0)
+      << err;
+  EXPECT_FALSE(fs::exists(dir_ / "b"));  // a dry run writes nothing
+}
+
 TEST_F(Sweep, DirectoryOfAnotherSweepIsRefused) {
   const fs::path out = dir_ / "out";
   std::string err;
