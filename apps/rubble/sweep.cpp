@@ -19,6 +19,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <tuple>
 
 #include "rubble/analysis/report.hpp"
 #include "rubble/engine/scene.hpp"
@@ -130,13 +131,11 @@ class BisectionChain : public Chain {
  public:
   BisectionChain(std::size_t index, std::size_t over_index, std::vector<Setting> over,
                  BoundaryKind kind, const BoundarySpec& b)
-      : index_(index),
-        over_index_(over_index),
-        over_(std::move(over)),
-        kind_(kind),
-        b_(b),
-        low_(b.low),
-        high_(b.high) {}
+      : index_(index), over_index_(over_index), over_(std::move(over)), kind_(kind), b_(b) {
+    std::tie(b_.low, b_.high) = b.Bracket(kind);
+    low_ = b_.low;
+    high_ = b_.high;
+  }
 
   std::vector<Point> Next() override {
     if (finished_ || in_flight_ > 0) return {};
@@ -233,7 +232,7 @@ class BisectionChain : public Chain {
   std::vector<Setting> over_;
   BoundaryKind kind_;
   BoundarySpec b_;
-  double low_, high_;
+  double low_ = 0, high_ = 0;
   int step_ = 0, in_flight_ = 0, runs_ = 0;
   bool low_fails_ = false, high_holds_ = false, finished_ = false;
   std::string note_;
@@ -481,12 +480,27 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
         const auto x = v.value<double>();
         if (!x || !std::isfinite(*x)) Fail(path, full, TomlText(v), "expected a number");
         (key == "low" ? bs.low : key == "high" ? bs.high : bs.tolerance) = *x;
+      } else if (key == "bracket") {
+        const toml::table* bt = v.as_table();
+        if (!bt) Fail(path, full, TomlText(v), "expected a table: alpha_u_I = [low, high], ...");
+        for (const auto& [bk, bv] : *bt) {
+          const std::string name(bk.str());
+          const auto kind = ParseBoundaryKind(name);
+          const toml::array* a = bv.as_array();
+          const auto lo = a && a->size() == 2 ? (*a)[0].value<double>() : std::nullopt;
+          const auto hi = a && a->size() == 2 ? (*a)[1].value<double>() : std::nullopt;
+          if (!kind) Fail(path, full + "." + name, TomlText(bv), "expected alpha_u_I or alpha_c_D");
+          if (!lo || !hi || !(*lo < *hi))
+            Fail(path, full + "." + name, TomlText(bv), "expected [low, high] with low < high");
+          bs.bracket[*kind] = {*lo, *hi};
+        }
       } else if (key == "find") {
         const toml::array* a = v.as_array();
         if (!a) Fail(path, full, TomlText(v), "expected an array of \"alpha_u_I\", \"alpha_c_D\"");
         for (const toml::node& x : *a) kinds.push_back(x.value<std::string>().value_or("?"));
       } else {
-        Fail(path, full, TomlText(v), "unknown key (expected key, low, high, tolerance, find)");
+        Fail(path, full, TomlText(v),
+             "unknown key (expected key, low, high, tolerance, find, [boundary.bracket])");
       }
     }
     if (!(bs.tolerance > 0))
@@ -585,6 +599,10 @@ Json Manifest(const SweepSpec& spec) {
     b["low"] = spec.boundary->low;
     b["high"] = spec.boundary->high;
     b["tolerance"] = spec.boundary->tolerance;
+    Json brackets = Json::object();
+    for (const auto& [k, lh] : spec.boundary->bracket)
+      brackets[ToString(k)] = {lh.first, lh.second};
+    b["bracket"] = brackets;
     Json find = Json::array();
     for (BoundaryKind k : spec.boundary->find) find.push_back(ToString(k));
     b["find"] = find;

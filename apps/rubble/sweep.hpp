@@ -6,6 +6,7 @@
 // and MPI ranks share out.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -35,6 +36,12 @@ struct BoundarySpec {
   double low = 0.2, high = 2.0;     // initial bracket: low must fail, high must hold
   double tolerance = 0.01;          // bisection ends when high - low <= tolerance
   std::vector<BoundaryKind> find;
+  // Per-boundary brackets ([boundary.bracket] alpha_u_I = [low, high]) replacing low, high.
+  std::map<BoundaryKind, std::pair<double, double>> bracket;
+  std::pair<double, double> Bracket(BoundaryKind k) const {
+    const auto it = bracket.find(k);
+    return it == bracket.end() ? std::pair{low, high} : it->second;
+  }
 };
 
 struct SweepSpec {
