@@ -3,7 +3,8 @@ set(RUBBLE_APP_SOURCES
   rubble/main.cpp rubble/cmd_run.cpp rubble/progress.cpp)
 # `rubble sweep` needs the analysis (its table) and nlohmann-json; MPI is optional.
 if(TARGET rubble_analysis)
-  list(APPEND RUBBLE_APP_SOURCES rubble/cmd_sweep.cpp rubble/sweep.cpp rubble/sweep_plots.cpp)
+  list(APPEND RUBBLE_APP_SOURCES rubble/cmd_sweep.cpp rubble/sweep.cpp rubble/sweep_plots.cpp
+    rubble/cmd_study.cpp)
   set(RUBBLE_APP_HAVE_SWEEP 1)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rubble/cmd_info.cpp)
@@ -36,7 +37,8 @@ if(RUBBLE_APP_HAVE_RENDER)
 endif()
 if(RUBBLE_APP_HAVE_SWEEP)
   target_link_libraries(rubble PRIVATE nlohmann_json::nlohmann_json)
-  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_SWEEP=1)
+  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_SWEEP=1
+    RUBBLE_SOURCE_DIR_FOR_APP="${PROJECT_SOURCE_DIR}")
   if(RUBBLE_WITH_MPI)
     find_package(MPI COMPONENTS CXX)
     if(MPI_CXX_FOUND)

@@ -47,46 +47,6 @@ void InstallSignals() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
-// One sweep per directory at a time: an exclusive lock held for the whole sweep.
-int LockDirectory(const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec)
-    throw InputError("-o: value '" + dir + "': cannot create directory (" + ec.message() + ")");
-  const std::string path = (fs::path(dir) / "sweep.lock").string();
-  const int fd = open(path.c_str(), O_RDWR | O_CREAT, 0644);
-  if (fd < 0)
-    throw InputError("-o: value '" + dir + "': cannot write (" + std::strerror(errno) + ")");
-  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    close(fd);
-    throw InputError("-o: value '" + dir + "': another sweep is running in this directory");
-  }
-  return fd;
-}
-
-// DIR/sweep.json says what the sweep is; a second sweep into DIR must be the same one.
-void CheckManifest(const sweep::SweepSpec& spec, const std::string& dir) {
-  const fs::path path = fs::path(dir) / "sweep.json";
-  const Json want = sweep::Manifest(spec);
-  if (fs::exists(path)) {
-    std::ifstream in(path);
-    Json have;
-    try {
-      have = Json::parse(in);
-    } catch (const Json::exception&) {
-      throw InputError(path.string() + ": not a sweep manifest: use a new -o directory");
-    }
-    if (have != want) {
-      throw InputError("-o: value '" + dir + "': holds another sweep (" + path.string() +
-                       " differs from " + spec.path + "): use a new -o directory");
-    }
-    return;
-  }
-  std::ofstream out(path);
-  out << want.dump(1) << '\n';
-  if (!out) throw InputError("-o: value '" + dir + "': cannot write " + path.string());
-}
-
 bool UnderMpiLauncher() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE") || std::getenv("PMIX_RANK");
 }
@@ -113,8 +73,8 @@ int RunLocal(const sweep::SweepSpec& spec, const SweepArgs& a) {
     for (const std::string& line : sweep::DescribePoints(spec)) std::printf("%s\n", line.c_str());
     return 0;
   }
-  const int lock = LockDirectory(a.dir);
-  CheckManifest(spec, a.dir);
+  const int lock = sweep::LockDirectory(a.dir);
+  sweep::CheckManifest(spec, a.dir);
   sweep::RunOptions opt;
   opt.dir = a.dir;
   opt.quiet = a.quiet;
@@ -140,8 +100,8 @@ int RunMpi(const sweep::SweepSpec& spec, const SweepArgs& a) {
   if (rank == 0) {
     try {
       sweep::ValidatePoints(spec);
-      lock = LockDirectory(a.dir);
-      CheckManifest(spec, a.dir);
+      lock = sweep::LockDirectory(a.dir);
+      sweep::CheckManifest(spec, a.dir);
     } catch (const std::exception& e) {
       error = e.what();
     }

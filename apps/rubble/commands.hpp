@@ -16,6 +16,7 @@ void AddAnalyzeCommand(CLI::App& app, int& exit_code);
 #endif
 #ifdef RUBBLE_HAVE_SWEEP
 void AddSweepCommand(CLI::App& app, int& exit_code);
+void AddStudyCommand(CLI::App& app, int& exit_code);
 #endif
 #ifdef RUBBLE_HAVE_RENDER
 void AddRenderCommand(CLI::App& app, int& exit_code);

@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
 #endif
 #ifdef RUBBLE_HAVE_SWEEP
   rubble::app::AddSweepCommand(app, exit_code);
+  rubble::app::AddStudyCommand(app, exit_code);
 #endif
   try {
     app.parse(argc, argv);

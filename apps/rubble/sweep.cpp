@@ -2,6 +2,7 @@
 #include "sweep.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <toml++/toml.h>
@@ -331,6 +332,7 @@ void AddAnalysis(const std::string& h5, Json& row) {
   row["ml_sigma"] = r.power_law.valid ? Json(r.power_law.sigma) : Json(nullptr);
   row["ml_x_min"] = r.power_law.valid ? Json(r.power_law.x_min) : Json(nullptr);
   row["regression_slope"] = r.log_bin_line.valid ? Json(r.log_bin_line.slope) : Json(nullptr);
+  row["energy_closure"] = NumberOrNull(r.energy.max_relative_closure_error);
   row["m1_over_mf"] =
       r.fragments.fragment_mass > 0 ? NumberOrNull(r.fragments.SingleSphereShare()) : Json(nullptr);
   // p(m / M_tot), for the fragment-mass figure (table.json only).
@@ -367,6 +369,10 @@ const std::vector<std::string> kResultColumns = {
     "ml_x_min",
     "regression_slope",
     "m1_over_mf",
+    "energy_closure",
+    "integrator",
+    "dt",
+    "dt_estimate",
     "time",
     "steps",
     "wall_s",
@@ -703,8 +709,8 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
     row["exit_code"] = code;
     if (!summary.is_null()) {
-      for (const char* k :
-           {"status", "end_phase", "service_status", "time", "steps", "node_steps_per_s"}) {
+      for (const char* k : {"status", "end_phase", "service_status", "integrator", "dt",
+                            "dt_estimate", "time", "steps", "node_steps_per_s"}) {
         if (summary.contains(k)) row[k] = summary[k];
       }
     } else if (WIFSIGNALED(wstatus)) {
@@ -856,6 +862,46 @@ void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json
   bj["sweep"] = Manifest(spec);
   bj["boundaries"] = boundaries;
   WriteAtomically((d / "boundaries.json").string(), bj.dump(1) + "\n");
+}
+
+// One sweep per directory at a time: an exclusive lock held for the whole sweep.
+int LockDirectory(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec)
+    throw InputError("-o: value '" + dir + "': cannot create directory (" + ec.message() + ")");
+  const std::string path = (fs::path(dir) / "sweep.lock").string();
+  const int fd = open(path.c_str(), O_RDWR | O_CREAT, 0644);
+  if (fd < 0)
+    throw InputError("-o: value '" + dir + "': cannot write (" + std::strerror(errno) + ")");
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    close(fd);
+    throw InputError("-o: value '" + dir + "': another sweep is running in this directory");
+  }
+  return fd;
+}
+
+// DIR/sweep.json says what the sweep is; a second sweep into DIR must be the same one.
+void CheckManifest(const SweepSpec& spec, const std::string& dir) {
+  const fs::path path = fs::path(dir) / "sweep.json";
+  const Json want = sweep::Manifest(spec);
+  if (fs::exists(path)) {
+    std::ifstream in(path);
+    Json have;
+    try {
+      have = Json::parse(in);
+    } catch (const Json::exception&) {
+      throw InputError(path.string() + ": not a sweep manifest: use a new -o directory");
+    }
+    if (have != want) {
+      throw InputError("-o: value '" + dir + "': holds another sweep (" + path.string() +
+                       " differs from " + spec.path + "): use a new -o directory");
+    }
+    return;
+  }
+  std::ofstream out(path);
+  out << want.dump(1) << '\n';
+  if (!out) throw InputError("-o: value '" + dir + "': cannot write " + path.string());
 }
 
 }  // namespace rubble::app::sweep

@@ -116,6 +116,13 @@ std::vector<std::string> TableColumns(const SweepSpec& spec);
 // The manifest DIR/sweep.json: what the sweep is; a resume must match it.
 Json Manifest(const SweepSpec& spec);
 
+// One sweep per directory at a time: creates DIR and takes an exclusive lock on DIR/sweep.lock
+// (the returned descriptor holds it). InputError when another sweep holds it.
+int LockDirectory(const std::string& dir);
+// DIR/sweep.json says what the sweep is: written by the first sweep into DIR; a later sweep
+// into DIR must be the same one (InputError otherwise).
+void CheckManifest(const SweepSpec& spec, const std::string& dir);
+
 // Interrupt flag (SIGINT/SIGTERM): running points are left unfinished, nothing new starts.
 void RequestStop();
 

@@ -1,0 +1,509 @@
+// `rubble study accuracy [STUDY.toml] -o DIR [--quick] [--jobs N]`: reference problems run over
+// a grid of method choices (integrator, dt, rotational inertia, mesh, ...); each choice's error
+// against a closed form or against the spread of a reference ensemble, its cost, the Pareto
+// front and the default (docs/ACCURACY.md). The runs are `rubble sweep` points (sweep.hpp):
+// DIR/PROBLEM/choices and DIR/PROBLEM/reference are sweep directories, so a study resumes.
+#include <toml++/toml.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "commands.hpp"
+#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene.hpp"
+#include "sweep.hpp"
+#ifdef RUBBLE_HAVE_RENDER
+#include "rubble/render/plot.hpp"
+#endif
+
+namespace rubble::app {
+namespace {
+
+namespace fs = std::filesystem;
+using sweep::Json;
+using sweep::Setting;
+
+// A measure of a problem: a table column ("failed", "dr", ...) or a node's final displacement.
+struct Measure {
+  std::string name, column;
+  int node = -1;
+  int component = 2;            // x, y, z
+  std::optional<double> exact;  // closed form; otherwise the reference ensemble
+};
+
+struct Problem {
+  std::string name, what, base;
+  bool contacts = false;
+  std::vector<Setting> set, reference, defaults;
+  std::vector<std::pair<std::string, std::vector<std::string>>> choices;
+  std::vector<std::int64_t> seeds;  // reference ensemble (protocol.seed)
+  std::vector<Measure> measures;
+};
+
+struct StudyArgs {
+  std::string kind, file, dir;
+  int jobs = 0;
+  bool quick = false, quiet = false;
+};
+
+std::string Text(const toml::node& v) {
+  toml::table t;
+  t.insert("v", v);
+  std::ostringstream os;
+  os << toml::toml_formatter(t);
+  std::string s = os.str().substr(os.str().find('=') + 1);
+  s.erase(0, s.find_first_not_of(' '));
+  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  if (const auto* f = v.as_floating_point()) {
+    s = FormatNumber(f->get());
+    if (s.find_first_of(".eni") == std::string::npos) s += ".0";
+  }
+  return s;
+}
+
+[[noreturn]] void Fail(const std::string& file, const std::string& key, const std::string& value,
+                       const std::string& what) {
+  throw InputError(InputErrorMessage(file, key, value, what));
+}
+
+std::vector<Setting> Settings(const toml::node* n, const std::string& file,
+                              const std::string& key) {
+  std::vector<Setting> out;
+  if (!n) return out;
+  const toml::table* t = n->as_table();
+  if (!t) Fail(file, key, Text(*n), "expected a table of dotted scene keys");
+  for (const auto& [k, v] : *t) out.push_back({std::string(k.str()), Text(v)});
+  return out;
+}
+
+std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
+  toml::table root;
+  try {
+    root = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << path << ":" << e.source().begin.line << ": " << e.description();
+    throw InputError(os.str());
+  }
+  const toml::array* list = root["problem"].as_array();
+  if (!list || list->empty()) Fail(path, "problem", "", "expected [[problem]] tables");
+  std::vector<Problem> problems;
+  for (std::size_t i = 0; i < list->size(); ++i) {
+    const toml::table* t = (*list)[i].as_table();
+    const std::string at = "problem[" + std::to_string(i) + "]";
+    if (!t) Fail(path, at, "", "expected a table");
+    for (const auto& [k, v] : *t) {
+      static const char* known[] = {"name",        "what",    "base",     "contacts", "set",
+                                    "reference",   "default", "choices",  "quick",    "seeds",
+                                    "quick_seeds", "measure", "full_only"};
+      if (std::find_if(std::begin(known), std::end(known),
+                       [&](const char* n) { return k.str() == n; }) == std::end(known))
+        Fail(path, at + "." + std::string(k.str()), "", "unknown key");
+    }
+    if (quick && t->get("full_only") && t->get("full_only")->value_or(false)) continue;
+    Problem p;
+    p.name = t->get("name") ? t->get("name")->value_or(std::string()) : "";
+    if (p.name.empty() || p.name.find_first_of("/ .") != std::string::npos)
+      Fail(path, at + ".name", p.name, "expected a name without '/', ' ' or '.'");
+    p.what = t->get("what") ? t->get("what")->value_or(std::string()) : "";
+    const std::string base = t->get("base") ? t->get("base")->value_or(std::string()) : "";
+    fs::path bp(base);
+    if (bp.is_relative()) bp = fs::path(path).parent_path() / bp;
+    p.base = bp.lexically_normal().string();
+    if (base.empty() || !fs::is_regular_file(p.base))
+      Fail(path, at + ".base", base, "no such scene file");
+    p.contacts = t->get("contacts") && t->get("contacts")->value_or(false);
+    p.set = Settings(t->get("set"), path, at + ".set");
+    p.reference = Settings(t->get("reference"), path, at + ".reference");
+    p.defaults = Settings(t->get("default"), path, at + ".default");
+    const toml::node* choices = t->get(quick && t->get("quick") ? "quick" : "choices");
+    if (!choices || !choices->is_table())
+      Fail(path, at + ".choices", "", "expected a table: scene key = [values]");
+    for (const auto& [k, v] : *choices->as_table()) {
+      const toml::array* a = v.as_array();
+      if (!a || a->empty())
+        Fail(path, at + ".choices." + std::string(k.str()), Text(v), "expected an array");
+      std::vector<std::string> values;
+      for (const toml::node& x : *a) values.push_back(Text(x));
+      p.choices.emplace_back(std::string(k.str()), values);
+    }
+    const toml::node* seeds = t->get(quick && t->get("quick_seeds") ? "quick_seeds" : "seeds");
+    if (seeds) {
+      const toml::array* a = seeds->as_array();
+      if (!a) Fail(path, at + ".seeds", Text(*seeds), "expected an array of integers");
+      for (const toml::node& x : *a) {
+        const auto s = x.value<std::int64_t>();
+        if (!s) Fail(path, at + ".seeds", Text(x), "expected an integer");
+        p.seeds.push_back(*s);
+      }
+    }
+    const toml::array* ms = t->get("measure") ? t->get("measure")->as_array() : nullptr;
+    if (!ms || ms->empty()) Fail(path, at + ".measure", "", "expected [[problem.measure]] tables");
+    for (const toml::node& mn : *ms) {
+      const toml::table* m = mn.as_table();
+      Measure me;
+      me.name = m && m->get("name") ? m->get("name")->value_or(std::string()) : "";
+      if (me.name.empty()) Fail(path, at + ".measure.name", "", "missing");
+      me.column = m->get("column") ? m->get("column")->value_or(std::string()) : "";
+      if (const toml::node* n = m->get("node")) me.node = static_cast<int>(n->value_or(-1));
+      if (const toml::node* c = m->get("component")) {
+        const std::string comp = c->value_or(std::string());
+        if (comp != "x" && comp != "y" && comp != "z")
+          Fail(path, at + ".measure.component", comp, "expected x, y or z");
+        me.component = comp[0] - 'x';
+      }
+      if (const toml::node* e = m->get("exact")) me.exact = e->value<double>();
+      if (me.column.empty() && me.node < 0)
+        Fail(path, at + ".measure." + me.name, "", "needs column = \"...\" or node = N");
+      if (!me.exact && p.seeds.size() < 2)
+        Fail(path, at + ".seeds", "",
+             "a measure without `exact` needs a reference ensemble of >= 2 seeds");
+      p.measures.push_back(me);
+    }
+    problems.push_back(std::move(p));
+  }
+  return problems;
+}
+
+// Final minus initial coordinate of a node, from its run file.
+double NodeDisplacement(const std::string& h5, int node, int component) {
+  RunReader reader(h5);
+  if (node >= static_cast<int>(reader.Static().initial_position.size()))
+    throw InputError(h5 + ": node " + std::to_string(node) + " out of range");
+  Frame frame;
+  reader.ReadFrame(reader.NumFrames() - 1, frame);
+  return frame.position[node][component] - reader.Static().initial_position[node][component];
+}
+
+bool Finished(const Json& row) {
+  const std::string status = row.value("status", std::string());
+  return status == "completed";
+}
+
+double Value(const Measure& m, const Json& row, const std::string& dir) {
+  if (!Finished(row)) return NAN;
+  if (m.node >= 0) {
+    return NodeDisplacement((fs::path(dir) / row["run_file"].get<std::string>()).string(), m.node,
+                            m.component);
+  }
+  if (!row.contains(m.column) || !row[m.column].is_number()) return NAN;
+  return row[m.column].get<double>();
+}
+
+std::string Cell(double v) {
+  if (std::isnan(v)) return "";
+  if (std::isinf(v)) return "inf";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+std::string SettingOf(const Json& row, const std::string& key) {
+  if (!row.contains(key)) return "";
+  const Json& v = row[key];
+  if (v.is_string()) return v.get<std::string>();
+  return v.is_number() ? Cell(v.get<double>()) : v.dump();
+}
+
+struct Result {
+  std::string problem, measure, integrator, label;
+  double dt = NAN, dt_fraction = NAN, error = NAN, spread = NAN, wall = NAN, value = NAN;
+  std::string inertia, elements, output_interval;
+  bool contacts = false, is_default = false, pareto = false;
+  std::int64_t steps = 0;
+};
+
+// The choice's value of a key: from its grid settings, else the problem's fixed settings.
+std::string ChoiceValue(const Problem& p, const Json& row, const std::string& key,
+                        const std::string& fallback) {
+  const std::string v = SettingOf(row, key);
+  if (!v.empty()) return v;
+  for (const Setting& s : p.set) {
+    if (s.key == key) return s.toml;
+  }
+  return fallback;
+}
+
+// Two setting values as equal: strings without their quotes, numbers by value.
+bool SameValue(std::string x, std::string y) {
+  auto unquote = [](std::string& v) {
+    if (v.size() >= 2 && (v.front() == '\'' || v.front() == '"') && v.back() == v.front())
+      v = v.substr(1, v.size() - 2);
+  };
+  unquote(x);
+  unquote(y);
+  char *ex = nullptr, *ey = nullptr;
+  const double a = std::strtod(x.c_str(), &ex), b = std::strtod(y.c_str(), &ey);
+  if (!x.empty() && !y.empty() && *ex == '\0' && *ey == '\0')
+    return std::abs(a - b) <= 1e-12 * std::abs(b);
+  return x == y;
+}
+
+void MarkPareto(std::vector<Result*>& rs) {
+  for (Result* a : rs) {
+    if (!std::isfinite(a->error)) continue;
+    a->pareto = true;
+    for (const Result* b : rs) {
+      if (b == a || !std::isfinite(b->error)) continue;
+      if (b->error <= a->error && b->wall <= a->wall &&
+          (b->error < a->error || b->wall < a->wall)) {
+        a->pareto = false;
+        break;
+      }
+    }
+  }
+}
+
+#ifdef RUBBLE_HAVE_RENDER
+void Chart(const std::vector<Result*>& rs, const std::string& title, const std::string& path,
+           bool ensemble) {
+  render::PlotSpec spec;
+  spec.title = title;
+  spec.x_label = "wall time of the run [s]";
+  spec.y_label = "error";
+  spec.log_x = spec.log_y = true;
+  std::map<std::string, render::PlotSeries> by;
+  render::PlotSeries front{"Pareto front", {}, {}, false}, def{"default", {}, {}, true};
+  std::vector<const Result*> fr;
+  for (const Result* r : rs) {
+    if (!std::isfinite(r->error)) continue;
+    const double e = std::max(r->error, 1e-16);
+    render::PlotSeries& s = by[r->integrator];
+    s.label = r->integrator;
+    s.points = true;
+    s.x.push_back(r->wall);
+    s.y.push_back(e);
+    if (r->pareto) fr.push_back(r);
+    if (r->is_default) {
+      def.x.push_back(r->wall);
+      def.y.push_back(e);
+    }
+  }
+  std::sort(fr.begin(), fr.end(),
+            [](const Result* a, const Result* b) { return a->wall < b->wall; });
+  for (const Result* r : fr) {
+    front.x.push_back(r->wall);
+    front.y.push_back(std::max(r->error, 1e-16));
+  }
+  for (auto& [k, s] : by) spec.series.push_back(s);
+  if (front.x.size() >= 2) spec.series.push_back(front);
+  if (ensemble) {
+    // One ensemble spread: a method below this line is inside the reference's own scatter.
+    double lo = INFINITY, hi = 0;
+    for (const Result* r : rs) {
+      if (std::isfinite(r->wall)) lo = std::min(lo, r->wall), hi = std::max(hi, r->wall);
+    }
+    if (hi > lo)
+      spec.series.push_back({"reference spread (error = 1)", {lo, hi}, {1.0, 1.0}, false});
+  }
+  if (!def.x.empty()) spec.series.push_back(def);
+  if (spec.series.empty()) return;
+  render::WritePlotPng(spec, path);
+}
+#endif
+
+int Study(const StudyArgs& a) {
+  if (a.kind != "accuracy")
+    throw InputError("study: value '" + a.kind + "': unknown study (expected accuracy)");
+  std::string file = a.file;
+  if (file.empty()) file = std::string(RUBBLE_SOURCE_DIR_FOR_APP) + "/examples/study-accuracy.toml";
+  if (!fs::is_regular_file(file)) throw InputError("STUDY: value '" + file + "': no such file");
+  const std::vector<Problem> problems = LoadStudy(file, a.quick);
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = a.jobs > 0 ? a.jobs : cores;
+
+  // The sweeps: every problem's choices and its reference ensemble, all checked first.
+  struct Plan {
+    const Problem* p;
+    sweep::SweepSpec choices, reference;
+  };
+  std::vector<Plan> plans;
+  for (const Problem& p : problems) {
+    Plan plan{&p, {}, {}};
+    plan.choices.path = file;
+    plan.choices.base = p.base;
+    plan.choices.grid = p.choices;
+    plan.choices.set = p.set;
+    if (!p.seeds.empty()) plan.choices.set.push_back({"protocol.seed", std::to_string(p.seeds[0])});
+    sweep::ValidatePoints(plan.choices);
+    if (!p.seeds.empty()) {
+      plan.reference.path = file;
+      plan.reference.base = p.base;
+      plan.reference.set = p.set;
+      for (const Setting& s : p.reference) plan.reference.set.push_back(s);
+      std::vector<std::string> seeds;
+      for (std::int64_t s : p.seeds) seeds.push_back(std::to_string(s));
+      plan.reference.grid = {{"protocol.seed", seeds}};
+      sweep::ValidatePoints(plan.reference);
+    }
+    plans.push_back(std::move(plan));
+  }
+  std::error_code ec;
+  fs::create_directories(a.dir, ec);
+  if (ec)
+    throw InputError("-o: value '" + a.dir + "': cannot create directory (" + ec.message() + ")");
+
+  std::ostringstream csv;
+  csv << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
+         "output_interval,value,reference,error,spread,wall_s,steps,is_default,pareto,choice\n";
+  std::ostringstream summary;
+  int exit_code = 0;
+  for (const Plan& plan : plans) {
+    const Problem& p = *plan.p;
+    auto run = [&](const sweep::SweepSpec& spec, const std::string& sub) {
+      const std::string dir = (fs::path(a.dir) / p.name / sub).string();
+      const int lock = sweep::LockDirectory(dir);
+      sweep::CheckManifest(spec, dir);
+      sweep::RunOptions opt;
+      opt.dir = dir;
+      opt.jobs = jobs;
+      opt.quiet = a.quiet;
+      if (!a.quiet) std::fprintf(stderr, "study: %s: %s\n", p.name.c_str(), sub.c_str());
+      sweep::Outcome out = sweep::RunChains(spec, opt);
+      sweep::WriteTables(spec, dir, out.rows, {});
+      close(lock);
+      if (out.interrupted) exit_code = 1;
+      std::sort(out.rows.begin(), out.rows.end(),
+                [](const Json& x, const Json& y) { return x["id"] < y["id"]; });
+      return std::make_pair(dir, out.rows);
+    };
+    const auto [choice_dir, choice_rows] = run(plan.choices, "choices");
+    std::vector<Json> ref_rows;
+    std::string ref_dir;
+    if (!p.seeds.empty()) std::tie(ref_dir, ref_rows) = run(plan.reference, "reference");
+    if (exit_code) break;
+
+    for (const Measure& m : p.measures) {
+      double mean = NAN, spread = NAN;
+      if (m.exact) {
+        mean = *m.exact;
+      } else {
+        std::vector<double> v;
+        for (const Json& r : ref_rows) {
+          const double x = Value(m, r, ref_dir);
+          if (std::isfinite(x)) v.push_back(x);
+        }
+        if (v.size() < 2) {
+          summary << p.name << " " << m.name << ": no reference: " << v.size() << " of "
+                  << ref_rows.size() << " reference runs finished (see " << ref_dir
+                  << "/table.csv)\n";
+          exit_code = 1;
+        } else {
+          double s = 0, ss = 0;
+          for (double x : v) s += x;
+          mean = s / v.size();
+          for (double x : v) ss += (x - mean) * (x - mean);
+          spread = std::sqrt(ss / (v.size() - 1));
+        }
+      }
+      std::vector<Result> results;
+      for (const Json& r : choice_rows) {
+        Result res;
+        res.problem = p.name;
+        res.measure = m.name;
+        res.integrator = r["integrator"].is_string() ? r["integrator"].get<std::string>() : "?";
+        res.dt = r["dt"].is_number() ? r["dt"].get<double>() : NAN;
+        const double est = r["dt_estimate"].is_number() ? r["dt_estimate"].get<double>() : NAN;
+        // omega_max dt: the estimate is dt_safety / omega_max at the scene's dt_safety.
+        const std::string safety = ChoiceValue(p, r, "simulation.dt_safety", "");
+        res.dt_fraction = std::isfinite(est) && !safety.empty() && est > 0
+                              ? std::stod(safety) * res.dt / est
+                              : NAN;
+        res.inertia = ChoiceValue(p, r, "simulation.inertia_scale", "1");
+        res.elements = ChoiceValue(p, r, "frame.n_column", "h/L~1");
+        res.output_interval = ChoiceValue(p, r, "simulation.output_interval", "scene");
+        res.contacts = p.contacts;
+        res.wall = r["wall_s"].is_number() ? r["wall_s"].get<double>() : NAN;
+        res.steps = r["steps"].is_number() ? r["steps"].get<std::int64_t>() : 0;
+        res.value = Value(m, r, choice_dir);
+        if (!std::isfinite(res.value)) {
+          res.error = INFINITY;  // the run failed (blow-up): no answer at any cost
+        } else if (m.exact) {
+          // Relative to the closed form; absolute where it is 0 (an energy balance).
+          res.error = std::abs(res.value - mean) / (mean != 0 ? std::abs(mean) : 1.0);
+        } else {
+          res.spread = spread;
+          res.error = std::abs(res.value - mean) / std::max({spread, 0.01 * std::abs(mean), 1e-12});
+        }
+        res.is_default = !p.defaults.empty();
+        for (const Setting& d : p.defaults) {
+          if (!SameValue(ChoiceValue(p, r, d.key, ""), d.toml)) res.is_default = false;
+        }
+        for (const Setting& s : [&] {
+               std::vector<Setting> g;
+               for (const auto& [k, vals] : p.choices) g.push_back({k, SettingOf(r, k)});
+               return g;
+             }()) {
+          res.label += (res.label.empty() ? "" : " ") + s.key + "=" + s.toml;
+        }
+        results.push_back(res);
+      }
+      std::vector<Result*> ptrs;
+      for (Result& r : results) ptrs.push_back(&r);
+      MarkPareto(ptrs);
+      // Does any choice beat the default on both error and wall time (beyond 10 % timing noise)?
+      for (const Result& d : results) {
+        if (!d.is_default) continue;
+        std::string by;
+        for (const Result& r : results) {
+          if (&r != &d && r.error < d.error && r.wall < 0.9 * d.wall) by += " [" + r.label + "]";
+        }
+        summary << p.name << " " << m.name << ": default error " << Cell(d.error) << ", "
+                << Cell(d.wall) << " s: "
+                << (by.empty() ? "no choice beats it on both error and time"
+                               : "beaten on both by" + by)
+                << "\n";
+      }
+      for (const Result& r : results) {
+        csv << r.problem << "," << r.measure << "," << r.integrator << "," << Cell(r.dt) << ","
+            << Cell(r.dt_fraction) << "," << r.inertia << "," << r.elements << ","
+            << (r.contacts ? "true" : "false") << "," << r.output_interval << "," << Cell(r.value)
+            << "," << Cell(mean) << "," << Cell(r.error) << "," << Cell(r.spread) << ","
+            << Cell(r.wall) << "," << r.steps << "," << (r.is_default ? "true" : "false") << ","
+            << (r.pareto ? "true" : "false") << ",\"" << r.label << "\"\n";
+      }
+#ifdef RUBBLE_HAVE_RENDER
+      Chart(ptrs,
+            p.name + ": " + m.name +
+                (m.exact ? " (relative error to the closed form)"
+                         : " (|x - mean| / ensemble spread)"),
+            (fs::path(a.dir) / (p.name + "_" + m.name + ".png")).string(), !m.exact);
+#endif
+    }
+  }
+  const std::string out = (fs::path(a.dir) / "accuracy.csv").string();
+  std::ofstream f(out);
+  f << csv.str();
+  if (!f) throw InputError("-o: value '" + a.dir + "': cannot write accuracy.csv");
+  std::ofstream sf(fs::path(a.dir) / "summary.txt");
+  sf << summary.str();
+  if (!a.quiet) std::fprintf(stderr, "%sstudy: -> %s\n", summary.str().c_str(), out.c_str());
+  return exit_code;
+}
+
+}  // namespace
+
+void AddStudyCommand(CLI::App& app, int& exit_code) {
+  auto args = std::make_shared<StudyArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "study", "Speed against accuracy: reference problems over method choices (docs/ACCURACY.md)");
+  sub->add_option("kind", args->kind, "Which study: accuracy")->required();
+  sub->add_option("study", args->file,
+                  "Study file (TOML; default examples/study-accuracy.toml of the source tree)");
+  sub->add_option("-o,--output", args->dir, "Output directory (resumable)")->required();
+  sub->add_option("--jobs", args->jobs, "Runs at once (default: cores)")
+      ->check(CLI::PositiveNumber);
+  sub->add_flag("--quick", args->quick, "The reduced grid of each problem (minutes)");
+  sub->add_flag("-q,--quiet", args->quiet, "No progress lines");
+  sub->callback([args, &exit_code] { exit_code = Study(*args); });
+}
+
+}  // namespace rubble::app

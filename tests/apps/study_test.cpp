@@ -1,0 +1,157 @@
+// `rubble study accuracy` on a small study: the CSV's rows and columns, closed-form errors,
+// an unstable choice, the default and the Pareto front, ensemble errors, and bad input.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// CSV rows as maps by header name (the study writes no commas inside cells but in `choice`).
+std::vector<std::map<std::string, std::string>> ReadCsv(const fs::path& path) {
+  std::istringstream in(ReadText(path));
+  std::string line;
+  std::vector<std::string> header;
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::string cell;
+    bool quoted = false;
+    for (char c : line) {
+      if (c == '"') {
+        quoted = !quoted;
+      } else if (c == ',' && !quoted) {
+        cells.push_back(cell);
+        cell.clear();
+      } else {
+        cell += c;
+      }
+    }
+    cells.push_back(cell);
+    if (header.empty()) {
+      header = cells;
+      continue;
+    }
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i) row[header[i]] = cells[i];
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+class Study : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("rubble_study_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+  int Run(const std::string& args, std::string* err) {
+    const fs::path e = dir_ / "stderr.txt";
+    const std::string cmd = std::string("'") + RUBBLE_BINARY + "' study accuracy " + args + " 2>'" +
+                            e.string() + "' >/dev/null";
+    const int status = std::system(cmd.c_str());
+    *err = ReadText(e);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  fs::path dir_;
+};
+
+TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
+  const fs::path file = dir_ / "study.toml";
+  std::ofstream(file) << "[[problem]]\nname = \"cantilever\"\nbase = \"" << RUBBLE_SOURCE_DIR
+                      << "/examples/cantilever.toml\"\n"
+                         "default = { \"simulation.integrator\" = \"gear5\", "
+                         "\"simulation.dt_safety\" = 0.25 }\n"
+                         "[problem.choices]\n\"simulation.integrator\" = [\"gear5\", \"verlet\"]\n"
+                         "\"simulation.dt_safety\" = [0.25, 1.9]\n"
+                         "[[problem.measure]]\nname = \"tip\"\nnode = 8\ncomponent = \"z\"\n"
+                         "exact = -0.0105351\n"
+                         "[[problem]]\nname = \"portal\"\nbase = \""
+                      << RUBBLE_SOURCE_DIR
+                      << "/examples/frame-column-removal.toml\"\nseeds = [1, 2]\n"
+                         "[problem.set]\n\"frame.cells\" = [2, 1, 1]\n\"frame.alpha\" = 1.2\n"
+                         "\"frame.beta\" = 0.0\n\"protocol.remove\" = [[1, 0, 1]]\n"
+                         "\"protocol.relax_t_max\" = 0.05\n\"protocol.perturbation\" = 1e-4\n"
+                         "\"simulation.t_end\" = 0.3\n"
+                         "[problem.reference]\n\"simulation.integrator\" = \"gear5\"\n"
+                         "\"simulation.dt_safety\" = 0.25\n\"simulation.inertia_scale\" = 1\n"
+                         "[problem.choices]\n\"simulation.dt_safety\" = [1.6]\n"
+                         "[[problem.measure]]\nname = \"failed\"\ncolumn = \"failed\"\n";
+  std::string err;
+  ASSERT_EQ(Run("'" + file.string() + "' -o '" + (dir_ / "out").string() + "' --jobs 2", &err), 0)
+      << err;
+  const auto rows = ReadCsv(dir_ / "out" / "accuracy.csv");
+  ASSERT_EQ(rows.size(), 5u);  // 4 cantilever choices, 1 portal choice
+  for (const char* col : {"problem", "measure", "integrator", "dt", "dt_fraction", "inertia_scale",
+                          "elements_per_member", "contacts", "output_interval", "error", "spread",
+                          "wall_s", "steps", "is_default"}) {
+    EXPECT_TRUE(rows[0].count(col)) << col;
+  }
+  int defaults = 0, unstable = 0, front = 0;
+  for (const auto& r : rows) {
+    if (r.at("problem") != "cantilever") continue;
+    // Gear-6 at omega dt = 1.9 is past its stability limit (~0.6): no answer at any cost.
+    if (r.at("integrator") == "gear5" && r.at("dt_fraction") == "1.9") {
+      ++unstable;
+      EXPECT_EQ(r.at("error"), "inf");
+      continue;
+    }
+    // Every stable choice settles onto the closed form (exact at the nodes) within 1e-4.
+    EXPECT_LT(std::stod(r.at("error")), 1e-4) << r.at("choice");
+    if (r.at("is_default") == "true") {
+      ++defaults;
+      EXPECT_EQ(r.at("integrator"), "gear5");
+      EXPECT_EQ(r.at("dt_fraction"), "0.25");
+    }
+    front += r.at("pareto") == "true";
+  }
+  EXPECT_EQ(unstable, 1);
+  EXPECT_EQ(defaults, 1);
+  EXPECT_GE(front, 1);
+  // The ensemble measure: error in units of the reference spread, the spread given.
+  const auto& p = rows.back();
+  EXPECT_EQ(p.at("problem"), "portal");
+  EXPECT_FALSE(p.at("spread").empty());
+  EXPECT_GE(std::stod(p.at("error")), 0.0);
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "portal" / "reference" / "table.csv"));
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "summary.txt"));
+}
+
+TEST_F(Study, BadStudyFileIsOneLineAndExit2) {
+  const fs::path file = dir_ / "bad.toml";
+  std::ofstream(file) << "[[problem]]\nname = \"x\"\nbase = \"" << RUBBLE_SOURCE_DIR
+                      << "/examples/cantilever.toml\"\n[problem.choices]\n"
+                         "\"simulation.dt_safty\" = [0.5]\n"
+                         "[[problem.measure]]\nname = \"tip\"\nnode = 8\nexact = 1.0\n";
+  std::string err;
+  EXPECT_EQ(Run("'" + file.string() + "' -o '" + (dir_ / "out").string() + "'", &err), 2);
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  EXPECT_NE(err.find("dt_safty"), std::string::npos) << err;
+}
+
+}  // namespace
