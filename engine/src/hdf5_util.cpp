@@ -5,9 +5,25 @@
 
 namespace rubble::h5 {
 
+namespace {
+
+// H5dont_atexit only works before the library starts, and the first HDF5 call can be hidden
+// in an initializer (H5T_NATIVE_DOUBLE calls H5open): call it when the engine is loaded.
+const bool kNoAtexit = H5dont_atexit() >= 0;
+
+}  // namespace
+
 void SilenceErrors() {
   static std::once_flag once;
-  std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+  std::call_once(once, [] {
+    // No clean-up at exit: HDF5's atexit handler closes what is still open, and a file whose
+    // write failed (disk full) is left open on purpose (RunWriter abandons it, so that no
+    // metadata of the failed frame reaches the disk); closing it there crashed in
+    // H5F__close_cb after main returned. Every handle rubble opens is closed explicitly.
+    // Only effective before the library starts (see kNoAtexit).
+    if (!kNoAtexit) H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  });
 }
 
 namespace {

@@ -50,6 +50,9 @@ class Id {
     id_ = H5I_INVALID_HID;
     return ok;
   }
+  // Forgets the id without closing it (a file abandoned after a failed write: closing would
+  // flush metadata that describes data that never reached the disk).
+  void Release() { id_ = H5I_INVALID_HID; }
 
  private:
   hid_t id_ = H5I_INVALID_HID;

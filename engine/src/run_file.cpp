@@ -13,6 +13,10 @@
 #include "rubble/engine/run_file.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -163,21 +167,48 @@ std::string Dims(const std::vector<hsize_t>& d) {
 class XdmfSidecar {
  public:
   XdmfSidecar() = default;
-  ~XdmfSidecar() {
-    if (fd_ >= 0) ::close(fd_);
-  }
+  ~XdmfSidecar() { Release(); }
   XdmfSidecar(const XdmfSidecar&) = delete;
   XdmfSidecar& operator=(const XdmfSidecar&) = delete;
 
-  void Open(const std::string& xmf_path, const std::string& h5_path, const RunStatic& run) {
+  // Opens (creates) the sidecar without truncating it and takes an exclusive flock on it: the
+  // lock of the whole run file (RunWriter's comment). `h5_path` names the run in messages.
+  void Lock(const std::string& xmf_path, const std::string& h5_path) {
     path_ = xmf_path;
+    fd_ = ::open(xmf_path.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    created_ = fd_ >= 0;
+    if (fd_ < 0 && errno == EEXIST) fd_ = ::open(xmf_path.c_str(), O_RDWR | O_CLOEXEC);
+    if (fd_ < 0) {
+      throw InputError(h5_path + ": cannot create run file: " + std::strerror(errno) +
+                       " (its XDMF sidecar " + xmf_path + ")");
+    }
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      Release();
+      throw InputError(err == EWOULDBLOCK ? h5_path + ": another rubble run is writing it (" +
+                                                xmf_path + " is locked)"
+                                          : xmf_path + ": cannot lock: " + std::strerror(err));
+    }
+  }
+  // Closes the sidecar and so releases the lock.
+  void Release() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  // Removes the sidecar when Lock created it (a run file that could not be written).
+  void RemoveIfCreated() {
+    Release();
+    if (created_) ::unlink(path_.c_str());
+  }
+
+  // Writes the empty collection (the file was locked by Lock).
+  void Open(const std::string& h5_path, const RunStatic& run) {
     h5_ = XmlEscape(std::filesystem::path(h5_path).filename().string());
     n_ = run.NumNodes();
     e_ = run.NumElements();
     has_frame_ = run.has_frame;
-    fd_ = ::open(xmf_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0) {
-      throw InputError(xmf_path + ": cannot create XDMF sidecar: " + std::strerror(errno));
+    if (::ftruncate(fd_, 0) != 0) {
+      throw WriteError(path_ + ": cannot write XDMF sidecar: " + std::strerror(errno));
     }
     const std::string header =
         "<?xml version=\"1.0\" ?>\n"
@@ -218,7 +249,7 @@ class XdmfSidecar {
           ::pwrite(fd_, text.data() + done, text.size() - done, end_ + static_cast<off_t>(done));
       if (w < 0) {
         if (errno == EINTR) continue;
-        throw std::runtime_error(path_ + ": cannot write XDMF sidecar: " + std::strerror(errno));
+        throw WriteError(path_ + ": cannot write XDMF sidecar: " + std::strerror(errno));
       }
       done += static_cast<std::size_t>(w);
     }
@@ -300,6 +331,7 @@ class XdmfSidecar {
   std::string path_, h5_, grid_;
   std::size_t n_ = 0, e_ = 0;
   bool has_frame_ = false;
+  bool created_ = false;
   int fd_ = -1;
   off_t end_ = 0;  // where the footer starts
 };
@@ -407,17 +439,21 @@ Id FileAccessList() {
 
 struct RunWriter::Impl {
   std::string path, xmf_path;
+  RunWriterOptions options;
   std::size_t num_nodes = 0, num_elements = 0;
   std::int64_t frames = 0;
   bool closed = false;
+  bool failed = false;
+  std::string failure;            // the WriteError's message
+  std::uint64_t frame_bytes = 0;  // one frame's data, uncompressed
   Id file;
   Series time, step, position, orientation, velocity, angular_velocity, intact;
   std::array<Series, kEnergyFields.size()> energy;
   Series energy_total;
   Id failure_time;
   bool has_plasticity = false;
-  Series damage, plastic;  // [F, E] with the plastic law
-  Id failure_cause;        // [E] int8, overwritten at every frame
+  Series damage, plastic;                   // [F, E] with the plastic law
+  Id failure_cause;                         // [E] int8, overwritten at every frame
   std::vector<double> quat_buffer;          // [N, 4] as (w, x, y, z)
   std::vector<std::uint8_t> intact_buffer;  // [E]
   XdmfSidecar sidecar;
@@ -429,7 +465,143 @@ struct RunWriter::Impl {
     if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) Fail("cannot flush");
   }
   void WriteStatic(const RunStatic& run);
+  void CloseHandles();
+  // `detail`: the error text when an exception already took it off HDF5's stack.
+  [[noreturn]] void Abandon(const std::string& what, const std::string& detail = "");
+  [[noreturn]] void FailCleanly(const std::string& what);
+  void CheckRoom(std::uint64_t bytes, const std::string& what);
 };
+
+namespace {
+
+// "error message = 'No space left on device'" out of HDF5's long write-error text, else all.
+std::string ShortIoError(const std::string& text) {
+  const std::string key = "error message = '";
+  const std::size_t at = text.find(key);
+  if (at == std::string::npos) return text;
+  const std::size_t end = text.find('\'', at + key.size());
+  return text.substr(at + key.size(), end == std::string::npos ? end : end - at - key.size());
+}
+
+std::string Bytes(std::uint64_t b) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f kB", static_cast<double>(b) / 1e3);
+  return buf;
+}
+
+}  // namespace
+
+namespace {
+
+// After a failed flush HDF5 may have written the superblock already, its end-of-file address
+// then counting space that was never written: no reader opens such a file ("truncated file:
+// eof = ..., stored_eof = ..."), and every frame is lost. This sets the address back to the
+// file's size, in place (superblock versions 0 and 1 of the earliest format, which this writer
+// uses; HDF5 file format specification, "Superblock": the end-of-file address follows the base
+// and free-space addresses, at byte 40, or 44 in version 1). What lies past the end, parts of
+// the failed frame, is then missing, and readers drop an incomplete last frame.
+void RepairEndOfFile(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return;
+  unsigned char sb[64];
+  static constexpr unsigned char kSignature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  struct stat st {};
+  if (::pread(fd, sb, sizeof sb, 0) == static_cast<ssize_t>(sizeof sb) &&
+      std::memcmp(sb, kSignature, sizeof kSignature) == 0 && sb[13] == 8 && sb[8] <= 1 &&
+      ::fstat(fd, &st) == 0) {
+    const std::size_t at = sb[8] == 0 ? 40 : 44;
+    std::uint64_t stored = 0, base = 0;
+    for (int i = 7; i >= 0; --i) {
+      stored = (stored << 8) | sb[at + i];
+      base = (base << 8) | sb[at - 16 + i];
+    }
+    const auto size = static_cast<std::uint64_t>(st.st_size);
+    if (base == 0 && stored > size) {
+      unsigned char le[8];
+      for (int i = 0; i < 8; ++i) le[i] = static_cast<unsigned char>(size >> (8 * i));
+      (void)!::pwrite(fd, le, sizeof le, static_cast<off_t>(at));
+    }
+  }
+  ::close(fd);
+}
+
+}  // namespace
+
+// Datasets first, the file last.
+void RunWriter::Impl::CloseHandles() {
+  time = {};
+  step = {};
+  position = {};
+  orientation = {};
+  velocity = {};
+  angular_velocity = {};
+  intact = {};
+  for (auto& s : energy) s = {};
+  energy_total = {};
+  failure_time.Reset();
+  damage = {};
+  plastic = {};
+  failure_cause.Reset();
+}
+
+void RunWriter::Impl::Abandon(const std::string& what, const std::string& detail) {
+  const std::string why = ShortIoError(detail.empty() ? h5::ErrorText() : detail);
+  failure = path + ": " + what + (why.empty() ? "" : ": " + why);
+  failed = closed = true;
+  // Forget the file's handles without closing them (HDF5 would flush on close); the process'
+  // exit closes the descriptor, and HDF5's exit-time clean-up is off (h5::SilenceErrors).
+  for (Series* s : {&time, &step, &position, &orientation, &velocity, &angular_velocity, &intact,
+                    &energy_total, &damage, &plastic}) {
+    s->dset.Release();
+  }
+  for (auto& s : energy) s.dset.Release();
+  failure_time.Release();
+  failure_cause.Release();
+  file.Release();
+  RepairEndOfFile(path);
+  sidecar.Release();
+  throw WriteError(failure);
+}
+
+void RunWriter::Impl::FailCleanly(const std::string& what) {
+  failure = what.rfind(path, 0) == 0 || what.rfind(xmf_path, 0) == 0 ? what : path + ": " + what;
+  failed = closed = true;
+  try {
+    h5::WriteAttribute(file.get(), "status", "failed: " + what);
+    Flush();
+  } catch (const std::runtime_error& err) {
+    Abandon("cannot record the failure (" + what + ")", err.what());
+  }
+  CloseHandles();
+  if (!file.Reset()) Abandon("cannot close after: " + what);
+  sidecar.Release();
+  throw WriteError(failure);
+}
+
+void RunWriter::Impl::CheckRoom(std::uint64_t bytes, const std::string& what) {
+  if (!options.check_room) return;
+  const std::uint64_t need = bytes + kRoomMargin;
+  struct statvfs vfs {};
+  if (::statvfs(path.c_str(), &vfs) == 0) {
+    const std::uint64_t free_bytes =
+        static_cast<std::uint64_t>(vfs.f_bavail) * static_cast<std::uint64_t>(vfs.f_frsize);
+    if (free_bytes < need) {
+      FailCleanly(what + " would not fit: No space left on device (" + Bytes(free_bytes) +
+                  " free, ~" + Bytes(need) + " needed)");
+    }
+  }
+  struct rlimit limit {};
+  if (::getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+    hsize_t size = 0;
+    if (H5Fget_filesize(file.get(), &size) < 0) size = 0;
+    const std::uint64_t cap = static_cast<std::uint64_t>(limit.rlim_cur);
+    const std::uint64_t left = cap > size ? cap - size : 0;
+    if (left < need) {
+      FailCleanly(what + " would not fit: File too large (the file size limit leaves " +
+                  Bytes(left) + ", ~" + Bytes(need) + " needed)");
+    }
+  }
+}
 
 void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   const hid_t root = file.get();
@@ -498,11 +670,12 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   energy_total = CreateSeries(energies.get(), "total", Kind::kF64, {}, false, &kNaN);
 }
 
-RunWriter::RunWriter(const std::string& path, const RunStatic& run) : impl_(new Impl) {
-  h5::SilenceErrors();
+RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWriterOptions& options)
+    : impl_((h5::SilenceErrors(), new Impl)) {  // before Impl: its members call H5open
   Impl& w = *impl_;
   w.path = path;
   w.xmf_path = XdmfPathFor(path);
+  w.options = options;
   w.num_nodes = run.NumNodes();
   w.num_elements = run.NumElements();
   w.has_plasticity = run.has_plasticity;
@@ -520,22 +693,57 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run) : impl_(new 
     CheckSize(run.element_kind, e, "element_kind");
     CheckSize(run.element_storey, e, "element_storey");
   }
+  // A frame: node data (x, v, w: 3 doubles, q: 4), element data, and its grid in the sidecar
+  // (~2 kB, on the same device).
+  w.frame_bytes = 8 * 13 * static_cast<std::uint64_t>(n) +
+                  (w.has_plasticity ? 17 : 1) * static_cast<std::uint64_t>(e) + 4096;
+  const std::uint64_t static_bytes = run.scene_text.size() + run.scene_path.size() +
+                                     (8 * 9 + 9) * static_cast<std::uint64_t>(n) +
+                                     (8 * 3 + 6) * static_cast<std::uint64_t>(e);
 
+  // The lock first: a second run on this path must not truncate the file of the first.
+  w.sidecar.Lock(w.xmf_path, path);
   Id fapl = FileAccessList();
   w.file = h5::File(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
   if (!w.file) {
     const std::string why = h5::ErrorText();
+    w.sidecar.RemoveIfCreated();
     throw InputError(path + ": cannot create run file" + (why.empty() ? "" : ": " + why));
   }
   try {
-    w.WriteStatic(run);
-    w.Flush();
-  } catch (const std::runtime_error& err) {
-    throw InputError(err.what());
+    w.CheckRoom(static_bytes + w.frame_bytes, "the run file");
+    try {
+      w.WriteStatic(run);
+      w.Flush();
+    } catch (const std::runtime_error& err) {
+      const std::string msg = err.what();
+      if (msg.find("write failed") == std::string::npos) {
+        // Not an I/O error (e.g. an attribute HDF5 refuses): bad input.
+        w.closed = true;
+        w.CloseHandles();
+        w.file.Reset();
+        throw InputError(msg);
+      }
+      w.Abandon("cannot write the static part", msg);
+    }
+    w.quat_buffer.resize(4 * n);
+    w.intact_buffer.resize(e);
+    w.sidecar.Open(path, run);
+  } catch (const WriteError&) {
+    if (!w.closed) {
+      w.closed = w.failed = true;
+      w.CloseHandles();
+      w.file.Reset();
+    }
+    // Nothing of the run is in the file: no file is better than an unreadable one.
+    ::unlink(path.c_str());
+    w.sidecar.RemoveIfCreated();
+    throw;
+  } catch (const InputError&) {
+    ::unlink(path.c_str());
+    w.sidecar.RemoveIfCreated();
+    throw;
   }
-  w.quat_buffer.resize(4 * n);
-  w.intact_buffer.resize(e);
-  w.sidecar.Open(w.xmf_path, path, run);
 }
 
 RunWriter::~RunWriter() {
@@ -548,8 +756,20 @@ RunWriter::~RunWriter() {
   }
 }
 
+void RunWriter::CheckNotInUse(const std::string& path) {
+  const std::string xmf = XdmfPathFor(path);
+  const int fd = ::open(xmf.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;  // no sidecar: no writer holds it
+  const bool locked = ::flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+  ::close(fd);
+  if (locked) throw InputError(path + ": another rubble run is writing it (" + xmf + " is locked)");
+}
+
+std::string RunWriter::XdmfPathFor(const std::string& path) { return rubble::XdmfPathFor(path); }
+
 void RunWriter::Append(const Frame& frame) {
   Impl& w = *impl_;
+  if (w.failed) throw WriteError(w.failure);
   if (w.closed) throw std::logic_error(w.path + ": Append after Close");
   const std::size_t n = w.num_nodes, e = w.num_elements;
   if (frame.position.size() != n || frame.velocity.size() != n ||
@@ -558,11 +778,13 @@ void RunWriter::Append(const Frame& frame) {
     throw std::invalid_argument(w.path + ": frame sizes do not match the run (" +
                                 std::to_string(n) + " nodes, " + std::to_string(e) + " elements)");
   }
-  if (w.has_plasticity && (frame.failure_cause.size() != e || frame.damage.size() != e ||
-                           frame.plastic.size() != e)) {
+  if (w.has_plasticity &&
+      (frame.failure_cause.size() != e || frame.damage.size() != e || frame.plastic.size() != e)) {
     throw std::invalid_argument(w.path + ": frame lacks failure_cause/damage/plastic of " +
                                 std::to_string(e) + " elements");
   }
+  const hsize_t k = static_cast<hsize_t>(w.frames);
+  w.CheckRoom(w.frame_bytes, "frame " + std::to_string(k));
   for (std::size_t i = 0; i < n; ++i) {
     const Quat& q = frame.orientation[i];
     double* out = &w.quat_buffer[4 * i];
@@ -574,7 +796,6 @@ void RunWriter::Append(const Frame& frame) {
   for (std::size_t j = 0; j < e; ++j) {
     w.intact_buffer[j] = frame.failure_time[j] <= frame.time ? 0 : 1;
   }
-  const hsize_t k = static_cast<hsize_t>(w.frames);
   // The rows go to HDF5's chunk caches; H5Fflush below puts the whole frame on disk.
   bool ok = AppendRow(w.position, k, frame.position.data()) &&
             AppendRow(w.orientation, k, w.quat_buffer.data()) &&
@@ -597,31 +818,35 @@ void RunWriter::Append(const Frame& frame) {
     ok = H5Dwrite(w.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
                   frame.failure_time.data()) >= 0;
   }
-  if (!ok) w.Fail("cannot append frame " + std::to_string(k));
-  w.Flush();
+  if (!ok) w.Abandon("cannot write frame " + std::to_string(k));
+  if (H5Fflush(w.file.get(), H5F_SCOPE_LOCAL) < 0) {
+    w.Abandon("cannot write frame " + std::to_string(k));
+  }
   ++w.frames;
-  w.sidecar.AddFrame(static_cast<std::int64_t>(k), frame.time);
+  try {
+    w.sidecar.AddFrame(static_cast<std::int64_t>(k), frame.time);
+  } catch (const WriteError& err) {
+    w.FailCleanly(err.what());  // the run file itself is complete up to this frame
+  }
 }
 
 void RunWriter::Close(const std::string& status) {
   Impl& w = *impl_;
   if (w.closed) return;
+  try {
+    h5::WriteAttribute(w.file.get(), "status", status);
+  } catch (const std::runtime_error& err) {
+    w.Abandon("cannot record the status '" + status + "'", err.what());
+  }
   w.closed = true;
-  h5::WriteAttribute(w.file.get(), "status", status);
-  w.time = {};
-  w.step = {};
-  w.position = {};
-  w.orientation = {};
-  w.velocity = {};
-  w.angular_velocity = {};
-  w.intact = {};
-  for (auto& s : w.energy) s = {};
-  w.energy_total = {};
-  w.failure_time.Reset();
-  w.damage = {};
-  w.plastic = {};
-  w.failure_cause.Reset();
-  if (!w.file.Reset()) w.Fail("cannot close");
+  w.CloseHandles();
+  if (!w.file.Reset()) {
+    w.failed = true;
+    w.failure = w.path + ": cannot close: " + ShortIoError(h5::ErrorText());
+    w.sidecar.Release();
+    throw WriteError(w.failure);
+  }
+  w.sidecar.Release();
 }
 
 void RunWriter::SetAttribute(const std::string& name, const std::string& value) {
@@ -630,9 +855,14 @@ void RunWriter::SetAttribute(const std::string& name, const std::string& value) 
       kSchemaAttributes.end()) {
     throw std::invalid_argument("RunWriter::SetAttribute: '" + name + "' is set by the writer");
   }
+  if (w.failed) return;  // the run is over; the WriteError said why
   if (w.closed) throw std::logic_error(w.path + ": SetAttribute after Close");
-  h5::WriteAttribute(w.file.get(), name, value);
-  w.Flush();
+  try {
+    h5::WriteAttribute(w.file.get(), name, value);
+    w.Flush();
+  } catch (const std::runtime_error& err) {
+    w.Abandon("cannot write attribute '" + name + "'", err.what());
+  }
 }
 
 void RunWriter::SetAttribute(const std::string& name, const char* value) {
@@ -645,12 +875,18 @@ void RunWriter::SetAttribute(const std::string& name, double value) {
       kSchemaAttributes.end()) {
     throw std::invalid_argument("RunWriter::SetAttribute: '" + name + "' is set by the writer");
   }
+  if (w.failed) return;  // the run is over; the WriteError said why
   if (w.closed) throw std::logic_error(w.path + ": SetAttribute after Close");
-  h5::WriteAttribute(w.file.get(), name, value);
-  w.Flush();
+  try {
+    h5::WriteAttribute(w.file.get(), name, value);
+    w.Flush();
+  } catch (const std::runtime_error& err) {
+    w.Abandon("cannot write attribute '" + name + "'", err.what());
+  }
 }
 
 std::int64_t RunWriter::NumFrames() const { return impl_->frames; }
+bool RunWriter::failed() const { return impl_->failed; }
 const std::string& RunWriter::path() const { return impl_->path; }
 const std::string& RunWriter::xdmf_path() const { return impl_->xmf_path; }
 
@@ -926,8 +1162,7 @@ void RunReader::Impl::Open() {
   quat_buffer.resize(4 * static_cast<std::size_t>(n));
 }
 
-RunReader::RunReader(const std::string& path) : impl_(new Impl) {
-  h5::SilenceErrors();
+RunReader::RunReader(const std::string& path) : impl_((h5::SilenceErrors(), new Impl)) {
   impl_->path = path;
   impl_->Open();
 }

@@ -224,10 +224,26 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     return true;
   };
   bool frame_filled = false;  // `frame` already holds the current state (and its energies)
+  bool stop = false;
+  // A failed write (disk full, file size limit) ends the run; the writer has closed or
+  // abandoned the file (run_file.hpp) and is not used again.
+  std::string write_error;
+  auto write_failed = [&](const WriteError& err) {
+    write_error = err.what();
+    writer = nullptr;
+    stop = true;
+  };
   auto write_frame = [&] {
+    if (!write_error.empty()) return;
     if (writer) {
       if (!frame_filled) sim.FillFrame(frame);
-      writer->Append(frame);
+      try {
+        writer->Append(frame);
+      } catch (const WriteError& err) {
+        write_failed(err);
+        frame_filled = false;
+        return;
+      }
     }
     frame_filled = false;
     ++result.frames;
@@ -242,7 +258,12 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     return !energy_grew(frame.energies);
   };
   auto set_attribute = [&](const char* name, auto value) {
-    if (writer) writer->SetAttribute(name, value);
+    if (!writer) return;
+    try {
+      writer->SetAttribute(name, value);
+    } catch (const WriteError& err) {
+      write_failed(err);
+    }
   };
   // The protocol's record as known so far. Written when a phase ends, not only at the end, so
   // that a run killed later (SIGKILL, a machine shut down) still says how its intact structure
@@ -261,7 +282,6 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   RestDetector collapse_rest(proto.rest_kinetic_energy, proto.rest_duration, proto.rest_relative);
   rest.Reset(sim.time());
   double removal_at = 0;
-  bool stop = false;
   result.status = "completed";
   result.end_phase = "t_end";
   auto remove_columns = [&](double t) {
@@ -400,6 +420,11 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
       write_frame();
       break;
     }
+  }
+  if (!write_error.empty()) {
+    result.status = "failed: write error: " + write_error;
+    result.end_phase = "write-error";
+    result.exit_code = 1;
   }
   result.peak_kinetic_energy = collapse_rest.peak();
   result.steps = sim.steps() - first_step;

@@ -87,16 +87,52 @@ struct Frame {
   Energies energies;
 };
 
+// A write to a run file or its sidecar failed after the file was created: the device is full,
+// the file size limit (ulimit -f) is reached, an I/O error. The run fails (exit code 1), it is
+// not bad input. What the writer did about the file is in RunWriter's comment.
+class WriteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct RunWriterOptions {
+  // Before the static part and each frame, check that the free space of the device and the
+  // file size limit leave room for it and for a status that says why not (kRoomMargin). When
+  // they do not, nothing of the frame is written. Off only to test the write-error path.
+  bool check_room = true;
+};
+
+// Room kept free beyond the data of a frame: HDF5 allocates metadata and the scalar series'
+// chunks (1024 frames each) as it goes, and the final status needs a little.
+inline constexpr std::uint64_t kRoomMargin = 256 * 1024;
+
+// One writer per run file: a RunWriter holds an exclusive flock on the sidecar (path with
+// .xmf) from before it truncates `path` until Close, not on the HDF5 file itself, so readers
+// (rubble info, h5py with HDF5's own locking) can open the run file while it is written.
+//
+// Write errors (WriteError): when the room check finds too little space, the writer records
+// status "failed: ..." (why) and closes the file cleanly, without the frame. When a write
+// fails anyway (another process filled the device, an I/O error), the HDF5 file is abandoned
+// as a SIGKILL would leave it: not flushed or closed again (HDF5 would write metadata
+// describing data that never reached the disk; its superblock then claims more bytes than the
+// file has, and no reader opens it), so it stays as of the last completed frame and its
+// status says "running". Either way every later call is a no-op or throws WriteError again.
 class RunWriter {
  public:
   // Creates (truncates) `path` and writes the static part. Throws InputError when the file
-  // cannot be created. Also writes an XDMF sidecar (path with .xmf) for ParaView.
-  RunWriter(const std::string& path, const RunStatic& run);
+  // cannot be created or another writer holds it, WriteError when writing the static part
+  // fails (the files are then removed). Also writes an XDMF sidecar (path with .xmf).
+  RunWriter(const std::string& path, const RunStatic& run, const RunWriterOptions& options = {});
+  // Throws InputError when another RunWriter (in any process) holds `path` now.
+  static void CheckNotInUse(const std::string& path);
+  // The sidecar of a run file: path with its extension replaced by .xmf.
+  static std::string XdmfPathFor(const std::string& path);
   ~RunWriter();
   RunWriter(const RunWriter&) = delete;
   RunWriter& operator=(const RunWriter&) = delete;
 
-  // Appends one frame (sizes must match the static part) and flushes the file.
+  // Appends one frame (sizes must match the static part) and flushes the file. Throws
+  // WriteError (see above).
   void Append(const Frame& frame);
   // Records the final status ("completed", "failed: ...") as the root attribute `status`,
   // flushes and closes. Called by the destructor with "interrupted" if not called.
@@ -107,6 +143,8 @@ class RunWriter {
   void SetAttribute(const std::string& name, const char* value);
   void SetAttribute(const std::string& name, double value);
   std::int64_t NumFrames() const;
+  // A write failed (WriteError was thrown); the file is closed or abandoned.
+  bool failed() const;
   const std::string& path() const;
   const std::string& xdmf_path() const;  // the sidecar: path with its extension replaced by .xmf
 

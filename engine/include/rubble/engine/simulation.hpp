@@ -84,7 +84,8 @@ struct RunResult {
   std::int64_t steps = 0, frames = 0;
   double wall_s = 0, time = 0;
   // What ended the run: "t_end" | "rest" | "service-failure" | "no-equilibrium" (the static
-  // solve did not converge) | "blow-up" | "interrupted".
+  // solve did not converge) | "blow-up" | "interrupted" | "write-error" (the run file could
+  // not be written: RunWriter, WriteError).
   std::string end_phase;
   // With a [protocol]: "intact" | "plasticised" | "failed" | "not converged" (the intact
   // structure under its service load), "" without; equilibrium and removal times (NaN when
