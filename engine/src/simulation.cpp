@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <sstream>
 
@@ -34,6 +35,10 @@ Simulation::Simulation(const Scene& scene, int threads)
       stability_.element = -1;
     }
   }
+  if (stability_.damping_rate > 0 && stability_.mode == "contact damping" &&
+      model_->global_damping() >= stability_.damping_rate) {
+    stability_.mode = "global damping";
+  }
   if (options_.dt) {
     dt_ = *options_.dt;
   } else if (std::isfinite(dt_estimate_)) {
@@ -42,6 +47,7 @@ Simulation::Simulation(const Scene& scene, int threads)
     // No elements: loose spheres in free flight; any dt integrates gravity exactly.
     dt_ = std::min(options_.output_interval, options_.t_end) / 10.0;
   }
+  CheckRunIsMeaningful(scene.source_path);
   integrator_->Initialize(*model_, dt_);
   protocol_ = scene.protocol;
   if (protocol_.enabled) {
@@ -54,6 +60,67 @@ Simulation::Simulation(const Scene& scene, int threads)
       }
       removal_elements_.insert(removal_elements_.end(), elements.begin(), elements.end());
     }
+  }
+}
+
+namespace {
+
+// "key 'simulation.t_end'" for a scene key, "--t-end" for an option of the command line.
+std::string KeyText(const std::string& key) {
+  return key.rfind("--", 0) == 0 ? key : "key '" + key + "'";
+}
+
+std::string Short(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", x);
+  return buf;
+}
+
+}  // namespace
+
+void Simulation::CheckRunIsMeaningful(const std::string& file) const {
+  const std::string where = file.empty() ? "scene" : file;
+  auto source = [&] {
+    std::ostringstream os;
+    os << stability_.mode << " mode";
+    if (stability_.mode == "global damping") {
+      os << " (key 'simulation.global_damping': value '" << FormatNumber(model_->global_damping())
+         << "')";
+    } else if (stability_.element >= 0) {
+      os << " of " << model_->DescribeElement(stability_.element);
+    } else if (stability_.node >= 0) {
+      os << " at node " << stability_.node;
+    }
+    return os.str();
+  };
+  // An infinite frequency or damping rate (an overflowing stiffness, a mass that rounds to
+  // 0) gives an estimate of 0; a NaN one poisons every later step.
+  if (std::isnan(stability_.omega_max) || std::isinf(stability_.omega_max) ||
+      !std::isfinite(stability_.damping_rate) || !(dt_estimate_ > 0)) {
+    std::ostringstream os;
+    os << where << ": the stability estimate is " << Short(dt_estimate_)
+       << " s (omega_max = " << Short(stability_.omega_max) << " rad/s, damping rate "
+       << Short(stability_.damping_rate) << " 1/s, " << source()
+       << "): a modulus, section, length, mass, radius or damping there is out of range";
+    throw InputError(os.str());
+  }
+  if (!(dt_ > 0) || !std::isfinite(dt_)) {
+    throw InputError(where + ": " + KeyText(options_.dt_key) + ": value '" + FormatNumber(dt_) +
+                     "': must be positive and finite");
+  }
+  const double steps = options_.t_end / dt_;
+  if (!(steps <= kMaxSteps)) {
+    std::ostringstream os;
+    os << where << ": ";
+    if (options_.dt) {
+      os << KeyText(options_.t_end_key) << " and " << KeyText(options_.dt_key) << ": values '"
+         << FormatNumber(options_.t_end) << "' and '" << FormatNumber(dt_) << "'";
+    } else {
+      os << KeyText(options_.t_end_key) << ": value '" << FormatNumber(options_.t_end)
+         << "' at the derived dt = " << Short(dt_) << " s (" << source() << ")";
+    }
+    os << ": " << Short(steps) << " steps, more than " << Short(kMaxSteps);
+    throw InputError(os.str());
   }
 }
 
@@ -186,10 +253,21 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   Model& model = sim.model();
   const ProtocolOptions& proto = sim.protocol();
   const double dt = sim.dt();
+  // Step counts as doubles first: a cast of one beyond int64 is undefined (a t_end of 1e300
+  // ran 0 steps and said "completed"; an output interval of 1e300 wrote every step).
+  const double total_d = std::ceil(control.t_end / dt - 1e-9);
+  if (!(total_d <= kMaxSteps)) {
+    throw InputError("run to t_end = " + FormatNumber(control.t_end) +
+                     " s at dt = " + FormatNumber(dt) + " s: " + FormatNumber(total_d) +
+                     " steps, more than " + FormatNumber(kMaxSteps));
+  }
+  const std::int64_t total_steps = std::max<std::int64_t>(0, static_cast<std::int64_t>(total_d));
+  // An output interval beyond t_end: the first and the last frame.
+  const double per_frame_d = std::round(control.output_interval / dt);
   const std::int64_t steps_per_frame =
-      std::max<std::int64_t>(1, std::llround(control.output_interval / dt));
-  const std::int64_t total_steps =
-      std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil(control.t_end / dt - 1e-9)));
+      per_frame_d >= static_cast<double>(total_steps)
+          ? std::max<std::int64_t>(1, total_steps)
+          : std::max<std::int64_t>(1, static_cast<std::int64_t>(per_frame_d));
   // Checks and progress between chunks of at most this many steps.
   const std::int64_t chunk = std::min<std::int64_t>(steps_per_frame, 200);
   const std::int64_t first_step = sim.steps();

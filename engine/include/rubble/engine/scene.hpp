@@ -53,6 +53,9 @@ struct SimulationOptions {
   // total energy has grown by more than this fraction of the energy moved so far (a slowly
   // growing instability never reaches the speed limit); 0 = off.
   double energy_tolerance = 0.01;
+  // Where t_end and dt were given, for messages: the scene's keys, or the options of the
+  // command line that replaced them ("--t-end", "--dt").
+  std::string t_end_key = "simulation.t_end", dt_key = "simulation.dt";
 };
 
 // Concrete (or any isotropic material) of an element. Damping coefficients are the paper's

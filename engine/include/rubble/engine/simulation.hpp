@@ -18,10 +18,17 @@
 
 namespace rubble {
 
+// The most steps a run may take: beyond, t_end / dt is nonsense (years of wall time even for
+// a few nodes; 2^53 ~ 9e15 is where step counts stop being exact doubles).
+inline constexpr double kMaxSteps = 1e12;
+
 class Simulation {
  public:
   // Builds the model and the integrator of scene.simulation; dt from the scene or, when
   // absent, safety / omega_max of the stability estimate. `threads` = 0: OpenMP default.
+  // Throws InputError (naming the scene file, the key and its value) when the run would be
+  // meaningless: a stability estimate that is 0 or not finite (a stiffness, mass or damping
+  // out of range), or more than kMaxSteps steps to t_end (docs/RELIABILITY.md).
   explicit Simulation(const Scene& scene, int threads = 0);
 
   Model& model() { return *model_; }
@@ -37,6 +44,8 @@ class Simulation {
   const StabilityEstimate& stability() const { return stability_; }
 
   const ProtocolOptions& protocol() const { return protocol_; }
+  // The checks of the constructor (its comment); `file` names the scene in messages.
+  void CheckRunIsMeaningful(const std::string& file) const;
   // Removes the protocol's columns (their elements, cause "removed") at the current time.
   void RemoveColumns();
   const std::vector<int>& removal_elements() const { return removal_elements_; }
