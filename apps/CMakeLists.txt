@@ -1,6 +1,6 @@
 # The `rubble` command-line tool: one source file per subcommand.
 set(RUBBLE_APP_SOURCES
-  rubble/main.cpp rubble/cmd_run.cpp rubble/progress.cpp)
+  rubble/main.cpp rubble/cmd_run.cpp rubble/outputs.cpp rubble/progress.cpp)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rubble/cmd_info.cpp)
   list(APPEND RUBBLE_APP_SOURCES rubble/cmd_info.cpp)
   set(RUBBLE_APP_HAVE_INFO 1)

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "outputs.hpp"
 #include "rubble/analysis/report.hpp"
 #include "rubble/engine/scene.hpp"
 #ifdef RUBBLE_HAVE_RENDER
@@ -126,6 +127,10 @@ int Analyze(const AnalyzeArgs& a) {
         "--plots: this rubble was built without the renderer (RUBBLE_WITH_RENDER=OFF)");
   }
 #endif
+  // The outputs before the analysis (minutes on a large run): each one line if unusable.
+  if (!a.json.empty()) CheckOutputFile(a.json, "--json", /*force=*/true, a.run_file, "run");
+  if (!a.csv.empty()) CheckOutputFile(a.csv, "--csv", /*force=*/true, a.run_file, "run");
+  if (!a.plots.empty()) CheckOutputDirectory(a.plots, "--plots");
   analysis::AnalyzeOptions options;
   options.frame = a.frame;
   if (a.drop_threshold != 0) options.demolition.drop_threshold = a.drop_threshold;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "outputs.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/render/collapse_renderer.hpp"
@@ -46,6 +47,9 @@ void AnalysisFragments(const RunStatic& run, const std::vector<double>& failure_
 #endif
 
 void Run(const RenderArgs& a) {
+  // The outputs before the run file is read and the renderer starts.
+  if (!a.out.empty()) CheckOutputDirectory(a.out, "--out");
+  if (!a.movie.empty()) CheckOutputFile(a.movie, "--movie", /*force=*/true, a.file, "run");
   render::RunRenderOptions opt;
   opt.input = a.file;
   opt.out_dir = a.out;

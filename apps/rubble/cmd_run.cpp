@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "outputs.hpp"
 #include "progress.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
@@ -32,6 +33,7 @@ struct RunArgs {
   bool t_end_given = false, dt_given = false;
   int threads = 0;
   bool quiet = false;
+  bool force = false;  // overwrite existing outputs
 };
 
 std::string JsonEscape(const std::string& s) {
@@ -58,33 +60,68 @@ std::string JsonNumber(double v) {
   return buf;
 }
 
+// The outputs, before anything is read or printed: a run file or summary that cannot be
+// written, that exists (without --force), that another run is writing, or that is the scene.
+void CheckRunOutputs(const RunArgs& a) {
+  CheckOutputFile(a.output, "--output", a.force, a.scene, "scene");
+  const std::string xmf = RunWriter::XdmfPathFor(a.output);
+  if (SameFile(xmf, a.scene)) {
+    throw InputError("--output: value '" + a.output + "': its XDMF sidecar " + xmf +
+                     " is the scene file");
+  }
+  RunWriter::CheckNotInUse(a.output);
+  if (!a.summary_json.empty()) {
+    CheckOutputFile(a.summary_json, "--summary-json", a.force, a.scene, "scene");
+    if (a.summary_json == a.output || a.summary_json == xmf || SameFile(a.summary_json, a.output)) {
+      throw InputError("--summary-json: value '" + a.summary_json + "': is the run file's path");
+    }
+  }
+}
+
+// "N nodes, M elements" of a scene as read, for messages about its size.
+std::string SizeOf(const Scene& scene) {
+  return std::to_string(scene.nodes.size()) + " nodes, " + std::to_string(scene.elements.size()) +
+         " elements";
+}
+
+int RunScene(const RunArgs& a, Scene& scene);
+
 int Run(const RunArgs& a) {
-  Scene scene = LoadScene(a.scene, a.overrides);
-  SimulationOptions& opt = scene.simulation;
+  CheckRunOutputs(a);
   // Given on the command line (also as 0: an explicit 0 is an error, not "use the scene's").
+  if (a.t_end_given && (!(a.t_end > 0) || !std::isfinite(a.t_end)))
+    throw InputError("--t-end: value '" + FormatNumber(a.t_end) + "': must be positive");
+  if (a.dt_given && (!(a.dt > 0) || !std::isfinite(a.dt)))
+    throw InputError("--dt: value '" + FormatNumber(a.dt) + "': must be positive");
+  if (a.threads < 0)
+    throw InputError("--threads: value '" + std::to_string(a.threads) + "': must be >= 1");
+  Scene scene;
+  try {
+    scene = LoadScene(a.scene, a.overrides);
+  } catch (const std::bad_alloc&) {
+    throw InputError(a.scene + ": out of memory while building the scene (std::bad_alloc)");
+  }
+  try {
+    return RunScene(a, scene);
+  } catch (const std::bad_alloc&) {
+    throw InputError(a.scene + ": out of memory for a model of " + SizeOf(scene) +
+                     " (std::bad_alloc)");
+  }
+}
+
+int RunScene(const RunArgs& a, Scene& scene) {
+  SimulationOptions& opt = scene.simulation;
   if (a.t_end_given) {
-    if (!(a.t_end > 0) || !std::isfinite(a.t_end))
-      throw InputError("--t-end: value '" + FormatNumber(a.t_end) + "': must be positive");
     opt.t_end = a.t_end;
+    opt.t_end_key = "--t-end";
   }
   if (a.dt_given) {
-    if (!(a.dt > 0) || !std::isfinite(a.dt))
-      throw InputError("--dt: value '" + FormatNumber(a.dt) + "': must be positive");
     opt.dt = a.dt;
-  }
-  // A summary that cannot be written is found out now, not after the run.
-  if (!a.summary_json.empty()) {
-    std::ofstream probe(a.summary_json, std::ios::app);
-    if (!probe) {
-      throw InputError("--summary-json: value '" + a.summary_json + "': cannot write (" +
-                       std::strerror(errno) + ")");
-    }
+    opt.dt_key = "--dt";
   }
   if (!a.integrator.empty()) {
     opt.integrator = a.integrator == "verlet" ? IntegratorKind::kVerlet : IntegratorKind::kGear5;
   }
-  if (a.threads < 0)
-    throw InputError("--threads: value '" + std::to_string(a.threads) + "': must be >= 1");
   // Default: all cores, except for small models, where a step (~0.15 us per node) is
   // shorter than what the threads' barriers cost: a 9-node cantilever took 74 s on 2 threads
   // beside another process, 1.6 s on 1.
@@ -107,10 +144,23 @@ int Run(const RunArgs& a) {
     std::fprintf(stderr, "rubble: warning: dt %.4g s exceeds the stability estimate %.4g s\n",
                  *opt.dt, sim.dt_estimate());
   }
+  if (opt.output_interval > opt.t_end) {
+    std::fprintf(stderr,
+                 "rubble: warning: output_interval %.4g s exceeds t_end %.4g s: the run file "
+                 "holds the first and the last frame\n",
+                 opt.output_interval, opt.t_end);
+  }
 
   RunStatic run;
   sim.FillRunStatic(run);
-  RunWriter writer(a.output, run);
+  std::unique_ptr<RunWriter> writer_ptr;
+  try {
+    writer_ptr = std::make_unique<RunWriter>(a.output, run);
+  } catch (const WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;
+  }
+  RunWriter& writer = *writer_ptr;
 
   ProgressPrinter progress(a.quiet);
   RunControl control;
@@ -125,7 +175,12 @@ int Run(const RunArgs& a) {
   progress.Finish();
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
-  writer.Close(result.status);
+  try {
+    writer.Close(result.status);
+  } catch (const WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;
+  }
 
   const double node_steps =
       static_cast<double>(result.steps) * static_cast<double>(model.NumNodes());
@@ -155,7 +210,11 @@ int Run(const RunArgs& a) {
                static_cast<long long>(result.frames), result.wall_s, rate, a.output.c_str());
   if (!a.summary_json.empty()) {
     std::ofstream js(a.summary_json);
-    if (!js) throw InputError("--summary-json: value '" + a.summary_json + "': cannot write");
+    if (!js) {
+      std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write (%s)\n",
+                   a.summary_json.c_str(), std::strerror(errno));
+      return 1;
+    }
     js << "{\n"
        << "  \"status\": \"" << JsonEscape(result.status) << "\",\n"
        << "  \"end_phase\": \"" << result.end_phase << "\",\n"
@@ -182,6 +241,11 @@ int Run(const RunArgs& a) {
        << "  \"wall_time_s\": " << JsonNumber(result.wall_s) << ",\n"
        << "  \"node_steps_per_s\": " << JsonNumber(rate) << "\n"
        << "}\n";
+    if (!js.flush()) {
+      std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write\n",
+                   a.summary_json.c_str());
+      return 1;
+    }
   }
   if (result.exit_code != 0) {
     std::fprintf(stderr, "rubble: error: run %s\n", result.status.c_str());
@@ -208,10 +272,22 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   sub->add_option("--threads", args->threads, "OpenMP threads (default: all; 1 below 1000 nodes)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Validator(
+          [](const std::string& text) {
+            int n = 0;
+            char rest = 0;
+            if (std::sscanf(text.c_str(), "%d%c", &n, &rest) != 1 || n < 1) {
+              return "value '" + text + "': must be an integer >= 1";
+            }
+            return std::string();
+          },
+          "INT>=1"));
   sub->add_option("--summary-json", args->summary_json,
                   "Write a JSON summary (wall time, steps, rate, status)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress display");
+  sub->add_flag("--force", args->force,
+                "Overwrite an existing run file and summary (never the scene, never a run "
+                "file another run is writing)");
   sub->callback([args, t_end, dt, &exit_code] {
     args->t_end_given = t_end->count() > 0;
     args->dt_given = dt->count() > 0;

@@ -4,8 +4,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <new>
+#include <string>
 
 #include "commands.hpp"
+#include "rubble/engine/run_file.hpp"
 
 namespace {
 
@@ -43,11 +46,26 @@ int main(int argc, char** argv) {
 #ifdef RUBBLE_HAVE_RENDER
   rubble::app::AddRenderCommand(app, exit_code);
 #endif
+  // Usage errors on one line, naming the option and the value (CLI11's default adds a second
+  // line, "Run with --help for more information.").
+  app.failure_message([](const CLI::App*, const CLI::Error& e) {
+    std::string what = e.what();
+    for (char& c : what) {
+      if (c == '\n' || c == '\r') c = ' ';
+    }
+    return "rubble: error: " + what + " (see --help)\n";
+  });
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;  // bad usage is exit code 2
+  } catch (const rubble::WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;  // a run file that could not be written: the run failed
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "rubble: error: out of memory (std::bad_alloc)\n");
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rubble: error: %s\n", e.what());
     return 2;
