@@ -1,0 +1,487 @@
+// Issue 13, "Nothing lost, nothing silently wrong" (docs/RELIABILITY.md): write errors (disk
+// full, the file size limit), one writer per run file, meaningless values refused, one-line
+// usage errors. The CLI cases run the `rubble` binary in a child process.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/file.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene_io.hpp"
+#include "rubble/engine/simulation.hpp"
+
+namespace rubble {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir() {
+  static int counter = 0;
+  const fs::path dir =
+      fs::temp_directory_path() /
+      ("rubble_reliability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+struct Result {
+  int code = -1;  // exit status; -1 when killed by a signal
+  int signal = 0;
+  std::string err;  // stderr
+};
+
+// Runs `rubble args...` in a child process, stderr to a file; with `file_limit` > 0 under
+// RLIMIT_FSIZE of that many bytes and SIGXFSZ ignored (as `ulimit -f` in a shell that traps
+// XFSZ): a write beyond the limit then fails with EFBIG, as on a full device.
+Result Rubble(const std::vector<std::string>& args, const fs::path& dir, long file_limit = 0) {
+  const fs::path err_path = dir / "stderr.txt";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 2);
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    if (file_limit > 0) {
+      std::signal(SIGXFSZ, SIG_IGN);
+      struct rlimit lim {};
+      lim.rlim_cur = lim.rlim_max = static_cast<rlim_t>(file_limit);
+      ::setrlimit(RLIMIT_FSIZE, &lim);
+    }
+    std::vector<char*> argv;
+    static std::string binary = RUBBLE_BINARY;
+    argv.push_back(binary.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(binary.c_str(), argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  Result r;
+  if (WIFEXITED(status)) r.code = WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
+  r.err = ReadText(err_path);
+  return r;
+}
+
+// The last line of `text` (without its newline).
+std::string LastLine(const std::string& text) {
+  std::string t = text;
+  while (!t.empty() && t.back() == '\n') t.pop_back();
+  const std::size_t nl = t.rfind('\n');
+  return nl == std::string::npos ? t : t.substr(nl + 1);
+}
+
+std::size_t Lines(const std::string& text) {
+  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
+std::string Cantilever() { return std::string(RUBBLE_SOURCE_DIR) + "/examples/cantilever.toml"; }
+
+// ---------------------------------------------------------------------------------------------
+// 1. Write errors
+
+// The cantilever with a frame every 1e-4 s: ~1.1 kB a frame, 2.2 MB in all.
+std::vector<std::string> ManyFrames(const fs::path& out) {
+  return {"run",
+          Cantilever(),
+          "-o",
+          out.string(),
+          "-q",
+          "--threads",
+          "1",
+          "--t-end",
+          "0.2",
+          "--set",
+          "simulation.output_interval=0.0001"};
+}
+
+TEST(WriteErrors, FileSizeLimitMidRunFailsWithExit1AndKeepsTheFrames) {
+  const fs::path dir = TempDir();
+  const fs::path out = dir / "c.h5";
+  const Result r = Rubble(ManyFrames(out), dir, 1000 * 1024);
+  EXPECT_EQ(r.signal, 0) << r.err;
+  EXPECT_EQ(r.code, 1) << r.err;
+  const std::string last = LastLine(r.err);
+  EXPECT_EQ(last.rfind("rubble: error: ", 0), 0u) << r.err;
+  EXPECT_NE(last.find("File too large"), std::string::npos) << r.err;
+  RunReader reader(out.string());
+  EXPECT_GT(reader.NumFrames(), 10);
+  EXPECT_EQ(reader.Status().rfind("failed: ", 0), 0u) << reader.Status();
+  EXPECT_NE(reader.Status().find("File too large"), std::string::npos) << reader.Status();
+  Frame f;
+  reader.ReadFrame(reader.NumFrames() - 1, f);
+  EXPECT_GT(f.time, 0);
+}
+
+TEST(WriteErrors, FileSizeLimitAtTheFirstFrameFailsWithExit1AndOneLine) {
+  const fs::path dir = TempDir();
+  const fs::path out = dir / "c.h5";
+  const Result r = Rubble(ManyFrames(out), dir, 100 * 1024);
+  EXPECT_EQ(r.signal, 0) << r.err;
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(LastLine(r.err).rfind("rubble: error: " + out.string() + ": ", 0), 0u) << r.err;
+  // Nothing of the run could be written: no unreadable file is left behind.
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(dir / "c.xmf"));
+}
+
+// A write that fails anyway (no room check: another process filled the device) abandons the
+// HDF5 file as of its last complete frame: no crash at exit, every earlier frame readable.
+// Under a few limits, so the failure falls at different points of a frame's writes and flush.
+TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
+  for (const long limit : {1500L << 10, 2L << 20, 2500L << 10, 3L << 20, 3300L << 10}) {
+    SCOPED_TRACE("limit " + std::to_string(limit));
+    const fs::path dir = TempDir();
+    const fs::path out = dir / "w.h5";
+    int pipe_fd[2];
+    ASSERT_EQ(::pipe(pipe_fd), 0);
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::close(pipe_fd[0]);
+      std::signal(SIGXFSZ, SIG_IGN);
+      struct rlimit lim {};
+      lim.rlim_cur = lim.rlim_max = static_cast<rlim_t>(limit);
+      ::setrlimit(RLIMIT_FSIZE, &lim);
+      int code = 3;  // no WriteError
+      long frames = 0;
+      try {
+        // A small frame: node data (~50 kB a frame) outgrow the sidecar's grids (~2 kB), so
+        // the run file is the one that hits the limit.
+        Scene scene = LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml",
+                                {"frame.cells=[1,1,1]"});
+        Simulation sim(scene, 1);
+        RunStatic run;
+        sim.FillRunStatic(run);
+        RunWriterOptions options;
+        options.check_room = false;
+        RunWriter writer(out.string(), run, options);
+        Frame frame;
+        for (int k = 0; k < 100000; ++k) {
+          sim.Advance(1);
+          sim.FillFrame(frame);
+          writer.Append(frame);
+          frames = writer.NumFrames();
+        }
+      } catch (const WriteError& e) {
+        code = std::string(e.what()).find("File too large") != std::string::npos ? 0 : 4;
+      } catch (...) {
+        code = 5;
+      }
+      (void)!::write(pipe_fd[1], &frames, sizeof frames);
+      std::exit(code);  // exit (not _exit): HDF5's exit handlers would run here
+    }
+    ::close(pipe_fd[1]);
+    long frames = -1;
+    ASSERT_EQ(::read(pipe_fd[0], &frames, sizeof frames), static_cast<ssize_t>(sizeof frames));
+    ::close(pipe_fd[0]);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status)) << "signal " << WTERMSIG(status);
+    ASSERT_EQ(WEXITSTATUS(status), 0);
+    ASSERT_GT(frames, 10);
+    RunReader reader(out.string());
+    EXPECT_GE(reader.NumFrames(), frames - 1);
+    EXPECT_LE(reader.NumFrames(), frames + 1);
+    Frame f;
+    for (std::int64_t k = 0; k < reader.NumFrames(); ++k) reader.ReadFrame(k, f);
+    EXPECT_EQ(reader.Status(), "running");  // abandoned: the file says nothing later
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2. One writer per file
+
+TEST(OneWriter, ExistingOutputNeedsForce) {
+  const fs::path dir = TempDir();
+  const fs::path out = dir / "c.h5";
+  const std::vector<std::string> args{"run", Cantilever(), "-o",  out.string(),
+                                      "-q",  "--t-end",    "0.01"};
+  ASSERT_EQ(Rubble(args, dir).code, 0);
+  const auto size = fs::file_size(out);
+  const Result again = Rubble(args, dir);
+  EXPECT_EQ(again.code, 2);
+  EXPECT_EQ(Lines(again.err), 1u) << again.err;
+  EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find(out.string()), std::string::npos) << again.err;
+  EXPECT_EQ(fs::file_size(out), size);
+  std::vector<std::string> forced = args;
+  forced.push_back("--force");
+  EXPECT_EQ(Rubble(forced, dir).code, 0);
+  // The summary too, beside a new run file.
+  const fs::path json = dir / "c.json";
+  WriteText(json, "{}\n");
+  const Result refused = Rubble({"run", Cantilever(), "-o", (dir / "new.h5").string(), "-q",
+                                 "--t-end", "0.01", "--summary-json", json.string()},
+                                dir);
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.err.find("--summary-json"), std::string::npos) << refused.err;
+  EXPECT_EQ(ReadText(json), "{}\n");
+  EXPECT_FALSE(fs::exists(dir / "new.h5"));
+}
+
+TEST(OneWriter, OutputIsNeverTheSceneFile) {
+  const fs::path dir = TempDir();
+  const fs::path scene = dir / "self.toml";
+  fs::copy_file(Cantilever(), scene);
+  const std::string text = ReadText(scene);
+  for (const std::string& out : {scene.string(), (dir / "." / "self.toml").string()}) {
+    const Result r = Rubble({"run", scene.string(), "-o", out, "--force", "-q"}, dir);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(Lines(r.err), 1u) << r.err;
+    EXPECT_NE(r.err.find("scene"), std::string::npos) << r.err;
+  }
+  // Through a hard link: the same inode under another name.
+  const fs::path link = dir / "link.h5";
+  fs::create_hard_link(scene, link);
+  const Result r = Rubble({"run", scene.string(), "-o", link.string(), "--force", "-q"}, dir);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(ReadText(scene), text);
+}
+
+TEST(OneWriter, SecondRunOnALockedPathIsRefused) {
+  const fs::path dir = TempDir();
+  const fs::path out = dir / "busy.h5";
+  const std::vector<std::string> args{"run", Cantilever(), "-o",      out.string(),
+                                      "-q",  "--force",    "--t-end", "0.01"};
+  // A run holds the lock on the sidecar while it writes: hold it as that run would.
+  const int fd = ::open((dir / "busy.xmf").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  const Result r = Rubble(args, dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(Lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("another rubble run"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  ::close(fd);
+  EXPECT_EQ(Rubble(args, dir).code, 0);
+}
+
+TEST(OneWriter, RunWriterHoldsItsPathUntilClose) {
+  const fs::path dir = TempDir();
+  const std::string path = (dir / "a.h5").string();
+  Scene scene = LoadScene(Cantilever());
+  Simulation sim(scene, 1);
+  RunStatic run;
+  sim.FillRunStatic(run);
+  {
+    RunWriter first(path, run);
+    EXPECT_THROW(RunWriter::CheckNotInUse(path), InputError);
+    try {
+      RunWriter second(path, run);
+      ADD_FAILURE() << "a second writer opened " << path;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("another rubble run"), std::string::npos) << e.what();
+    }
+    Frame f;
+    sim.FillFrame(f);
+    first.Append(f);
+    first.Close("completed");
+    EXPECT_NO_THROW(RunWriter::CheckNotInUse(path));
+  }
+  RunReader reader(path);  // the refused writer did not touch the file
+  EXPECT_EQ(reader.NumFrames(), 1);
+  EXPECT_EQ(reader.Status(), "completed");
+}
+
+// ---------------------------------------------------------------------------------------------
+// 3. Meaningless values
+
+// A one-element cantilever; `sim`, `node1`, `material` are extra lines of those tables.
+std::string TinyScene(const std::string& sim, const std::string& node1 = "",
+                      const std::string& material = "", const std::string& x1 = "0.5") {
+  std::string table = "[simulation]\ngravity = [0.0, 0.0, 0.0]\n" + sim + "\n";
+  if (sim.find("t_end") == std::string::npos) table += "t_end = 0.01\n";
+  if (sim.find("output_interval") == std::string::npos) table += "output_interval = 0.001\n";
+  return table + "[[material]]\nname = \"concrete\"\n" + material +
+         "\n[[section]]\nname = \"square\"\nb = 0.3\nh = 0.3\n"
+         "[[node]]\nid = 0\nx = [0.0, 0.0, 0.0]\nfixed = \"clamped\"\n"
+         "[[node]]\nid = 1\nx = [" +
+         x1 + ", 0.0, 0.0]\n" + node1 +
+         "\n[[element]]\nnodes = [0, 1]\nmaterial = \"concrete\"\nsection = \"square\"\n";
+}
+
+// The InputError message of building a Simulation of `toml`; "" (and a failure) when none.
+std::string SimulationError(const std::string& toml) {
+  try {
+    Scene scene = ParseScene(toml, "absurd.toml");
+    Simulation sim(scene, 1);
+    ADD_FAILURE() << "accepted:\n" << toml << "dt = " << sim.dt();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(MeaninglessValues, AreInputErrorsNamingFileKeyAndValue) {
+  struct Case {
+    std::string toml, key, value;
+  };
+  const std::vector<Case> cases{
+      {TinyScene("t_end = 1e300"), "simulation.t_end", "1e+300"},
+      {TinyScene("dt = 1e-300"), "simulation.dt", "1e-300"},
+      {TinyScene("global_damping = 1e300"), "global_damping", "1e+300"},
+      {TinyScene("", "", "E = 1e300"), "simulation.t_end", "steps"},
+      {TinyScene("", "", "", "1e-150"), "stability estimate", "out of range"},
+      {TinyScene("", "mass = 1e-300"), "stability estimate", "out of range"},
+      {TinyScene("", "radius = 1e-300"), "stability estimate", "out of range"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = SimulationError(c.toml);
+    EXPECT_EQ(msg.rfind("absurd.toml: ", 0), 0u) << msg;
+    EXPECT_NE(msg.find(c.key), std::string::npos) << msg;
+    EXPECT_NE(msg.find(c.value), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+}
+
+TEST(MeaninglessValues, OutputIntervalBeyondTEndWritesTheFirstAndLastFrame) {
+  Scene scene = ParseScene(TinyScene("output_interval = 1e300"), "long.toml");
+  Simulation sim(scene, 1);
+  RunControl control;
+  control.t_end = scene.simulation.t_end;
+  control.output_interval = scene.simulation.output_interval;
+  const RunResult r = RunSimulation(sim, nullptr, control);
+  EXPECT_EQ(r.status, "completed");
+  EXPECT_EQ(r.frames, 2);
+  EXPECT_GT(r.steps, 10);
+}
+
+TEST(MeaninglessValues, CliGivesOneLineAndExit2) {
+  const fs::path dir = TempDir();
+  const Result r =
+      Rubble({"run", Cantilever(), "-o", (dir / "x.h5").string(), "--t-end", "1e300"}, dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(Lines(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("--t-end: value '1e+300'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "x.h5"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// 5. One-line usage errors
+
+TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
+  const fs::path dir = TempDir();
+  const std::string out = (dir / "u.h5").string();
+  struct Case {
+    std::vector<std::string> args;
+    std::vector<std::string> want;
+  };
+  const std::vector<Case> cases{
+      {{"run", Cantilever(), "-o", out, "--integrator", "rk4"}, {"--integrator", "rk4"}},
+      {{"run", Cantilever(), "-o", out, "--threads", "0"}, {"--threads", "'0'"}},
+      {{"run", Cantilever(), "-o", out, "--threads", "two"}, {"--threads", "two"}},
+      {{"run", Cantilever(), "-o", (dir / "no" / "such" / "u.h5").string()}, {"--output", "no"}},
+      {{"run", Cantilever(), "-o", out, "--summary-json", (dir / "no" / "s.json").string()},
+       {"--summary-json", "s.json"}},
+      {{"run", Cantilever(), "-o", out, "--bogus"}, {"--bogus"}},
+      {{"run", (dir / "missing.toml").string(), "-o", out}, {"missing.toml"}},
+  };
+  for (const Case& c : cases) {
+    const Result r = Rubble(c.args, dir);
+    std::string cmd;
+    for (const auto& a : c.args) cmd += a + " ";
+    EXPECT_EQ(r.code, 2) << cmd << "\n" << r.err;
+    EXPECT_EQ(Lines(r.err), 1u) << cmd << "\n" << r.err;
+    EXPECT_LT(r.err.size(), 300u) << cmd << "\n" << r.err;
+    EXPECT_EQ(r.err.rfind("rubble: error: ", 0), 0u) << cmd << "\n" << r.err;
+    for (const std::string& w : c.want) EXPECT_NE(r.err.find(w), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << cmd;
+  }
+}
+
+// analyze's and render's outputs are checked before the run file is read: the error is the
+// only output (analyze prints its summary to stdout first otherwise) and nothing is created.
+TEST(UsageErrors, AnalyzeAndRenderCheckTheirOutputsFirst) {
+  const fs::path dir = TempDir();
+  const fs::path run = dir / "r.h5";
+  ASSERT_EQ(Rubble({"run", Cantilever(), "-o", run.string(), "-q", "--t-end", "0.01"}, dir).code,
+            0);
+  const fs::path blocker = dir / "plain-file";
+  WriteText(blocker, "x\n");
+  struct Case {
+    std::vector<std::string> args;
+    std::string option;
+  };
+  const std::vector<Case> cases{
+      {{"analyze", run.string(), "--json", (dir / "no" / "r.json").string()}, "--json"},
+      {{"analyze", run.string(), "--csv", run.string()}, "--csv"},
+      {{"analyze", run.string(), "--plots", (blocker / "plots").string()}, "--plots"},
+      {{"render", run.string(), "--out", (blocker / "frames").string()}, "--out"},
+  };
+  for (const Case& c : cases) {
+    const Result help = Rubble({c.args[0], "--help"}, dir);
+    if (help.code != 0) continue;  // built without this subcommand
+    const Result r = Rubble(c.args, dir);
+    EXPECT_EQ(r.code, 2) << c.option << "\n" << r.err;
+    EXPECT_EQ(Lines(r.err), 1u) << r.err;
+    EXPECT_NE(r.err.find(c.option + ": value '"), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(dir / "no"));
+  RunReader reader(run.string());  // --csv onto the run file did not touch it
+  EXPECT_GT(reader.NumFrames(), 0);
+}
+
+// Out of memory while building a huge frame: one line naming the scene (RLIMIT_AS makes the
+// allocation fail instead of the kernel's OOM killer ending the process).
+TEST(UsageErrors, OutOfMemoryNamesTheScene) {
+  const fs::path dir = TempDir();
+  const std::string scene = std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml";
+  const fs::path err_path = dir / "stderr.txt";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int fd = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 2);
+    struct rlimit lim {};
+    lim.rlim_cur = lim.rlim_max = 1536ul << 20;  // 1.5 GiB of address space
+    ::setrlimit(RLIMIT_AS, &lim);
+    std::string binary = RUBBLE_BINARY;
+    std::vector<std::string> args{binary,
+                                  "run",
+                                  scene,
+                                  "-o",
+                                  (dir / "huge.h5").string(),
+                                  "--set",
+                                  "frame.cells=[60,60,36]",
+                                  "-q",
+                                  "--threads",
+                                  "1"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(binary.c_str(), argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  const std::string err = ReadText(err_path);
+  ASSERT_TRUE(WIFEXITED(status)) << err;
+  EXPECT_EQ(WEXITSTATUS(status), 2) << err;
+  EXPECT_EQ(Lines(err), 1u) << err;
+  EXPECT_NE(err.find("frame-4x4x4.toml"), std::string::npos) << err;
+  EXPECT_NE(err.find("out of memory"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace rubble
