@@ -26,7 +26,7 @@ env_spin=()
 one_run() {  # threads -> wall seconds of the whole process
   local start end
   start=$(date +%s.%N)
-  "${env_spin[@]}" "$rubble" run "$scene" -o "$work/out.h5" --t-end "$t_end" --threads "$1" -q \
+  "${env_spin[@]}" "$rubble" run "$scene" -o "$work/out.h5" --force --t-end "$t_end" --threads "$1" -q \
     > /dev/null 2>&1
   end=$(date +%s.%N)
   awk -v a="$start" -v b="$end" 'BEGIN {print b - a}'

@@ -11,6 +11,6 @@ bash scripts/install-deps.sh
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD_DIR" -j "$JOBS"
 mkdir -p out
-"$BUILD_DIR"/apps/rubble run examples/frame-4x4x4.toml -o out/frame-4x4x4.h5 \
+"$BUILD_DIR"/apps/rubble run examples/frame-4x4x4.toml -o out/frame-4x4x4.h5 --force \
   --summary-json out/frame-4x4x4.json
 "$BUILD_DIR"/apps/rubble info out/frame-4x4x4.h5
