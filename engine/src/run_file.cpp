@@ -582,7 +582,8 @@ void RunWriter::Impl::CheckRoom(std::uint64_t bytes, const std::string& what) {
   if (!options.check_room) return;
   const std::uint64_t need = bytes + kRoomMargin;
   struct statvfs vfs {};
-  if (::statvfs(path.c_str(), &vfs) == 0) {
+  // f_blocks = 0: a file system that does not say its size (some FUSE mounts): not checked.
+  if (::statvfs(path.c_str(), &vfs) == 0 && vfs.f_blocks > 0) {
     const std::uint64_t free_bytes =
         static_cast<std::uint64_t>(vfs.f_bavail) * static_cast<std::uint64_t>(vfs.f_frsize);
     if (free_bytes < need) {

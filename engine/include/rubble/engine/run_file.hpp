@@ -116,7 +116,11 @@ inline constexpr std::uint64_t kRoomMargin = 256 * 1024;
 // as a SIGKILL would leave it: not flushed or closed again (HDF5 would write metadata
 // describing data that never reached the disk; its superblock then claims more bytes than the
 // file has, and no reader opens it), so it stays as of the last completed frame and its
-// status says "running". Either way every later call is a no-op or throws WriteError again.
+// status says "running"; the writer then sets the superblock's end-of-file address back to the
+// file's size if the failed flush had written a larger one (else no reader opens the file).
+// An abandoned file stays open inside this process's HDF5 library: open it again (RunReader)
+// from another process, not this one. Either way every later call is a no-op or throws
+// WriteError again.
 class RunWriter {
  public:
   // Creates (truncates) `path` and writes the static part. Throws InputError when the file
