@@ -55,6 +55,20 @@ int main(int argc, char** argv) {
     }
     return "rubble: error: " + what + " (see --help)\n";
   });
+  // An unknown subcommand: CLI11 says only "A subcommand is required".
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string names;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) {
+      known = known || sub->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "rubble: error: unknown subcommand '%s' (one of %s; see --help)\n",
+                   argv[1], names.c_str());
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

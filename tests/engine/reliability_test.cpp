@@ -397,6 +397,7 @@ TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
        {"--summary-json", "s.json"}},
       {{"run", Cantilever(), "-o", out, "--bogus"}, {"--bogus"}},
       {{"run", (dir / "missing.toml").string(), "-o", out}, {"missing.toml"}},
+      {{"runn", Cantilever(), "-o", out}, {"unknown subcommand 'runn'"}},
   };
   for (const Case& c : cases) {
     const Result r = Rubble(c.args, dir);
