@@ -55,8 +55,17 @@ int main(int argc, char** argv) {
     }
     return "rubble: error: " + what + " (see --help)\n";
   });
-  // An unknown subcommand: CLI11 says only "A subcommand is required".
-  if (argc > 1 && argv[1][0] != '-') {
+  // An unknown subcommand or option before it: CLI11 says only "A subcommand is required".
+  if (argc > 1 && argv[1][0] == '-') {
+    const std::string first = argv[1];
+    if (first != "-h" && first != "--help" && first != "--version") {
+      std::fprintf(stderr,
+                   "rubble: error: unknown option '%s' (options go after the subcommand; see "
+                   "--help)\n",
+                   argv[1]);
+      return 2;
+    }
+  } else if (argc > 1) {
     std::string names;
     bool known = false;
     for (const CLI::App* sub : app.get_subcommands({})) {

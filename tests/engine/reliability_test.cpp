@@ -398,6 +398,7 @@ TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
       {{"run", Cantilever(), "-o", out, "--bogus"}, {"--bogus"}},
       {{"run", (dir / "missing.toml").string(), "-o", out}, {"missing.toml"}},
       {{"runn", Cantilever(), "-o", out}, {"unknown subcommand 'runn'"}},
+      {{"--quiet", "run", Cantilever(), "-o", out}, {"unknown option '--quiet'"}},
   };
   for (const Case& c : cases) {
     const Result r = Rubble(c.args, dir);
