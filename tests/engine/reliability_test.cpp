@@ -25,15 +25,23 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path TempDir() {
-  static int counter = 0;
-  const fs::path dir =
-      fs::temp_directory_path() /
-      ("rubble_reliability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+// A fresh temporary directory, removed with its files when the test ends.
+struct ScopedDir {
+  fs::path path;
+  ScopedDir() {
+    static int counter = 0;
+    path = fs::temp_directory_path() /
+           ("rubble_reliability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~ScopedDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  ScopedDir(const ScopedDir&) = delete;
+  ScopedDir& operator=(const ScopedDir&) = delete;
+};
 
 std::string ReadText(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -118,7 +126,8 @@ std::vector<std::string> ManyFrames(const fs::path& out) {
 }
 
 TEST(WriteErrors, FileSizeLimitMidRunFailsWithExit1AndKeepsTheFrames) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const fs::path out = dir / "c.h5";
   const Result r = Rubble(ManyFrames(out), dir, 1000 * 1024);
   EXPECT_EQ(r.signal, 0) << r.err;
@@ -136,7 +145,8 @@ TEST(WriteErrors, FileSizeLimitMidRunFailsWithExit1AndKeepsTheFrames) {
 }
 
 TEST(WriteErrors, FileSizeLimitAtTheFirstFrameFailsWithExit1AndOneLine) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const fs::path out = dir / "c.h5";
   const Result r = Rubble(ManyFrames(out), dir, 100 * 1024);
   EXPECT_EQ(r.signal, 0) << r.err;
@@ -153,7 +163,8 @@ TEST(WriteErrors, FileSizeLimitAtTheFirstFrameFailsWithExit1AndOneLine) {
 TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
   for (const long limit : {1500L << 10, 2L << 20, 2500L << 10, 3L << 20, 3300L << 10}) {
     SCOPED_TRACE("limit " + std::to_string(limit));
-    const fs::path dir = TempDir();
+    const ScopedDir scoped;
+    const fs::path& dir = scoped.path;
     const fs::path out = dir / "w.h5";
     int pipe_fd[2];
     ASSERT_EQ(::pipe(pipe_fd), 0);
@@ -214,7 +225,8 @@ TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
 // 2. One writer per file
 
 TEST(OneWriter, ExistingOutputNeedsForce) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const fs::path out = dir / "c.h5";
   const std::vector<std::string> args{"run", Cantilever(), "-o",  out.string(),
                                       "-q",  "--t-end",    "0.01"};
@@ -242,7 +254,8 @@ TEST(OneWriter, ExistingOutputNeedsForce) {
 }
 
 TEST(OneWriter, OutputIsNeverTheSceneFile) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const fs::path scene = dir / "self.toml";
   fs::copy_file(Cantilever(), scene);
   const std::string text = ReadText(scene);
@@ -261,7 +274,8 @@ TEST(OneWriter, OutputIsNeverTheSceneFile) {
 }
 
 TEST(OneWriter, SecondRunOnALockedPathIsRefused) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const fs::path out = dir / "busy.h5";
   const std::vector<std::string> args{"run", Cantilever(), "-o",      out.string(),
                                       "-q",  "--force",    "--t-end", "0.01"};
@@ -279,7 +293,8 @@ TEST(OneWriter, SecondRunOnALockedPathIsRefused) {
 }
 
 TEST(OneWriter, RunWriterHoldsItsPathUntilClose) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const std::string path = (dir / "a.h5").string();
   Scene scene = LoadScene(Cantilever());
   Simulation sim(scene, 1);
@@ -369,7 +384,8 @@ TEST(MeaninglessValues, OutputIntervalBeyondTEndWritesTheFirstAndLastFrame) {
 }
 
 TEST(MeaninglessValues, CliGivesOneLineAndExit2) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const Result r =
       Rubble({"run", Cantilever(), "-o", (dir / "x.h5").string(), "--t-end", "1e300"}, dir);
   EXPECT_EQ(r.code, 2);
@@ -382,7 +398,8 @@ TEST(MeaninglessValues, CliGivesOneLineAndExit2) {
 // 5. One-line usage errors
 
 TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const std::string out = (dir / "u.h5").string();
   struct Case {
     std::vector<std::string> args;
@@ -416,7 +433,8 @@ TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
 // analyze's and render's outputs are checked before the run file is read: the error is the
 // only output (analyze prints its summary to stdout first otherwise) and nothing is created.
 TEST(UsageErrors, AnalyzeAndRenderCheckTheirOutputsFirst) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const fs::path run = dir / "r.h5";
   ASSERT_EQ(Rubble({"run", Cantilever(), "-o", run.string(), "-q", "--t-end", "0.01"}, dir).code,
             0);
@@ -448,7 +466,8 @@ TEST(UsageErrors, AnalyzeAndRenderCheckTheirOutputsFirst) {
 // Out of memory while building a huge frame: one line naming the scene (RLIMIT_AS makes the
 // allocation fail instead of the kernel's OOM killer ending the process).
 TEST(UsageErrors, OutOfMemoryNamesTheScene) {
-  const fs::path dir = TempDir();
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
   const std::string scene = std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml";
   const fs::path err_path = dir / "stderr.txt";
   const pid_t pid = ::fork();
