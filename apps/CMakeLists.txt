@@ -1,6 +1,6 @@
 # The `rubble` command-line tool: one source file per subcommand.
 set(RUBBLE_APP_SOURCES
-  rubble/main.cpp rubble/cmd_run.cpp rubble/progress.cpp)
+  rubble/main.cpp rubble/cmd_run.cpp rubble/outputs.cpp rubble/progress.cpp)
 # `rubble sweep` needs the analysis (its table) and nlohmann-json; MPI is optional.
 if(TARGET rubble_analysis)
   list(APPEND RUBBLE_APP_SOURCES rubble/cmd_sweep.cpp rubble/sweep.cpp rubble/sweep_plots.cpp

@@ -4,8 +4,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <new>
+#include <string>
 
 #include "commands.hpp"
+#include "rubble/engine/run_file.hpp"
 
 namespace {
 
@@ -47,11 +50,49 @@ int main(int argc, char** argv) {
   rubble::app::AddSweepCommand(app, exit_code);
   rubble::app::AddStudyCommand(app, exit_code);
 #endif
+  // Usage errors on one line, naming the option and the value (CLI11's default adds a second
+  // line, "Run with --help for more information.").
+  app.failure_message([](const CLI::App*, const CLI::Error& e) {
+    std::string what = e.what();
+    for (char& c : what) {
+      if (c == '\n' || c == '\r') c = ' ';
+    }
+    return "rubble: error: " + what + " (see --help)\n";
+  });
+  // An unknown subcommand or option before it: CLI11 says only "A subcommand is required".
+  if (argc > 1 && argv[1][0] == '-') {
+    const std::string first = argv[1];
+    if (first != "-h" && first != "--help" && first != "--version") {
+      std::fprintf(stderr,
+                   "rubble: error: unknown option '%s' (options go after the subcommand; see "
+                   "--help)\n",
+                   argv[1]);
+      return 2;
+    }
+  } else if (argc > 1) {
+    std::string names;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) {
+      known = known || sub->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "rubble: error: unknown subcommand '%s' (one of %s; see --help)\n",
+                   argv[1], names.c_str());
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;  // bad usage is exit code 2
+  } catch (const rubble::WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;  // a run file that could not be written: the run failed
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "rubble: error: out of memory (std::bad_alloc)\n");
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rubble: error: %s\n", e.what());
     return 2;
