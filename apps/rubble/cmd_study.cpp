@@ -51,7 +51,7 @@ struct Problem {
 struct StudyArgs {
   std::string kind, file, dir;
   int jobs = 0;
-  bool quick = false, quiet = false;
+  bool quick = false, quiet = false, dry_run = false;
 };
 
 std::string Text(const toml::node& v) {
@@ -346,6 +346,14 @@ int Study(const StudyArgs& a) {
     }
     plans.push_back(std::move(plan));
   }
+  if (a.dry_run) {
+    for (const Plan& plan : plans) {
+      std::printf("%s: %zu choice(s) x %zu measure(s), reference ensemble of %zu\n",
+                  plan.p->name.c_str(), sweep::DescribePoints(plan.choices).size(),
+                  plan.p->measures.size(), plan.p->seeds.size());
+    }
+    return 0;
+  }
   std::error_code ec;
   fs::create_directories(a.dir, ec);
   if (ec)
@@ -503,6 +511,7 @@ void AddStudyCommand(CLI::App& app, int& exit_code) {
       ->check(CLI::PositiveNumber);
   sub->add_flag("--quick", args->quick, "The reduced grid of each problem (minutes)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress lines");
+  sub->add_flag("--dry-run", args->dry_run, "Check the study's scenes and list it; run nothing");
   sub->callback([args, &exit_code] { exit_code = Study(*args); });
 }
 

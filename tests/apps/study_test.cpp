@@ -142,6 +142,16 @@ TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
   EXPECT_TRUE(fs::exists(dir_ / "out" / "summary.txt"));
 }
 
+TEST_F(Study, ExampleStudyFileIsValidInFullAndQuick) {
+  std::string err;
+  const std::string ex = std::string(RUBBLE_SOURCE_DIR) + "/examples/study-accuracy.toml";
+  for (const char* quick : {"", " --quick"}) {
+    EXPECT_EQ(Run("'" + ex + "' -o '" + (dir_ / "x").string() + "' --dry-run" + quick, &err), 0)
+        << err;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "x"));
+}
+
 TEST_F(Study, BadStudyFileIsOneLineAndExit2) {
   const fs::path file = dir_ / "bad.toml";
   std::ofstream(file) << "[[problem]]\nname = \"x\"\nbase = \"" << RUBBLE_SOURCE_DIR

@@ -18,6 +18,10 @@ namespace {
 std::vector<std::string> ExampleScenes() {
   std::vector<std::string> paths;
   for (const auto& entry : std::filesystem::directory_iterator(RUBBLE_SOURCE_DIR "/examples")) {
+    // sweep-*.toml and study-*.toml are `rubble sweep` / `rubble study` files, not scenes
+    // (tests/apps checks them).
+    const std::string name = entry.path().filename().string();
+    if (name.starts_with("sweep-") || name.starts_with("study-")) continue;
     if (entry.path().extension() == ".toml") paths.push_back(entry.path().string());
   }
   std::sort(paths.begin(), paths.end());
