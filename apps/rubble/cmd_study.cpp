@@ -54,20 +54,7 @@ struct StudyArgs {
   bool quick = false, quiet = false, dry_run = false;
 };
 
-std::string Text(const toml::node& v) {
-  toml::table t;
-  t.insert("v", v);
-  std::ostringstream os;
-  os << toml::toml_formatter(t);
-  std::string s = os.str().substr(os.str().find('=') + 1);
-  s.erase(0, s.find_first_not_of(' '));
-  while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
-  if (const auto* f = v.as_floating_point()) {
-    s = FormatNumber(f->get());
-    if (s.find_first_of(".eni") == std::string::npos) s += ".0";
-  }
-  return s;
-}
+std::string Text(const toml::node& v) { return sweep::TomlText(v); }
 
 [[noreturn]] void Fail(const std::string& file, const std::string& key, const std::string& value,
                        const std::string& what) {
@@ -85,14 +72,7 @@ std::vector<Setting> Settings(const toml::node* n, const std::string& file,
 }
 
 std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << path << ":" << e.source().begin.line << ": " << e.description();
-    throw InputError(os.str());
-  }
+  const toml::table root = sweep::ParseTomlFile(path);
   const toml::array* list = root["problem"].as_array();
   if (!list || list->empty()) Fail(path, "problem", "", "expected [[problem]] tables");
   std::vector<Problem> problems;

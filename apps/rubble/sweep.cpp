@@ -39,7 +39,8 @@ std::atomic<bool> g_stop{false};
   throw InputError(InputErrorMessage(file, key, value, what));
 }
 
-// A TOML value as the text `--set KEY=VALUE` takes.
+}  // namespace
+
 std::string TomlText(const toml::node& value) {
   if (const auto* f = value.as_floating_point()) {
     // Shortest text that reads back exactly (0.6, not 0.59999999999999998), still a float.
@@ -58,6 +59,28 @@ std::string TomlText(const toml::node& value) {
   const auto last = v.find_last_not_of(" \t\n");
   return first == std::string::npos ? "" : v.substr(first, last - first + 1);
 }
+
+Json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  try {
+    return Json::parse(in);
+  } catch (const Json::exception&) {
+    return nullptr;
+  }
+}
+
+toml::table ParseTomlFile(const std::string& path) {
+  try {
+    return toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << path << ":" << e.source().begin.line << ": " << e.description();
+    throw InputError(os.str());
+  }
+}
+
+namespace {
 
 // The value for a table cell: strings without their quotes.
 std::string Display(const std::string& toml_text) {
@@ -282,16 +305,6 @@ std::string LastLine(const std::string& path) {
   return last;
 }
 
-Json ReadJson(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return nullptr;
-  try {
-    return Json::parse(in);
-  } catch (const Json::exception&) {
-    return nullptr;
-  }
-}
-
 void WriteAtomically(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp";
   {
@@ -430,14 +443,7 @@ std::vector<std::string> Point::Overrides(const SweepSpec& spec) const {
 SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option) {
   SweepSpec spec;
   spec.path = path;
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << path << ":" << e.source().begin.line << ": " << e.description();
-    throw InputError(os.str());
-  }
+  const toml::table root = ParseTomlFile(path);
   for (const auto& [k, v] : root) {
     const std::string key(k.str());
     if (key != "base" && key != "threads" && key != "grid" && key != "set" && key != "boundary")

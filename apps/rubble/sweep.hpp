@@ -6,6 +6,8 @@
 // and MPI ranks share out.
 #pragma once
 
+#include <toml++/toml.h>
+
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -52,6 +54,13 @@ struct SweepSpec {
   std::vector<Setting> set;
   std::optional<BoundarySpec> boundary;
 };
+
+// A TOML value as the text `--set KEY=VALUE` takes (floats in their shortest exact form).
+std::string TomlText(const toml::node& value);
+// A TOML file, or InputError "FILE:LINE: what is wrong".
+toml::table ParseTomlFile(const std::string& path);
+// A JSON file; null when it is missing or not JSON.
+Json ReadJson(const std::string& path);
 
 // Reads and checks a sweep file (one-line InputError naming file, key and value).
 // `boundary_option` (`--boundary alpha_c_D,alpha_u_I`) adds or replaces the [boundary] kinds.

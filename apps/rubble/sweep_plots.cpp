@@ -17,15 +17,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-Json Load(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) return nullptr;
-  try {
-    return Json::parse(in);
-  } catch (const Json::exception&) {
-    return nullptr;
-  }
-}
+Json Load(const fs::path& path) { return ReadJson(path.string()); }
 
 double Number(const Json& row, const std::string& key) {
   if (!row.contains(key) || !row[key].is_number()) return NAN;
