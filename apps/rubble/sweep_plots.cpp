@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 
+#include "rubble/engine/scene_io.hpp"
 #ifdef RUBBLE_HAVE_RENDER
 #include "rubble/render/plot.hpp"
 #endif
@@ -42,6 +43,38 @@ std::string OutcomeClass(const Json& row) {
   if (cls == "none") return "failures, DR = 0";
   return "other (" + row.value("status", std::string("?")) + ")";
 }
+
+// The paper's Sec. "The effect of asymmetric reinforcement": the beam A-B_A fails in A (moment
+// q L^2 / 3, yield moment B^y) or, with asymmetric reinforcement, in B_A (q L^2 / 6, Psi B^y);
+// q = [Q + (G_d + lambda_s alpha L gamma_c) g] varpi L, B^y = t_s rho_b delta_b lambda_b^3 L^3
+// f_y alpha^3 (Eq. BY, t_s = 1/2). DYN / varpi(beta) is calibrated from the symmetric
+// alpha_c_D(beta) (Eq. alfac_sym) and the Psi curves follow from Eq. alfac
+// (scripts/paper_boundaries.py does the same from the paper's Table DYN_omega).
+struct BeamLaw {
+  FrameParams f;
+  double Load(double a) const {  // [N/m^2]
+    return f.live_load + (f.dead_load + f.lambda_s * a * f.L * f.concrete.density) * 9.81;
+  }
+  double Yield(double a) const {  // B^y / L^3 [N/m^2]
+    return 0.5 * f.rho_b * f.delta_b * std::pow(f.lambda_b, 3) * f.concrete.f_y * a * a * a;
+  }
+  double DynOverVarpi(double alpha_c_sym) const {
+    return Load(alpha_c_sym) / 3 / Yield(alpha_c_sym);
+  }
+  // Root in alpha of Load(alpha) / k = dyn * psi * Yield(alpha), bisected.
+  double Root(double dyn, double psi, double k) const {
+    double lo = 0.01, hi = 20;
+    for (int i = 0; i < 200; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (dyn * psi * Yield(mid) > Load(mid) / k ? hi : lo) = mid;
+    }
+    return 0.5 * (lo + hi);
+  }
+  double AlphaC(double dyn, double psi) const {
+    const double a = Root(dyn, 1.0, 3.0);
+    return psi >= 1 ? a : std::max(a, Root(dyn, psi, 6.0));
+  }
+};
 
 }  // namespace
 
@@ -91,7 +124,53 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
       if (s.x.size() >= 2) phase.series.push_back(s);
     }
   }
+  std::optional<FrameParams> fp;
+  try {
+    std::vector<std::string> set;
+    for (const Setting& s : spec.set) set.push_back(s.key + "=" + s.toml);
+    fp = LoadScene(spec.base, set, spec.path).frame;
+  } catch (const std::exception&) {
+  }
+  if (fp) {
+    // The paper's alpha_c,D: Eq. alfac_sym solved with its Table DYN_omega.
+    const BeamLaw law{*fp};
+    render::PlotSeries paper{"paper alpha_c,D (Table DYN_omega)", {}, {}, false};
+    const double table[][2] = {{0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
+    for (const auto& [b, dyn] : table) {
+      paper.x.push_back(b);
+      paper.y.push_back(law.AlphaC(dyn, 1.0));
+    }
+    phase.series.push_back(paper);
+  }
   render::WritePlotPng(phase, (d / "phase_diagram.png").string());
+
+  // The transition to no collapse against the reinforcement asymmetry Psi (Fig. figLoad b),
+  // from the bisected symmetric alpha_c_D(beta) of a frame sweep.
+  if (!bounds.is_null()) {
+    std::map<double, double> ac;  // beta -> alpha_c_D
+    for (const Json& b : bounds["boundaries"]) {
+      if (b["boundary"] == "alpha_c_D" && b["estimate"].is_number())
+        ac[Number(b, beta)] = b["estimate"].get<double>();
+    }
+    if (fp && ac.size() >= 2) {
+      const BeamLaw law{*fp};
+      render::PlotSpec psi;
+      psi.title = "Transition to no collapse against Psi (Eq. alfac, DYN/varpi from the bisection)";
+      psi.x_label = "beta";
+      psi.y_label = "alpha_c,D";
+      for (const double p : {1.0, 0.5, 0.4, 0.3, 0.2}) {
+        char label[32];
+        std::snprintf(label, sizeof label, "Psi = %g", p);
+        render::PlotSeries s{label, {}, {}, false};
+        for (const auto& [b, a] : ac) {
+          s.x.push_back(b);
+          s.y.push_back(law.AlphaC(law.DynOverVarpi(a), p));
+        }
+        psi.series.push_back(s);
+      }
+      render::WritePlotPng(psi, (d / "psi_transition.png").string());
+    }
+  }
 
   // DR against alpha, one curve per beta (runs to the end only).
   render::PlotSpec dr;

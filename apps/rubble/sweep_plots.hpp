@@ -8,8 +8,9 @@
 
 namespace rubble::app::sweep {
 
-// Writes DIR/phase_diagram.png, DIR/dr_alpha.png and DIR/mass_distribution.png where the table
-// has what they need (an alpha and a beta axis, runs with a DR, runs with fragments). Without
+// Writes DIR/phase_diagram.png, DIR/dr_alpha.png, DIR/mass_distribution.png and (with an
+// alpha_c_D boundary at two betas or more of a [frame] scene) DIR/psi_transition.png where the
+// table has what they need (an alpha and a beta axis, runs with a DR, runs with fragments). Without
 // the renderer (RUBBLE_WITH_RENDER=OFF) it writes nothing and says so once.
 void WritePlots(const SweepSpec& spec, const std::string& dir);
 
