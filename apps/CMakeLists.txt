@@ -20,7 +20,8 @@ if(TARGET rubble_render AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rubble/cmd_render
   set(RUBBLE_APP_HAVE_RENDER 1)
 endif()
 add_executable(rubble ${RUBBLE_APP_SOURCES})
-target_link_libraries(rubble PRIVATE rubble::engine CLI11::CLI11 rubble_warnings)
+target_link_libraries(rubble PRIVATE rubble::engine CLI11::CLI11 nlohmann_json::nlohmann_json
+  rubble_warnings)
 target_compile_definitions(rubble PRIVATE RUBBLE_APP_VERSION="${PROJECT_VERSION}")
 if(RUBBLE_APP_HAVE_INFO)
   target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_INFO=1)
@@ -36,7 +37,6 @@ if(RUBBLE_APP_HAVE_RENDER)
   target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_RENDER=1)
 endif()
 if(RUBBLE_APP_HAVE_SWEEP)
-  target_link_libraries(rubble PRIVATE nlohmann_json::nlohmann_json)
   target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_SWEEP=1
     RUBBLE_SOURCE_DIR_FOR_APP="${PROJECT_SOURCE_DIR}")
   if(RUBBLE_WITH_MPI)

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -35,30 +36,6 @@ struct RunArgs {
   bool quiet = false;
   bool force = false;  // overwrite existing outputs
 };
-
-std::string JsonEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-std::string JsonNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", v);
-  return buf;
-}
 
 // The outputs, before anything is read or printed: a run file or summary that cannot be
 // written, that exists (without --force), that another run is writing, or that is the scene.
@@ -215,32 +192,34 @@ int RunScene(const RunArgs& a, Scene& scene) {
                    a.summary_json.c_str(), std::strerror(errno));
       return 1;
     }
-    js << "{\n"
-       << "  \"status\": \"" << JsonEscape(result.status) << "\",\n"
-       << "  \"end_phase\": \"" << result.end_phase << "\",\n"
-       << "  \"service_status\": \"" << result.service_status << "\",\n"
-       << "  \"equilibrium_converged\": " << (result.equilibrium_converged ? "true" : "false")
-       << ",\n"
-       << "  \"equilibrium_time\": " << JsonNumber(result.equilibrium_time) << ",\n"
-       << "  \"removal_time\": " << JsonNumber(result.removal_time) << ",\n"
-       << "  \"failed_elements\": " << result.failed_elements << ",\n"
-       << "  \"peak_kinetic_energy\": " << JsonNumber(result.peak_kinetic_energy) << ",\n"
-       << "  \"exit_code\": " << result.exit_code << ",\n"
-       << "  \"scene\": \"" << JsonEscape(a.scene) << "\",\n"
-       << "  \"output\": \"" << JsonEscape(a.output) << "\",\n"
-       << "  \"integrator\": \"" << sim.integrator().Name() << "\",\n"
-       << "  \"dt\": " << JsonNumber(sim.dt()) << ",\n"
-       << "  \"dt_estimate\": " << JsonNumber(sim.dt_estimate()) << ",\n"
-       << "  \"t_end\": " << JsonNumber(opt.t_end) << ",\n"
-       << "  \"time\": " << JsonNumber(result.time) << ",\n"
-       << "  \"steps\": " << result.steps << ",\n"
-       << "  \"frames\": " << result.frames << ",\n"
-       << "  \"nodes\": " << model.NumNodes() << ",\n"
-       << "  \"elements\": " << model.NumElements() << ",\n"
-       << "  \"threads\": " << threads << ",\n"
-       << "  \"wall_time_s\": " << JsonNumber(result.wall_s) << ",\n"
-       << "  \"node_steps_per_s\": " << JsonNumber(rate) << "\n"
-       << "}\n";
+    auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+    const nlohmann::ordered_json summary = {
+        {"status", result.status},
+        {"end_phase", result.end_phase},
+        {"service_status", result.service_status},
+        {"equilibrium_converged", result.equilibrium_converged},
+        {"equilibrium_time", number(result.equilibrium_time)},
+        {"removal_time", number(result.removal_time)},
+        {"failed_elements", result.failed_elements},
+        {"peak_kinetic_energy", number(result.peak_kinetic_energy)},
+        {"exit_code", result.exit_code},
+        {"scene", a.scene},
+        {"output", a.output},
+        {"integrator", sim.integrator().Name()},
+        {"dt", number(sim.dt())},
+        {"dt_estimate", number(sim.dt_estimate())},
+        {"t_end", number(opt.t_end)},
+        {"time", number(result.time)},
+        {"steps", result.steps},
+        {"frames", result.frames},
+        {"nodes", model.NumNodes()},
+        {"elements", model.NumElements()},
+        {"threads", threads},
+        {"wall_time_s", number(result.wall_s)},
+        {"node_steps_per_s", number(rate)},
+    };
+    // Invalid UTF-8 in a path is replaced, not a reason to lose the summary.
+    js << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
     if (!js.flush()) {
       std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write\n",
                    a.summary_json.c_str());
