@@ -213,12 +213,18 @@ class BisectionChain : public Chain {
     Json r;
     for (const Setting& s : over_) r[s.key] = SettingJson(s.toml);
     r["boundary"] = ToString(kind_);
-    const bool ok = note_ == "bracketed";
-    r["estimate"] = ok ? Json(0.5 * (low_ + high_)) : Json(nullptr);
+    // An interrupted bisection reports the bracket it has reached, once both ends agree with
+    // it ("in progress"); a finished one its last bracket ("bracketed") or why not.
+    const bool ends_done = step_ > 2 || (step_ == 2 && in_flight_ == 0);
+    const bool in_progress = !finished_ && ends_done && low_fails_ && high_holds_;
+    const bool ok = note_ == "bracketed" || in_progress;
+    if (in_progress) r["note"] = "in progress";
+    // The estimate only once the bracket is within the tolerance; the bracket so far always.
+    r["estimate"] = ok && !in_progress ? Json(0.5 * (low_ + high_)) : Json(nullptr);
     r["low"] = ok ? Json(low_) : Json(nullptr);
     r["high"] = ok ? Json(high_) : Json(nullptr);
     r["runs"] = runs_;
-    r["note"] = note_;
+    if (!in_progress) r["note"] = note_.empty() ? "in progress" : note_;
     return r;
   }
 
@@ -783,11 +789,11 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     complete(r, wstatus);
   }
   out.interrupted = g_stop.load();
+  // Every boundary chain's state: finished ones with their result, interrupted ones with the
+  // bracket reached so far (a resumed sweep goes on from there).
   for (std::size_t i : mine) {
-    if (chains[i]->Finished()) {
-      const Json r = chains[i]->Result();
-      if (!r.is_null()) out.boundaries.push_back(r);
-    }
+    const Json r = chains[i]->Result();
+    if (!r.is_null()) out.boundaries.push_back(r);
   }
   return out;
 }
