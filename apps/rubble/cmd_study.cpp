@@ -342,6 +342,7 @@ int Study(const StudyArgs& a) {
   std::ostringstream csv;
   csv << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
          "output_interval,value,reference,error,spread,wall_s,steps,is_default,pareto,choice\n";
+  sweep::InstallStopSignals();
   std::ostringstream summary;
   int exit_code = 0;
   for (const Plan& plan : plans) {

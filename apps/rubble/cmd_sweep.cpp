@@ -36,17 +36,6 @@ struct SweepArgs {
   bool quiet = false, no_plots = false, dry_run = false;
 };
 
-extern "C" void OnSweepSignal(int) { sweep::RequestStop(); }
-
-void InstallSignals() {
-  struct sigaction sa {};
-  sa.sa_handler = OnSweepSignal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR and the runs are told to stop
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
-
 bool UnderMpiLauncher() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE") || std::getenv("PMIX_RANK");
 }
@@ -80,7 +69,7 @@ int RunLocal(const sweep::SweepSpec& spec, const SweepArgs& a) {
   opt.quiet = a.quiet;
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   opt.jobs = a.jobs > 0 ? a.jobs : std::max(1, cores / spec.threads);
-  InstallSignals();
+  sweep::InstallStopSignals();
   sweep::Outcome out = sweep::RunChains(spec, opt);
   const int code = Finish(spec, a, std::move(out));
   close(lock);
@@ -119,7 +108,7 @@ int RunMpi(const sweep::SweepSpec& spec, const SweepArgs& a) {
   opt.jobs = a.jobs > 0 ? a.jobs : 1;
   opt.offset = static_cast<std::size_t>(rank);
   opt.stride = static_cast<std::size_t>(size);
-  InstallSignals();
+  sweep::InstallStopSignals();
   int code = 0;
   sweep::Outcome mine;
   try {

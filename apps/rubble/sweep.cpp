@@ -438,6 +438,19 @@ std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name) {
 
 void RequestStop() { g_stop.store(true); }
 
+namespace {
+extern "C" void OnStopSignal(int) { RequestStop(); }
+}  // namespace
+
+void InstallStopSignals() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR and the runs are told to stop
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
 std::vector<std::string> Point::Overrides(const SweepSpec& spec) const {
   std::vector<std::string> out;
   for (const Setting& s : spec.set) out.push_back(s.key + "=" + s.toml);

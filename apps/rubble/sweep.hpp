@@ -134,5 +134,7 @@ void CheckManifest(const SweepSpec& spec, const std::string& dir);
 
 // Interrupt flag (SIGINT/SIGTERM): running points are left unfinished, nothing new starts.
 void RequestStop();
+// SIGINT/SIGTERM call RequestStop (the runs are sent SIGTERM and left unfinished).
+void InstallStopSignals();
 
 }  // namespace rubble::app::sweep
