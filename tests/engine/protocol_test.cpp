@@ -110,6 +110,63 @@ TEST_P(ProtocolByMethod, ServiceFailureStopsTheRun) {
   }
 }
 
+// The runs that decide a boundary (`rubble sweep --boundary`) stop once decided.
+TEST_P(ProtocolByMethod, StopAtEquilibriumEndsBeforeTheRemoval) {
+  Scene sc = SmallFrame(1.0, 0.2, GetParam());
+  sc.protocol.stop_at_equilibrium = true;
+  Simulation sim(sc, 1);
+  RunControl control;
+  control.t_end = sc.simulation.t_end;
+  control.output_interval = sc.simulation.output_interval;
+  const RunResult r = RunSimulation(sim, nullptr, control);
+  EXPECT_EQ(r.exit_code, 0) << r.status;
+  EXPECT_EQ(r.end_phase, "equilibrium");
+  EXPECT_EQ(r.service_status, "intact");
+  EXPECT_TRUE(std::isnan(r.removal_time));
+  EXPECT_NEAR(r.time, r.equilibrium_time, 0.01);
+  for (int e : ColumnElements(sc, 1, 0, 1)) EXPECT_TRUE(sim.model().IsIntact(e));
+}
+
+TEST(Protocol, StopAtFailureEndsAtTheFirstFailureAfterTheRemoval) {
+  // The paper's mesh (h/L ~ 1) at alpha = 1.2, beta = 0: the removal breaks the beams over it.
+  auto scene = [](bool stop) {
+    Scene sc = SmallFrame(1.2, 0.0, EquilibriumMethod::kDynamic);
+    FrameParams fp = *sc.frame;
+    fp.n_column = fp.n_beam = 0;
+    Scene fresh;
+    fresh.source_path = sc.source_path;
+    GenerateFrame(fp, fresh);
+    fresh.simulation = sc.simulation;
+    fresh.simulation.t_end = 0.6;
+    fresh.plasticity = sc.plasticity;
+    fresh.protocol = sc.protocol;
+    fresh.protocol.relax_t_max = 0.05;
+    fresh.protocol.stop_at_failure = stop;
+    return fresh;
+  };
+  RunControl control;
+  control.t_end = 0.6;
+  control.output_interval = 0.05;
+  const Scene all = scene(false);
+  Simulation full(all, 1);
+  const RunResult f = RunSimulation(full, nullptr, control);
+  ASSERT_GT(f.failed_elements, 1u) << f.status;
+  const Scene first = scene(true);
+  Simulation stopped(first, 1);
+  const RunResult s = RunSimulation(stopped, nullptr, control);
+  EXPECT_EQ(s.exit_code, 0) << s.status;
+  EXPECT_EQ(s.end_phase, "failure");
+  EXPECT_GE(s.failed_elements, 1u);
+  EXPECT_LT(s.failed_elements, f.failed_elements);
+  // It ended where the first failure happened (failures are checked between step batches).
+  double first_failure = INFINITY;
+  for (const FailureEvent& e : stopped.model().failures()) {
+    if (e.cause != FailureCause::kRemoved) first_failure = std::min(first_failure, e.time);
+  }
+  EXPECT_GE(s.time, first_failure);
+  EXPECT_LT(s.time - first_failure, 0.01);
+}
+
 // A run killed after the removal (SIGKILL: no destructor, no end-of-run attributes) still
 // tells how the intact structure carried its service load and when the column went: the
 // protocol's attributes are written when they become known.
