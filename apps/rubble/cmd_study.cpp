@@ -408,6 +408,7 @@ int Study(const StudyArgs& a) {
                               : NAN;
         res.inertia = ChoiceValue(p, r, "simulation.inertia_scale", "1");
         res.elements = ChoiceValue(p, r, "frame.n_column", "h/L~1");
+        if (res.elements == "0") res.elements = "h/L~1";  // 0: the generator's h/L ~ 1 rule
         res.output_interval = ChoiceValue(p, r, "simulation.output_interval", "scene");
         res.contacts = p.contacts;
         res.wall = r["wall_s"].is_number() ? r["wall_s"].get<double>() : NAN;
