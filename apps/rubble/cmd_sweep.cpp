@@ -69,6 +69,7 @@ int RunLocal(const sweep::SweepSpec& spec, const SweepArgs& a) {
   opt.quiet = a.quiet;
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   opt.jobs = a.jobs > 0 ? a.jobs : std::max(1, cores / spec.threads);
+  opt.live_tables = true;
   sweep::InstallStopSignals();
   sweep::Outcome out = sweep::RunChains(spec, opt);
   const int code = Finish(spec, a, std::move(out));

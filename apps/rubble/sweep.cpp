@@ -755,6 +755,14 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     row["overrides"] = p.Overrides(spec);
     WriteAtomically(stem + ".row.json", row.dump(1) + "\n");
     finish(p, std::move(row), false);
+    if (options.live_tables && options.stride == 1) {
+      std::vector<Json> bounds;
+      for (std::size_t i : mine) {
+        const Json b = chains[i]->Result();
+        if (!b.is_null()) bounds.push_back(b);
+      }
+      WriteTables(spec, options.dir, out.rows, bounds);
+    }
   };
 
   for (;;) {

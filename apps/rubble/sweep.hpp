@@ -102,6 +102,9 @@ struct RunOptions {
   bool quiet = false;
   // Chains this process runs: chain index % stride == offset (MPI ranks).
   std::size_t offset = 0, stride = 1;
+  // Rewrite DIR's tables after every finished point (a long sweep shows its state as it goes;
+  // only where this process runs every chain).
+  bool live_tables = false;
 };
 
 struct Outcome {
