@@ -20,9 +20,21 @@ namespace {
 
 Json Load(const fs::path& path) { return ReadJson(path.string()); }
 
+// A boundary's value for a figure: its estimate, or while the bisection is in progress the
+// middle of the bracket reached so far (`in_progress` set).
+double BoundaryValue(const Json& b, bool* in_progress);
+
 double Number(const Json& row, const std::string& key) {
   if (!row.contains(key) || !row[key].is_number()) return NAN;
   return row[key].get<double>();
+}
+
+double BoundaryValue(const Json& b, bool* in_progress) {
+  const double e = Number(b, "estimate"), lo = Number(b, "low"), hi = Number(b, "high");
+  if (!std::isnan(e)) return e;
+  if (std::isnan(lo) || std::isnan(hi)) return NAN;
+  *in_progress = true;
+  return 0.5 * (lo + hi);
 }
 
 // The outcome class of a run, as the phase diagram marks it.
@@ -113,10 +125,14 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   if (!bounds.is_null()) {
     std::map<std::string, render::PlotSeries> curves;
     for (const Json& b : bounds["boundaries"]) {
-      const double x = Number(b, beta), y = Number(b, "estimate");
+      bool partial = false;
+      const double x = Number(b, beta), y = BoundaryValue(b, &partial);
       if (std::isnan(x) || std::isnan(y)) continue;
       render::PlotSeries& s = curves[b["boundary"].get<std::string>()];
-      s.label = b["boundary"].get<std::string>() + " (bisection)";
+      if (s.label.empty() || partial) {
+        s.label = b["boundary"].get<std::string>() +
+                  (partial ? " (bisection in progress: bracket middles)" : " (bisection)");
+      }
       s.x.push_back(x);
       s.y.push_back(y);
     }
@@ -149,8 +165,9 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   if (!bounds.is_null()) {
     std::map<double, double> ac;  // beta -> alpha_c_D
     for (const Json& b : bounds["boundaries"]) {
-      if (b["boundary"] == "alpha_c_D" && b["estimate"].is_number())
-        ac[Number(b, beta)] = b["estimate"].get<double>();
+      bool partial = false;
+      const double v = BoundaryValue(b, &partial);
+      if (b["boundary"] == "alpha_c_D" && !std::isnan(v)) ac[Number(b, beta)] = v;
     }
     if (fp && ac.size() >= 2) {
       const BeamLaw law{*fp};
