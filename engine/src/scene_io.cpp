@@ -450,11 +450,11 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
 ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
                              const std::optional<FrameParams>& frame) {
   const std::string path = "protocol";
-  r.CheckKeys(t, path,
-              {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
-               "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative",
-               "perturbation", "seed", "static_fallback", "stop_at_equilibrium",
-               "stop_at_failure"});
+  r.CheckKeys(
+      t, path,
+      {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
+       "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative", "perturbation",
+       "seed", "static_fallback", "stop_at_equilibrium", "stop_at_failure"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
