@@ -54,8 +54,6 @@ struct StudyArgs {
   bool quick = false, quiet = false, dry_run = false;
 };
 
-std::string Text(const toml::node& v) { return sweep::TomlText(v); }
-
 [[noreturn]] void Fail(const std::string& file, const std::string& key, const std::string& value,
                        const std::string& what) {
   throw InputError(InputErrorMessage(file, key, value, what));
@@ -66,8 +64,8 @@ std::vector<Setting> Settings(const toml::node* n, const std::string& file,
   std::vector<Setting> out;
   if (!n) return out;
   const toml::table* t = n->as_table();
-  if (!t) Fail(file, key, Text(*n), "expected a table of dotted scene keys");
-  for (const auto& [k, v] : *t) out.push_back({std::string(k.str()), Text(v)});
+  if (!t) Fail(file, key, sweep::TomlText(*n), "expected a table of dotted scene keys");
+  for (const auto& [k, v] : *t) out.push_back({std::string(k.str()), sweep::TomlText(v)});
   return out;
 }
 
@@ -110,18 +108,19 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
     for (const auto& [k, v] : *choices->as_table()) {
       const toml::array* a = v.as_array();
       if (!a || a->empty())
-        Fail(path, at + ".choices." + std::string(k.str()), Text(v), "expected an array");
+        Fail(path, at + ".choices." + std::string(k.str()), sweep::TomlText(v),
+             "expected an array");
       std::vector<std::string> values;
-      for (const toml::node& x : *a) values.push_back(Text(x));
+      for (const toml::node& x : *a) values.push_back(sweep::TomlText(x));
       p.choices.emplace_back(std::string(k.str()), values);
     }
     const toml::node* seeds = t->get(quick && t->get("quick_seeds") ? "quick_seeds" : "seeds");
     if (seeds) {
       const toml::array* a = seeds->as_array();
-      if (!a) Fail(path, at + ".seeds", Text(*seeds), "expected an array of integers");
+      if (!a) Fail(path, at + ".seeds", sweep::TomlText(*seeds), "expected an array of integers");
       for (const toml::node& x : *a) {
         const auto s = x.value<std::int64_t>();
-        if (!s) Fail(path, at + ".seeds", Text(x), "expected an integer");
+        if (!s) Fail(path, at + ".seeds", sweep::TomlText(x), "expected an integer");
         p.seeds.push_back(*s);
       }
     }
@@ -427,12 +426,9 @@ int Study(const StudyArgs& a) {
         for (const Setting& d : p.defaults) {
           if (!SameValue(ChoiceValue(p, r, d.key, ""), d.toml)) res.is_default = false;
         }
-        for (const Setting& s : [&] {
-               std::vector<Setting> g;
-               for (const auto& [k, vals] : p.choices) g.push_back({k, SettingOf(r, k)});
-               return g;
-             }()) {
-          res.label += (res.label.empty() ? "" : " ") + s.key + "=" + s.toml;
+        for (const auto& choice : p.choices) {
+          res.label +=
+              (res.label.empty() ? "" : " ") + choice.first + "=" + SettingOf(r, choice.first);
         }
         results.push_back(res);
       }
