@@ -111,6 +111,7 @@ Model::Model(const Scene& scene) {
     element_storey_[e] = r.storey;
   }
   intact_.assign(m, 1);
+  live_.reserve(m);  // the step loop never allocates
   failure_time_.assign(m, kInf);
   failure_cause_.assign(m, 0);
   failures_.reserve(m);
@@ -232,6 +233,7 @@ void Model::RemoveElement(std::size_t e, double t, FailureCause cause) {
   failure_cause_[e] = static_cast<std::int8_t>(cause);
   failures_.push_back(FailureEvent{t, static_cast<std::int32_t>(e), cause});
   element_loads_[e] = BeamLoads{};
+  live_dirty_ = true;
   contacts_.OnElementRemoved(elements_[e].n0, elements_[e].n1, intact_.data());
 }
 
@@ -276,7 +278,14 @@ void Model::FillDamage(std::vector<double>& damage, std::vector<double>& plastic
 
 double Model::ComputeForces(NodeLoads& out, bool commit) {
   NodeState& s = nodes_;
-  const std::int64_t m = static_cast<std::int64_t>(elements_.size());
+  if (live_dirty_) {  // after failures: the intact elements, in element order
+    live_.clear();
+    for (std::size_t e = 0; e < elements_.size(); ++e) {
+      if (intact_[e]) live_.push_back(static_cast<std::int32_t>(e));
+    }
+    live_dirty_ = false;
+  }
+  const std::int64_t m = static_cast<std::int64_t>(live_.size());
   const std::int64_t batches = (m + kBeamBatch - 1) / kBeamBatch;
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
@@ -284,36 +293,29 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   const double c = global_damping_;
   std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
   double* partials = thread_partials_.data();
+  const std::int32_t* live = live_.data();
 #pragma omp parallel num_threads(nt)
   {
     const int tid = omp_get_thread_num();
     double power = 0.0, plastic_work = 0.0, failed = 0.0;
-    // Elements in batches of kBeamBatch consecutive indices: the kinematics of a full batch
-    // in SIMD lanes (beam_batch.hpp), the laws per element. Batches, not elements, are split
-    // between threads, so the lanes an element shares do not depend on the thread count.
+    // The intact elements in batches of kBeamBatch (in element order; a short last batch
+    // repeats its last element): the kinematics of a batch in SIMD lanes (beam_batch.hpp), the
+    // laws per element. Failed elements are left out, so they neither cost a lane nor, with
+    // their arbitrary rotations, send a batch down the scalar path. Batches, not elements, are
+    // split between threads, and each lane gives its element's own result, so results do not
+    // depend on the thread count.
 #pragma omp for schedule(static)
     for (std::int64_t bi = 0; bi < batches; ++bi) {
-      const std::int64_t e0 = bi * kBeamBatch;
-      const int count = static_cast<int>(std::min<std::int64_t>(kBeamBatch, m - e0));
-      int live = 0;
-      for (int j = 0; j < count; ++j) live += intact_[e0 + j];
-      if (live == 0) continue;
-      BeamKinematics kin[kBeamBatch];
-      if (count == kBeamBatch) {
-        BeamComputeKinematicsBatch(&elements_[e0], s.x.data(), s.q.data(), s.v.data(), s.w.data(),
-                                   kin);
-      } else {
-        for (int j = 0; j < count; ++j) {
-          const BeamParams& p = elements_[e0 + j];
-          if (intact_[e0 + j]) {
-            BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0],
-                                  s.v[p.n1], s.w[p.n0], s.w[p.n1], kin[j]);
-          }
-        }
+      const std::int64_t k0 = bi * kBeamBatch;
+      const int count = static_cast<int>(std::min<std::int64_t>(kBeamBatch, m - k0));
+      const BeamParams* lanes[kBeamBatch];
+      for (int j = 0; j < kBeamBatch; ++j) {
+        lanes[j] = &elements_[live[k0 + std::min(j, count - 1)]];
       }
+      BeamKinematics kin[kBeamBatch];
+      BeamComputeKinematicsBatch(lanes, s.x.data(), s.q.data(), s.v.data(), s.w.data(), kin);
       for (int j = 0; j < count; ++j) {
-        const std::int64_t e = e0 + j;
-        if (!intact_[e]) continue;
+        const std::int64_t e = live[k0 + j];
         const BeamParams& p = elements_[e];
         const BeamKinematics& k = kin[j];
         BeamForces f;
@@ -386,7 +388,8 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     any_failed += partials[t * 8 + 2];
   }
   if (any_failed > 0) {
-    for (std::size_t e = 0; e < elements_.size(); ++e) {
+    for (std::int64_t k = 0; k < m; ++k) {
+      const std::int32_t e = live_[k];
       if (pending_failure_[e]) {
         RemoveElement(e, time_, static_cast<FailureCause>(pending_failure_[e]));
         pending_failure_[e] = 0;

@@ -1,11 +1,12 @@
 // BeamComputeKinematicsBatch (SIMD lanes) against BeamComputeKinematics, element by element.
+#include "rubble/engine/beam_batch.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 #include <vector>
 
-#include "rubble/engine/beam_batch.hpp"
 #include "rubble/engine/math.hpp"
 
 namespace rubble {
@@ -97,8 +98,9 @@ TEST(BeamBatch, SmallRotationsMatchScalarKernel) {
   int simd = 0;
   for (std::size_t e0 = 0; e0 + kBeamBatch <= b.elements.size(); e0 += kBeamBatch) {
     BeamKinematics k[kBeamBatch];
-    simd += beam_simd::Kinematics(&b.elements[e0], b.x.data(), b.q.data(), b.v.data(),
-                                  b.w.data(), k);
+    const BeamParams* lanes[kBeamBatch];
+    for (int i = 0; i < kBeamBatch; ++i) lanes[i] = &b.elements[e0 + i];
+    simd += beam_simd::Kinematics(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), k);
   }
   EXPECT_GT(simd, 0);
 #endif
@@ -109,6 +111,31 @@ TEST(BeamBatch, SmallRotationsMatchScalarKernel) {
 TEST(BeamBatch, LargeRotationsMatchScalarKernel) {
   std::mt19937 rng(6);
   CompareWithScalar(MakeBatch(rng, 64 * kBeamBatch, 0.5));
+}
+
+// Lanes gathered from anywhere, a short batch padded by repeating its last element (what
+// Model::ComputeForces does over the intact elements): each lane is its element's result.
+TEST(BeamBatch, GatheredAndRepeatedLanesMatchScalarKernel) {
+  std::mt19937 rng(8);
+  const Batch b = MakeBatch(rng, 16 * kBeamBatch, 1e-3);
+  const int n = static_cast<int>(b.elements.size());
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  for (int round = 0; round < 32; ++round) {
+    const int count = 1 + round % kBeamBatch;
+    const BeamParams* lanes[kBeamBatch];
+    for (int i = 0; i < kBeamBatch; ++i) {
+      lanes[i] = i < count ? &b.elements[pick(rng)] : lanes[count - 1];
+    }
+    BeamKinematics batch[kBeamBatch];
+    BeamComputeKinematicsBatch(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), batch);
+    for (int i = 0; i < kBeamBatch; ++i) {
+      const BeamParams& p = *lanes[i];
+      BeamKinematics one;
+      BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
+                            b.w[p.n0], b.w[p.n1], one);
+      ExpectSame(batch[i], one, static_cast<int>(lanes[i] - b.elements.data()));
+    }
+  }
 }
 
 // A degenerate element (coincident nodes) in a batch leaves the other lanes intact.

@@ -132,10 +132,14 @@ inline Q4 GatherQ(Get get) {
 }
 inline Vec3 Lane(const V3& a, int i) { return Vec3(a.x[i], a.y[i], a.z[i]); }
 
-// BeamComputeKinematics for p[0 .. kBeamBatch), lane-wise; false (k untouched) when a lane
-// leaves the common path.
-inline bool Kinematics(const BeamParams* p, const Vec3* x, const Quat* q, const Vec3* v,
+// BeamComputeKinematics for *p[0 .. kBeamBatch), lane-wise; false (k untouched) when a lane
+// leaves the common path. The elements need not be consecutive, and a lane may repeat another.
+inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q, const Vec3* v,
                        const Vec3* w, BeamKinematics* k) {
+  struct Ref {  // p[i] reads as before: the element of lane i
+    const BeamParams* const* pp;
+    const BeamParams& operator[](int i) const { return *pp[i]; }
+  } p{pp};
   const V3 x0 = Gather3([&](int i) -> const Vec3& { return x[p[i].n0]; });
   const V3 x1 = Gather3([&](int i) -> const Vec3& { return x[p[i].n1]; });
   const Q4 q0 = GatherQ([&](int i) -> const Quat& { return q[p[i].n0]; });
@@ -203,19 +207,26 @@ inline bool Kinematics(const BeamParams* p, const Vec3* x, const Quat* q, const 
 }  // namespace beam_simd
 #endif  // RUBBLE_BEAM_SIMD
 
-// BeamComputeKinematics of the kBeamBatch consecutive elements p[0 .. kBeamBatch) into
-// k[0 .. kBeamBatch), with the node arrays x, q, v, w indexed by the elements' n0 and n1.
-// Elements that are not evaluated afterwards (failed ones) may be included: their lanes are
-// computed and ignored (a degenerate one sends the whole batch down the scalar path).
-inline void BeamComputeKinematicsBatch(const BeamParams* p, const Vec3* x, const Quat* q,
+// BeamComputeKinematics of the kBeamBatch elements *p[0 .. kBeamBatch) into k[0 .. kBeamBatch),
+// with the node arrays x, q, v, w indexed by the elements' n0 and n1. A lane may repeat
+// another (a short batch); a degenerate lane sends the whole batch down the scalar path, so
+// callers leave failed elements out (Model::ComputeForces batches the intact ones).
+inline void BeamComputeKinematicsBatch(const BeamParams* const* p, const Vec3* x, const Quat* q,
                                        const Vec3* v, const Vec3* w, BeamKinematics* k) {
 #if RUBBLE_BEAM_SIMD
   if (beam_simd::Kinematics(p, x, q, v, w, k)) return;
 #endif
   for (int i = 0; i < kBeamBatch; ++i) {
-    const std::int32_t a = p[i].n0, b = p[i].n1;
-    BeamComputeKinematics(p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
+    const std::int32_t a = p[i]->n0, b = p[i]->n1;
+    BeamComputeKinematics(*p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
   }
+}
+// The same for the kBeamBatch consecutive elements p[0 .. kBeamBatch).
+inline void BeamComputeKinematicsBatch(const BeamParams* p, const Vec3* x, const Quat* q,
+                                       const Vec3* v, const Vec3* w, BeamKinematics* k) {
+  const BeamParams* lanes[kBeamBatch];
+  for (int i = 0; i < kBeamBatch; ++i) lanes[i] = p + i;
+  BeamComputeKinematicsBatch(lanes, x, q, v, w, k);
 }
 
 }  // namespace rubble

@@ -143,6 +143,10 @@ class Model {
   NodeState nodes_;
   std::vector<BeamParams> elements_;
   std::vector<std::uint8_t> intact_;
+  // The intact elements in element order, the element loop's list: rebuilt by ComputeForces
+  // after a removal (live_dirty_), so the loop never visits a failed element.
+  std::vector<std::int32_t> live_;
+  bool live_dirty_ = true;
   std::vector<double> failure_time_;
   std::vector<MemberKind> element_kind_;
   std::vector<std::int32_t> element_storey_;
