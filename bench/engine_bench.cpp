@@ -82,7 +82,8 @@ Scene FrameWith(IntegratorKind kind, bool elements, Extras extras = Extras::kNon
   }
   // The paper's contact coefficients (the defaults), ground included: the intact frame, where
   // every sphere pair is bonded or apart, so this is the standing structure's contact overhead.
-  if (extras == Extras::kContacts || extras == Extras::kPlasticContacts) scene.contact.enabled = true;
+  if (extras == Extras::kContacts || extras == Extras::kPlasticContacts)
+    scene.contact.enabled = true;
   return scene;
 }
 
@@ -413,8 +414,8 @@ int RunOverhead(int threads, int rounds, int block) {
   const char* names[] = {"elastic", "plastic", "contacts", "plastic+contacts"};
   std::vector<std::unique_ptr<Simulation>> sims;
   for (Extras v : variants) {
-    sims.push_back(std::make_unique<Simulation>(FrameWith(IntegratorKind::kGear5, true, v),
-                                                threads));
+    sims.push_back(
+        std::make_unique<Simulation>(FrameWith(IntegratorKind::kGear5, true, v), threads));
     sims.back()->Advance(kWarmupSteps);
   }
   const std::size_t k = sims.size();
@@ -443,8 +444,7 @@ int RunOverhead(int threads, int rounds, int block) {
   std::printf("%-18s %12s %16s %10s\n", "variant", "ms/step", "M node-steps/s", "ratio");
   for (std::size_t v = 0; v < k; ++v) {
     const double ms = 1e3 * median(per_step[v]);
-    std::printf("%-18s %12.3f %16.3f %10.3f\n", names[v], ms, nodes / ms * 1e-3,
-                median(ratio[v]));
+    std::printf("%-18s %12.3f %16.3f %10.3f\n", names[v], ms, nodes / ms * 1e-3, median(ratio[v]));
     std::string why;
     if (!sims[v]->StateIsSane(1000.0, &why)) {
       std::fprintf(stderr, "%s: state not sane: %s\n", names[v], why.c_str());

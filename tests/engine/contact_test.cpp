@@ -1,6 +1,8 @@
 // Contacts: overlap geometry against numerical integration, the force law against its
 // potential, collisions and friction against closed forms, the exclusion rule, the neighbour
 // search against brute force, the [contact] table.
+#include "rubble/engine/contact.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include "rubble/engine/contact.hpp"
 #include "rubble/engine/model.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
@@ -17,19 +18,19 @@
 namespace rubble {
 namespace {
 
-constexpr double kQuadratureTol = 1e-9;     // relative, closed form vs Simpson
-constexpr double kDerivativeTol = 1e-6;     // relative, analytic vs central difference
-constexpr double kBalanceTol = 1e-12;       // relative, force/torque balance of one contact
-constexpr double kMomentumTol = 1e-12;      // relative, linear momentum over a collision
-constexpr double kAngularTol = 1e-7;        // relative, angular momentum over a collision
-constexpr double kEnergyTol = 1e-6;         // relative, undamped collision energy
-constexpr double kRestTol = 1e-6;           // relative, resting overlap vs Y^g V = m g
-constexpr double kFrictionTol = 2e-3;       // relative, sliding velocity vs closed form
-constexpr double kSearchTol = 1e-12;        // relative, list forces vs brute force
-constexpr double kBudgetTol = 1e-4;         // energy budget drift / initial energy
-constexpr double kOnsetTol = 2e-3;          // budget lag during an impact at dt = 2e-5 s
+constexpr double kQuadratureTol = 1e-9;  // relative, closed form vs Simpson
+constexpr double kDerivativeTol = 1e-6;  // relative, analytic vs central difference
+constexpr double kBalanceTol = 1e-12;    // relative, force/torque balance of one contact
+constexpr double kMomentumTol = 1e-12;   // relative, linear momentum over a collision
+constexpr double kAngularTol = 1e-7;     // relative, angular momentum over a collision
+constexpr double kEnergyTol = 1e-6;      // relative, undamped collision energy
+constexpr double kRestTol = 1e-6;        // relative, resting overlap vs Y^g V = m g
+constexpr double kFrictionTol = 2e-3;    // relative, sliding velocity vs closed form
+constexpr double kSearchTol = 1e-12;     // relative, list forces vs brute force
+constexpr double kBudgetTol = 1e-4;      // energy budget drift / initial energy
+constexpr double kOnsetTol = 2e-3;       // budget lag during an impact at dt = 2e-5 s
 
-constexpr double kR = 0.1, kMass = 10.0;    // a concrete-like rubble sphere
+constexpr double kR = 0.1, kMass = 10.0;  // a concrete-like rubble sphere
 constexpr double kG = 9.81;
 
 // Simpson's rule with n (even) intervals.
@@ -104,8 +105,7 @@ TEST(ContactGeometry, LensVolumeMatchesSlicing) {
 TEST(ContactGeometry, LensVolumeLimits) {
   // Small overlap: pi R_eff delta^2; full inclusion: the smaller sphere.
   const double r1 = 0.1, r2 = 0.05, delta = 1e-6;
-  EXPECT_LT(RelErr(LensVolume(r1, r2, delta), kPi * (r1 * r2 / (r1 + r2)) * delta * delta),
-            1e-4);
+  EXPECT_LT(RelErr(LensVolume(r1, r2, delta), kPi * (r1 * r2 / (r1 + r2)) * delta * delta), 1e-4);
   EXPECT_DOUBLE_EQ(LensVolume(r1, r2, 2 * r2 + 1e-3), 4.0 / 3.0 * kPi * r2 * r2 * r2);
   EXPECT_EQ(LensVolume(r1, r2, -1e-3), 0.0);
 }
@@ -138,8 +138,8 @@ TEST(ContactGeometry, VolumeDerivativeIsContactArea) {
   // dV/d delta = pi a^2: the contact stiffness Y pi a^2.
   for (double delta : {0.002, 0.03, 0.09}) {
     const double e = 1e-7;
-    const double lens = (LensVolume(0.1, 0.06, delta + e) - LensVolume(0.1, 0.06, delta - e)) /
-                        (2 * e);
+    const double lens =
+        (LensVolume(0.1, 0.06, delta + e) - LensVolume(0.1, 0.06, delta - e)) / (2 * e);
     EXPECT_LT(RelErr(lens, kPi * LensContactRadius2(0.1, 0.06, delta)), kDerivativeTol);
     const double cap = (CapVolume(kR, delta + e) - CapVolume(kR, delta - e)) / (2 * e);
     EXPECT_LT(RelErr(cap, kPi * CapContactRadius2(kR, delta)), kDerivativeTol);
@@ -159,9 +159,9 @@ TEST(ContactLaw, ForceIsMinusEnergyDerivative) {
                                   Vec3::Zero(), Vec3::Zero(), ra, rb, l, p));
     const double e = 1e-7;
     // E(d) = Y int V: the force on b along +x is -dE/dd = +dE/d delta.
-    const double dE = c.Y * (LensVolumeIntegral(ra, rb, delta + e) -
-                             LensVolumeIntegral(ra, rb, delta - e)) /
-                      (2 * e);
+    const double dE =
+        c.Y * (LensVolumeIntegral(ra, rb, delta + e) - LensVolumeIntegral(ra, rb, delta - e)) /
+        (2 * e);
     EXPECT_LT(RelErr(l.f.x(), dE), kDerivativeTol) << delta;
     EXPECT_EQ(p, 0.0);
   }
@@ -169,8 +169,7 @@ TEST(ContactLaw, ForceIsMinusEnergyDerivative) {
   for (double h : {1e-4, 0.01, 0.05}) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero(), fd = Vec3::Zero();
     double p = 0;
-    ASSERT_TRUE(
-        GroundContact(g, Vec3(0, 0, kR - h), Vec3::Zero(), Vec3::Zero(), kR, f, t, fd, p));
+    ASSERT_TRUE(GroundContact(g, Vec3(0, 0, kR - h), Vec3::Zero(), Vec3::Zero(), kR, f, t, fd, p));
     EXPECT_EQ(fd.norm(), 0.0);
     const double e = 1e-7;
     const double dE = g.Y * (CapVolumeIntegral(kR, h + e) - CapVolumeIntegral(kR, h - e)) / (2 * e);
@@ -189,8 +188,8 @@ TEST(ContactLaw, NormalForceIsNeverAttractive) {
   EXPECT_EQ(fd.z(), -c.Y * CapVolume(kR, kR - (kR - 1e-3)));  // cancels the elastic part
   EXPECT_GE(p, 0.0);  // the elastic energy released is dissipated, not returned
   PairLoads l;
-  ASSERT_TRUE(SpherePairContact(c, Vec3::Zero(), Vec3(0.19, 0, 0), Vec3(-3, 0, 0),
-                                Vec3(3, 0, 0), Vec3::Zero(), Vec3::Zero(), kR, kR, l, p));
+  ASSERT_TRUE(SpherePairContact(c, Vec3::Zero(), Vec3(0.19, 0, 0), Vec3(-3, 0, 0), Vec3(3, 0, 0),
+                                Vec3::Zero(), Vec3::Zero(), kR, kR, l, p));
   EXPECT_EQ(l.f.x(), 0.0);
   EXPECT_GE(p, 0.0);
 }
@@ -208,8 +207,7 @@ TEST(ContactLaw, LoadsBalanceAndConserveAngularMomentum) {
   const double scale = l.f.norm() * xa.norm() + l.ta.norm() + l.tb.norm();
   EXPECT_LT(moment.norm() / scale, kBalanceTol);
   // Dissipated power = -(power of the contact loads) - d/dt(elastic energy).
-  const double load_power =
-      -l.f.dot(va) + l.f.dot(vb) + l.ta.dot(wa) + l.tb.dot(wb);
+  const double load_power = -l.f.dot(va) + l.f.dot(vb) + l.ta.dot(wa) + l.tb.dot(wb);
   const Vec3 n = (xb - xa).normalized();
   const double ddelta = -(vb - va).dot(n);
   const double delta = kR + 0.08 - (xb - xa).norm();
@@ -238,7 +236,7 @@ TEST(ContactDynamics, HeadOnUndampedCollisionConservesMomentumAndEnergy) {
     ASSERT_LT(p.norm() / (kMass * 1.0), kMomentumTol);
   }
   const NodeState& s = sim.model().nodes();
-  EXPECT_LT(min_gap, -0.02);  // they did collide (delta_max ~ 0.027 m)
+  EXPECT_LT(min_gap, -0.02);                    // they did collide (delta_max ~ 0.027 m)
   EXPECT_GT((s.x[1] - s.x[0]).norm(), 2 * kR);  // and separated
   // Equal masses, elastic: velocities exchanged.
   EXPECT_NEAR(s.v[0].x(), -1.0, kEnergyTol);
@@ -287,7 +285,7 @@ TEST(ContactDynamics, DampedBounceLosesEnergyMonotonicallyAndLeavesTheGround) {
   EXPECT_LT(std::abs(sim.model().ComputeEnergies().Total() - total0), kBudgetTol * e_start);
   const NodeState& s = sim.model().nodes();
   EXPECT_TRUE(touched);
-  EXPECT_GT(s.x[0].z(), kR);   // left the ground: no attraction held it
+  EXPECT_GT(s.x[0].z(), kR);  // left the ground: no attraction held it
   EXPECT_GT(s.v[0].z(), 0.0);
   EXPECT_LT(s.v[0].z(), 1.0);  // restitution < 1
   EXPECT_GT(sim.model().ComputeEnergies().contact_dissipated, 0.0);
@@ -350,8 +348,8 @@ TEST(ContactFriction, ViscousSlipDecaysExponentially) {
 }
 
 TEST(ContactDynamics, OffCentreCollisionWithFrictionConservesMomenta) {
-  Scene sc = LooseScene({Vec3(0, 0, 1), Vec3(0.3, 0.08, 1.02)},
-                        {Vec3(2, 0.1, 0), Vec3(-1, 0, 0.2)});
+  Scene sc =
+      LooseScene({Vec3(0, 0, 1), Vec3(0.3, 0.08, 1.02)}, {Vec3(2, 0.1, 0), Vec3(-1, 0, 0.2)});
   sc.nodes[0].w = Vec3(3, 0, -5);
   sc.nodes[1].w = Vec3(0, 8, 1);
   sc.nodes[1].mass = 7.0;
@@ -530,8 +528,7 @@ TEST(ContactSearch, ListForcesMatchBruteForce) {
     }
     double p;
     Vec3 fd = Vec3::Zero();
-    GroundContact(sc.contact.sphere_ground, s.x[a], s.v[a], s.w[a], s.radius[a], f[a], t[a], fd,
-                  p);
+    GroundContact(sc.contact.sphere_ground, s.x[a], s.v[a], s.w[a], s.radius[a], f[a], t[a], fd, p);
   }
   ASSERT_GT(contacts, 200);
   double scale = 0;
@@ -600,16 +597,17 @@ TEST(ContactScene, TableDefaultsAndSwitches) {
   EXPECT_EQ(a.contact.sphere_ground.gamma_w, 100);
   // A frame: off unless the table is there.
   EXPECT_FALSE(ParseScene(base + "[frame]\ncells = [1, 1, 1]\n", "f.toml").contact.enabled);
-  Scene f = ParseScene(base + "[frame]\ncells = [1, 1, 1]\n[contact]\nY = 2e7\nmu_ground = 0.6\n"
-                              "ground = false\nskin = 0.01\n",
+  Scene f = ParseScene(base +
+                           "[frame]\ncells = [1, 1, 1]\n[contact]\nY = 2e7\nmu_ground = 0.6\n"
+                           "ground = false\nskin = 0.01\n",
                        "f.toml");
   EXPECT_TRUE(f.contact.enabled);
   EXPECT_FALSE(f.contact.ground);
   EXPECT_EQ(f.contact.sphere_sphere.Y, 2e7);
   EXPECT_EQ(f.contact.sphere_ground.mu, 0.6);
   EXPECT_EQ(f.contact.skin, 0.01);
-  EXPECT_FALSE(ParseScene(base + sphere + "[contact]\nenabled = false\n", "a.toml")
-                   .contact.enabled);
+  EXPECT_FALSE(
+      ParseScene(base + sphere + "[contact]\nenabled = false\n", "a.toml").contact.enabled);
 }
 
 void ExpectError(const std::string& text, const std::string& message) {

@@ -25,22 +25,22 @@ const char* ToString(FailureCause c);
 // Constant yield and failure data of one element.
 struct PlasticParams {
   bool enabled = false;
-  double eps_y = 0;        // elongation yield strain N^y / (E A)
-  double eps_yc = 0;       // shortening yield strain N^y_c / (E A) (positive number)
-  double phi_y[2] = {};    // phi^{eff,y} = B^y L / (E I) about local y and z
-  double comp_coef[2] = {};// d phi^{eff,y} / d(-eps) under compression (Eq. DMy), y and z
-  double psi = 1;          // asymmetric reinforcement ratio (local y bending of beams/slabs)
-  double beta = 0;         // plastic capacity
-  double eps_th = 0;       // ultimate elongation (eps_u,s)
-  double eps_thc = 0;      // ultimate shortening (eps_u,c, positive)
-  double phi_th = 0;       // ultimate rotation 2 eps_u,s L / h
-  bool failure = true;     // check the failure rule
+  double eps_y = 0;          // elongation yield strain N^y / (E A)
+  double eps_yc = 0;         // shortening yield strain N^y_c / (E A) (positive number)
+  double phi_y[2] = {};      // phi^{eff,y} = B^y L / (E I) about local y and z
+  double comp_coef[2] = {};  // d phi^{eff,y} / d(-eps) under compression (Eq. DMy), y and z
+  double psi = 1;            // asymmetric reinforcement ratio (local y bending of beams/slabs)
+  double beta = 0;           // plastic capacity
+  double eps_th = 0;         // ultimate elongation (eps_u,s)
+  double eps_thc = 0;        // ultimate shortening (eps_u,c, positive)
+  double phi_th = 0;         // ultimate rotation 2 eps_u,s L / h
+  bool failure = true;       // check the failure rule
 };
 
 // History of one element.
 struct PlasticState {
   double eps_pl = 0;
-  double rot_pl[4] = {};   // plastic rotations: end 0 y, end 0 z, end 1 y, end 1 z
+  double rot_pl[4] = {};  // plastic rotations: end 0 y, end 0 z, end 1 y, end 1 z
   // Sign of the service-load moment about local y at each end (+1 / -1), 0 = symmetric. The
   // reinforcement in tension for that sign is A_s; for the other sign psi A_s.
   std::int8_t service_sign[2] = {0, 0};
@@ -143,8 +143,9 @@ inline double FailureIndex(const PlasticParams& p, const PlasticState& h, double
     }
     axial = strain_el >= 0 ? strain_el / p.eps_y : -strain_el / p.eps_yc;
     if (cause) {
-      *cause = rot >= axial ? FailureCause::kRotation
-                            : (strain_el >= 0 ? FailureCause::kTension : FailureCause::kCompression);
+      *cause = rot >= axial
+                   ? FailureCause::kRotation
+                   : (strain_el >= 0 ? FailureCause::kTension : FailureCause::kCompression);
     }
   } else {
     for (double r : h.rot_pl) rot = std::max(rot, std::abs(r));
