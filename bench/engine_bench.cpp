@@ -383,7 +383,7 @@ int RunOmegaMax(const std::string& path, int steps) {
       steps, WallSeconds() - t0, omega, 100.0 * rot / (trans + rot), node, where.x(), where.y(),
       where.z());
   std::printf("omega_max (Gershgorin bound)   = %.6e rad/s (%s, %s); bound / true = %.3f\n",
-              est.omega_max, est.mode.c_str(), model.DescribeElement(est.element).c_str(),
+              est.omega_max, ToString(est.mode), model.DescribeElement(est.element).c_str(),
               est.omega_max / omega);
   // Damping ratio of that mode: zeta = z^T M^-1/2 C M^-1/2 z / (2 omega) for the unit mode z.
   Eigen::VectorXd cz(size);

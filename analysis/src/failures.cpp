@@ -2,7 +2,6 @@
 #include "rubble/analysis/failures.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -11,49 +10,6 @@
 #include "rubble/engine/scene.hpp"
 
 namespace rubble::analysis {
-
-const char* FailureCauseName(int cause) {
-  switch (cause) {
-    case 0:
-      return "intact";
-    case 1:
-      return "tension";
-    case 2:
-      return "compression";
-    case 3:
-      return "rotation";
-    case 4:
-      return "removed";
-    default:
-      return "unknown";
-  }
-}
-
-const char* MemberKindName(int kind) {
-  switch (kind) {
-    case 0:
-      return "column";
-    case 1:
-      return "beam";
-    case 2:
-      return "slab";
-    default:
-      return "none";
-  }
-}
-
-const char* ToString(CollapseExtent e) {
-  switch (e) {
-    case CollapseExtent::kNone:
-      return "none";
-    case CollapseExtent::kPartial:
-      return "partial";
-    case CollapseExtent::kTotal:
-      return "total";
-    default:
-      return "unknown";
-  }
-}
 
 bool FailureData::IsRemoved(std::size_t e) const {
   if (!cause.empty()) return cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved);
@@ -111,15 +67,6 @@ FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, 
   return s;
 }
 
-namespace {
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-}  // namespace
-
 Classification Classify(const FailureSummary& failures, double dr,
                         const std::optional<std::string>& service_status,
                         const std::optional<std::string>& end_phase,
@@ -127,21 +74,12 @@ Classification Classify(const FailureSummary& failures, double dr,
   Classification c;
   c.service_status = service_status;
   c.end_phase = end_phase;
+  if (end_phase) c.end = ParseEndPhase(*end_phase);
   if (service_status) {
-    const std::string v = Lower(*service_status);
-    const bool bad = v.find("fail") != std::string::npos ||
-                     v.find("collapse") != std::string::npos ||
-                     v.find("unstable") != std::string::npos;
-    // "plasticised": the engine's word for a frame that carried the load with some yielding.
-    const bool good = v == "intact" || v == "ok" || v == "passed" || v == "stable" ||
-                      v == "plasticised" || v == "plasticized";
-    if (bad) {
-      c.intact_under_service = false;
-    } else if (good) {
-      c.intact_under_service = true;
-    }
+    c.service = ParseServiceStatus(*service_status);
+    if (c.service) c.intact_under_service = CarriesServiceLoad(*c.service);
     c.service_basis = "root attribute service_status = '" + *service_status + "'";
-    if (!c.intact_under_service) c.service_basis += " (not recognised)";
+    if (!c.service) c.service_basis += " (not recognised)";
   } else if (removal_time) {
     c.intact_under_service = failures.failed_before_removal == 0;
     c.service_basis =
@@ -150,15 +88,15 @@ Classification Classify(const FailureSummary& failures, double dr,
     c.service_basis = "no service_status or removal_time in the file";
   }
   if (std::isnan(dr)) {
-    c.extent = CollapseExtent::kUnknown;
+    c.extent = CollapseClass::kUnknown;
   } else if (dr <= 0) {
-    c.extent = CollapseExtent::kNone;
+    c.extent = CollapseClass::kNone;
   } else if (dr >= 1) {
-    c.extent = CollapseExtent::kTotal;
+    c.extent = CollapseClass::kTotal;
   } else {
-    c.extent = CollapseExtent::kPartial;
+    c.extent = CollapseClass::kPartial;
   }
-  c.robust = c.extent == CollapseExtent::kNone && failures.failed_after_removal == 0;
+  c.robust = c.extent == CollapseClass::kNone && failures.failed_after_removal == 0;
   return c;
 }
 

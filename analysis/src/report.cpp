@@ -47,6 +47,17 @@ std::string Fmt(double x, int digits = 4) {
   return buf;
 }
 
+// The names of the codes FailureSummary counts by: -1 (no kinds, no causes) and unknown codes
+// are "none" / "unknown".
+const char* KindName(int code) {
+  const std::optional<MemberKind> k = MemberKindFromCode(code);
+  return k ? ToString(*k) : ToString(MemberKind::kNone);
+}
+const char* CauseName(int code) {
+  const std::optional<FailureCause> c = FailureCauseFromCode(code);
+  return c ? ToString(*c) : "unknown";
+}
+
 }  // namespace
 
 void AnalyzeOptions::Validate() const {
@@ -254,21 +265,21 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
   j.Key("first_failure_after_removal").Number(s.first_failure_after_removal);
   j.Key("by_kind").BeginObject();
   for (int kind = -1; kind <= 2; ++kind) {
-    j.Key(MemberKindName(kind)).Integer(s.failed_by_kind[static_cast<std::size_t>(kind + 1)]);
+    j.Key(KindName(kind)).Integer(s.failed_by_kind[static_cast<std::size_t>(kind + 1)]);
   }
   j.EndObject();
   j.Key("by_cause").BeginObject();
   for (int cause = -1; cause <= 3; ++cause) {
     if (cause == 0) continue;
-    j.Key(FailureCauseName(cause)).Integer(s.failed_by_cause[static_cast<std::size_t>(cause + 1)]);
+    j.Key(CauseName(cause)).Integer(s.failed_by_cause[static_cast<std::size_t>(cause + 1)]);
   }
   j.EndObject();
   j.Key("by_kind_storey_cause").BeginArray();
   for (const FailureCount& c : s.counts) {
     j.BeginObject();
-    j.Key("kind").String(MemberKindName(c.kind));
+    j.Key("kind").String(KindName(c.kind));
     j.Key("storey").Integer(c.storey);
-    j.Key("cause").String(FailureCauseName(c.cause));
+    j.Key("cause").String(CauseName(c.cause));
     j.Key("count").Integer(c.count);
     j.EndObject();
   }

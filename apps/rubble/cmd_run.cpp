@@ -115,7 +115,7 @@ int RunScene(const RunArgs& a, Scene& scene) {
                "%s mode of %s)\n",
                model.NumNodes(), model.NumElements(), sim.integrator().Name(), threads, sim.dt(),
                opt.dt ? "from the scene" : "derived", sim.dt_estimate(), sim.stability().omega_max,
-               sim.stability().mode.c_str(),
+               ToString(sim.stability().mode),
                model.DescribeElement(sim.stability().element).c_str());
   if (opt.dt && *opt.dt > sim.dt_estimate()) {
     std::fprintf(stderr, "rubble: warning: dt %.4g s exceeds the stability estimate %.4g s\n",
@@ -174,12 +174,12 @@ int RunScene(const RunArgs& a, Scene& scene) {
     std::fprintf(stderr,
                  "rubble: service load: %s (equilibrium %s at t = %.4g s); columns removed at "
                  "t = %.4g s; %zu elements failed; run ended by: %s\n",
-                 result.service_status.c_str(),
+                 ToString(result.service_status),
                  result.equilibrium_converged ? "reached" : "NOT reached", result.equilibrium_time,
-                 result.removal_time, result.failed_elements, result.end_phase.c_str());
+                 result.removal_time, result.failed_elements, ToString(result.end_phase));
   } else if (model.plastic()) {
     std::fprintf(stderr, "rubble: %zu elements failed; run ended by: %s\n", result.failed_elements,
-                 result.end_phase.c_str());
+                 ToString(result.end_phase));
   }
   std::fprintf(stderr,
                "rubble: %s: %lld steps, %lld frames, %.3f s wall, %.3g node-steps/s -> %s\n",
@@ -195,8 +195,8 @@ int RunScene(const RunArgs& a, Scene& scene) {
     auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
     const nlohmann::ordered_json summary = {
         {"status", result.status},
-        {"end_phase", result.end_phase},
-        {"service_status", result.service_status},
+        {"end_phase", ToString(result.end_phase)},
+        {"service_status", ToString(result.service_status)},
         {"equilibrium_converged", result.equilibrium_converged},
         {"equilibrium_time", number(result.equilibrium_time)},
         {"removal_time", number(result.removal_time)},

@@ -231,17 +231,19 @@ class BisectionChain : public Chain {
  private:
   // Whether the run at a point is on the failing side; nullopt when it cannot tell.
   std::optional<bool> Fails(const Json& row) const {
-    const std::string service = row.value("service_status", std::string());
-    const std::string end = row.value("end_phase", std::string());
-    if (service == "failed") return true;
+    const std::optional<EndPhase> end = RowEndPhase(row);
+    if (RowServiceStatus(row) == ServiceStatus::kFailed) return true;
     if (kind_ == BoundaryKind::kUltimateIntact) {
-      if (end == "equilibrium" || end == "rest" || end == "t_end" || end == "failure") return false;
+      if (end == EndPhase::kEquilibrium || end == EndPhase::kRest || end == EndPhase::kTEnd ||
+          end == EndPhase::kFailure) {
+        return false;
+      }
       return std::nullopt;
     }
-    if (end == "failure") return true;
+    if (end == EndPhase::kFailure) return true;
     const Json& after = row["failed_after_removal"];
     if (after.is_number() && after.get<double>() > 0) return true;
-    if (end == "rest" || end == "t_end") return false;
+    if (end == EndPhase::kRest || end == EndPhase::kTEnd) return false;
     return std::nullopt;
   }
 
@@ -331,7 +333,7 @@ void AddAnalysis(const std::string& h5, Json& row) {
   analysis::AnalyzeOptions opt;
   opt.history = false;
   const analysis::AnalysisReport r = analysis::AnalyzeRun(h5, opt);
-  row["collapse_class"] = analysis::ToString(r.classification.extent);
+  row["collapse_class"] = ToString(r.classification.extent);
   row["robust"] = r.classification.robust;
   row["dr"] = r.dr_available ? NumberOrNull(r.dr.total) : Json(nullptr);
   const analysis::FailureSummary& f = r.failures;
@@ -425,6 +427,31 @@ std::string ShortName(const std::string& key) {
 }
 
 }  // namespace
+
+namespace {
+
+const std::string* RowString(const Json& row, const char* key) {
+  if (!row.is_object()) return nullptr;
+  const auto it = row.find(key);
+  return it != row.end() && it->is_string() ? it->get_ptr<const std::string*>() : nullptr;
+}
+
+}  // namespace
+
+std::optional<EndPhase> RowEndPhase(const Json& row) {
+  const std::string* s = RowString(row, "end_phase");
+  return s ? ParseEndPhase(*s) : std::nullopt;
+}
+
+std::optional<ServiceStatus> RowServiceStatus(const Json& row) {
+  const std::string* s = RowString(row, "service_status");
+  return s ? ParseServiceStatus(*s) : std::nullopt;
+}
+
+std::optional<CollapseClass> RowCollapseClass(const Json& row) {
+  const std::string* s = RowString(row, "collapse_class");
+  return s ? ParseCollapseClass(*s) : std::nullopt;
+}
 
 const char* ToString(BoundaryKind k) {
   return k == BoundaryKind::kUltimateIntact ? "alpha_u_I" : "alpha_c_D";

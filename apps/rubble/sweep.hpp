@@ -16,9 +16,17 @@
 #include <utility>
 #include <vector>
 
+#include "rubble/engine/outcomes.hpp"
+
 namespace rubble::app::sweep {
 
 using Json = nlohmann::ordered_json;
+
+// A table row's `end_phase`, `service_status` and `collapse_class` as types; std::nullopt when
+// absent, not a string, or not a word the engine and analysis write.
+std::optional<EndPhase> RowEndPhase(const Json& row);
+std::optional<ServiceStatus> RowServiceStatus(const Json& row);
+std::optional<CollapseClass> RowCollapseClass(const Json& row);
 
 // One key = value of a grid axis or of [set], the value as TOML text ("0.6", "'dynamic'").
 struct Setting {

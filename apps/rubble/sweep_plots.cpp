@@ -39,20 +39,18 @@ double BoundaryValue(const Json& b, bool* in_progress) {
 
 // The outcome class of a run, as the phase diagram marks it.
 std::string OutcomeClass(const Json& row) {
-  const std::string service = row.value("service_status", std::string());
-  const std::string end = row.is_object() && row["end_phase"].is_string()
-                              ? row["end_phase"].get<std::string>()
-                              : std::string();
-  if (service == "failed") return "intact structure fails (service load)";
-  if (end == "equilibrium") return "carries the service load";
-  if (end == "failure") return "further failure after the removal";
+  const std::optional<EndPhase> end = RowEndPhase(row);
+  if (RowServiceStatus(row) == ServiceStatus::kFailed) {
+    return "intact structure fails (service load)";
+  }
+  if (end == EndPhase::kEquilibrium) return "carries the service load";
+  if (end == EndPhase::kFailure) return "further failure after the removal";
   const double after = Number(row, "failed_after_removal");
-  const std::string cls =
-      row["collapse_class"].is_string() ? row["collapse_class"].get<std::string>() : std::string();
+  const std::optional<CollapseClass> cls = RowCollapseClass(row);
   if (after == 0) return "no further failure (robust)";
-  if (cls == "total") return "total collapse";
-  if (cls == "partial") return "partial collapse";
-  if (cls == "none") return "failures, DR = 0";
+  if (cls == CollapseClass::kTotal) return "total collapse";
+  if (cls == CollapseClass::kPartial) return "partial collapse";
+  if (cls == CollapseClass::kNone) return "failures, DR = 0";
   return "other (" + row.value("status", std::string("?")) + ")";
 }
 
@@ -197,9 +195,9 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   std::map<double, std::map<double, double> > dr_by_beta;
   for (const Json& r : rows) {
     const double v = Number(r, "dr");
-    const std::string end = r["end_phase"].is_string() ? r["end_phase"].get<std::string>() : "";
-    if (std::isnan(v) || end == "failure" || end == "equilibrium") continue;
-    if (r.value("service_status", std::string()) == "failed") continue;
+    const std::optional<EndPhase> end = RowEndPhase(r);
+    if (std::isnan(v) || end == EndPhase::kFailure || end == EndPhase::kEquilibrium) continue;
+    if (RowServiceStatus(r) == ServiceStatus::kFailed) continue;
     dr_by_beta[Number(r, beta)][Number(r, alpha)] = v;
   }
   for (const auto& [b, points] : dr_by_beta) {
@@ -224,7 +222,7 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   std::map<double, render::PlotSeries> pts;
   for (const Json& r : rows) {
     if (!r.contains("mass_density") || !r["mass_density"].is_object()) continue;
-    if (r["end_phase"].is_string() && r["end_phase"].get<std::string>() == "failure") continue;
+    if (RowEndPhase(r) == EndPhase::kFailure) continue;
     const Json& md = r["mass_density"];
     const double b = Number(r, beta);
     render::PlotSeries& s = pts[b];

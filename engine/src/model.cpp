@@ -478,13 +478,13 @@ StabilityEstimate Model::EstimateStability() const {
       best = trans[i];
       est.node = static_cast<std::int32_t>(i);
       est.element = trans_arg[i];
-      est.mode = "translational";
+      est.mode = StabilityMode::kTranslational;
     }
     if (rot[i] > best) {
       best = rot[i];
       est.node = static_cast<std::int32_t>(i);
       est.element = rot_arg[i];
-      est.mode = "rotational";
+      est.mode = StabilityMode::kRotational;
     }
   }
   est.omega_max = std::sqrt(best);
@@ -493,7 +493,7 @@ StabilityEstimate Model::EstimateStability() const {
     est.omega_max = contact.omega;
     est.node = contact.omega_node;
     est.element = -1;
-    est.mode = "contact";
+    est.mode = StabilityMode::kContact;
   }
   est.damping_rate = contact.damping_rate;
   est.damping_node = contact.damping_node;
@@ -541,26 +541,6 @@ void Model::FillRunStatic(RunStatic& run) const {
     for (std::size_t e = 0; e < m; ++e)
       run.element_kind[e] = static_cast<std::int8_t>(element_kind_[e]);
   }
-}
-
-}  // namespace rubble
-
-namespace rubble {
-
-const char* ToString(FailureCause c) {
-  switch (c) {
-    case FailureCause::kIntact:
-      return "intact";
-    case FailureCause::kTension:
-      return "tension";
-    case FailureCause::kCompression:
-      return "compression";
-    case FailureCause::kRotation:
-      return "rotation";
-    case FailureCause::kRemoved:
-      return "removed";
-  }
-  return "unknown";
 }
 
 }  // namespace rubble

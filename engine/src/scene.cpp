@@ -40,20 +40,6 @@ const char* ToString(Support s) {
   return "unknown";
 }
 
-const char* ToString(MemberKind m) {
-  switch (m) {
-    case MemberKind::kNone:
-      return "none";
-    case MemberKind::kColumn:
-      return "column";
-    case MemberKind::kBeam:
-      return "beam";
-    case MemberKind::kSlab:
-      return "slab";
-  }
-  return "unknown";
-}
-
 std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s) {
   for (IntegratorKind k : {IntegratorKind::kGear5, IntegratorKind::kVerlet}) {
     if (s == ToString(k)) return k;
@@ -70,14 +56,6 @@ std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s) {
 
 std::optional<Support> ParseSupport(std::string_view s) {
   for (Support k : {Support::kFree, Support::kPinned, Support::kClamped}) {
-    if (s == ToString(k)) return k;
-  }
-  return std::nullopt;
-}
-
-std::optional<MemberKind> ParseMemberKind(std::string_view s) {
-  for (MemberKind k :
-       {MemberKind::kNone, MemberKind::kColumn, MemberKind::kBeam, MemberKind::kSlab}) {
     if (s == ToString(k)) return k;
   }
   return std::nullopt;

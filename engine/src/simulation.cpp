@@ -30,14 +30,14 @@ Simulation::Simulation(const Scene& scene, int threads)
         (safety / integrator_->DefaultSafety()) * limit / stability_.damping_rate;
     if (dt_damping < dt_estimate_) {
       dt_estimate_ = dt_damping;
-      stability_.mode = "contact damping";
+      stability_.mode = StabilityMode::kContactDamping;
       stability_.node = stability_.damping_node;
       stability_.element = -1;
     }
   }
-  if (stability_.damping_rate > 0 && stability_.mode == "contact damping" &&
+  if (stability_.damping_rate > 0 && stability_.mode == StabilityMode::kContactDamping &&
       model_->global_damping() >= stability_.damping_rate) {
-    stability_.mode = "global damping";
+    stability_.mode = StabilityMode::kGlobalDamping;
   }
   if (options_.dt) {
     dt_ = *options_.dt;
@@ -82,8 +82,8 @@ void Simulation::CheckRunIsMeaningful(const std::string& file) const {
   const std::string where = file.empty() ? "scene" : file;
   auto source = [&] {
     std::ostringstream os;
-    os << stability_.mode << " mode";
-    if (stability_.mode == "global damping") {
+    os << ToString(stability_.mode) << " mode";
+    if (stability_.mode == StabilityMode::kGlobalDamping) {
       os << " (key 'simulation.global_damping': value '" << FormatNumber(model_->global_damping())
          << "')";
     } else if (stability_.element >= 0) {
@@ -193,7 +193,8 @@ bool Simulation::StateIsSane(double max_speed, std::string* why) const {
         else
           os << "speed " << std::sqrt(v2) << " m/s > " << max_speed << " m/s";
         os << " (dt = " << dt_ << " s, stability estimate " << dt_estimate_ << " s from the "
-           << stability_.mode << " mode of " << model_->DescribeElement(stability_.element) << ")";
+           << ToString(stability_.mode) << " mode of "
+           << model_->DescribeElement(stability_.element) << ")";
         *why = os.str();
       }
       return false;
@@ -296,7 +297,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     os << "the total energy grew by " << growth << " J, " << 100 * growth / energy_scale
        << " % of the energy moved (" << energy_scale << " J; tolerance " << 100 * energy_tolerance
        << " %) by t = " << sim.time() << " s (dt = " << dt << " s, stability estimate "
-       << sim.dt_estimate() << " s from the " << sim.stability().mode << " mode of "
+       << sim.dt_estimate() << " s from the " << ToString(sim.stability().mode) << " mode of "
        << model.DescribeElement(sim.stability().element) << ")";
     energy_why = os.str();
     return true;
@@ -347,7 +348,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   // that a run killed later (SIGKILL, a machine shut down) still says how its intact structure
   // carried the service load and when the columns went.
   auto record_protocol = [&] {
-    set_attribute("service_status", result.service_status.c_str());
+    set_attribute("service_status", ToString(result.service_status));
     set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
     set_attribute("equilibrium_time", result.equilibrium_time);
     set_attribute("removal_time", result.removal_time);
@@ -361,7 +362,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   rest.Reset(sim.time());
   double removal_at = 0;
   result.status = "completed";
-  result.end_phase = "t_end";
+  result.end_phase = EndPhase::kTEnd;
   std::size_t events_at_removal = 0;  // failure events (removals included) after the removal
   auto remove_columns = [&](double t) {
     sim.RemoveColumns();
@@ -377,19 +378,20 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   auto at_equilibrium = [&](double t, bool converged) {
     result.equilibrium_converged = converged;
     result.equilibrium_time = t;
-    result.service_status = model.NumPlasticised() > 0 ? "plasticised" : "intact";
+    result.service_status =
+        model.NumPlasticised() > 0 ? ServiceStatus::kPlasticised : ServiceStatus::kIntact;
     record_protocol();
     model.RecordServiceMoments();
     phase = Phase::kWaitRemoval;
     removal_at = t + proto.removal_delay;
     if (proto.stop_at_equilibrium) {
-      result.end_phase = "equilibrium";
+      result.end_phase = EndPhase::kEquilibrium;
       stop = true;
     }
   };
   auto service_failure = [&](double t) {
-    result.service_status = "failed";
-    result.end_phase = "service-failure";
+    result.service_status = ServiceStatus::kFailed;
+    result.end_phase = EndPhase::kServiceFailure;
     result.equilibrium_time = t;
     stop = true;
   };
@@ -419,9 +421,9 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
             sim.integrator().Restart(model);
             model.set_global_damping(proto.relax_damping);
           } else {
-            result.service_status = "not converged";
+            result.service_status = ServiceStatus::kNotConverged;
             result.status = "failed: no static equilibrium: " + st.message;
-            result.end_phase = "no-equilibrium";
+            result.end_phase = EndPhase::kNoEquilibrium;
             result.exit_code = 1;
             stop = true;
           }
@@ -434,7 +436,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     } else {
       phase = Phase::kWaitRemoval;
       removal_at = sim.time() + proto.removal_delay;
-      result.service_status = "not checked";
+      result.service_status = ServiceStatus::kNotChecked;
     }
   }
   const double collapse_damping = sim.options().global_damping;
@@ -450,7 +452,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     std::string why;
     if (!sim.StateIsSane(control.max_speed, &why)) {
       result.status = "failed: integration blew up: " + why;
-      result.end_phase = "blow-up";
+      result.end_phase = EndPhase::kBlowUp;
       result.exit_code = 1;  // the blown-up state is not written; earlier frames are kept
       break;
     }
@@ -478,16 +480,16 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
         frame_now = true;
       } else if (phase == Phase::kCollapse && proto.stop_at_failure &&
                  model.failures().size() > events_at_removal) {
-        result.end_phase = "failure";
+        result.end_phase = EndPhase::kFailure;
         frame_now = stop = true;
       } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
-        result.end_phase = "rest";
+        result.end_phase = EndPhase::kRest;
         frame_now = stop = true;
       }
     }
     if (frame_now && !frame_is_sane()) {
       result.status = "failed: integration blew up: " + energy_why;
-      result.end_phase = "blow-up";
+      result.end_phase = EndPhase::kBlowUp;
       result.exit_code = 1;
       break;
     }
@@ -505,7 +507,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     }
     if (control.stop && control.stop->load()) {
       result.status = "interrupted";
-      result.end_phase = "interrupted";
+      result.end_phase = EndPhase::kInterrupted;
       result.exit_code = 1;
       write_frame();
       break;
@@ -513,7 +515,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   }
   if (!write_error.empty()) {
     result.status = "failed: write error: " + write_error;
-    result.end_phase = "write-error";
+    result.end_phase = EndPhase::kWriteError;
     result.exit_code = 1;
   }
   result.peak_kinetic_energy = collapse_rest.peak();
@@ -523,10 +525,10 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   for (const FailureEvent& f : model.failures()) {
     if (f.cause != FailureCause::kRemoved) ++result.failed_elements;
   }
-  if (proto.enabled && result.service_status.empty()) {
-    result.service_status = "undetermined (the run ended while equilibrating)";
+  if (proto.enabled && result.service_status == ServiceStatus::kNone) {
+    result.service_status = ServiceStatus::kUndetermined;
   }
-  set_attribute("end_phase", result.end_phase.c_str());
+  set_attribute("end_phase", ToString(result.end_phase));
   if (proto.enabled) record_protocol();
   set_attribute("failed_elements", static_cast<double>(result.failed_elements));
   if (control.progress) {

@@ -33,6 +33,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "rubble/engine/outcomes.hpp"
 #include "rubble/render/offscreen.hpp"
 #include "text_style.hpp"
 
@@ -475,7 +476,10 @@ void CollapseRenderer::Impl::BuildLegend() {
                  {"fragment 2", FragmentColor(1)},
                  {"fragment 3 ...", FragmentColor(2)}};
     } else {
-      entries = {{"column", MemberColor(0)}, {"beam", MemberColor(1)}, {"slab", MemberColor(2)}};
+      auto member = [](MemberKind k) {
+        return std::pair{std::string(ToString(k)), MemberColor(static_cast<int>(k))};
+      };
+      entries = {member(MemberKind::kColumn), member(MemberKind::kBeam), member(MemberKind::kSlab)};
       if (!model.node_kind.empty() && std::any_of(model.node_kind.begin(), model.node_kind.end(),
                                                   [](auto k) { return k < 0; })) {
         entries.push_back({"other", MemberColor(-1)});

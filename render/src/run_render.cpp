@@ -178,7 +178,7 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     const auto cause = fields.FailureCause();
     model.removed.assign(ne, 0);
     for (std::size_t e = 0; e < ne && e < cause.size(); ++e) {
-      model.removed[e] = cause[e] == kFailureCauseRemoved ? 1 : 0;
+      model.removed[e] = cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved) ? 1 : 0;
     }
   } else {
     // Without /elements/failure_cause (elastic law): the elements that failed at or before the

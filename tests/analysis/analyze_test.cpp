@@ -61,7 +61,7 @@ TEST(AnalyzeRun, SceneAFragmentsFromTheRunFile) {
   EXPECT_NEAR(r.fragments.fragment_mass, 15, kTol);
   EXPECT_NEAR(r.fragments.SingleSphereShare(), 0.6, kTol);
   EXPECT_FALSE(r.dr_available);
-  EXPECT_EQ(r.classification.extent, CollapseExtent::kUnknown);
+  EXPECT_EQ(r.classification.extent, CollapseClass::kUnknown);
   EXPECT_FALSE(r.mechanisms.available);
 
   AnalyzeOptions first;
@@ -85,9 +85,11 @@ TEST(AnalyzeRun, SceneBDemolitionClassificationAndHistory) {
   EXPECT_EQ(r.history.component_updates, 3);
 
   EXPECT_EQ(r.extras.failure_cause.size(), scene.run.NumElements());
-  EXPECT_EQ(r.extras.end_phase.value_or(""), "settled");
+  EXPECT_EQ(r.extras.end_phase.value_or(""), "rest");
+  EXPECT_EQ(r.classification.end, EndPhase::kRest);
+  EXPECT_EQ(r.classification.service, ServiceStatus::kIntact);
   EXPECT_DOUBLE_EQ(r.extras.removal_time.value_or(0), SceneB::kRemoval);
-  EXPECT_EQ(r.classification.extent, CollapseExtent::kPartial);
+  EXPECT_EQ(r.classification.extent, CollapseClass::kPartial);
   EXPECT_TRUE(r.classification.intact_under_service.value_or(false));
   EXPECT_DOUBLE_EQ(r.failures.first_failure_after_removal, 0.2);
   EXPECT_EQ(r.failures.removed, 2);

@@ -49,7 +49,7 @@ TEST(SummariseFailures, WithoutCausesElementsFailingAtRemovalTimeAreTheRemovedOn
   EXPECT_EQ(s.removed, 2);
   EXPECT_EQ(s.failed, 2);
   EXPECT_EQ(s.counts[0].cause, -1);
-  EXPECT_STREQ(FailureCauseName(s.counts[0].cause), "unknown");
+  EXPECT_FALSE(FailureCauseFromCode(s.counts[0].cause).has_value());
 }
 
 TEST(SummariseFailures, FailureBeforeRemovalIsAServiceFailure) {
@@ -79,23 +79,43 @@ TEST(SummariseFailures, RunWhoseColumnsWereNeverRemovedFailedBeforeTheRemoval) {
 
 TEST(Classify, ExtentFollowsDR) {
   const FailureSummary none{};
-  EXPECT_EQ(Classify(none, 0.0, {}, {}, {}).extent, CollapseExtent::kNone);
+  EXPECT_EQ(Classify(none, 0.0, {}, {}, {}).extent, CollapseClass::kNone);
   EXPECT_TRUE(Classify(none, 0.0, {}, {}, {}).robust);
-  EXPECT_EQ(Classify(none, 0.3, {}, {}, {}).extent, CollapseExtent::kPartial);
-  EXPECT_EQ(Classify(none, 1.0, {}, {}, {}).extent, CollapseExtent::kTotal);
-  EXPECT_EQ(Classify(none, NAN, {}, {}, {}).extent, CollapseExtent::kUnknown);
+  EXPECT_EQ(Classify(none, 0.3, {}, {}, {}).extent, CollapseClass::kPartial);
+  EXPECT_EQ(Classify(none, 1.0, {}, {}, {}).extent, CollapseClass::kTotal);
+  EXPECT_EQ(Classify(none, NAN, {}, {}, {}).extent, CollapseClass::kUnknown);
   EXPECT_FALSE(Classify(none, 0.0, {}, {}, {}).intact_under_service.has_value());
 }
 
 TEST(Classify, ServiceStatusAttributeWins) {
   const FailureSummary none{};
   EXPECT_TRUE(*Classify(none, 0, std::string("intact"), {}, 0.1).intact_under_service);
-  EXPECT_FALSE(*Classify(none, 0, std::string("failed: 3 elements"), {}, 0.1).intact_under_service);
-  EXPECT_FALSE(
-      Classify(none, 0, std::string("whatever"), {}, 0.1).intact_under_service.has_value());
+  EXPECT_FALSE(*Classify(none, 0, std::string("failed"), {}, 0.1).intact_under_service);
   EXPECT_TRUE(*Classify(none, 0, std::string("plasticised"), {}, 0.1).intact_under_service);
-  EXPECT_FALSE(
-      Classify(none, 0, std::string("not checked"), {}, 0.1).intact_under_service.has_value());
+  for (const char* unknown :
+       {"not checked", "not converged", "undetermined (the run ended while equilibrating)"}) {
+    const Classification c = Classify(none, 0, std::string(unknown), {}, 0.1);
+    EXPECT_FALSE(c.intact_under_service.has_value()) << unknown;
+    EXPECT_TRUE(c.service.has_value()) << unknown;
+    EXPECT_EQ(c.service_basis.find("not recognised"), std::string::npos) << c.service_basis;
+  }
+  // Words the engine never writes are not guessed at (no substring matching).
+  for (const char* foreign : {"whatever", "failed: 3 elements", "ok", "Intact"}) {
+    const Classification c = Classify(none, 0, std::string(foreign), {}, 0.1);
+    EXPECT_FALSE(c.intact_under_service.has_value()) << foreign;
+    EXPECT_FALSE(c.service.has_value()) << foreign;
+    EXPECT_NE(c.service_basis.find("not recognised"), std::string::npos) << c.service_basis;
+  }
+}
+
+TEST(Classify, EndPhaseIsParsed) {
+  const FailureSummary none{};
+  const Classification rest = Classify(none, 0, {}, std::string("rest"), 0.1);
+  EXPECT_EQ(rest.end, EndPhase::kRest);
+  EXPECT_EQ(rest.end_phase, "rest");
+  const Classification odd = Classify(none, 0, {}, std::string("settled"), 0.1);
+  EXPECT_FALSE(odd.end.has_value());
+  EXPECT_EQ(odd.end_phase, "settled");  // kept as written
 }
 
 TEST(EnergyBudget, ClosureErrorRelativeToTheEnergyMoved) {

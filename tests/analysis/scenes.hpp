@@ -123,7 +123,7 @@ struct SceneB {
       if (with_extras) {
         w.SetAttribute("removal_time", kRemoval);
         w.SetAttribute("service_status", "intact");
-        w.SetAttribute("end_phase", "settled");
+        w.SetAttribute("end_phase", "rest");
       }
       w.Close("completed");
     }

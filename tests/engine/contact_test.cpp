@@ -581,7 +581,7 @@ TEST(ContactStability, LooseSpheresGetAStableDerivedStep) {
   // Damping rate (4 gamma_n + gamma_n^g) / m bounds c dt <= 0.1 for Gear.
   const double rate = (4 * 5e4 + 1e5) / kMass;
   EXPECT_LT(RelErr(gear.dt(), 0.1 / rate), 1e-12);
-  EXPECT_EQ(gear.stability().mode, "contact damping");
+  EXPECT_EQ(gear.stability().mode, StabilityMode::kContactDamping);
   sc.simulation.integrator = IntegratorKind::kVerlet;
   Simulation verlet(sc, 1);
   EXPECT_LT(RelErr(verlet.dt(), 1.0 / rate), 1e-12);

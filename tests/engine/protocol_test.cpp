@@ -58,7 +58,7 @@ TEST_P(ProtocolByMethod, EquilibratesRemovesTheColumnAndRunsOn) {
   const RunResult r = RunSimulation(sim, nullptr, control);
   EXPECT_EQ(r.exit_code, 0) << r.status;
   EXPECT_TRUE(r.equilibrium_converged);
-  EXPECT_EQ(r.service_status, "intact");
+  EXPECT_EQ(r.service_status, ServiceStatus::kIntact);
   if (GetParam() == EquilibriumMethod::kStatic) {
     EXPECT_EQ(r.equilibrium_time, 0.0);  // solved at the start
     ASSERT_TRUE(r.static_equilibrium.has_value());
@@ -68,7 +68,8 @@ TEST_P(ProtocolByMethod, EquilibratesRemovesTheColumnAndRunsOn) {
     EXPECT_FALSE(r.static_equilibrium.has_value());
   }
   EXPECT_NEAR(r.removal_time, r.equilibrium_time, 1e-12);
-  EXPECT_TRUE(r.end_phase == "rest" || r.end_phase == "t_end") << r.end_phase;
+  EXPECT_TRUE(r.end_phase == EndPhase::kRest || r.end_phase == EndPhase::kTEnd)
+      << ToString(r.end_phase);
   const std::vector<int> removed = ColumnElements(sc, 1, 0, 1);
   ASSERT_EQ(removed.size(), 3u);
   for (int e : removed) {
@@ -97,15 +98,15 @@ TEST_P(ProtocolByMethod, ServiceFailureStopsTheRun) {
   EXPECT_TRUE(std::isnan(r.removal_time));
   // The static solve hands over to dynamic relaxation (static_fallback), which sees the
   // elements fail.
-  EXPECT_EQ(r.end_phase, "service-failure");
-  EXPECT_EQ(r.service_status, "failed");
+  EXPECT_EQ(r.end_phase, EndPhase::kServiceFailure);
+  EXPECT_EQ(r.service_status, ServiceStatus::kFailed);
   EXPECT_GT(r.failed_elements, 0u);
   if (GetParam() == EquilibriumMethod::kStatic) {
     sc.protocol.static_fallback = false;
     Simulation stopped(sc, 1);
     const RunResult s = RunSimulation(stopped, nullptr, control);
-    EXPECT_EQ(s.end_phase, "no-equilibrium");
-    EXPECT_EQ(s.service_status, "not converged");
+    EXPECT_EQ(s.end_phase, EndPhase::kNoEquilibrium);
+    EXPECT_EQ(s.service_status, ServiceStatus::kNotConverged);
     EXPECT_EQ(s.exit_code, 1);
   }
 }
@@ -120,8 +121,8 @@ TEST_P(ProtocolByMethod, StopAtEquilibriumEndsBeforeTheRemoval) {
   control.output_interval = sc.simulation.output_interval;
   const RunResult r = RunSimulation(sim, nullptr, control);
   EXPECT_EQ(r.exit_code, 0) << r.status;
-  EXPECT_EQ(r.end_phase, "equilibrium");
-  EXPECT_EQ(r.service_status, "intact");
+  EXPECT_EQ(r.end_phase, EndPhase::kEquilibrium);
+  EXPECT_EQ(r.service_status, ServiceStatus::kIntact);
   EXPECT_TRUE(std::isnan(r.removal_time));
   EXPECT_NEAR(r.time, r.equilibrium_time, 0.01);
   for (int e : ColumnElements(sc, 1, 0, 1)) EXPECT_TRUE(sim.model().IsIntact(e));
@@ -155,7 +156,7 @@ TEST(Protocol, StopAtFailureEndsAtTheFirstFailureAfterTheRemoval) {
   Simulation stopped(first, 1);
   const RunResult s = RunSimulation(stopped, nullptr, control);
   EXPECT_EQ(s.exit_code, 0) << s.status;
-  EXPECT_EQ(s.end_phase, "failure");
+  EXPECT_EQ(s.end_phase, EndPhase::kFailure);
   EXPECT_GE(s.failed_elements, 1u);
   EXPECT_LT(s.failed_elements, f.failed_elements);
   // It ended where the first failure happened (failures are checked between step batches).
@@ -180,7 +181,7 @@ TEST(Protocol, KilledRunKeepsTheProtocolAttributes) {
     Simulation sim(sc, 1);
     const RunResult r = RunSimulation(sim, nullptr, control);
     ASSERT_EQ(r.exit_code, 0) << r.status;
-    ASSERT_EQ(r.service_status, "intact");
+    ASSERT_EQ(r.service_status, ServiceStatus::kIntact);
     ASSERT_LT(r.removal_time + 0.2, control.t_end);
     removal_time = r.removal_time;
   }

@@ -128,14 +128,14 @@ TEST(InertiaScale, ScalesTheSphereInertiaAndTheRotationalLimit) {
                      6 * E * I_sec / (L * L * std::sqrt(m * inertia)));
   };
   const StabilityEstimate e1 = m1.EstimateStability(), e2 = m2.EstimateStability();
-  EXPECT_EQ(e1.mode, "rotational");
-  EXPECT_EQ(e2.mode, "rotational");
+  EXPECT_EQ(e1.mode, StabilityMode::kRotational);
+  EXPECT_EQ(e2.mode, StabilityMode::kRotational);
   EXPECT_NEAR(e1.omega_max, row(i1), 1e-9 * row(i1));
   EXPECT_NEAR(e2.omega_max, row(2 * i1), 1e-9 * row(i1));
   // Enough scaling and the translational bound sqrt(EA / (L m)) takes over.
   const Model m9(ParseScene(
       ApplySceneOverrides(stocky, "c.toml", {"simulation.inertia_scale=9"}, "--set"), "c.toml"));
-  EXPECT_EQ(m9.EstimateStability().mode, "translational");
+  EXPECT_EQ(m9.EstimateStability().mode, StabilityMode::kTranslational);
   EXPECT_NEAR(m9.EstimateStability().omega_max, std::sqrt(E * 0.01 / (L * m)), 1e-6);
 }
 
@@ -182,13 +182,13 @@ TEST(RestRule, RelativeThresholdEndsALightlyDampedRun) {
     Simulation sim(sc, 1);
     const RunResult r = RunToEnd(sim, 1.0);
     ASSERT_EQ(r.exit_code, 0) << r.status;
-    EXPECT_EQ(r.end_phase, "t_end");
+    EXPECT_EQ(r.end_phase, EndPhase::kTEnd);
   }
   sc.protocol.rest_relative = 0.2;
   Simulation sim(sc, 1);
   const RunResult r = RunToEnd(sim, 1.0);
   ASSERT_EQ(r.exit_code, 0) << r.status;
-  EXPECT_EQ(r.end_phase, "rest");
+  EXPECT_EQ(r.end_phase, EndPhase::kRest);
   EXPECT_LT(r.time, 1.0);
   EXPECT_GT(r.time, r.removal_time + 0.02);  // at least rest_duration after the removal
   EXPECT_GT(r.peak_kinetic_energy, 0.0);
@@ -258,13 +258,13 @@ double DerivedDt(const std::string& integrator) {
 // Largest dt (to 2 %) whose run to t_end is not stopped as a blow-up, from a stable dt up.
 double StableLimit(const std::string& integrator, double stable, double t_end) {
   double lo = stable, hi = stable;
-  while (RunCantilever(integrator, hi, t_end).end_phase != "blow-up") {
+  while (RunCantilever(integrator, hi, t_end).end_phase != EndPhase::kBlowUp) {
     lo = hi;
     hi *= 2;
   }
   while (hi / lo > 1.02) {
     const double mid = std::sqrt(lo * hi);
-    (RunCantilever(integrator, mid, t_end).end_phase == "blow-up" ? hi : lo) = mid;
+    (RunCantilever(integrator, mid, t_end).end_phase == EndPhase::kBlowUp ? hi : lo) = mid;
   }
   return lo;
 }
@@ -285,7 +285,7 @@ TEST_P(StabilityLimit, DerivedDtHasAMarginAndAboveTheLimitIsCaught) {
   EXPECT_EQ(RunCantilever(integrator, 0.95 * limit, kTEnd).exit_code, 0);
   const RunResult above = RunCantilever(integrator, 1.3 * limit, kTEnd);
   EXPECT_EQ(above.exit_code, 1);
-  EXPECT_EQ(above.end_phase, "blow-up");
+  EXPECT_EQ(above.end_phase, EndPhase::kBlowUp);
   EXPECT_NE(above.status.find("dt = "), std::string::npos) << above.status;
   EXPECT_NE(above.status.find("stability estimate"), std::string::npos) << above.status;
   EXPECT_NE(above.status.find("mode of element"), std::string::npos) << above.status;
@@ -314,7 +314,7 @@ TEST(StabilityLimit, EnergyGrowthIsCaughtBeforeTheSpeedLimit) {
     writer.Close(r.status);
   }
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_EQ(r.end_phase, "blow-up");
+  EXPECT_EQ(r.end_phase, EndPhase::kBlowUp);
   EXPECT_NE(r.status.find("total energy grew"), std::string::npos) << r.status;
   EXPECT_LT(r.time, sc.simulation.t_end);
   EXPECT_GT(r.frames, 2);
@@ -326,7 +326,7 @@ TEST(StabilityLimit, EnergyGrowthIsCaughtBeforeTheSpeedLimit) {
   RunControl control;
   control.t_end = r.time + 0.02;
   control.output_interval = sc.simulation.output_interval;
-  EXPECT_NE(RunSimulation(blind, nullptr, control).end_phase, "blow-up");
+  EXPECT_NE(RunSimulation(blind, nullptr, control).end_phase, EndPhase::kBlowUp);
   std::remove(path.c_str());
 }
 

@@ -197,15 +197,15 @@ TEST(StaticSolver, ProtocolReportsTheStaticEquilibrium) {
   EXPECT_EQ(r.exit_code, 0) << r.status;
   EXPECT_TRUE(r.equilibrium_converged);
   EXPECT_EQ(r.equilibrium_time, 0.0);
-  EXPECT_EQ(r.service_status, "plasticised");
+  EXPECT_EQ(r.service_status, ServiceStatus::kPlasticised);
   ASSERT_TRUE(r.static_equilibrium.has_value());
   EXPECT_TRUE(r.static_equilibrium->converged);
 }
 
 TEST(StaticSolver, TinyCapacityIsAServiceFailure) {
   const RunResult r = RunProtocol(ClampedBeam(1.15 * FirstYieldLoad(), true, 1e-4));
-  EXPECT_EQ(r.end_phase, "service-failure");
-  EXPECT_EQ(r.service_status, "failed");
+  EXPECT_EQ(r.end_phase, EndPhase::kServiceFailure);
+  EXPECT_EQ(r.service_status, ServiceStatus::kFailed);
   EXPECT_GT(r.failed_elements, 0u);
   EXPECT_EQ(r.exit_code, 0);
 }
@@ -215,8 +215,8 @@ TEST(StaticSolver, MechanismHasNoEquilibrium) {
   Scene sc = ClampedBeam(2 * 4.0 / 3 * FirstYieldLoad(), false, 0.2);
   sc.protocol.static_fallback = false;  // stop instead of relaxing dynamically
   const RunResult r = RunProtocol(sc);
-  EXPECT_EQ(r.end_phase, "no-equilibrium");
-  EXPECT_EQ(r.service_status, "not converged");
+  EXPECT_EQ(r.end_phase, EndPhase::kNoEquilibrium);
+  EXPECT_EQ(r.service_status, ServiceStatus::kNotConverged);
   EXPECT_FALSE(r.equilibrium_converged);
   EXPECT_TRUE(std::isnan(r.equilibrium_time));
   EXPECT_EQ(r.exit_code, 1);
@@ -229,7 +229,7 @@ TEST(StaticSolver, NoEquilibriumFallsBackToDynamicRelaxation) {
   const RunResult r = RunProtocol(ClampedBeam(2 * 4.0 / 3 * FirstYieldLoad(), false, 0.2));
   ASSERT_TRUE(r.static_equilibrium.has_value());
   EXPECT_FALSE(r.static_equilibrium->converged);
-  EXPECT_NE(r.end_phase, "no-equilibrium");
+  EXPECT_NE(r.end_phase, EndPhase::kNoEquilibrium);
   EXPECT_GT(r.steps, 0);
   EXPECT_EQ(r.exit_code, 0) << r.status;
 }

@@ -275,7 +275,7 @@ TEST_F(RenderCommandTest, RemovedColumnIsMarked) {
   const RunStatic run = SmallFrame();
   std::vector<std::int8_t> cause(run.NumElements(), 0);
   for (std::size_t e = 0; e < cause.size(); ++e) {
-    if (IsRemovedColumn(run, e)) cause[e] = kFailureCauseRemoved;
+    if (IsRemovedColumn(run, e)) cause[e] = static_cast<std::int8_t>(FailureCause::kRemoved);
     if (TouchesCorner(run, e)) cause[e] = 1;
   }
   WriteFailureCause(with, cause);

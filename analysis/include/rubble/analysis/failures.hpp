@@ -7,23 +7,13 @@
 #include <string>
 #include <vector>
 
+#include "rubble/engine/outcomes.hpp"
 #include "rubble/engine/run_file.hpp"
 
 namespace rubble::analysis {
 
-// `/elements/failure_cause` codes.
-enum class FailureCause : std::int8_t {
-  kIntact = 0,
-  kTension = 1,
-  kCompression = 2,
-  kRotation = 3,
-  kRemoved = 4,  // deleted by the damage protocol (the column removal), not a failure
-};
-// "intact", "tension", "compression", "rotation", "removed"; "unknown" for other codes and
-// for runs without causes (code -1 here).
-const char* FailureCauseName(int cause);
-// "column", "beam", "slab", "none" for MemberKind codes (anything else: "none").
-const char* MemberKindName(int kind);
+// The `/elements/failure_cause` codes are rubble::FailureCause, the kinds rubble::MemberKind
+// (rubble/engine/outcomes.hpp).
 
 // What the run file says about failures, besides failure_time.
 struct FailureData {
@@ -38,9 +28,9 @@ struct FailureData {
 };
 
 struct FailureCount {
-  int kind = -1;    // MemberKind code
+  int kind = -1;    // MemberKind code (MemberKindFromCode)
   int storey = -1;  // element_storey (-1 without classification)
-  int cause = -1;   // FailureCause code, -1 without causes
+  int cause = -1;   // FailureCause code (FailureCauseFromCode), -1 without causes
   int count = 0;
 };
 
@@ -61,20 +51,19 @@ struct FailureSummary {
 // Throws InputError when failure_time or cause do not have one entry per element.
 FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, double up_to);
 
-enum class CollapseExtent { kUnknown, kNone, kPartial, kTotal };
-const char* ToString(CollapseExtent e);  // "unknown", "none", "partial", "total"
-
 struct Classification {
   // Whether the intact structure carried the service load: the root attribute
-  // `service_status` when present ("intact", "plasticised", "ok", "passed", "stable" -> yes;
-  // anything with "fail", "collapse" or "unstable" -> no; e.g. "not checked" -> unknown),
-  // otherwise "no element failed before
-  // removal_time" when the run has a removal_time, otherwise unknown.
+  // `service_status` when present (CarriesServiceLoad: intact, plasticised -> yes; failed ->
+  // no; e.g. "not checked" or a word the engine never writes -> unknown), otherwise "no
+  // element failed before removal_time" when the run has a removal_time, otherwise unknown.
   std::optional<bool> intact_under_service;
   std::string service_basis;  // how intact_under_service was decided, in words
   std::optional<std::string> service_status, end_phase;  // raw attributes when present
-  CollapseExtent extent = CollapseExtent::kUnknown;      // DR = 0, 0 < DR < 1, DR = 1
-  bool robust = false;  // extent none and no failure after the removal
+  // The attributes parsed; std::nullopt when absent or not a word the engine writes.
+  std::optional<ServiceStatus> service;
+  std::optional<EndPhase> end;
+  CollapseClass extent = CollapseClass::kUnknown;  // DR = 0, 0 < DR < 1, DR = 1
+  bool robust = false;                             // extent none and no failure after the removal
 };
 
 // `dr` is the demolition ratio (NaN when unavailable: extent unknown).

@@ -41,7 +41,7 @@ struct StabilityEstimate {
   double omega_max = 0;       // [rad/s], upper estimate of the highest eigenfrequency
   std::int32_t node = -1;     // node whose row gave it
   std::int32_t element = -1;  // stiffest element at that node
-  std::string mode;           // "translational" | "rotational" | "contact"
+  StabilityMode mode = StabilityMode::kNone;  // translational, rotational or contact
   // Contact and global damping: rate c / m [1/s] (bounds dt on the real axis; simulation.cpp).
   double damping_rate = 0;
   std::int32_t damping_node = -1;

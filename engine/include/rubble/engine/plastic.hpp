@@ -10,17 +10,11 @@
 #include <cstdint>
 
 #include "rubble/engine/beam.hpp"
+#include "rubble/engine/outcomes.hpp"
 
 namespace rubble {
 
-enum class FailureCause : std::int8_t {
-  kIntact = 0,
-  kTension = 1,
-  kCompression = 2,
-  kRotation = 3,
-  kRemoved = 4,  // deleted by the protocol (column removal)
-};
-const char* ToString(FailureCause c);
+// FailureCause: outcomes.hpp.
 
 // Constant yield and failure data of one element.
 struct PlasticParams {

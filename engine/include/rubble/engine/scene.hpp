@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "rubble/engine/outcomes.hpp"
 #include "rubble/engine/types.hpp"
 
 namespace rubble {
@@ -29,13 +30,10 @@ enum class IntegratorKind { kGear5, kVerlet };
 // (static_solver.hpp) or damped dynamic relaxation.
 enum class EquilibriumMethod { kStatic, kDynamic };
 enum class Support : std::int8_t { kFree = 0, kPinned = 1, kClamped = 2 };
-// Member kind of an element or node in a generated frame; kNone for explicit scenes.
-enum class MemberKind : std::int8_t { kNone = -1, kColumn = 0, kBeam = 1, kSlab = 2 };
 
 const char* ToString(IntegratorKind k);
 const char* ToString(EquilibriumMethod m);
 const char* ToString(Support s);
-const char* ToString(MemberKind m);
 
 struct SimulationOptions {
   double t_end = 1.0;        // [s]
@@ -223,13 +221,12 @@ std::string FormatNumber(double x);
 // "[x, y, z]" with FormatNumber components.
 std::string FormatVec3(const Vec3& v);
 
-// Inverses of ToString: the lower-case names "gear5" | "verlet", "free" | "pinned" | "clamped",
-// "none" | "column" | "beam" | "slab". std::nullopt for anything else.
+// Inverses of ToString: the lower-case names "gear5" | "verlet", "free" | "pinned" | "clamped"
+// (MemberKind: outcomes.hpp). std::nullopt for anything else.
 std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s);
 std::optional<EquilibriumMethod> ParseEquilibriumMethod(
     std::string_view s);  // "static" | "dynamic"
 std::optional<Support> ParseSupport(std::string_view s);
-std::optional<MemberKind> ParseMemberKind(std::string_view s);
 
 // Saint-Venant torsion constant of a solid b x h rectangle, with a = max(b, h), c = min(b, h):
 //   J = a c^3 (1/3 - 0.21 (c/a) (1 - c^4 / (12 a^4)))

@@ -92,14 +92,12 @@ struct RunResult {
   int exit_code = 0;   // 0 done, 1 run failed
   std::int64_t steps = 0, frames = 0;
   double wall_s = 0, time = 0;
-  // What ended the run: "t_end" | "rest" | "service-failure" | "no-equilibrium" (the static
-  // solve did not converge) | "blow-up" | "interrupted" | "write-error" (the run file could
-  // not be written: RunWriter, WriteError).
-  std::string end_phase;
-  // With a [protocol]: "intact" | "plasticised" | "failed" | "not converged" (the intact
-  // structure under its service load), "" without; equilibrium and removal times (NaN when
-  // not reached).
-  std::string service_status;
+  // What ended the run (outcomes.hpp; written as the root attribute `end_phase`).
+  EndPhase end_phase = EndPhase::kTEnd;
+  // With a [protocol]: the intact structure under its service load (intact, plasticised,
+  // failed, not converged, ...); kNone without. Equilibrium and removal times: NaN when not
+  // reached.
+  ServiceStatus service_status = ServiceStatus::kNone;
   bool equilibrium_converged = false;
   double equilibrium_time = std::numeric_limits<double>::quiet_NaN();
   double removal_time = std::numeric_limits<double>::quiet_NaN();

@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-namespace rubble::render {
+#include "rubble/engine/outcomes.hpp"  // FailureCause: the failure_cause codes
 
-inline constexpr std::int8_t kFailureCauseRemoved = 4;
+namespace rubble::render {
 
 class ElementFields {
  public:
