@@ -16,5 +16,5 @@ if(RUBBLE_ANALYSIS_SOURCES)
   target_include_directories(rubble_analysis SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
   target_compile_definitions(rubble_analysis PRIVATE ${HDF5_C_DEFINITIONS})
   target_link_libraries(rubble_analysis PUBLIC rubble::engine Boost::boost ${HDF5_C_LIBRARIES}
-                        PRIVATE rubble_warnings)
+                        PRIVATE rubble_warnings nlohmann_json::nlohmann_json)
 endif()

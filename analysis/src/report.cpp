@@ -5,10 +5,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <ostream>
 #include <sstream>
+#include <type_traits>
 
-#include "json_writer.hpp"
 #include "rubble/analysis/run_data.hpp"
 #include "rubble/engine/scene.hpp"
 
@@ -45,17 +46,6 @@ std::string Fmt(double x, int digits = 4) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*g", digits, x);
   return buf;
-}
-
-// The names of the codes FailureSummary counts by: -1 (no kinds, no causes) and unknown codes
-// are "none" / "unknown".
-const char* KindName(int code) {
-  const std::optional<MemberKind> k = MemberKindFromCode(code);
-  return k ? ToString(*k) : ToString(MemberKind::kNone);
-}
-const char* CauseName(int code) {
-  const std::optional<FailureCause> c = FailureCauseFromCode(code);
-  return c ? ToString(*c) : "unknown";
 }
 
 }  // namespace
@@ -141,57 +131,81 @@ AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options
 // ---------------------------------------------------------------------------------------------
 // Writers
 
-void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
-  JsonWriter j(out);
-  j.BeginObject();
-  j.Key("format").String("rubble-analysis");
-  j.Key("format_version").Integer(1);
+namespace {
 
-  j.Key("run").BeginObject();
-  j.Key("path").String(r.path);
-  j.Key("status").String(r.status);
-  j.Key("frames").Integer(r.frames);
-  j.Key("nodes").Integer(static_cast<std::int64_t>(r.nodes));
-  j.Key("elements").Integer(static_cast<std::int64_t>(r.elements));
-  j.Key("end_phase").OptionalString(r.extras.end_phase);
-  j.Key("service_status").OptionalString(r.extras.service_status);
-  j.Key("removal_time").OptionalNumber(r.extras.removal_time);
-  j.Key("has_failure_cause").Bool(!r.extras.failure_cause.empty());
+using Json = nlohmann::ordered_json;
+
+// JSON has no NaN or infinity: non-finite numbers are written as null.
+Json Number(double x) { return std::isfinite(x) ? Json(x) : Json(nullptr); }
+Json Numbers(const std::vector<double>& xs) {
+  Json a = Json::array();
+  for (const double x : xs) a.push_back(Number(x));
+  return a;
+}
+template <typename T>
+Json Optional(const std::optional<T>& x) {
+  if (!x) return nullptr;
+  if constexpr (std::is_floating_point_v<T>) {
+    return Number(*x);
+  } else {
+    return *x;
+  }
+}
+// The names of the codes FailureSummary counts by: -1 (no kinds, no causes) and unknown codes
+// are "none" / "unknown".
+const char* KindName(int code) {
+  const std::optional<MemberKind> k = MemberKindFromCode(code);
+  return k ? ToString(*k) : ToString(MemberKind::kNone);
+}
+const char* CauseName(int code) {
+  const std::optional<FailureCause> c = FailureCauseFromCode(code);
+  return c ? ToString(*c) : "unknown";
+}
+
+}  // namespace
+
+void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
+  Json run = {
+      {"path", r.path},
+      {"status", r.status},
+      {"frames", r.frames},
+      {"nodes", r.nodes},
+      {"elements", r.elements},
+      {"end_phase", Optional(r.extras.end_phase)},
+      {"service_status", Optional(r.extras.service_status)},
+      {"removal_time", Optional(r.extras.removal_time)},
+      {"has_failure_cause", !r.extras.failure_cause.empty()},
+  };
   if (r.has_frame) {
     const FrameParams& p = r.frame_params;
-    j.Key("frame_params").BeginObject();
-    j.Key("cells_x").Integer(p.cells_x);
-    j.Key("cells_y").Integer(p.cells_y);
-    j.Key("storeys").Integer(p.storeys);
-    j.Key("L").Number(p.L);
-    j.Key("H").Number(p.H);
-    j.Key("alpha").Number(p.alpha);
-    j.Key("beta").Number(p.beta);
-    j.EndObject();
+    run["frame_params"] = {
+        {"cells_x", p.cells_x},   {"cells_y", p.cells_y}, {"storeys", p.storeys},
+        {"L", Number(p.L)},       {"H", Number(p.H)},     {"alpha", Number(p.alpha)},
+        {"beta", Number(p.beta)},
+    };
   } else {
-    j.Key("frame_params").Null();
+    run["frame_params"] = nullptr;
   }
-  j.EndObject();
 
-  j.Key("options").BeginObject();
-  j.Key("drop_threshold").Number(r.drop_threshold);
-  j.Key("lost_fraction").Number(r.options.demolition.lost_fraction);
-  j.Key("ground_tolerance").Number(r.options.fragments.ground_tolerance);
-  j.Key("rest_speed").Number(r.options.fragments.rest_speed);
-  j.Key("bins_per_decade").Integer(r.options.bins_per_decade);
-  j.Key("power_law_min_tail").Integer(r.options.power_law.min_tail);
-  j.Key("power_law_max_candidates").Integer(r.options.power_law.max_candidates);
-  j.Key("contact_tolerance").Number(r.options.mechanisms.contact_tolerance);
-  j.Key("hammer_window").Number(r.options.mechanisms.hammer_window);
-  j.Key("exclude_removed_nodes").Bool(r.options.exclude_removed_nodes);
-  j.EndObject();
+  const Json options = {
+      {"drop_threshold", Number(r.drop_threshold)},
+      {"lost_fraction", Number(r.options.demolition.lost_fraction)},
+      {"ground_tolerance", Number(r.options.fragments.ground_tolerance)},
+      {"rest_speed", Number(r.options.fragments.rest_speed)},
+      {"bins_per_decade", r.options.bins_per_decade},
+      {"power_law_min_tail", r.options.power_law.min_tail},
+      {"power_law_max_candidates", r.options.power_law.max_candidates},
+      {"contact_tolerance", Number(r.options.mechanisms.contact_tolerance)},
+      {"hammer_window", Number(r.options.mechanisms.hammer_window)},
+      {"exclude_removed_nodes", r.options.exclude_removed_nodes},
+  };
 
-  j.Key("frame").BeginObject();
-  j.Key("index").Integer(r.frame);
-  j.Key("time").Number(r.time);
-  j.Key("components").Integer(r.components);
-  j.Key("standing_components").Integer(r.standing_components);
-  j.EndObject();
+  const Json frame = {
+      {"index", r.frame},
+      {"time", Number(r.time)},
+      {"components", r.components},
+      {"standing_components", r.standing_components},
+  };
 
   const FragmentSet& f = r.fragments;
   int resting = 0, single = 0;
@@ -199,159 +213,171 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
     resting += fr.Resting() ? 1 : 0;
     single += fr.node_count == 1 ? 1 : 0;
   }
-  j.Key("fragments").BeginObject();
-  j.Key("count").Integer(static_cast<std::int64_t>(f.fragments.size()));
-  j.Key("single_sphere_count").Integer(single);
-  j.Key("resting_count").Integer(resting);
-  j.Key("total_mass").Number(f.total_mass);
-  j.Key("fragment_mass").Number(f.fragment_mass);
-  j.Key("single_sphere_mass").Number(f.single_sphere_mass);
-  j.Key("standing_mass").Number(f.standing_mass);
-  j.Key("standing_nodes").Integer(f.standing_node_count);
-  j.Key("excluded_nodes").Integer(f.excluded_node_count);
-  j.Key("M1_over_MF").Number(f.SingleSphereShare());
-  j.Key("MF_over_Mtot").Number(f.total_mass > 0 ? f.fragment_mass / f.total_mass : kNaN);
-  j.Key("largest_mass_fraction")
-      .Number(f.fragments.empty() || !(f.total_mass > 0) ? kNaN
-                                                         : f.fragments.front().mass / f.total_mass);
-  j.EndObject();
+  const Json fragments = {
+      {"count", f.fragments.size()},
+      {"single_sphere_count", single},
+      {"resting_count", resting},
+      {"total_mass", Number(f.total_mass)},
+      {"fragment_mass", Number(f.fragment_mass)},
+      {"single_sphere_mass", Number(f.single_sphere_mass)},
+      {"standing_mass", Number(f.standing_mass)},
+      {"standing_nodes", f.standing_node_count},
+      {"excluded_nodes", f.excluded_node_count},
+      {"M1_over_MF", Number(f.SingleSphereShare())},
+      {"MF_over_Mtot", Number(f.total_mass > 0 ? f.fragment_mass / f.total_mass : kNaN)},
+      {"largest_mass_fraction", Number(f.fragments.empty() || !(f.total_mass > 0)
+                                           ? kNaN
+                                           : f.fragments.front().mass / f.total_mass)},
+  };
 
-  j.Key("mass_distribution").BeginObject();
-  j.Key("variable").String("m / M_tot");
-  j.Key("bins_per_decade").Integer(r.mass_density.bins_per_decade);
-  j.Key("edges").Numbers(r.mass_density.edges);
-  j.Key("centres").Numbers(r.mass_density.centre);
-  j.Key("counts").Integers(r.mass_density.count);
-  j.Key("density").Numbers(r.mass_density.density);
-  j.Key("ml_fit").BeginObject();
-  j.Key("valid").Bool(r.power_law.valid);
-  j.Key("alpha").Number(r.power_law.valid ? r.power_law.alpha : kNaN);
-  j.Key("sigma").Number(r.power_law.valid ? r.power_law.sigma : kNaN);
-  j.Key("x_min").Number(r.power_law.valid ? r.power_law.x_min : kNaN);
-  j.Key("ks_distance").Number(r.power_law.valid ? r.power_law.ks_distance : kNaN);
-  j.Key("n_tail").Integer(r.power_law.n_tail);
-  j.Key("n_total").Integer(r.power_law.n_total);
-  j.EndObject();
-  j.Key("log_bin_regression").BeginObject();
-  j.Key("valid").Bool(r.log_bin_line.valid);
-  j.Key("slope").Number(r.log_bin_line.valid ? r.log_bin_line.slope : kNaN);
-  j.Key("intercept").Number(r.log_bin_line.valid ? r.log_bin_line.intercept : kNaN);
-  j.Key("points").Integer(r.log_bin_line.points);
-  j.EndObject();
-  j.EndObject();
+  const PowerLawFit& pl = r.power_law;
+  const Json mass_distribution = {
+      {"variable", "m / M_tot"},
+      {"bins_per_decade", r.mass_density.bins_per_decade},
+      {"edges", Numbers(r.mass_density.edges)},
+      {"centres", Numbers(r.mass_density.centre)},
+      {"counts", r.mass_density.count},
+      {"density", Numbers(r.mass_density.density)},
+      {"ml_fit",
+       {
+           {"valid", pl.valid},
+           {"alpha", Number(pl.valid ? pl.alpha : kNaN)},
+           {"sigma", Number(pl.valid ? pl.sigma : kNaN)},
+           {"x_min", Number(pl.valid ? pl.x_min : kNaN)},
+           {"ks_distance", Number(pl.valid ? pl.ks_distance : kNaN)},
+           {"n_tail", pl.n_tail},
+           {"n_total", pl.n_total},
+       }},
+      {"log_bin_regression",
+       {
+           {"valid", r.log_bin_line.valid},
+           {"slope", Number(r.log_bin_line.valid ? r.log_bin_line.slope : kNaN)},
+           {"intercept", Number(r.log_bin_line.valid ? r.log_bin_line.intercept : kNaN)},
+           {"points", r.log_bin_line.points},
+       }},
+  };
 
-  j.Key("demolition").BeginObject();
-  j.Key("available").Bool(r.dr_available);
-  j.Key("drop_threshold").Number(r.drop_threshold);
-  j.Key("panel_area").Number(r.panel_area);
-  j.Key("dr").Number(r.dr_available ? r.dr.total : kNaN);
-  j.Key("panels").Integer(static_cast<std::int64_t>(r.dr.panel_lost.size()));
-  j.Key("lost_panels").Integer(r.dr.lost_panels);
-  j.Key("lost_area").Number(r.dr.lost_panels * r.panel_area);
-  std::vector<int> storeys(r.dr_storeys.begin(), r.dr_storeys.end());
-  j.Key("storeys").Integers(storeys);
-  j.Key("panels_per_storey").Integers(r.panels_per_storey);
-  j.Key("lost_per_storey").Integers(r.dr.lost_per_storey);
-  j.Key("dr_per_storey").Numbers(r.dr.per_storey);
-  j.EndObject();
+  const Json demolition = {
+      {"available", r.dr_available},
+      {"drop_threshold", Number(r.drop_threshold)},
+      {"panel_area", Number(r.panel_area)},
+      {"dr", Number(r.dr_available ? r.dr.total : kNaN)},
+      {"panels", r.dr.panel_lost.size()},
+      {"lost_panels", r.dr.lost_panels},
+      {"lost_area", Number(r.dr.lost_panels * r.panel_area)},
+      {"storeys", std::vector<int>(r.dr_storeys.begin(), r.dr_storeys.end())},
+      {"panels_per_storey", r.panels_per_storey},
+      {"lost_per_storey", r.dr.lost_per_storey},
+      {"dr_per_storey", Numbers(r.dr.per_storey)},
+  };
 
   const FailureSummary& s = r.failures;
-  j.Key("failures").BeginObject();
-  j.Key("up_to").Number(s.up_to);
-  j.Key("removed").Integer(s.removed);
-  j.Key("failed").Integer(s.failed);
-  j.Key("failed_before_removal").Integer(s.failed_before_removal);
-  j.Key("failed_after_removal").Integer(s.failed_after_removal);
-  j.Key("first_failure_after_removal").Number(s.first_failure_after_removal);
-  j.Key("by_kind").BeginObject();
+  Json by_kind = Json::object();
   for (int kind = -1; kind <= 2; ++kind) {
-    j.Key(KindName(kind)).Integer(s.failed_by_kind[static_cast<std::size_t>(kind + 1)]);
+    by_kind[KindName(kind)] = s.failed_by_kind[static_cast<std::size_t>(kind + 1)];
   }
-  j.EndObject();
-  j.Key("by_cause").BeginObject();
+  Json by_cause = Json::object();
   for (int cause = -1; cause <= 3; ++cause) {
     if (cause == 0) continue;
-    j.Key(CauseName(cause)).Integer(s.failed_by_cause[static_cast<std::size_t>(cause + 1)]);
+    by_cause[CauseName(cause)] = s.failed_by_cause[static_cast<std::size_t>(cause + 1)];
   }
-  j.EndObject();
-  j.Key("by_kind_storey_cause").BeginArray();
+  Json by_kind_storey_cause = Json::array();
   for (const FailureCount& c : s.counts) {
-    j.BeginObject();
-    j.Key("kind").String(KindName(c.kind));
-    j.Key("storey").Integer(c.storey);
-    j.Key("cause").String(CauseName(c.cause));
-    j.Key("count").Integer(c.count);
-    j.EndObject();
+    by_kind_storey_cause.push_back({{"kind", KindName(c.kind)},
+                                    {"storey", c.storey},
+                                    {"cause", CauseName(c.cause)},
+                                    {"count", c.count}});
   }
-  j.EndArray();
-  j.EndObject();
+  const Json failures = {
+      {"up_to", Number(s.up_to)},
+      {"removed", s.removed},
+      {"failed", s.failed},
+      {"failed_before_removal", s.failed_before_removal},
+      {"failed_after_removal", s.failed_after_removal},
+      {"first_failure_after_removal", Number(s.first_failure_after_removal)},
+      {"by_kind", by_kind},
+      {"by_cause", by_cause},
+      {"by_kind_storey_cause", by_kind_storey_cause},
+  };
 
   const Classification& c = r.classification;
-  j.Key("classification").BeginObject();
-  j.Key("intact_under_service").OptionalBool(c.intact_under_service);
-  j.Key("service_basis").String(c.service_basis);
-  j.Key("collapse").String(ToString(c.extent));
-  j.Key("robust").Bool(c.robust);
-  j.Key("first_failure_after_removal").Number(s.first_failure_after_removal);
-  j.EndObject();
+  const Json classification = {
+      {"intact_under_service", Optional(c.intact_under_service)},
+      {"service_basis", c.service_basis},
+      {"collapse", ToString(c.extent)},
+      {"robust", c.robust},
+      {"first_failure_after_removal", Number(s.first_failure_after_removal)},
+  };
 
-  j.Key("mechanisms").BeginObject();
-  j.Key("scanned").Bool(r.has_history);
-  j.Key("available").Bool(r.has_history && r.mechanisms.available);
-  j.Key("base_cutting").Bool(r.mechanisms.BaseCutting());
-  j.Key("base_cut_columns").Integer(r.mechanisms.base_cut_columns);
-  j.Key("ground_column_failures").Integer(r.mechanisms.ground_column_failures);
-  j.Key("base_cutting_events").BeginArray();
+  Json base_cutting = Json::array();
   for (const BaseCuttingEvent& e : r.mechanisms.base_cutting) {
-    j.BeginObject();
-    j.Key("element").Integer(e.element);
-    j.Key("time").Number(e.time);
-    j.Key("frame_time").Number(e.frame_time);
-    j.Key("rubble_node").Integer(e.rubble_node);
-    j.Key("rubble_fragment_nodes").Integer(e.rubble_fragment_nodes);
-    j.Key("contact_height").Number(e.contact_height);
-    j.EndObject();
+    base_cutting.push_back({{"element", e.element},
+                            {"time", Number(e.time)},
+                            {"frame_time", Number(e.frame_time)},
+                            {"rubble_node", e.rubble_node},
+                            {"rubble_fragment_nodes", e.rubble_fragment_nodes},
+                            {"contact_height", Number(e.contact_height)}});
   }
-  j.EndArray();
-  j.Key("hammer").Bool(r.mechanisms.Hammer());
-  j.Key("hammer_events").BeginArray();
+  Json hammer = Json::array();
   for (const HammerEvent& e : r.mechanisms.hammer) {
-    j.BeginObject();
-    j.Key("floor_from").Integer(e.floor_from);
-    j.Key("floor_hit").Integer(e.floor_hit);
-    j.Key("time").Number(e.time);
-    j.Key("falling_node").Integer(e.falling_node);
-    j.Key("hit_node").Integer(e.hit_node);
-    j.Key("floor_failures_after").Integer(e.floor_failures_after);
-    j.EndObject();
+    hammer.push_back({{"floor_from", e.floor_from},
+                      {"floor_hit", e.floor_hit},
+                      {"time", Number(e.time)},
+                      {"falling_node", e.falling_node},
+                      {"hit_node", e.hit_node},
+                      {"floor_failures_after", e.floor_failures_after}});
   }
-  j.EndArray();
-  j.EndObject();
+  const Json mechanisms = {
+      {"scanned", r.has_history},
+      {"available", r.has_history && r.mechanisms.available},
+      {"base_cutting", r.mechanisms.BaseCutting()},
+      {"base_cut_columns", r.mechanisms.base_cut_columns},
+      {"ground_column_failures", r.mechanisms.ground_column_failures},
+      {"base_cutting_events", base_cutting},
+      {"hammer", r.mechanisms.Hammer()},
+      {"hammer_events", hammer},
+  };
 
-  j.Key("dr_history").BeginObject();
-  j.Key("available").Bool(r.has_history && !r.history.total.empty());
-  j.Key("time").Numbers(r.has_history ? r.history.time : std::vector<double>{});
-  j.Key("dr").Numbers(r.history.total);
-  j.Key("storeys").Integers(std::vector<int>(r.history.storeys.begin(), r.history.storeys.end()));
-  j.Key("dr_per_storey").BeginArray();
-  for (const auto& series : r.history.per_storey) j.Numbers(series);
-  j.EndArray();
-  j.EndObject();
+  Json dr_per_storey = Json::array();
+  for (const auto& series : r.history.per_storey) dr_per_storey.push_back(Numbers(series));
+  const Json dr_history = {
+      {"available", r.has_history && !r.history.total.empty()},
+      {"time", Numbers(r.has_history ? r.history.time : std::vector<double>{})},
+      {"dr", Numbers(r.history.total)},
+      {"storeys", std::vector<int>(r.history.storeys.begin(), r.history.storeys.end())},
+      {"dr_per_storey", dr_per_storey},
+  };
 
   const EnergyBudget& e = r.energy;
-  j.Key("energy").BeginObject();
-  j.Key("scale").Number(e.scale);
-  j.Key("max_closure_error").Number(e.max_closure_error);
-  j.Key("max_relative_closure_error").Number(e.max_relative_closure_error);
-  j.Key("final_relative_closure_error").Number(e.final_relative_closure_error);
-  j.Key("time").Numbers(e.time);
+  Json energy = {
+      {"scale", Number(e.scale)},
+      {"max_closure_error", Number(e.max_closure_error)},
+      {"max_relative_closure_error", Number(e.max_relative_closure_error)},
+      {"final_relative_closure_error", Number(e.final_relative_closure_error)},
+      {"time", Numbers(e.time)},
+  };
   for (std::size_t i = 0; i < kEnergyComponentNames.size(); ++i) {
-    j.Key(kEnergyComponentNames[i]).Numbers(e.series[i]);
+    energy[kEnergyComponentNames[i]] = Numbers(e.series[i]);
   }
-  j.Key("closure_error").Numbers(e.closure_error);
-  j.EndObject();
+  energy["closure_error"] = Numbers(e.closure_error);
 
-  j.EndObject();
+  const Json report = {
+      {"format", "rubble-analysis"},
+      {"format_version", 1},
+      {"run", run},
+      {"options", options},
+      {"frame", frame},
+      {"fragments", fragments},
+      {"mass_distribution", mass_distribution},
+      {"demolition", demolition},
+      {"failures", failures},
+      {"classification", classification},
+      {"mechanisms", mechanisms},
+      {"dr_history", dr_history},
+      {"energy", energy},
+  };
+  // Invalid UTF-8 (a path) is replaced, not a reason to lose the report.
+  out << report.dump(2, ' ', false, Json::error_handler_t::replace) << '\n';
 }
 
 void WriteFragmentsCsv(const AnalysisReport& r, std::ostream& out) {

@@ -1,7 +1,9 @@
 // `rubble info OUT.h5 [--json]`: what a run file holds (schema: docs/hdf5-schema.md).
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <utility>
@@ -24,31 +26,14 @@ const std::set<std::string> kSchemaAttributes{"scene",          "scene_path", "f
                                               "rubble_version", "integrator", "dt",
                                               "dt_estimate",    "status"};
 
-std::string Escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-std::string Quote(const std::string& s) { return "\"" + Escape(s) + "\""; }
-
-// Exact in JSON (shortest round trip is not needed: 17 digits read back exactly).
-std::string JsonNumber(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+// JSON has no NaN or infinity: non-finite numbers are null. Integral values are written as
+// integers ("4", not "4.0"; the counts among the frame parameters are integers), the others in
+// their shortest exact form.
+nlohmann::ordered_json JsonNumber(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  constexpr double kExactInteger = 9007199254740992.0;  // 2^53
+  if (v == std::trunc(v) && std::fabs(v) < kExactInteger) return static_cast<std::int64_t>(v);
+  return v;
 }
 
 std::string Text(double v) {
@@ -56,23 +41,6 @@ std::string Text(double v) {
   std::snprintf(buf, sizeof buf, "%.6g", v);
   return buf;
 }
-
-// A JSON object written member by member, one per line.
-class JsonObject {
- public:
-  explicit JsonObject(int indent) : indent_(indent) {}
-  void Add(const std::string& key, const std::string& raw_value) {
-    text_ += (text_.empty() ? "{\n" : ",\n") + std::string(indent_ + 2, ' ') + Quote(key) + ": " +
-             raw_value;
-  }
-  std::string Str() const {
-    return text_.empty() ? "{}" : text_ + "\n" + std::string(indent_, ' ') + "}";
-  }
-
- private:
-  int indent_;
-  std::string text_;
-};
 
 struct Summary {
   std::int64_t frames = 0;
@@ -145,48 +113,51 @@ double RelativeDrift(const Summary& s) {
 }
 
 void PrintJson(const RunReader& reader, const Summary& s) {
+  using Json = nlohmann::ordered_json;
   const RunStatic& run = reader.Static();
-  JsonObject o(0);
-  o.Add("file", Quote(reader.path()));
-  o.Add("format_version", JsonNumber(reader.NumberAttribute("format_version").value_or(NAN)));
-  o.Add("rubble_version", Quote(reader.StringAttribute("rubble_version").value_or("")));
-  o.Add("scene_path", Quote(run.scene_path));
-  o.Add("integrator", Quote(run.integrator));
-  o.Add("dt", JsonNumber(run.dt));
-  o.Add("dt_estimate", JsonNumber(run.dt_estimate));
-  o.Add("status", Quote(reader.Status()));
-  o.Add("nodes", std::to_string(run.NumNodes()));
-  o.Add("elements", std::to_string(run.NumElements()));
-  o.Add("frames", std::to_string(s.frames));
-  o.Add("t_first", s.frames > 0 ? JsonNumber(s.t_first) : "null");
-  o.Add("t_last", s.frames > 0 ? JsonNumber(s.t_last) : "null");
-  o.Add("failed_elements", std::to_string(s.failed));
+  Json o = {
+      {"file", reader.path()},
+      {"format_version", JsonNumber(reader.NumberAttribute("format_version").value_or(NAN))},
+      {"rubble_version", reader.StringAttribute("rubble_version").value_or("")},
+      {"scene_path", run.scene_path},
+      {"integrator", run.integrator},
+      {"dt", JsonNumber(run.dt)},
+      {"dt_estimate", JsonNumber(run.dt_estimate)},
+      {"status", reader.Status()},
+      {"nodes", run.NumNodes()},
+      {"elements", run.NumElements()},
+      {"frames", s.frames},
+      {"t_first", s.frames > 0 ? JsonNumber(s.t_first) : Json(nullptr)},
+      {"t_last", s.frames > 0 ? JsonNumber(s.t_last) : Json(nullptr)},
+      {"failed_elements", s.failed},
+  };
   if (s.has_energies) {
-    JsonObject e(2);
-    for (const auto& [name, value] : EnergyRows(s.last)) e.Add(name, JsonNumber(value));
-    o.Add("energies", e.Str());
-    o.Add("energy_drift", JsonNumber(s.total_last - s.total_first));
-    o.Add("energy_drift_relative", JsonNumber(RelativeDrift(s)));
+    Json e = Json::object();
+    for (const auto& [name, value] : EnergyRows(s.last)) e[name] = JsonNumber(value);
+    o["energies"] = e;
+    o["energy_drift"] = JsonNumber(s.total_last - s.total_first);
+    o["energy_drift_relative"] = JsonNumber(RelativeDrift(s));
   } else {
-    o.Add("energies", "null");
-    o.Add("energy_drift", "null");
-    o.Add("energy_drift_relative", "null");
+    o["energies"] = nullptr;
+    o["energy_drift"] = nullptr;
+    o["energy_drift_relative"] = nullptr;
   }
   if (run.has_frame) {
-    JsonObject f(2);
-    for (const auto& [name, value] : FrameRows(run.frame)) f.Add(name, JsonNumber(value));
-    f.Add("concrete_name", Quote(run.frame.concrete.name));
-    o.Add("frame", f.Str());
+    Json f = Json::object();
+    for (const auto& [name, value] : FrameRows(run.frame)) f[name] = JsonNumber(value);
+    f["concrete_name"] = run.frame.concrete.name;
+    o["frame"] = f;
   } else {
-    o.Add("frame", "null");
+    o["frame"] = nullptr;
   }
-  JsonObject a(2);
+  Json a = Json::object();
   for (const RunAttribute& attr : reader.Attributes()) {
     if (kSchemaAttributes.count(attr.name) != 0) continue;
-    a.Add(attr.name, attr.is_string ? Quote(attr.text) : JsonNumber(attr.number));
+    a[attr.name] = attr.is_string ? Json(attr.text) : JsonNumber(attr.number);
   }
-  o.Add("attributes", a.Str());
-  std::printf("%s\n", o.Str().c_str());
+  o["attributes"] = a;
+  // Invalid UTF-8 (a path, an attribute) is replaced, not a reason to lose the output.
+  std::printf("%s\n", o.dump(2, ' ', false, Json::error_handler_t::replace).c_str());
 }
 
 void PrintText(const RunReader& reader, const Summary& s) {

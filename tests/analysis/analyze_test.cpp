@@ -3,6 +3,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
@@ -139,9 +140,28 @@ TEST(AnalyzeRun, JsonAndCsvHoldTheNumbers) {
   const AnalysisReport r = AnalyzeRun(path);
   std::ostringstream json, csv;
   WriteReportJson(r, json);
-  EXPECT_NE(json.str().find("\"dr\": 0.5"), std::string::npos);
-  EXPECT_NE(json.str().find("\"collapse\": \"partial\""), std::string::npos);
-  EXPECT_NE(json.str().find("\"first_failure_after_removal\": 0.2"), std::string::npos);
+  const auto j = nlohmann::ordered_json::parse(json.str());  // throws unless valid JSON
+  EXPECT_EQ(j.at("format"), "rubble-analysis");
+  EXPECT_EQ(j.at("format_version"), 1);
+  EXPECT_EQ(j.at("demolition").at("dr"), 0.5);
+  EXPECT_EQ(j.at("demolition").at("lost_panels"), 2);
+  EXPECT_EQ(j.at("classification").at("collapse"), "partial");
+  EXPECT_EQ(j.at("failures").at("first_failure_after_removal"), 0.2);
+  EXPECT_EQ(j.at("classification").at("first_failure_after_removal"), 0.2);
+  EXPECT_EQ(j.at("run").at("end_phase"), "rest");
+  EXPECT_EQ(j.at("run").at("service_status"), "intact");
+  EXPECT_TRUE(j.at("classification").at("intact_under_service").get<bool>());
+  // The top-level sections, in the order they are written.
+  std::vector<std::string> keys;
+  for (const auto& [key, value] : j.items()) keys.push_back(key);
+  const std::vector<std::string> want{
+      "format",     "format_version",    "run",        "options",  "frame",
+      "fragments",  "mass_distribution", "demolition", "failures", "classification",
+      "mechanisms", "dr_history",        "energy"};
+  EXPECT_EQ(keys, want);
+  // Non-finite numbers are null (JSON has no NaN): SceneB has too few fragments for a fit.
+  EXPECT_FALSE(j.at("mass_distribution").at("ml_fit").at("valid").get<bool>());
+  EXPECT_TRUE(j.at("mass_distribution").at("ml_fit").at("alpha").is_null());
   EXPECT_EQ(json.str().find("nan"), std::string::npos);
   EXPECT_EQ(json.str().find("inf"), std::string::npos);
   WriteFragmentsCsv(r, csv);
@@ -160,15 +180,10 @@ TEST(AnalyzeCli, WritesReportsAndPrintsASummary) {
             0)
       << err;
   EXPECT_NE(out.find("DR = 0.5"), std::string::npos) << out;
-  EXPECT_NE(ReadText(json).find("\"lost_panels\": 2"), std::string::npos);
+  const nlohmann::json report = nlohmann::json::parse(ReadText(json));
+  EXPECT_EQ(report.at("demolition").at("lost_panels"), 2);
+  EXPECT_EQ(report.at("run").at("path"), path);
   EXPECT_EQ(CountLines(ReadText(csv)), 2);
-  // The JSON parses (when a Python interpreter is around to check it).
-  const std::string check =
-      "python3 -c 'import json,sys; json.load(open(sys.argv[1]))' '" + json + "' 2>/dev/null";
-  const int status = std::system(check.c_str());
-  if (WIFEXITED(status) && WEXITSTATUS(status) != 127) {
-    EXPECT_EQ(WEXITSTATUS(status), 0);
-  }
   // --drop-threshold reaches the analysis: 1.5 m no longer counts the 1 m drops.
   ASSERT_EQ(RunAnalyze(dir, "'" + path + "' --drop-threshold 1.5", &out, &err), 0) << err;
   EXPECT_NE(out.find("DR = 0.25"), std::string::npos) << out;

@@ -23,6 +23,8 @@
 #include <hdf5/serial/hdf5.h>
 #endif
 
+#include <nlohmann/json.hpp>
+
 namespace rubble {
 namespace {
 
@@ -676,21 +678,15 @@ TEST_F(RunFileTest, RubbleInfo) {
   }
   out.clear();
   ASSERT_EQ(RunCommand(binary + " info --json " + path, &out), 0) << out;
-  EXPECT_EQ(out.front(), '{') << out;
-  EXPECT_NE(out.find("\"frames\": 4"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"end_phase\": \"arrest\""), std::string::npos) << out;
-  const std::string python = PythonWithH5py();
-  if (!python.empty()) {
-    std::string parsed;
-    EXPECT_EQ(
-        RunCommand(
-            binary + " info --json " + path + " | " + python +
-                " -c 'import json,sys; d=json.load(sys.stdin); print(d[\"failed_elements\"])'",
-            &parsed),
-        0)
-        << parsed;
-    EXPECT_EQ(parsed, "2\n");  // elements 1 and 3 fail at t = 0.05 and 0.25 <= t_last = 0.3
-  }
+  const nlohmann::json info = nlohmann::json::parse(out);  // throws unless valid JSON
+  EXPECT_EQ(info.at("frames"), 4) << out;
+  EXPECT_EQ(info.at("status"), "completed") << out;
+  EXPECT_EQ(info.at("integrator"), "gear5") << out;
+  EXPECT_EQ(info.at("attributes").at("end_phase"), "arrest") << out;
+  EXPECT_EQ(info.at("failed_elements"), 2);  // elements 1 and 3 fail at t = 0.05 and 0.25
+  EXPECT_TRUE(info.at("energies").is_object()) << out;
+  EXPECT_TRUE(info.at("frame").at("cells_x").is_number_integer()) << out;
+  EXPECT_TRUE(info.at("frame").at("concrete_name").is_string()) << out;
 
   const std::string bad = Path("bad.h5");
   std::ofstream(bad) << "not hdf5\n";
