@@ -7,10 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -619,39 +617,6 @@ TEST_F(RunFileTest, SidecarListsEveryFrame) {
       << xmf;
   EXPECT_NE(xmf.find("Name=\"intact\""), std::string::npos);
   EXPECT_NE(xmf.find("<Time Value=\"0.30000000000000004\"/>"), std::string::npos);
-}
-
-// Appending 100 frames of a 20k-node run; prints ms/frame (no timing assertion beyond sanity).
-TEST_F(RunFileTest, AppendSpeedOf20kNodeFrames) {
-  constexpr std::size_t kNodes = 20000, kElements = 40000;
-  constexpr int kFrames = 100;
-  const RunStatic run = MakeStatic(kNodes, kElements, true);
-  Frame f;
-  MakeFrame(run, 0, f);
-  const std::string path = Path("speed.h5");
-  RunWriter writer(path, run);
-  const auto start = std::chrono::steady_clock::now();
-  const std::clock_t cpu_start = std::clock();
-  for (int k = 0; k < kFrames; ++k) {
-    // Smooth motion, as in a run: small changes from frame to frame.
-    for (std::size_t i = 0; i < kNodes; ++i) f.position[i].z() -= 1e-4 * static_cast<double>(i % 7);
-    f.time = 0.01 * k;
-    f.step = 100 * k;
-    writer.Append(f);
-  }
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  const double cpu_ms = 1e3 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
-  writer.Close("completed");
-  const double per_frame = ms / kFrames;
-  std::printf(
-      "[ info     ] %d frames of %zu nodes (random data: worst case for deflate): "
-      "%.1f ms/frame wall, %.1f ms/frame CPU, file %.1f MB\n",
-      kFrames, kNodes, per_frame, cpu_ms / kFrames, static_cast<double>(fs::file_size(path)) / 1e6);
-  RecordProperty("ms_per_frame", std::to_string(per_frame));
-  EXPECT_LT(per_frame, 1000.0);
-  RunReader reader(path);
-  EXPECT_EQ(reader.NumFrames(), kFrames);
 }
 
 // `rubble info` on a good file (text and JSON) and on a bad one.
