@@ -26,8 +26,9 @@ if(TARGET rubble_analysis)
   endif()
 endif()
 if(TARGET rubble_analysis)
-  # The CLI's `rubble sweep` (apps/rubble), through the binary.
-  rubble_add_test_suite(rubble_apps_tests apps nlohmann_json::nlohmann_json)
+  # The CLI through the binary: `rubble sweep`, `rubble study`, and the collapse system test
+  # (`rubble run` + `rubble analyze`; it reads the run file's masses with RunReader).
+  rubble_add_test_suite(rubble_apps_tests apps nlohmann_json::nlohmann_json rubble::engine)
 endif()
 if(TARGET rubble_render)
   rubble_add_test_suite(rubble_render_tests render rubble::render)
