@@ -17,16 +17,18 @@ function(rubble_add_test_suite name dir)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endfunction()
 
-rubble_add_test_suite(rubble_engine_tests engine rubble::engine)
+rubble_add_test_suite(rubble_engine_tests engine rubble::engine nlohmann_json::nlohmann_json)
 if(TARGET rubble_analysis)
   get_target_property(_analysis_type rubble_analysis TYPE)
   if(NOT _analysis_type STREQUAL "INTERFACE_LIBRARY")
-    rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis)
+    rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis
+      nlohmann_json::nlohmann_json)
   endif()
 endif()
 if(TARGET rubble_analysis)
-  # The CLI's `rubble sweep` (apps/rubble), through the binary.
-  rubble_add_test_suite(rubble_apps_tests apps nlohmann_json::nlohmann_json)
+  # The CLI through the binary: `rubble sweep`, `rubble study`, and the collapse system test
+  # (`rubble run` + `rubble analyze`; it reads the run file's masses with RunReader).
+  rubble_add_test_suite(rubble_apps_tests apps nlohmann_json::nlohmann_json rubble::engine)
 endif()
 if(TARGET rubble_render)
   rubble_add_test_suite(rubble_render_tests render rubble::render)

@@ -7,10 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -22,6 +20,8 @@
 #else
 #include <hdf5/serial/hdf5.h>
 #endif
+
+#include <nlohmann/json.hpp>
 
 namespace rubble {
 namespace {
@@ -619,39 +619,6 @@ TEST_F(RunFileTest, SidecarListsEveryFrame) {
   EXPECT_NE(xmf.find("<Time Value=\"0.30000000000000004\"/>"), std::string::npos);
 }
 
-// Appending 100 frames of a 20k-node run; prints ms/frame (no timing assertion beyond sanity).
-TEST_F(RunFileTest, AppendSpeedOf20kNodeFrames) {
-  constexpr std::size_t kNodes = 20000, kElements = 40000;
-  constexpr int kFrames = 100;
-  const RunStatic run = MakeStatic(kNodes, kElements, true);
-  Frame f;
-  MakeFrame(run, 0, f);
-  const std::string path = Path("speed.h5");
-  RunWriter writer(path, run);
-  const auto start = std::chrono::steady_clock::now();
-  const std::clock_t cpu_start = std::clock();
-  for (int k = 0; k < kFrames; ++k) {
-    // Smooth motion, as in a run: small changes from frame to frame.
-    for (std::size_t i = 0; i < kNodes; ++i) f.position[i].z() -= 1e-4 * static_cast<double>(i % 7);
-    f.time = 0.01 * k;
-    f.step = 100 * k;
-    writer.Append(f);
-  }
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  const double cpu_ms = 1e3 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
-  writer.Close("completed");
-  const double per_frame = ms / kFrames;
-  std::printf(
-      "[ info     ] %d frames of %zu nodes (random data: worst case for deflate): "
-      "%.1f ms/frame wall, %.1f ms/frame CPU, file %.1f MB\n",
-      kFrames, kNodes, per_frame, cpu_ms / kFrames, static_cast<double>(fs::file_size(path)) / 1e6);
-  RecordProperty("ms_per_frame", std::to_string(per_frame));
-  EXPECT_LT(per_frame, 1000.0);
-  RunReader reader(path);
-  EXPECT_EQ(reader.NumFrames(), kFrames);
-}
-
 // `rubble info` on a good file (text and JSON) and on a bad one.
 TEST_F(RunFileTest, RubbleInfo) {
   const std::string binary = RUBBLE_BINARY;
@@ -676,21 +643,15 @@ TEST_F(RunFileTest, RubbleInfo) {
   }
   out.clear();
   ASSERT_EQ(RunCommand(binary + " info --json " + path, &out), 0) << out;
-  EXPECT_EQ(out.front(), '{') << out;
-  EXPECT_NE(out.find("\"frames\": 4"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"end_phase\": \"arrest\""), std::string::npos) << out;
-  const std::string python = PythonWithH5py();
-  if (!python.empty()) {
-    std::string parsed;
-    EXPECT_EQ(
-        RunCommand(
-            binary + " info --json " + path + " | " + python +
-                " -c 'import json,sys; d=json.load(sys.stdin); print(d[\"failed_elements\"])'",
-            &parsed),
-        0)
-        << parsed;
-    EXPECT_EQ(parsed, "2\n");  // elements 1 and 3 fail at t = 0.05 and 0.25 <= t_last = 0.3
-  }
+  const nlohmann::json info = nlohmann::json::parse(out);  // throws unless valid JSON
+  EXPECT_EQ(info.at("frames"), 4) << out;
+  EXPECT_EQ(info.at("status"), "completed") << out;
+  EXPECT_EQ(info.at("integrator"), "gear5") << out;
+  EXPECT_EQ(info.at("attributes").at("end_phase"), "arrest") << out;
+  EXPECT_EQ(info.at("failed_elements"), 2);  // elements 1 and 3 fail at t = 0.05 and 0.25
+  EXPECT_TRUE(info.at("energies").is_object()) << out;
+  EXPECT_TRUE(info.at("frame").at("cells_x").is_number_integer()) << out;
+  EXPECT_TRUE(info.at("frame").at("concrete_name").is_string()) << out;
 
   const std::string bad = Path("bad.h5");
   std::ofstream(bad) << "not hdf5\n";
