@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # One-command set-up on a fresh Debian 12 machine: install the packages, configure and build
-# (Release) into ./build, then run the example frame and print what its run file holds.
+# (Release) into ./build, then run the demo (scripts/demo.sh): a column removal with collisions
+# on a small frame (examples/demo-collapse.toml), run to rest, analysed and rendered into
+# out/demo/ (collapse.mp4, plots/*.png, report.json), in well under a minute after the build.
 #   scripts/setup.sh            # everything
 #   BUILD_DIR=... JOBS=... scripts/setup.sh
+#   scripts/demo.sh             # the demo alone, once built
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${BUILD_DIR:-build}
@@ -10,7 +13,4 @@ JOBS=${JOBS:-$(nproc)}
 bash scripts/install-deps.sh
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD_DIR" -j "$JOBS"
-mkdir -p out
-"$BUILD_DIR"/apps/rubble run examples/frame-4x4x4.toml -o out/frame-4x4x4.h5 --force \
-  --summary-json out/frame-4x4x4.json
-"$BUILD_DIR"/apps/rubble info out/frame-4x4x4.h5
+BUILD_DIR="$BUILD_DIR" bash scripts/demo.sh
