@@ -72,7 +72,9 @@ void ExpectPaperScenario(const std::string& name, bool contacts) {
   EXPECT_EQ(s.simulation.integrator, IntegratorKind::kVerlet);
   EXPECT_EQ(s.simulation.dt_safety, 1.6);
   EXPECT_EQ(s.simulation.inertia_scale, 4.0);
-  if (contacts) EXPECT_EQ(s.protocol.rest_relative, 0.01);
+  if (contacts) {
+    EXPECT_EQ(s.protocol.rest_relative, 0.01);
+  }
   EXPECT_EQ(s.simulation.global_damping, 0.0);
   EXPECT_EQ(s.contact.enabled, contacts);
   const Simulation sim(s, 1);
@@ -96,6 +98,36 @@ void ExpectPaperScenario(const std::string& name, bool contacts) {
 TEST(Examples, ColumnRemovalExamplesAreThePapersScenario) {
   ExpectPaperScenario("frame-column-removal.toml", false);
   ExpectPaperScenario("frame-column-removal-contacts.toml", true);
+}
+
+// The demo of scripts/setup.sh (examples/demo-collapse.toml): a small frame with contacts whose
+// intact structure carries its service load and whose column removal breaks further elements.
+// Run here up to the first failure after the removal (protocol.stop_at_failure), about 0.2 s of
+// simulated time on 713 nodes (a second or two); the whole collapse to rest is what setup runs.
+TEST(Examples, DemoCollapseEquilibratesAndTheRemovalBreaksElements) {
+  Scene s = LoadScene(RUBBLE_SOURCE_DIR "/examples/demo-collapse.toml");
+  ASSERT_TRUE(s.frame.has_value());
+  EXPECT_EQ(s.frame->cells_x, 2);
+  EXPECT_EQ(s.frame->cells_y, 2);
+  EXPECT_EQ(s.frame->storeys, 2);
+  EXPECT_TRUE(s.contact.enabled);
+  EXPECT_TRUE(s.plasticity.failure);
+  EXPECT_TRUE(s.protocol.enabled);
+  EXPECT_TRUE(s.protocol.stop_at_rest);
+  EXPECT_EQ(s.nodes.size(), 713u);
+  s.protocol.stop_at_failure = true;
+  Simulation sim(s, 1);
+  RunControl control;
+  control.t_end = s.simulation.t_end;
+  control.output_interval = s.simulation.output_interval;
+  const RunResult r = RunSimulation(sim, nullptr, control);
+  EXPECT_EQ(r.exit_code, 0) << r.status;
+  EXPECT_TRUE(r.equilibrium_converged);
+  EXPECT_EQ(r.service_status, "intact");
+  EXPECT_GT(r.removal_time, 0.0);
+  EXPECT_EQ(r.end_phase, "failure");
+  EXPECT_GE(r.failed_elements, 1u);
+  EXPECT_LT(r.time, r.removal_time + 0.5);
 }
 
 }  // namespace
