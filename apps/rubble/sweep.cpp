@@ -129,6 +129,7 @@ std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
 
 std::vector<Setting> BoundaryExtra(BoundaryKind kind) {
   if (kind == BoundaryKind::kUltimateIntact) return {{"protocol.stop_at_equilibrium", "true"}};
+  if (kind == BoundaryKind::kStable) return {};  // the scene as it is, to its t_end
   return {{"protocol.stop_at_failure", "true"}, {"protocol.stop_at_rest", "true"}};
 }
 
@@ -150,7 +151,9 @@ class GridChain : public Chain {
   bool issued_ = false, done_ = false;
 };
 
-// Bisection of `spec.boundary->key` at one grid point: low fails, high holds.
+// Bisection of `spec.boundary->key` at one grid point: the low end is on one side of the
+// boundary (alpha_u_I, alpha_c_D: it fails; stable: it runs clean), the high end on the other.
+// "low side" below: the side of the low end.
 class BisectionChain : public Chain {
  public:
   BisectionChain(std::size_t index, std::size_t over_index, std::vector<Setting> over,
@@ -197,12 +200,15 @@ class BisectionChain : public Chain {
       high_ = value;
     }
     if (in_flight_ == 0 && step_ == 2) {
+      const bool stable = kind_ == BoundaryKind::kStable;
       if (!low_fails_) {
         finished_ = true;
-        note_ = "not bracketed: the low end " + FormatValue(b_.low) + " holds";
+        note_ =
+            "not bracketed: the low end " + FormatValue(b_.low) + (stable ? " blows up" : " holds");
       } else if (!high_holds_) {
         finished_ = true;
-        note_ = "not bracketed: the high end " + FormatValue(b_.high) + " fails";
+        note_ = "not bracketed: the high end " + FormatValue(b_.high) +
+                (stable ? " runs clean" : " fails");
       }
     }
   }
@@ -229,9 +235,18 @@ class BisectionChain : public Chain {
   }
 
  private:
-  // Whether the run at a point is on the failing side; nullopt when it cannot tell.
+  // Whether the run at a point is on the low end's side; nullopt when it cannot tell.
   std::optional<bool> Fails(const Json& row) const {
     const std::optional<EndPhase> end = RowEndPhase(row);
+    if (kind_ == BoundaryKind::kStable) {
+      // Only a blow-up (speed or energy watch) is instability; any other end of a run that
+      // completed (a service failure included) is a clean integration.
+      if (end == EndPhase::kBlowUp) return false;
+      if (!end || end == EndPhase::kInterrupted || end == EndPhase::kWriteError) {
+        return std::nullopt;
+      }
+      return row.value("exit_code", -1) == 0 ? std::optional<bool>(true) : std::nullopt;
+    }
     if (RowServiceStatus(row) == ServiceStatus::kFailed) return true;
     if (kind_ == BoundaryKind::kUltimateIntact) {
       if (end == EndPhase::kEquilibrium || end == EndPhase::kRest || end == EndPhase::kTEnd ||
@@ -454,12 +469,21 @@ std::optional<CollapseClass> RowCollapseClass(const Json& row) {
 }
 
 const char* ToString(BoundaryKind k) {
-  return k == BoundaryKind::kUltimateIntact ? "alpha_u_I" : "alpha_c_D";
+  switch (k) {
+    case BoundaryKind::kUltimateIntact:
+      return "alpha_u_I";
+    case BoundaryKind::kCollapseDamage:
+      return "alpha_c_D";
+    case BoundaryKind::kStable:
+      return "stable";
+  }
+  return "?";
 }
 
 std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name) {
   if (name == "alpha_u_I") return BoundaryKind::kUltimateIntact;
   if (name == "alpha_c_D") return BoundaryKind::kCollapseDamage;
+  if (name == "stable") return BoundaryKind::kStable;
   return std::nullopt;
 }
 
@@ -540,21 +564,26 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
         (key == "low" ? bs.low : key == "high" ? bs.high : bs.tolerance) = *x;
       } else if (key == "bracket") {
         const toml::table* bt = v.as_table();
-        if (!bt) Fail(path, full, TomlText(v), "expected a table: alpha_u_I = [low, high], ...");
+        if (!bt)
+          Fail(path, full, TomlText(v),
+               "expected a table: alpha_u_I = [low, high], ... (or stable = [low, high])");
         for (const auto& [bk, bv] : *bt) {
           const std::string name(bk.str());
           const auto kind = ParseBoundaryKind(name);
           const toml::array* a = bv.as_array();
           const auto lo = a && a->size() == 2 ? (*a)[0].value<double>() : std::nullopt;
           const auto hi = a && a->size() == 2 ? (*a)[1].value<double>() : std::nullopt;
-          if (!kind) Fail(path, full + "." + name, TomlText(bv), "expected alpha_u_I or alpha_c_D");
+          if (!kind)
+            Fail(path, full + "." + name, TomlText(bv), "expected alpha_u_I, alpha_c_D or stable");
           if (!lo || !hi || !(*lo < *hi))
             Fail(path, full + "." + name, TomlText(bv), "expected [low, high] with low < high");
           bs.bracket[*kind] = {*lo, *hi};
         }
       } else if (key == "find") {
         const toml::array* a = v.as_array();
-        if (!a) Fail(path, full, TomlText(v), "expected an array of \"alpha_u_I\", \"alpha_c_D\"");
+        if (!a)
+          Fail(path, full, TomlText(v),
+               "expected an array of \"alpha_u_I\", \"alpha_c_D\", \"stable\"");
         for (const toml::node& x : *a) kinds.push_back(x.value<std::string>().value_or("?"));
       } else {
         Fail(path, full, TomlText(v),
@@ -579,14 +608,14 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
     const std::string key = boundary_option.empty() ? "boundary.find" : "";
     for (const std::string& k : kinds) {
       const auto kind = ParseBoundaryKind(k);
-      if (!kind) Fail(origin, key, k, "expected alpha_u_I or alpha_c_D");
+      if (!kind) Fail(origin, key, k, "expected alpha_u_I, alpha_c_D or stable");
       if (std::find(spec.boundary->find.begin(), spec.boundary->find.end(), *kind) ==
           spec.boundary->find.end())
         spec.boundary->find.push_back(*kind);
     }
     std::sort(spec.boundary->find.begin(), spec.boundary->find.end());
     if (spec.boundary->find.empty())
-      Fail(path, "boundary.find", "[]", "name at least one of alpha_u_I, alpha_c_D");
+      Fail(path, "boundary.find", "[]", "name at least one of alpha_u_I, alpha_c_D, stable");
     for (const auto& axis : spec.grid) {
       if (axis.first == spec.boundary->key)
         Fail(path, "grid." + axis.first, "",

@@ -37,14 +37,18 @@ struct Setting {
 enum class BoundaryKind {
   kUltimateIntact,  // alpha_u_I: below it the intact structure fails under the service load
   kCollapseDamage,  // alpha_c_D: above it the removal causes no further failure
+  kStable,          // stable: the largest value of the key (e.g. simulation.dt_safety) at
+                    // which the run does not blow up; low must run clean, high blow up
 };
-const char* ToString(BoundaryKind k);  // "alpha_u_I", "alpha_c_D"
+const char* ToString(BoundaryKind k);  // "alpha_u_I", "alpha_c_D", "stable"
 std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name);
 
 struct BoundarySpec {
   std::string key = "frame.alpha";  // the bisected scene key
-  double low = 0.2, high = 2.0;     // initial bracket: low must fail, high must hold
-  double tolerance = 0.01;          // bisection ends when high - low <= tolerance
+  // Initial bracket: for alpha_u_I and alpha_c_D low must fail, high must hold; for stable
+  // low must run clean, high must blow up.
+  double low = 0.2, high = 2.0;
+  double tolerance = 0.01;  // bisection ends when high - low <= tolerance
   std::vector<BoundaryKind> find;
   // Per-boundary brackets ([boundary.bracket] alpha_u_I = [low, high]) replacing low, high.
   std::map<BoundaryKind, std::pair<double, double>> bracket;

@@ -168,6 +168,11 @@ TEST_F(Sweep, ExampleSweepFilesAreValid) {
       Run("'" + ex + "sweep-alpha-beta.toml' -o '" + (dir_ / "g").string() + "' --dry-run", &err),
       0)
       << err;
+  for (const char* f : {"sweep-alpha-beta0.toml", "sweep-gear-check.toml", "sweep-stability.toml",
+                        "sweep-stability-portal.toml"}) {
+    EXPECT_EQ(Run("'" + ex + f + "' -o '" + (dir_ / "s").string() + "' --dry-run", &err), 0)
+        << f << ": " << err;
+  }
   EXPECT_FALSE(fs::exists(dir_ / "b"));  // a dry run writes nothing
 }
 
@@ -240,6 +245,47 @@ TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
       high_seen = true;
       EXPECT_EQ(r["failed_after_removal"], 0);
       EXPECT_NE(r["service_status"], "failed");
+    }
+  }
+  EXPECT_TRUE(low_seen && high_seen);
+}
+
+// The stability limit by bisection on dt: the cantilever with velocity Verlet. The low end runs
+// clean, the high end blows up; the limit lies above the derived step (5.255e-5 s, safety 1)
+// and below 4 times it (docs/ACCURACY.md: 2.46 times measured).
+TEST_F(Sweep, StabilityBisectionFindsTheLargestStableStep) {
+  const fs::path file = dir_ / "s.toml";
+  {
+    std::ofstream out(file);
+    out << "base = \"" << RUBBLE_SOURCE_DIR << "/examples/cantilever.toml\"\n"
+        << "[grid]\n\"simulation.integrator\" = [\"verlet\"]\n"
+        << "[set]\n\"simulation.t_end\" = 0.25\n\"simulation.output_interval\" = 0.05\n"
+        << "[boundary]\nkey = \"simulation.dt\"\ntolerance = 4e-6\nfind = [\"stable\"]\n"
+        << "[boundary.bracket]\nstable = [2e-5, 3e-4]\n";
+  }
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file.string() + "' -o '" + out.string() + "'", &err), 0) << err;
+  const auto b = Table(out / "boundaries.csv");
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_EQ(b[0], (std::vector<std::string>{"integrator", "stable", "stable_low", "stable_high"}));
+  const double lo = std::stod(b[1][2]), hi = std::stod(b[1][3]);
+  EXPECT_LE(hi - lo, 4e-6 * (1 + 1e-9));
+  EXPECT_GT(lo, 5.255e-5);  // the derived step has a margin
+  EXPECT_LT(hi, 4 * 5.255e-5);
+  // The run just above the limit blew up (exit 1, "blow-up"); the one just below ran clean.
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  bool low_seen = false, high_seen = false;
+  for (const Json& r : table["rows"]) {
+    const double v = r["simulation.dt"].get<double>();
+    if (std::abs(v - lo) < 1e-6) {
+      low_seen = true;
+      EXPECT_EQ(r["exit_code"], 0);
+    }
+    if (std::abs(v - hi) < 1e-6) {
+      high_seen = true;
+      EXPECT_EQ(r["end_phase"], "blow-up");
+      EXPECT_EQ(r["exit_code"], 1);
     }
   }
   EXPECT_TRUE(low_seen && high_seen);
