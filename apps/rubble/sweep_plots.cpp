@@ -192,6 +192,7 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   dr.title = "Demolition ratio against alpha";
   dr.x_label = "alpha";
   dr.y_label = "DR";
+  dr.y_range = std::pair{-0.02, 1.02};  // a fraction: a flat curve is not blown up
   std::map<double, std::map<double, double> > dr_by_beta;
   for (const Json& r : rows) {
     const double v = Number(r, "dr");

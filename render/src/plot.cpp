@@ -77,6 +77,10 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
     detail::StyleText(axis->GetTitleProperties(), 15, true);
     detail::StyleText(axis->GetLabelProperties(), 13);
   }
+  if (spec.y_range) {
+    y_axis->SetBehavior(vtkAxis::FIXED);
+    y_axis->SetRange(spec.y_range->first, spec.y_range->second);
+  }
 
   std::vector<vtkSmartPointer<vtkTable>> tables;
   bool any_label = false;

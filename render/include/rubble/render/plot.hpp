@@ -2,7 +2,9 @@
 // Used by `rubble analyze --plots DIR`.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace rubble::render {
@@ -21,6 +23,8 @@ struct PlotSpec {
   bool log_x = false, log_y = false;  // points with a non-positive coordinate on a log axis are
                                       // left out
   std::vector<PlotSeries> series;
+  // Fixed y-axis range [first, second] (e.g. a fraction on [0, 1]); automatic when absent.
+  std::optional<std::pair<double, double>> y_range;
   int width = 900, height = 600;
   LegendCorner legend = LegendCorner::kTopRight;
 };
