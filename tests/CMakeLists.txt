@@ -64,3 +64,13 @@ add_test(NAME xdmf_sidecar_reads_back
   COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/xdmf/test_xdmf_sidecar.py
           --rubble $<TARGET_FILE:rubble> --dump=${_xdmf3_dump} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(xdmf_sidecar_reads_back PROPERTIES TIMEOUT 300)
+
+# The hostile-input corpus (tests/hostile/, docs/RELIABILITY.md "Hostile inputs"): malformed,
+# absurd and damaged scenes, run files, sweep and study files against every subcommand, each
+# checked for exit 2 and one line naming the file, no crash, no hang and no output written on
+# rejection. The binary and HDF5 inputs are generated at test time (make_corpus.py, h5py).
+# Alone: ctest -L hostile --output-on-failure.
+add_test(NAME hostile_corpus
+  COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_corpus.py
+          --rubble $<TARGET_FILE:rubble>)
+set_tests_properties(hostile_corpus PROPERTIES TIMEOUT 300 LABELS hostile)
