@@ -941,11 +941,45 @@ struct RunReader::Impl {
     return dset;
   }
 
+  // An upper bound of the rows (along the first axis) of `dset` that have storage in the
+  // file. A damaged or crafted file can give a dataset an extent of 10^9 rows that were never
+  // written: reading them would allocate and fill gigabytes with the fill value (`rubble info`
+  // ran for minutes on such a file). Chunked: the allocated chunks times the rows per chunk;
+  // contiguous: the stored bytes over the bytes of a row; otherwise the extent.
+  static hsize_t StoredRows(const Id& dset, const std::vector<hsize_t>& dims) {
+    if (dims.empty()) return 1;
+    hsize_t bound = dims[0];
+    Id dcpl = h5::Plist(H5Dget_create_plist(dset.get()));
+    if (dcpl) {
+      const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+      if (layout == H5D_CHUNKED) {
+        std::vector<hsize_t> chunk(dims.size(), 0);
+        hsize_t chunks = 0;
+        if (H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) ==
+                static_cast<int>(dims.size()) &&
+            H5Dget_num_chunks(dset.get(), H5S_ALL, &chunks) >= 0 && chunk[0] > 0) {
+          bound = chunks > bound / chunk[0] ? bound : std::min(bound, chunks * chunk[0]);
+        }
+      } else if (layout == H5D_CONTIGUOUS) {
+        Id type = h5::Type(H5Dget_type(dset.get()));
+        hsize_t row = type ? H5Tget_size(type.get()) : 0;
+        for (std::size_t i = 1; i < dims.size(); ++i) row *= dims[i];
+        if (row > 0) bound = std::min(bound, (H5Dget_storage_size(dset.get()) + row - 1) / row);
+      }
+    }
+    H5Eclear2(H5E_DEFAULT);
+    return bound;
+  }
+
   template <typename T>
   void ReadAll(const std::string& name, Kind kind, const std::vector<long long>& expected,
                std::vector<T>& out) const {
     std::vector<hsize_t> dims;
     Id dset = Require(name, kind, expected, &dims);
+    if (!dims.empty() && StoredRows(dset, dims) < dims[0]) {
+      Error("dataset '" + name + "': shape " + Dims(dims) + ", but only " +
+            std::to_string(StoredRows(dset, dims)) + " rows are stored (truncated or damaged?)");
+    }
     std::size_t count = 1;
     for (hsize_t d : dims) count *= d;
     out.resize(count);
@@ -1082,6 +1116,10 @@ void RunReader::Impl::Open() {
   {
     std::vector<hsize_t> d;
     Id dset = Require("/nodes/initial_position", Kind::kF64, {n, 3}, &d);
+    if (StoredRows(dset, d) < d[0]) {
+      Error("dataset '/nodes/initial_position': shape " + Dims(d) + ", but only " +
+            std::to_string(StoredRows(dset, d)) + " rows are stored (truncated or damaged?)");
+    }
     run.initial_position.resize(static_cast<std::size_t>(n));
     if (n > 0 && H5Dread(dset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
                          run.initial_position.data()) < 0) {
@@ -1124,13 +1162,16 @@ void RunReader::Impl::Open() {
     }
   }
 
-  // Time series: the frame count is the smallest extent along the frame axis.
+  // Time series: the frame count is the smallest extent along the frame axis, and no more
+  // than the frames stored of the series that hold one (the node data one frame per chunk).
   hsize_t f = std::numeric_limits<hsize_t>::max();
   auto series = [&](const std::string& name, Kind kind, std::vector<long long> rest) {
+    const bool per_frame_data = rest.empty() || rest[0] > 0;
     rest.insert(rest.begin(), kAnyFrames);
     std::vector<hsize_t> d;
     Id dset = Require(name, kind, rest, &d);
     f = std::min(f, d[0]);
+    if (per_frame_data) f = std::min(f, StoredRows(dset, d));
     return dset;
   };
   time = series("/time", Kind::kF64, {});
