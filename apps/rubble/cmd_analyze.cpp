@@ -127,6 +127,19 @@ int Analyze(const AnalyzeArgs& a) {
         "--plots: this rubble was built without the renderer (RUBBLE_WITH_RENDER=OFF)");
   }
 #endif
+  // The options before the run file is read, each error naming the option and the value
+  // (the library's own checks name neither: "analyze: bins per decade must be ...").
+  auto bad = [](const char* option, double value, const char* what) {
+    throw InputError(std::string(option) + ": value '" + FormatNumber(value) + "': " + what);
+  };
+  if (a.bins_per_decade < 1 || a.bins_per_decade > 100)
+    bad("--bins-per-decade", a.bins_per_decade, "must be an integer in [1, 100]");
+  if (!(std::isfinite(a.rest_speed) && a.rest_speed >= 0))
+    bad("--rest-speed", a.rest_speed, "must be finite and >= 0");
+  if (!(std::isfinite(a.ground_tolerance) && a.ground_tolerance >= 0))
+    bad("--ground-tolerance", a.ground_tolerance, "must be finite and >= 0");
+  if (a.drop_threshold != 0 && !(std::isfinite(a.drop_threshold) && a.drop_threshold > 0))
+    bad("--drop-threshold", a.drop_threshold, "must be finite and > 0");
   // The outputs before the analysis (minutes on a large run): each one line if unusable.
   if (!a.json.empty()) CheckOutputFile(a.json, "--json", /*force=*/true, a.run_file, "run");
   if (!a.csv.empty()) CheckOutputFile(a.csv, "--csv", /*force=*/true, a.run_file, "run");
