@@ -3,6 +3,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/render/collapse_renderer.hpp"
+#include "rubble/render/movie.hpp"
 #include "rubble/render/run_render.hpp"
 #ifdef RUBBLE_HAVE_ANALYZE
 #include "rubble/analysis/components.hpp"
@@ -49,7 +51,15 @@ void AnalysisFragments(const RunStatic& run, const std::vector<double>& failure_
 void Run(const RenderArgs& a) {
   // The outputs before the run file is read and the renderer starts.
   if (!a.out.empty()) CheckOutputDirectory(a.out, "--out");
-  if (!a.movie.empty()) CheckOutputFile(a.movie, "--movie", /*force=*/true, a.file, "run");
+  if (!a.movie.empty()) {
+    try {
+      render::MovieWriter::FormatFor(a.movie);
+    } catch (const std::runtime_error&) {
+      throw InputError("--movie: value '" + a.movie +
+                       "': unknown format (use a .mp4 or .gif file name)");
+    }
+    CheckOutputFile(a.movie, "--movie", /*force=*/true, a.file, "run");
+  }
   render::RunRenderOptions opt;
   opt.input = a.file;
   opt.out_dir = a.out;
@@ -66,6 +76,7 @@ void Run(const RenderArgs& a) {
   if (!a.frames.empty()) {
     // The frame count is needed to resolve negative indices and to check ranges.
     const RunReader probe(a.file);
+    if (probe.NumFrames() == 0) throw InputError(a.file + ": the run file has no frames");
     opt.frames = render::ParseFrameList(a.frames, probe.NumFrames());
   }
 #ifdef RUBBLE_HAVE_ANALYZE
