@@ -111,8 +111,25 @@ std::string Describe(const std::vector<Setting>& settings) {
   return s;
 }
 
+// Most grid points a sweep (or a study's choices) may have: each is a run, and the points are
+// listed and their scenes loaded before anything runs. A grid of 1000 x 1000 x 1000 values
+// went on allocating until it ran out of memory.
+constexpr std::size_t kMaxGridPoints = 100000;
+
 // Every combination of the grid's values, the first key varying slowest.
 std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
+  std::size_t count = 1;
+  std::string shape;
+  for (const auto& [key, values] : spec.grid) {
+    shape += (shape.empty() ? "" : " x ") + std::to_string(values.size());
+    count = values.size() == 0 || count <= kMaxGridPoints / values.size()
+                ? count * values.size()
+                : kMaxGridPoints + 1;
+  }
+  if (count > kMaxGridPoints) {
+    Fail(spec.path, "grid", shape,
+         "more than " + std::to_string(kMaxGridPoints) + " points (a run each)");
+  }
   std::vector<std::vector<Setting>> points(1);
   for (const auto& [key, values] : spec.grid) {
     std::vector<std::vector<Setting>> next;

@@ -223,7 +223,7 @@ def main():
                        (f'base = "{os.path.join(scenes_dir, "ok_spheres.toml")}"\n[grid]\n'
                         f'"simulation.t_end" = [{vals}]\n"simulation.output_interval" = [{vals}]\n'
                         f'"simulation.dt_safety" = [{vals}]\n').encode()),
-        [2], "a grid of 10^9 points (1000 x 1000 x 1000)")
+        [2], "a grid of 10^9 points (1000 x 1000 x 1000)", ["grid", "1000 x 1000 x 1000"])
     add("study", write("studies/empty.toml", b""), [2], "empty study file")
     add("study", write("studies/garbage.toml", rng.integers(0, 256, 2048, dtype=np.uint8).tobytes()),
         [2], "random bytes as a study file")
