@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -71,6 +72,10 @@ std::vector<Setting> Settings(const toml::node* n, const std::string& file,
 
 std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
   const toml::table root = sweep::ParseTomlFile(path);
+  for (const auto& [k, v] : root) {
+    if (k.str() != "problem")
+      Fail(path, std::string(k.str()), sweep::TomlText(v), "unknown key (allowed here: problem)");
+  }
   const toml::array* list = root["problem"].as_array();
   if (!list || list->empty()) Fail(path, "problem", "", "expected [[problem]] tables");
   std::vector<Problem> problems;
@@ -91,6 +96,10 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
     p.name = t->get("name") ? t->get("name")->value_or(std::string()) : "";
     if (p.name.empty() || p.name.find_first_of("/ .") != std::string::npos)
       Fail(path, at + ".name", p.name, "expected a name without '/', ' ' or '.'");
+    for (std::size_t j = 0; j < problems.size(); ++j) {
+      if (problems[j].name == p.name)  // they would share a directory and a row of the table
+        Fail(path, at + ".name", "\"" + p.name + "\"", "duplicate problem name");
+    }
     p.what = t->get("what") ? t->get("what")->value_or(std::string()) : "";
     const std::string base = t->get("base") ? t->get("base")->value_or(std::string()) : "";
     fs::path bp(base);
@@ -126,20 +135,41 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
     }
     const toml::array* ms = t->get("measure") ? t->get("measure")->as_array() : nullptr;
     if (!ms || ms->empty()) Fail(path, at + ".measure", "", "expected [[problem.measure]] tables");
+    const std::vector<std::string> columns = sweep::TableColumns(sweep::SweepSpec{});
     for (const toml::node& mn : *ms) {
       const toml::table* m = mn.as_table();
+      if (!m) Fail(path, at + ".measure", sweep::TomlText(mn), "expected a table");
+      for (const auto& [k, v] : *m) {
+        if (k.str() != "name" && k.str() != "column" && k.str() != "node" &&
+            k.str() != "component" && k.str() != "exact")
+          Fail(path, at + ".measure." + std::string(k.str()), sweep::TomlText(v),
+               "unknown key (allowed here: name, column, node, component, exact)");
+      }
       Measure me;
       me.name = m && m->get("name") ? m->get("name")->value_or(std::string()) : "";
       if (me.name.empty()) Fail(path, at + ".measure.name", "", "missing");
       me.column = m->get("column") ? m->get("column")->value_or(std::string()) : "";
-      if (const toml::node* n = m->get("node")) me.node = static_cast<int>(n->value_or(-1));
+      if (!me.column.empty() &&
+          std::find(columns.begin(), columns.end(), me.column) == columns.end())
+        Fail(path, at + ".measure.column", "\"" + me.column + "\"",
+             "not a column of the sweep table (docs/STUDIES.md)");
+      if (const toml::node* n = m->get("node")) {
+        const auto node = n->value<std::int64_t>();
+        if (!node || *node < 0 || *node > std::numeric_limits<int>::max())
+          Fail(path, at + ".measure.node", sweep::TomlText(*n), "expected a node index >= 0");
+        me.node = static_cast<int>(*node);
+      }
       if (const toml::node* c = m->get("component")) {
         const std::string comp = c->value_or(std::string());
         if (comp != "x" && comp != "y" && comp != "z")
-          Fail(path, at + ".measure.component", comp, "expected x, y or z");
+          Fail(path, at + ".measure.component", sweep::TomlText(*c), "expected x, y or z");
         me.component = comp[0] - 'x';
       }
-      if (const toml::node* e = m->get("exact")) me.exact = e->value<double>();
+      if (const toml::node* e = m->get("exact")) {
+        me.exact = e->value<double>();
+        if (!me.exact || !std::isfinite(*me.exact))
+          Fail(path, at + ".measure.exact", sweep::TomlText(*e), "expected a finite number");
+      }
       if (me.column.empty() && me.node < 0)
         Fail(path, at + ".measure." + me.name, "", "needs column = \"...\" or node = N");
       if (!me.exact && p.seeds.size() < 2)
