@@ -87,6 +87,22 @@ AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options
   Frame frame;
   reader.ReadFrame(k, frame);
   r.time = frame.time;
+  // A non-finite position or velocity (a damaged or edited file: the blow-up check ends a run
+  // at 1000 m/s, long before) would make every fragment, DR and rest test silently wrong.
+  for (std::size_t i = 0; i < frame.position.size(); ++i) {
+    if (!frame.position[i].allFinite() || !frame.velocity[i].allFinite()) {
+      throw InputError(path + ": frame " + std::to_string(k) + ": node " + std::to_string(i) +
+                       ": position or velocity not finite (damaged run file?)");
+    }
+  }
+  for (std::size_t i = 0; i < run.mass.size(); ++i) {
+    if (!(std::isfinite(run.mass[i]) && run.mass[i] >= 0 && std::isfinite(run.radius[i]) &&
+          run.radius[i] >= 0)) {
+      throw InputError(path + ": node " + std::to_string(i) + ": mass " +
+                       FormatNumber(run.mass[i]) + ", radius " + FormatNumber(run.radius[i]) +
+                       ": not finite and >= 0 (damaged run file?)");
+    }
+  }
   FailureData failures{frame.failure_time, r.extras.failure_cause, r.extras.removal_time};
 
   // Fragments and mass distribution.

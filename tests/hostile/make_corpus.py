@@ -9,9 +9,10 @@ goes into git. DIR/manifest.json lists every generated input with what `run_corp
 of it:
 
     {"kind": "scene" | "run" | "sweep" | "study", "path": ..., "expect": [2], "names": [...],
-     "what": "one line"}
+     "what": "one line", "expect_by": {"analyze": [2]}}
 
-`expect` is the set of allowed exit codes, `names` substrings the one error line must hold
+`expect` is the set of allowed exit codes (`expect_by`: per subcommand, where it differs),
+`names` substrings the one error line must hold
 (besides the file's name). Needs h5py and numpy. Deterministic (fixed seeds).
 """
 
@@ -39,9 +40,9 @@ def main():
     rng = np.random.default_rng(20261216)
     manifest = []
 
-    def add(kind, path, expect, what, names=()):
+    def add(kind, path, expect, what, names=(), expect_by=None):
         manifest.append({"kind": kind, "path": path, "expect": list(expect), "names": list(names),
-                         "what": what})
+                         "what": what, "expect_by": expect_by or {}})
 
     def write(rel, data):
         path = os.path.join(out, rel)
@@ -134,12 +135,12 @@ def main():
     add("run", os.path.join(out, "runs/groups_only.h5"), [2],
         "the right groups and format_version, no datasets")
 
-    def variant(rel, what, edit, expect=(2,), names=()):
+    def variant(rel, what, edit, expect=(2,), names=(), expect_by=None):
         path = os.path.join(out, rel)
         shutil.copy(base, path)
         with h5py.File(path, "r+") as f:
             edit(f)
-        add("run", path, expect, what, names)
+        add("run", path, expect, what, names, expect_by)
 
     def replace(f, name, value, **kw):
         del f[name]
@@ -180,9 +181,10 @@ def main():
             names=["connectivity"])
     variant("runs/nan_positions.h5", "NaN in every position of the last frame",
             lambda f: f["nodes/position"].__setitem__(F - 1, np.full((N, 3), np.nan)),
-            expect=(0, 2))
+            expect=(0, 2), expect_by={"analyze": [2]})
     variant("runs/inf_mass.h5", "an infinite and a negative node mass",
-            lambda f: f["nodes/mass"].__setitem__(slice(0, 2), [np.inf, -1.0]), expect=(0, 2))
+            lambda f: f["nodes/mass"].__setitem__(slice(0, 2), [np.inf, -1.0]), expect=(0, 2),
+            expect_by={"analyze": [2]})
     variant("runs/nan_time.h5", "every time NaN (no complete frame: info describes it)",
             lambda f: f["time"].__setitem__(slice(None), np.nan), expect=(0, 2))
     variant("runs/format_version_999.h5", "format_version 999",

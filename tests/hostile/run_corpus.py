@@ -243,11 +243,12 @@ def build_cases(corpus, has_render):
             for fn in sorted(os.listdir(src(sub))):
                 if fn.endswith(".toml"):
                     e, n, w = parse_header(src(sub, fn))
-                    items.append((fn[:-5], src(sub, fn), e, n, w))
+                    items.append((fn[:-5], src(sub, fn), e, n, w, {}))
         for m in manifest:
             if m["kind"] == kind:
                 items.append((os.path.splitext(os.path.basename(m["path"]))[0] + "~gen",
-                              m["path"], set(m["expect"]), m["names"], m["what"]))
+                              m["path"], set(m["expect"]), m["names"], m["what"],
+                              {k: set(v) for k, v in m.get("expect_by", {}).items()}))
         return items
 
     root_user = os.geteuid() == 0
@@ -260,7 +261,7 @@ def build_cases(corpus, has_render):
         return False
 
     # --- scenes: rubble run SCENE -o OUT ---
-    for name, path, expect, names, what in inputs("scene"):
+    for name, path, expect, names, what, _ in inputs("scene"):
         if unreadable_skip(name, path):
             continue
         base = os.path.basename(path)
@@ -333,23 +334,25 @@ def build_cases(corpus, has_render):
 
     # --- run files: info, info --json, analyze, analyze --json, render ---
     base_run = os.path.join(corpus, "runs", "base.h5")
-    for name, path, expect, names, what in inputs("run"):
+    for name, path, expect, names, what, expect_by in inputs("run"):
         if unreadable_skip(name, path):
             continue
         named = ([os.path.basename(path)] if expect == {2} else []) + names
+        ana_expect = expect_by.get("analyze", expect)
+        ana_named = [os.path.basename(path)] + names if ana_expect == {2} else named
         cases.append(Case(f"info/{name}", "info", ["info", path], expect, named, [path], what=what))
         few = name.split("~")[0] in FEW_RUNS
         if few:
             cases.append(Case(f"info-json/{name}", "info", ["info", path, "--json"], expect, named,
                               [path], what=what))
         if 0 in expect and few:
-            cases.append(Case(f"analyze/{name}", "analyze", ["analyze", path], expect, named,
-                              [path], what=what))
+            cases.append(Case(f"analyze/{name}", "analyze", ["analyze", path], ana_expect,
+                              ana_named, [path], what=what))
         # analyze --json over an existing report: rewritten on success, untouched on rejection.
         cases.append(Case(f"analyze-json/{name}", "analyze",
-                          ["analyze", path, "--json", "{w}/report.json"], expect, named, [path],
-                          sentinels=[("report.json", SENTINEL)], what=what,
-                          after=json_rewritten("report.json") if 0 in expect else None))
+                          ["analyze", path, "--json", "{w}/report.json"], ana_expect, ana_named,
+                          [path], sentinels=[("report.json", SENTINEL)], what=what,
+                          after=json_rewritten("report.json") if 0 in ana_expect else None))
         if has_render and few:
             cases.append(Case(f"render/{name}", "render",
                               ["render", path, "--out", "{w}/frames", "--frames", "-1", "--size",
@@ -406,7 +409,7 @@ def build_cases(corpus, has_render):
     cases.append(Case("info-opt/no-file", "info", ["info"], {2}, []))
 
     # --- sweeps: dry run; the valid one also for real ---
-    for name, path, expect, names, what in inputs("sweep"):
+    for name, path, expect, names, what, _ in inputs("sweep"):
         named = ([os.path.basename(path)] if 2 in expect else []) + names
         cases.append(Case(f"sweep/{name}", "sweep", ["sweep", path, "-o", "{w}/out", "--dry-run",
                                                      "-q"], expect, named, [path], what=what))
@@ -424,7 +427,7 @@ def build_cases(corpus, has_render):
                           [ok_sweep], sentinels=[("old.h5", SENTINEL)]))
 
     # --- studies: dry run ---
-    for name, path, expect, names, what in inputs("study"):
+    for name, path, expect, names, what, _ in inputs("study"):
         named = ([os.path.basename(path)] if 2 in expect else []) + names
         cases.append(Case(f"study/{name}", "study",
                           ["study", "accuracy", path, "-o", "{w}/out", "--dry-run", "-q"], expect,
