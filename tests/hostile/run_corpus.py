@@ -109,11 +109,14 @@ class Case:
     the allowed exit codes, the substrings the error line must hold, and what to prepare."""
 
     def __init__(self, name, sub, argv, expect, names=(), inputs=(), sentinels=(), what="",
-                 after=None):
+                 after=None, names_file=None):
         self.name, self.sub, self.argv, self.expect = name, sub, argv, set(expect)
         self.names, self.inputs, self.sentinels, self.what = list(names), list(inputs), \
             list(sentinels), what
-        self.after = after  # extra check of an exit-0 result: fn(workdir) -> problem or None
+        self.after = after  # extra check of an exit-0/1 result: fn(workdir) -> problem or None
+        # Exit 2 must name this file (the input's name); None for the option cases, whose
+        # error names the option instead.
+        self.names_file = names_file
 
 
 def parse_header(path):
@@ -160,6 +163,8 @@ def check(case, proc_rc, out, err, elapsed, timeout, before, after, inputs_befor
         problems.append(f"{len(errors)} 'rubble: error:' lines, expected 1")
     elif proc_rc == 0 and errors:
         problems.append("exit 0 with an error line")
+    if proc_rc == 2 and errors and case.names_file and case.names_file not in errors[0]:
+        problems.append(f"the error line does not name the file {case.names_file!r}")
     if proc_rc in (1, 2) and errors:
         line = errors[0]
         for n in case.names:
@@ -201,7 +206,7 @@ def run_case(case, rubble, root, timeout, env):
     inputs_after = [input_state(p) for p in case.inputs]
     problems = check(case, rc, out, err, elapsed, timeout, before, after, inputs_before,
                      inputs_after)
-    if case.after and rc == 0 and not problems:
+    if case.after and rc in (0, 1) and not problems:
         p = case.after(work)
         if p:
             problems.append(p)
@@ -217,6 +222,19 @@ def has_file(rel, what):
     return after
 
 
+def frames_kept(rubble, rel):
+    """A run that failed at run time keeps its frames: `rubble info` reads the file."""
+    def after(work):
+        p = subprocess.run([rubble, "info", os.path.join(work, rel)], capture_output=True,
+                           text=True, timeout=30)
+        if p.returncode != 0:
+            return f"the failed run's file does not read back: {p.stderr.strip()}"
+        if not re.search(r"^frames\s+[1-9]", p.stdout, re.M):
+            return "the failed run's file holds no frame"
+        return None
+    return after
+
+
 def json_rewritten(rel):
     def after(work):
         p = os.path.join(work, rel)
@@ -229,7 +247,7 @@ def json_rewritten(rel):
     return after
 
 
-def build_cases(corpus, has_render):
+def build_cases(corpus, has_render, rubble):
     cases = []
     src = lambda *p: os.path.join(HERE, *p)
     with open(os.path.join(corpus, "manifest.json")) as f:
@@ -265,7 +283,7 @@ def build_cases(corpus, has_render):
         if unreadable_skip(name, path):
             continue
         base = os.path.basename(path)
-        named = [base] + names if 2 in expect else names
+        named = names
         cases.append(Case(f"run/{name}", "run", ["run", path, "-o", "{w}/out.h5", "-q"], expect,
                           named, [path], what=what,
                           after=has_file("out.h5", "run file") if expect == {0} else None))
@@ -275,7 +293,7 @@ def build_cases(corpus, has_render):
         path = src("scenes", name + ".toml")
         cases.append(Case(f"run-force/{name}", "run",
                           ["run", path, "-o", "{w}/old.h5", "-q", "--force"], {2},
-                          [os.path.basename(path)], [path], sentinels=[("old.h5", SENTINEL)],
+                          [], [path], sentinels=[("old.h5", SENTINEL)],
                           what="rejected scene onto an existing output with --force"))
 
     # --- options of `run`, on valid scenes ---
@@ -332,14 +350,23 @@ def build_cases(corpus, has_render):
                       ["run", "{w}/scene.toml", "-o", "{w}/scene.toml", "-q", "--force"], {2},
                       ["--output"], sentinels=[("scene.toml", open(spheres, "rb").read())]))
 
+    # A run that fails at run time (dt 10x the stability limit: the energy check ends it after
+    # a few steps): exit 1, one error line, and the frames written before are kept.
+    cases.append(Case("run-fail/blow-up", "run",
+                      ["run", frame, "-o", "{w}/out.h5", "-q", "--dt", "4e-4", "--t-end", "0.02"],
+                      {1}, ["run failed", "blew up"], [frame], after=frames_kept(rubble, "out.h5")))
+    cases.append(Case("run-fail/blow-up-force", "run",
+                      ["run", frame, "-o", "{w}/old.h5", "-q", "--dt", "4e-4", "--t-end", "0.02",
+                       "--force"], {1}, ["run failed"], [frame], sentinels=[("old.h5", SENTINEL)],
+                      after=frames_kept(rubble, "old.h5")))
+
     # --- run files: info, info --json, analyze, analyze --json, render ---
     base_run = os.path.join(corpus, "runs", "base.h5")
     for name, path, expect, names, what, expect_by in inputs("run"):
         if unreadable_skip(name, path):
             continue
-        named = ([os.path.basename(path)] if expect == {2} else []) + names
+        named = ana_named = names
         ana_expect = expect_by.get("analyze", expect)
-        ana_named = [os.path.basename(path)] + names if ana_expect == {2} else named
         cases.append(Case(f"info/{name}", "info", ["info", path], expect, named, [path], what=what))
         few = name.split("~")[0] in FEW_RUNS
         if few:
@@ -410,7 +437,7 @@ def build_cases(corpus, has_render):
 
     # --- sweeps: dry run; the valid one also for real ---
     for name, path, expect, names, what, _ in inputs("sweep"):
-        named = ([os.path.basename(path)] if 2 in expect else []) + names
+        named = names
         cases.append(Case(f"sweep/{name}", "sweep", ["sweep", path, "-o", "{w}/out", "--dry-run",
                                                      "-q"], expect, named, [path], what=what))
     ok_sweep = src("sweeps", "ok_two_points.toml")
@@ -428,7 +455,7 @@ def build_cases(corpus, has_render):
 
     # --- studies: dry run ---
     for name, path, expect, names, what, _ in inputs("study"):
-        named = ([os.path.basename(path)] if 2 in expect else []) + names
+        named = names
         cases.append(Case(f"study/{name}", "study",
                           ["study", "accuracy", path, "-o", "{w}/out", "--dry-run", "-q"], expect,
                           named, [path], what=what))
@@ -440,6 +467,11 @@ def build_cases(corpus, has_render):
                       ["study", "accuracy", ok_study, "-o", "{w}/out", "--dry-run", "--jobs", "0"],
                       {2}, ["--jobs", "0"], [ok_study]))
     cases.append(Case("cli/unknown-subcommand", "-", ["explode"], {2}, ["explode"]))
+    # The cases of an input file (not of an option): exit 2 must name the file.
+    for c in cases:
+        if c.name.split("/")[0] in ("run", "run-force", "info", "info-json", "analyze",
+                                    "analyze-json", "render", "sweep", "study") and c.inputs:
+            c.names_file = os.path.basename(c.inputs[0])
     return cases, skipped
 
 
@@ -469,7 +501,7 @@ def main():
     # The subcommands this build has (render, analyze, sweep and study are optional).
     helptext = subprocess.run([rubble, "--help"], capture_output=True, text=True).stdout
     subs = set(re.findall(r"^\s{2}(\w+)\s{2,}", helptext.split("Subcommands:")[-1], re.M))
-    cases, skipped = build_cases(corpus, "render" in subs)
+    cases, skipped = build_cases(corpus, "render" in subs, rubble)
     for sub in ("info", "analyze", "render", "sweep", "study"):
         if sub not in subs:
             n = sum(c.sub == sub for c in cases)
