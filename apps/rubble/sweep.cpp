@@ -71,6 +71,11 @@ Json ReadJson(const std::string& path) {
 }
 
 toml::table ParseTomlFile(const std::string& path) {
+  std::error_code ec;
+  if (fs::exists(path, ec) && !fs::is_regular_file(path, ec)) {
+    // A directory, a FIFO (the read would block) or a device (/dev/zero: it would never end).
+    throw InputError(path + ": not a regular file");
+  }
   try {
     return toml::parse_file(path);
   } catch (const toml::parse_error& e) {

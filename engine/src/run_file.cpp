@@ -1070,6 +1070,8 @@ void RunReader::Impl::Open() {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) Error("cannot open: no such file");
   if (std::filesystem::is_directory(path, ec)) Error("cannot open: is a directory");
+  // A FIFO or a device would block or never end the read.
+  if (!std::filesystem::is_regular_file(path, ec)) Error("cannot open: not a regular file");
   const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
   if (is_hdf5 <= 0) {
     h5::ErrorText();

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <limits>
@@ -902,6 +903,13 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
 namespace {
 
 std::string ReadSceneText(const std::string& path) {
+  // A FIFO would block the read, /dev/zero never end it.
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status)) {
+    throw InputError((path.empty() ? std::string("<scene>") : path) +
+                     ": cannot open the scene file (not a regular file)");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw InputError((path.empty() ? std::string("<scene>") : path) +

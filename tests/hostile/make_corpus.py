@@ -77,6 +77,9 @@ def main():
     os.makedirs(os.path.join(out, "scenes/directory.toml"), exist_ok=True)
     add("scene", os.path.join(out, "scenes/directory.toml"), [2], "a directory, not a file")
     add("scene", os.path.join(out, "scenes/does_not_exist.toml"), [2], "a missing file")
+    os.mkfifo(os.path.join(out, "scenes/fifo.toml"), 0o600)
+    add("scene", os.path.join(out, "scenes/fifo.toml"), [2], "a FIFO nobody writes (a read blocks)")
+    add("scene", "/dev/zero", [2], "/dev/zero (a read never ends)")
     unreadable = write("scenes/unreadable.toml", b"[simulation]\nt_end = 0.01\n")
     os.chmod(unreadable, 0)
     add("scene", unreadable, [2], "a file without read permission (not testable as root)")
@@ -117,6 +120,8 @@ def main():
     os.makedirs(os.path.join(out, "runs/directory.h5"), exist_ok=True)
     add("run", os.path.join(out, "runs/directory.h5"), [2], "a directory, not a file")
     add("run", os.path.join(out, "runs/does_not_exist.h5"), [2], "a missing file")
+    os.mkfifo(os.path.join(out, "runs/fifo.h5"), 0o600)
+    add("run", os.path.join(out, "runs/fifo.h5"), [2], "a FIFO nobody writes (a read blocks)")
     unreadable = write("runs/unreadable.h5", data)
     os.chmod(unreadable, 0)
     add("run", unreadable, [2], "a run file without read permission (not testable as root)")
@@ -218,6 +223,9 @@ def main():
     # ---- sweep and study files that are generated ----
     scenes_dir = os.path.join(HERE, "scenes")
     add("sweep", write("sweeps/empty.toml", b""), [2], "empty sweep file")
+    os.mkfifo(os.path.join(out, "sweeps/fifo.toml"), 0o600)
+    add("sweep", os.path.join(out, "sweeps/fifo.toml"), [2], "a FIFO nobody writes (a read blocks)")
+    add("sweep", "/dev/zero", [2], "/dev/zero (a read never ends)")
     add("sweep", write("sweeps/garbage.toml", rng.integers(0, 256, 2048, dtype=np.uint8).tobytes()),
         [2], "random bytes as a sweep file")
     vals = ", ".join(str(0.01 + 1e-6 * i) for i in range(1000))
@@ -227,6 +235,8 @@ def main():
                         f'"simulation.dt_safety" = [{vals}]\n').encode()),
         [2], "a grid of 10^9 points (1000 x 1000 x 1000)", ["grid", "1000 x 1000 x 1000"])
     add("study", write("studies/empty.toml", b""), [2], "empty study file")
+    os.mkfifo(os.path.join(out, "studies/fifo.toml"), 0o600)
+    add("study", os.path.join(out, "studies/fifo.toml"), [2], "a FIFO nobody writes (a read blocks)")
     add("study", write("studies/garbage.toml", rng.integers(0, 256, 2048, dtype=np.uint8).tobytes()),
         [2], "random bytes as a study file")
 

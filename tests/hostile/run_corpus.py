@@ -96,9 +96,11 @@ def snapshot(root):
 
 
 def input_state(path):
+    import stat
     try:
-        if os.path.isdir(path):
-            return "dir"
+        mode = os.stat(path).st_mode
+        if not stat.S_ISREG(mode):
+            return f"special {stat.S_IFMT(mode)}"  # a directory, FIFO or device: not read
         return sha(path)
     except OSError as e:
         return f"unreadable ({e.errno})"
@@ -264,7 +266,10 @@ def build_cases(corpus, has_render, rubble):
                     items.append((fn[:-5], src(sub, fn), e, n, w, {}))
         for m in manifest:
             if m["kind"] == kind:
-                items.append((os.path.splitext(os.path.basename(m["path"]))[0] + "~gen",
+                stem = os.path.splitext(os.path.basename(m["path"]))[0]
+                if m["path"].startswith("/dev/"):
+                    stem = "dev_" + stem
+                items.append((stem + "~gen",
                               m["path"], set(m["expect"]), m["names"], m["what"],
                               {k: set(v) for k, v in m.get("expect_by", {}).items()}))
         return items
