@@ -250,7 +250,7 @@ TEST(AnalyzeCli, BadFilesGiveOneLineAndExitCode2) {
 
   // Bad options.
   ExpectOneLineError(dir, "'" + good + "' --frame 7", "out of range");
-  ExpectOneLineError(dir, "'" + good + "' --rest-speed -1", "rest_speed");
+  ExpectOneLineError(dir, "'" + good + "' --rest-speed -1", "--rest-speed");
 }
 
 // With the renderer the same command writes the plots (then the test has nothing to check).

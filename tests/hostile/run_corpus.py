@@ -489,6 +489,7 @@ def main():
     ap.add_argument("--filter", default="", help="run only the cases whose name contains this")
     ap.add_argument("--keep", help="keep the corpus and the cases' directories here")
     ap.add_argument("-v", "--verbose", action="store_true", help="print every case's error line")
+    ap.add_argument("--list", action="store_true", help="list the cases and run none")
     args = ap.parse_args()
     rubble = os.path.abspath(args.rubble)
     if not os.access(rubble, os.X_OK):
@@ -514,6 +515,13 @@ def main():
     cases = [c for c in cases if c.sub in subs or c.sub in ("-", "run")]
     if args.filter:
         cases = [c for c in cases if args.filter in c.name]
+    if args.list:
+        for c in cases:
+            print(f"{c.name}: {' '.join(c.argv)}")
+        print(f"{len(cases)} cases")
+        if not args.keep:
+            shutil.rmtree(root, ignore_errors=True)
+        return 0
     # GOMP_SPINCOUNT set: rubble would otherwise start itself a second time to set it (main.cpp),
     # and a start is most of a case's cost.
     env = dict(os.environ, OMP_NUM_THREADS="1", LC_ALL="C", GOMP_SPINCOUNT="1000")
