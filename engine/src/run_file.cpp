@@ -1072,6 +1072,9 @@ void RunReader::Impl::Open() {
   if (std::filesystem::is_directory(path, ec)) Error("cannot open: is a directory");
   // A FIFO or a device would block or never end the read.
   if (!std::filesystem::is_regular_file(path, ec)) Error("cannot open: not a regular file");
+  if (access(path.c_str(), R_OK) != 0) {  // else H5Fis_hdf5 says "not an HDF5 file"
+    Error(std::string("cannot open: ") + std::strerror(errno));
+  }
   const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
   if (is_hdf5 <= 0) {
     h5::ErrorText();

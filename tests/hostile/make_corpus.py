@@ -82,7 +82,8 @@ def main():
     add("scene", "/dev/zero", [2], "/dev/zero (a read never ends)")
     unreadable = write("scenes/unreadable.toml", b"[simulation]\nt_end = 0.01\n")
     os.chmod(unreadable, 0)
-    add("scene", unreadable, [2], "a file without read permission (not testable as root)")
+    add("scene", unreadable, [2], "a file without read permission (not testable as root)",
+        ["Permission denied"])
 
     # ---- a real small run file, and damaged copies of it ----
     base_scene = os.path.join(HERE, "scenes", "ok_frame.toml")
@@ -124,7 +125,8 @@ def main():
     add("run", os.path.join(out, "runs/fifo.h5"), [2], "a FIFO nobody writes (a read blocks)")
     unreadable = write("runs/unreadable.h5", data)
     os.chmod(unreadable, 0)
-    add("run", unreadable, [2], "a run file without read permission (not testable as root)")
+    add("run", unreadable, [2], "a run file without read permission (not testable as root)",
+        ["Permission denied"])
 
     def h5(rel):
         return h5py.File(os.path.join(out, rel), "w")
