@@ -37,6 +37,34 @@ find_package(CLI11 REQUIRED)
 find_package(Boost 1.74 REQUIRED)  # Boost.Graph is header-only
 find_package(nlohmann_json 3 REQUIRED)
 option(RUBBLE_WITH_MPI "rubble sweep farms points over MPI ranks when MPI is found" ON)
+option(RUBBLE_WITH_PYTHON
+  "Build the Python module (import rubble) when Python 3 and pybind11 are found" ON)
+
+# The Python module (python/): pybind11 over Debian's /usr/bin/python3 first (a pyenv python3
+# earlier on PATH may lack numpy and h5py). Without Python 3 or pybind11 the rest still builds.
+set(RUBBLE_PYTHON OFF)
+if(RUBBLE_WITH_PYTHON)
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python 3 interpreter")
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(RUBBLE_PYTHON ON)
+    message(STATUS "Python module: ${Python3_EXECUTABLE} ${Python3_VERSION}, "
+                   "pybind11 ${pybind11_VERSION} (PYTHONPATH=${CMAKE_BINARY_DIR}/python)")
+    # The engine and the analysis are linked into the module, a shared object: position-
+    # independent code, without semantic interposition so that calls inside the libraries are
+    # inlined and bound locally as in the default PIE build.
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+    add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
+  else()
+    message(STATUS "Python module: skipped (needs Python 3 development files and pybind11: "
+                   "python3-dev pybind11-dev, scripts/install-deps.sh)")
+  endif()
+endif()
 
 add_subdirectory(engine)
 add_subdirectory(analysis)
@@ -51,4 +79,8 @@ if(RUBBLE_BUILD_TESTS)
 endif()
 if(RUBBLE_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+# After tests/ (enable_testing): python/ registers its pytest suite with ctest.
+if(RUBBLE_PYTHON)
+  add_subdirectory(python)
 endif()

@@ -1,0 +1,101 @@
+"""rubble: DEM progressive-collapse simulator for RC frames, from Python.
+
+The engine, run files and analysis of the C++ toolkit (docs/python.md):
+
+    import rubble
+    scene = rubble.load_scene("examples/demo-collapse.toml", overrides={"frame.alpha": 1.1})
+    sim = rubble.Simulation(scene)
+    sim.advance(100)                 # steps of sim.dt
+    sim.positions                    # (N, 3) numpy view onto the engine's state, no copy
+    sim.energies()                   # dict of the energy budget's terms [J]
+    sim.run("out.h5")                # what `rubble run` does, with the scene's [protocol]
+    with rubble.RunFile("out.h5") as run:
+        last = run[-1]               # dict: time, positions, velocities, ... as numpy arrays
+    report = rubble.analyze("out.h5")  # the JSON report of `rubble analyze --json`, as a dict
+"""
+
+import json as _json
+import math as _math
+
+from ._rubble import (  # noqa: F401  (re-exported)
+    InputError,
+    RunFile,
+    RunWriter,
+    Scene,
+    Simulation,
+    WriteError,
+    __version__,
+    run_file_format_version,
+)
+from . import _rubble
+
+__all__ = [
+    "InputError",
+    "RunFile",
+    "RunWriter",
+    "Scene",
+    "Simulation",
+    "WriteError",
+    "__version__",
+    "analyze",
+    "load_scene",
+    "parse_scene",
+    "run_file_format_version",
+    "toml_value",
+]
+
+
+def toml_value(value):
+    """The TOML spelling of a Python value for an override: numbers, bools, strings, lists."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if _math.isnan(value):
+            return "nan"
+        if _math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, str):
+        return _json.dumps(value)  # a TOML basic string (JSON escapes are TOML escapes)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if hasattr(value, "tolist"):  # numpy scalars and arrays
+        return toml_value(value.tolist())
+    raise TypeError(f"no TOML spelling for {type(value).__name__} {value!r}")
+
+
+def _overrides(overrides):
+    """Overrides as the engine takes them, "dotted.key=VALUE" (VALUE a TOML value), from a
+    dict {key: Python value} or an iterable of such strings (the CLI's --set)."""
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if isinstance(overrides, dict):
+        return [f"{k}={toml_value(v)}" for k, v in overrides.items()]
+    return [str(o) for o in overrides]
+
+
+def load_scene(path, overrides=None):
+    """Reads and validates a scene file (docs/scene-format.md). `overrides`: a dict
+    {"frame.alpha": 0.7, "simulation.t_end": 2} or a list of "key=VALUE" strings, applied
+    like `rubble run --set`. Raises rubble.InputError (a ValueError) with the engine's one-line
+    message ("FILE: key 'KEY': value 'VALUE': what is wrong")."""
+    return _rubble._load_scene(str(path), _overrides(overrides))
+
+
+def parse_scene(text, overrides=None, name="<string>"):
+    """Like load_scene, from TOML text; `name` stands for the file in messages."""
+    return _rubble._parse_scene(text, name, _overrides(overrides))
+
+
+def analyze(path, frame=-1, history=True, drop_threshold=None, rest_speed=None,
+            ground_tolerance=None, bins_per_decade=5):
+    """The analysis of a run file at `frame` (negative: from the end), as `rubble analyze
+    --json` writes it (docs/analysis.md, "JSON report"), parsed into a dict. history=False
+    analyses the one frame only (no DR(t), no mechanisms), like --no-history."""
+    text = _rubble._analyze_json(str(path), frame, history, drop_threshold, rest_speed,
+                                 ground_tolerance, bins_per_decade)
+    return _json.loads(text)
