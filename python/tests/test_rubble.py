@@ -290,3 +290,21 @@ def test_analysis_dict_is_the_json_report(demo_run, tmp_path):
     assert report == json.loads(out.read_text())
     with pytest.raises(rubble.InputError):
         rubble.analyze(path, bins_per_decade=0)
+
+
+# ---- the example ------------------------------------------------------------------------
+
+
+def test_example_script_quick(examples, tmp_path):
+    """examples/python_collapse.py --quick (one storey, ~3 s): runs, removes the column, ends at
+    rest with the demo's partial collapse, and plots or prints DR(t)."""
+    import os
+    import sys
+
+    out = subprocess.run([sys.executable, str(examples / "python_collapse.py"), "--quick",
+                          "--out", str(tmp_path)], check=True, capture_output=True, text=True,
+                         env=dict(os.environ, MPLBACKEND="Agg")).stdout
+    assert "removed 8 elements of the column" in out
+    assert "DR = 0.5" in out and "collapse: partial" in out
+    assert (tmp_path / "collapse.h5").exists()
+    assert "plot:" in out or "DR(t) as a table" in out
