@@ -3,6 +3,8 @@
 # (Release) into ./build, then run the demo (scripts/demo.sh): a column removal with collisions
 # on a small frame (examples/demo-collapse.toml), run to rest, analysed and rendered into
 # out/demo/ (collapse.mp4, plots/*.png, report.json), in well under a minute after the build.
+# The Python module is built into $BUILD_DIR/python: PYTHONPATH=build/python python3 -c
+# 'import rubble' (docs/python.md).
 #   scripts/setup.sh            # everything
 #   BUILD_DIR=... JOBS=... scripts/setup.sh
 #   scripts/demo.sh             # the demo alone, once built
@@ -14,3 +16,10 @@ bash scripts/install-deps.sh
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD_DIR" -j "$JOBS"
 BUILD_DIR="$BUILD_DIR" bash scripts/demo.sh
+# The interpreter CMake built the module for (Debian's /usr/bin/python3 on a fresh machine).
+PY=$(sed -n 's/^Python3_EXECUTABLE:FILEPATH=//p' "$BUILD_DIR/CMakeCache.txt")
+if [ -d "$BUILD_DIR/python/rubble" ] && [ -n "$PY" ]; then
+  PYTHONPATH="$BUILD_DIR/python" "$PY" -c 'import rubble, sys
+print("python: import rubble", rubble.__version__, "with PYTHONPATH=" + sys.argv[1] + "/python")' \
+    "$BUILD_DIR"
+fi
