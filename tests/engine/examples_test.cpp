@@ -123,9 +123,9 @@ TEST(Examples, DemoCollapseEquilibratesAndTheRemovalBreaksElements) {
   const RunResult r = RunSimulation(sim, nullptr, control);
   EXPECT_EQ(r.exit_code, 0) << r.status;
   EXPECT_TRUE(r.equilibrium_converged);
-  EXPECT_EQ(r.service_status, "intact");
+  EXPECT_EQ(r.service_status, ServiceStatus::kIntact);
   EXPECT_GT(r.removal_time, 0.0);
-  EXPECT_EQ(r.end_phase, "failure");
+  EXPECT_EQ(r.end_phase, EndPhase::kFailure);
   EXPECT_GE(r.failed_elements, 1u);
   EXPECT_LT(r.time, r.removal_time + 0.5);
 }
