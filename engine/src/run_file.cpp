@@ -955,9 +955,13 @@ struct RunReader::Impl {
       if (layout == H5D_CHUNKED) {
         std::vector<hsize_t> chunk(dims.size(), 0);
         hsize_t chunks = 0;
-        if (H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) ==
+        // HDF5 1.10 wants the dataset's own file space here (H5S_ALL fails and left the
+        // bound at the extent).
+        Id space = h5::Space(H5Dget_space(dset.get()));
+        if (space &&
+            H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) ==
                 static_cast<int>(dims.size()) &&
-            H5Dget_num_chunks(dset.get(), H5S_ALL, &chunks) >= 0 && chunk[0] > 0) {
+            H5Dget_num_chunks(dset.get(), space.get(), &chunks) >= 0 && chunk[0] > 0) {
           bound = chunks > bound / chunk[0] ? bound : std::min(bound, chunks * chunk[0]);
         }
       } else if (layout == H5D_CONTIGUOUS) {
