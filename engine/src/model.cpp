@@ -7,7 +7,9 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+#include <utility>
 
+#include "rubble/engine/adjacency.hpp"
 #include "rubble/engine/beam_batch.hpp"
 
 namespace rubble {
@@ -119,18 +121,10 @@ Model::Model(const Scene& scene) {
   element_loads_.assign(m, BeamLoads{});
 
   // Node -> element adjacency (CSR), in element order: the gather is deterministic.
-  adj_offset_.assign(n + 1, 0);
-  for (const BeamParams& p : elements_) {
-    ++adj_offset_[p.n0 + 1];
-    ++adj_offset_[p.n1 + 1];
-  }
-  for (std::size_t i = 0; i < n; ++i) adj_offset_[i + 1] += adj_offset_[i];
-  adj_.resize(adj_offset_[n]);
-  std::vector<std::int32_t> fill(adj_offset_.begin(), adj_offset_.end() - 1);
-  for (std::size_t e = 0; e < m; ++e) {
-    adj_[fill[elements_[e].n0]++] = static_cast<std::int32_t>(e << 1);
-    adj_[fill[elements_[e].n1]++] = static_cast<std::int32_t>((e << 1) | 1);
-  }
+  NodeElementAdjacency adjacency = BuildNodeElementAdjacency(
+      n, m, [&](std::size_t e, int end) { return end == 0 ? elements_[e].n0 : elements_[e].n1; });
+  adj_offset_ = std::move(adjacency.offset);
+  adj_ = std::move(adjacency.entry);
 
   loads_ = scene.loads;
   gravity_ = scene.simulation.gravity;
