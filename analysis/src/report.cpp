@@ -9,6 +9,7 @@
 #include <ostream>
 #include <sstream>
 #include <type_traits>
+#include <utility>
 
 #include "rubble/analysis/run_data.hpp"
 #include "rubble/engine/scene.hpp"
@@ -17,29 +18,6 @@ namespace rubble::analysis {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// Nodes whose every element was removed by the protocol (and that have at least one).
-std::vector<char> RemovedNodes(const RunStatic& run, const FailureData& data) {
-  const std::size_t n = run.NumNodes(), m = run.NumElements();
-  std::vector<int> degree(n, 0), removed(n, 0);
-  for (std::size_t e = 0; e < m; ++e) {
-    const bool gone = data.IsRemoved(e);
-    for (int end = 0; end < 2; ++end) {
-      const auto i =
-          static_cast<std::size_t>(run.connectivity[2 * e + static_cast<std::size_t>(end)]);
-      ++degree[i];
-      removed[i] += gone ? 1 : 0;
-    }
-  }
-  std::vector<char> out(n, 0);
-  bool any = false;
-  for (std::size_t i = 0; i < n; ++i) {
-    out[i] = degree[i] > 0 && removed[i] == degree[i] && run.support[i] == 0;
-    any = any || out[i];
-  }
-  if (!any) out.clear();
-  return out;
-}
 
 std::string Fmt(double x, int digits = 4) {
   if (!std::isfinite(x)) return std::isnan(x) ? "n/a" : (x > 0 ? "inf" : "-inf");
@@ -60,6 +38,39 @@ void AnalyzeOptions::Validate() const {
     throw InputError("analyze: bins per decade must be in [1, 100], got " +
                      std::to_string(bins_per_decade));
   }
+}
+
+std::vector<char> RemovedNodes(const RunStatic& run, const FailureData& failures) {
+  const std::size_t n = run.NumNodes(), m = run.NumElements();
+  std::vector<int> degree(n, 0), removed(n, 0);
+  for (std::size_t e = 0; e < m; ++e) {
+    const bool gone = failures.IsRemoved(e);
+    for (int end = 0; end < 2; ++end) {
+      const auto i =
+          static_cast<std::size_t>(run.connectivity[2 * e + static_cast<std::size_t>(end)]);
+      ++degree[i];
+      removed[i] += gone ? 1 : 0;
+    }
+  }
+  std::vector<char> out(n, 0);
+  bool any = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    out[i] = degree[i] > 0 && removed[i] == degree[i] && run.support[i] == 0;
+    any = any || out[i];
+  }
+  if (!any) out.clear();
+  return out;
+}
+
+FrameFragments FindFrameFragments(const RunStatic& run, const Frame& frame,
+                                  const FailureData& failures, const FragmentOptions& options,
+                                  bool exclude_removed_nodes) {
+  FrameFragments out;
+  out.components = FindComponents(run, frame.failure_time, frame.time);
+  if (exclude_removed_nodes) out.excluded = RemovedNodes(run, failures);
+  out.fragments = FindFragments(run.mass, run.radius, out.components, frame.position,
+                                frame.velocity, options, out.excluded);
+  return out;
 }
 
 AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options) {
@@ -90,13 +101,12 @@ AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options
   FailureData failures{frame.failure_time, r.extras.failure_cause, r.extras.removal_time};
 
   // Fragments and mass distribution.
-  const Components components = FindComponents(run, frame.failure_time, frame.time);
+  FrameFragments found =
+      FindFrameFragments(run, frame, failures, options.fragments, options.exclude_removed_nodes);
+  const Components& components = found.components;
   r.components = components.count;
   r.standing_components = static_cast<int>(components.standing.size());
-  const std::vector<char> excluded =
-      options.exclude_removed_nodes ? RemovedNodes(run, failures) : std::vector<char>{};
-  r.fragments = FindFragments(run.mass, run.radius, components, frame.position, frame.velocity,
-                              options.fragments, excluded);
+  r.fragments = std::move(found.fragments);
   r.normalised_masses = r.fragments.NormalisedMasses();
   r.mass_density = LogBinDensity(r.normalised_masses, options.bins_per_decade);
   r.power_law = FitPowerLaw(r.normalised_masses, options.power_law);

@@ -36,6 +36,23 @@ struct AnalyzeOptions {
   void Validate() const;
 };
 
+// The fragments of one frame as `rubble analyze` finds them: components of the elements intact
+// at frame.time (FindComponents), the nodes of the removed column left out when
+// `exclude_removed_nodes` (RemovedNodes), masses and ground contact (FindFragments). AnalyzeRun
+// and `rubble render` both call it, so the count drawn is the count reported.
+struct FrameFragments {
+  Components components;
+  std::vector<char> excluded;  // [N] or empty: nodes left out (RemovedNodes)
+  FragmentSet fragments;
+};
+FrameFragments FindFrameFragments(const RunStatic& run, const Frame& frame,
+                                  const FailureData& failures, const FragmentOptions& options,
+                                  bool exclude_removed_nodes = true);
+
+// Nodes whose every element was removed by the protocol (and that have at least one), not
+// supported: the removed column's interior spheres. Empty when there are none.
+std::vector<char> RemovedNodes(const RunStatic& run, const FailureData& failures);
+
 struct AnalysisReport {
   // Run
   std::string path, status;
