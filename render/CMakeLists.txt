@@ -1,5 +1,6 @@
 # rubble::render — headless VTK over OSMesa: collapse frames, movies, analysis plots.
-# Depends on rubble::engine (never the reverse). See docs/rendering.md and
+# Depends on rubble::engine and rubble::analysis (its fragment labelling, so that the fragments
+# drawn are those `rubble analyze` reports); neither depends on it. See docs/rendering.md and
 # /work/shared/notes/vtk-osmesa.md for why the pieces below are needed.
 #
 # Executables that use the renderer must call rubble_link_render(<target>): it links the GLX
@@ -30,6 +31,11 @@ if(NOT VTK_FOUND OR NOT OSMESA_FOUND)
   return()
 endif()
 
+if(NOT TARGET rubble_analysis)
+  message(WARNING "rubble: the renderer needs rubble::analysis; `rubble render` is not built.")
+  return()
+endif()
+
 file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rubble_render STATIC ${RUBBLE_RENDER_SOURCES})
 add_library(rubble::render ALIAS rubble_render)
@@ -37,7 +43,7 @@ target_include_directories(rubble_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_include_directories(rubble_render SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(rubble_render PRIVATE ${HDF5_C_DEFINITIONS})
 target_link_libraries(rubble_render
-  PUBLIC rubble::engine
+  PUBLIC rubble::engine rubble::analysis
   PRIVATE rubble_warnings PkgConfig::OSMESA ${VTK_LIBRARIES} ${HDF5_C_LIBRARIES} ${CMAKE_DL_LIBS})
 # The VTK object factories are registered from the translation units of rubble_render, which
 # are the only ones that include VTK headers.

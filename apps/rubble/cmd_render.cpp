@@ -12,16 +12,14 @@
 #include "rubble/engine/scene.hpp"
 #include "rubble/render/collapse_renderer.hpp"
 #include "rubble/render/run_render.hpp"
-#ifdef RUBBLE_HAVE_ANALYZE
-#include "rubble/analysis/components.hpp"
-#endif
 
 namespace rubble::app {
 
 namespace {
 
 struct RenderArgs {
-  std::string file, out, frames, size = "1280x720", color = "fragment", camera = "iso", movie;
+  std::string file, out, frames, size = "1280x720", color = "fragment", camera = "iso",
+                                 members = "solid", movie;
   std::int64_t every = 1;
   double fps = 30;
   bool quiet = false;
@@ -35,16 +33,6 @@ void ParseSize(const std::string& s, int& w, int& h) {
     throw InputError("--size '" + s + "': expected WxH with 16 <= W, H <= 8192 (e.g. 1280x720)");
   }
 }
-
-#ifdef RUBBLE_HAVE_ANALYZE
-void AnalysisFragments(const RunStatic& run, const std::vector<double>& failure_time, double time,
-                       std::vector<int>& label, std::vector<std::uint8_t>& standing) {
-  const analysis::Components c = analysis::FindComponents(run, failure_time, time);
-  label = c.label;
-  standing.assign(c.count, 0);
-  for (int s : c.standing) standing[s] = 1;
-}
-#endif
 
 void Run(const RenderArgs& a) {
   // The outputs before the run file is read and the renderer starts.
@@ -61,16 +49,16 @@ void Run(const RenderArgs& a) {
   const auto camera = render::ParseCameraView(a.camera);
   if (!color) throw InputError("--color '" + a.color + "': unknown scheme");
   if (!camera) throw InputError("--camera '" + a.camera + "': unknown camera");
+  const auto members = render::ParseMemberStyle(a.members);
+  if (!members) throw InputError("--members '" + a.members + "': expected solid or line");
   opt.color = *color;
   opt.camera = *camera;
+  opt.members = *members;
   if (!a.frames.empty()) {
     // The frame count is needed to resolve negative indices and to check ranges.
     const RunReader probe(a.file);
     opt.frames = render::ParseFrameList(a.frames, probe.NumFrames());
   }
-#ifdef RUBBLE_HAVE_ANALYZE
-  opt.fragments = AnalysisFragments;
-#endif
   const bool tty = !a.quiet && isatty(STDERR_FILENO) != 0;
   if (tty) {
     opt.progress = [](std::int64_t done, std::int64_t total) {
@@ -82,10 +70,11 @@ void Run(const RenderArgs& a) {
   const render::RunRenderResult r = render::RenderRun(opt);
   if (!a.quiet) {
     std::printf(
-        "rendered %lld frames (%dx%d, --color %s, --camera %s) in %.1f s (%.0f ms/frame "
+        "rendered %lld frames (%dx%d, --color %s, --camera %s, --members %s) in %.1f s (%.0f "
+        "ms/frame "
         "rendering)",
         static_cast<long long>(r.frames), opt.width, opt.height, a.color.c_str(), a.camera.c_str(),
-        r.seconds, r.frames > 0 ? 1e3 * r.render_seconds / r.frames : 0.0);
+        a.members.c_str(), r.seconds, r.frames > 0 ? 1e3 * r.render_seconds / r.frames : 0.0);
     if (!opt.out_dir.empty()) std::printf(" -> %s/frame_*.png", opt.out_dir.c_str());
     if (!opt.movie.empty()) std::printf(" -> %s", opt.movie.c_str());
     std::printf("\n");
@@ -109,10 +98,14 @@ void AddRenderCommand(CLI::App& app, int& exit_code) {
       ->excludes(every);
   cmd->add_option("--size", args->size, "image size WxH (default 1280x720)");
   cmd->add_option("--color", args->color, "colour scheme (default fragment)")
-      ->check(CLI::IsMember({"fragment", "damage", "velocity", "member", "plastic"}));
+      ->check(CLI::IsMember({"fragment", "damage", "velocity", "member", "plastic", "cause"}));
   cmd->add_option("--camera", args->camera,
-                  "camera (default iso; orbit turns once over the frames)")
-      ->check(CLI::IsMember({"iso", "front", "side", "top", "orbit"}));
+                  "camera (default iso, framing the whole run; orbit turns once over the frames; "
+                  "follow frames each frame's debris)")
+      ->check(CLI::IsMember({"iso", "front", "side", "top", "orbit", "follow"}));
+  cmd->add_option("--members", args->members,
+                  "members as solids of their section (default) or as lines")
+      ->check(CLI::IsMember({"solid", "line"}));
   cmd->add_option("--movie", args->movie,
                   "also write a movie: FILE.mp4 (H.264) or FILE.gif (ffmpeg)");
   cmd->add_option("--fps", args->fps, "movie frame rate (default 30)")

@@ -30,9 +30,11 @@
 #include <climits>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
 #include <stdexcept>
 #include <unordered_map>
 
+#include "rubble/engine/adjacency.hpp"
 #include "rubble/engine/outcomes.hpp"
 #include "rubble/render/offscreen.hpp"
 #include "text_style.hpp"
@@ -95,6 +97,7 @@ void ViewDirection(CameraView view, double azimuth_offset_deg, Vec3& dir, Vec3& 
   switch (view) {
     case CameraView::kIso:
     case CameraView::kOrbit:
+    case CameraView::kFollow:
       break;
     case CameraView::kFront:
       az = -90.0;
@@ -142,6 +145,8 @@ const char* ToString(ColorBy c) {
       return "member";
     case ColorBy::kPlastic:
       return "plastic";
+    case ColorBy::kCause:
+      return "cause";
   }
   return "?";
 }
@@ -158,13 +163,24 @@ const char* ToString(CameraView c) {
       return "top";
     case CameraView::kOrbit:
       return "orbit";
+    case CameraView::kFollow:
+      return "follow";
   }
   return "?";
 }
 
+const char* ToString(MemberStyle m) { return m == MemberStyle::kSolid ? "solid" : "line"; }
+
+std::optional<MemberStyle> ParseMemberStyle(std::string_view s) {
+  for (MemberStyle m : {MemberStyle::kSolid, MemberStyle::kLine}) {
+    if (s == ToString(m)) return m;
+  }
+  return std::nullopt;
+}
+
 std::optional<ColorBy> ParseColorBy(std::string_view s) {
   for (ColorBy c : {ColorBy::kFragment, ColorBy::kDamage, ColorBy::kVelocity, ColorBy::kMember,
-                    ColorBy::kPlastic}) {
+                    ColorBy::kPlastic, ColorBy::kCause}) {
     if (s == ToString(c)) return c;
   }
   return std::nullopt;
@@ -172,7 +188,7 @@ std::optional<ColorBy> ParseColorBy(std::string_view s) {
 
 std::optional<CameraView> ParseCameraView(std::string_view s) {
   for (CameraView c : {CameraView::kIso, CameraView::kFront, CameraView::kSide, CameraView::kTop,
-                       CameraView::kOrbit}) {
+                       CameraView::kOrbit, CameraView::kFollow}) {
     if (s == ToString(c)) return c;
   }
   return std::nullopt;
@@ -194,6 +210,21 @@ Rgb8 FragmentColor(int slot) {
   return FromHsv(hue, sat[slot % 3], val[(slot / 3) % 4]);
 }
 
+Rgb8 CauseColor(int failure_cause) {
+  switch (failure_cause) {
+    case 1:
+      return {215, 48, 39};  // tension
+    case 2:
+      return {69, 117, 180};  // compression
+    case 3:
+      return {250, 170, 30};  // rotation
+    case 4:
+      return RemovedColor();
+    default:
+      return StandingColor();
+  }
+}
+
 Rgb8 MemberColor(int member_kind) {
   switch (member_kind) {
     case 0:
@@ -212,8 +243,15 @@ struct CollapseRenderer::Impl {
   CollapseStyle style;
   OffscreenContext context;
   std::size_t num_nodes = 0, num_elements = 0;
-  // Node -> incident elements (CSR), for node values of element quantities.
-  std::vector<std::int32_t> incident_start, incident;
+  // Node -> incident elements (CSR, entries element << 1 | end), for node values of element
+  // quantities and for the spheres of loose nodes.
+  NodeElementAdjacency adjacency;
+  // Solid members: section per element, slab cells (4 nodes around, 4 elements), and per frame
+  // the elements drawn as boxes.
+  std::vector<float> depth, width;
+  std::vector<std::array<std::int32_t, 4>> cell_nodes, cell_elements;
+  std::vector<std::uint8_t> intact_flag, in_intact_cell;
+  std::vector<std::int32_t> box_list;
 
   vtkNew<vtkRenderer> renderer;
   vtkNew<vtkPoints> points;
@@ -230,6 +268,20 @@ struct CollapseRenderer::Impl {
   vtkNew<vtkPolyDataMapper> line_mapper;
   vtkNew<vtkActor> line_actor;
 
+  vtkNew<vtkPoints> box_points;
+  vtkNew<vtkPolyData> boxes;
+  vtkNew<vtkCellArray> box_cells;
+  vtkNew<vtkIdTypeArray> box_offsets, box_connectivity;
+  vtkNew<vtkUnsignedCharArray> box_colors;
+  vtkNew<vtkPolyDataMapper> box_mapper;
+  vtkNew<vtkActor> box_actor;
+
+  vtkNew<vtkPolyData> panels;
+  vtkNew<vtkCellArray> panel_cells;
+  vtkNew<vtkIdTypeArray> panel_offsets, panel_connectivity;
+  vtkNew<vtkPolyDataMapper> panel_mapper;
+  vtkNew<vtkActor> panel_actor;
+
   vtkNew<vtkPlaneSource> ground;
   vtkNew<vtkPolyDataMapper> ground_mapper;
   vtkNew<vtkActor> ground_actor;
@@ -242,12 +294,17 @@ struct CollapseRenderer::Impl {
   vtkNew<vtkLookupTable> legend_table;
   vtkNew<vtkScalarBarActor> legend;
   std::vector<Rgb8> colormap;  // kColormapSize entries over [value_min, value_max]
+  std::vector<LegendEntry> legend_entries;
+  std::string legend_title;
+  int fragment_count = 0;
 
   // Camera framing
   Vec3 center = Vec3::Zero();
   double bounds[6] = {0, 0, 0, 0, 0, 0};
   double distance = 1;
   double orbit_deg = 0;
+  bool follow_started = false;
+  double follow_bounds[6] = {0, 0, 0, 0, 0, 0};  // kFollow: smoothed box of the frames so far
 
   // Fragment colour slots, kept from frame to frame: a fragment keeps its colour while it keeps
   // its lowest node index.
@@ -272,11 +329,15 @@ struct CollapseRenderer::Impl {
 
   void Validate() const;
   void BuildAdjacency();
+  void BuildSolids();
   void BuildScene();
   void BuildLegend();
-  void FitCamera();
+  void SetLegend(const std::vector<LegendEntry>& entries, const std::string& title);
+  void FitCamera(const double box[6]);
+  void FollowFrame(std::span<const Vec3> position);
   void PlaceCamera();
   void ColorFragments(const CollapseFrame& f, std::span<const std::int32_t> intact);
+  void UpdateSolids(const CollapseFrame& f);
 };
 
 void CollapseRenderer::Impl::Validate() const {
@@ -300,20 +361,78 @@ void CollapseRenderer::Impl::Validate() const {
   if (!model.removed.empty() && model.removed.size() != e) {
     throw std::invalid_argument("CollapseModel: removed size != elements");
   }
+  for (const auto* v : {&model.element_depth, &model.element_width}) {
+    if (!v->empty() && v->size() != e) {
+      throw std::invalid_argument("CollapseModel: element_depth/width size != elements");
+    }
+  }
+  if (!model.element_cause.empty() && model.element_cause.size() != e) {
+    throw std::invalid_argument("CollapseModel: element_cause size != elements");
+  }
   if (!(style.value_max >= style.value_min)) {
     throw std::invalid_argument("CollapseStyle: value_max < value_min");
   }
 }
 
 void CollapseRenderer::Impl::BuildAdjacency() {
-  incident_start.assign(num_nodes + 1, 0);
-  for (std::int32_t v : model.connectivity) ++incident_start[v + 1];
-  for (std::size_t i = 0; i < num_nodes; ++i) incident_start[i + 1] += incident_start[i];
-  incident.resize(model.connectivity.size());
-  std::vector<std::int32_t> fill(incident_start.begin(), incident_start.end() - 1);
+  adjacency = BuildNodeElementAdjacency(num_nodes, num_elements, [&](std::size_t e, int end) {
+    return model.connectivity[2 * e + static_cast<std::size_t>(end)];
+  });
+}
+
+void CollapseRenderer::Impl::BuildSolids() {
+  // Sections: given, else the smaller sphere diameter of the two ends.
+  depth.resize(num_elements);
+  width.resize(num_elements);
   for (std::size_t e = 0; e < num_elements; ++e) {
-    incident[fill[model.connectivity[2 * e]]++] = static_cast<std::int32_t>(e);
-    incident[fill[model.connectivity[2 * e + 1]]++] = static_cast<std::int32_t>(e);
+    const double r = std::min(model.radius[model.connectivity[2 * e]],
+                              model.radius[model.connectivity[2 * e + 1]]);
+    depth[e] = model.element_depth.empty() ? static_cast<float>(2 * r) : model.element_depth[e];
+    width[e] = model.element_width.empty() ? static_cast<float>(2 * r) : model.element_width[e];
+  }
+  // Slab cells: the 4-cycles a-b-d-c of horizontal floor elements (beam or slab, at least one
+  // slab) of the initial configuration. Without member kinds there are no slabs, so no cells.
+  if (model.element_kind.empty()) return;
+  auto floor_element = [&](std::int32_t e) {
+    const int k = model.element_kind[e];
+    if (k != static_cast<int>(MemberKind::kBeam) && k != static_cast<int>(MemberKind::kSlab)) {
+      return false;
+    }
+    const Vec3 d = model.initial_position[model.connectivity[2 * e + 1]] -
+                   model.initial_position[model.connectivity[2 * e]];
+    return std::abs(d.z()) < 0.1 * d.norm();
+  };
+  // Floor neighbours of each node: (other node, element).
+  std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> nb(num_nodes);
+  for (std::size_t e = 0; e < num_elements; ++e) {
+    if (!floor_element(static_cast<std::int32_t>(e))) continue;
+    const std::int32_t a = model.connectivity[2 * e], b = model.connectivity[2 * e + 1];
+    nb[a].push_back({b, static_cast<std::int32_t>(e)});
+    nb[b].push_back({a, static_cast<std::int32_t>(e)});
+  }
+  const auto slab = static_cast<int>(MemberKind::kSlab);
+  for (std::int32_t a = 0; a < static_cast<std::int32_t>(num_nodes); ++a) {
+    const auto& na = nb[a];
+    for (std::size_t i = 0; i < na.size(); ++i) {
+      for (std::size_t j = i + 1; j < na.size(); ++j) {
+        const auto [b, eab] = na[i];
+        const auto [c, eac] = na[j];
+        if (b < a || c < a) continue;  // each cell once: from its lowest node
+        for (const auto& [d, ebd] : nb[b]) {
+          if (d == a || d < a) continue;
+          for (const auto& [d2, ecd] : nb[c]) {
+            if (d2 != d) continue;
+            const std::array<std::int32_t, 4> es = {eab, ebd, ecd, eac};
+            if (std::none_of(es.begin(), es.end(),
+                             [&](std::int32_t e) { return model.element_kind[e] == slab; })) {
+              continue;
+            }
+            cell_nodes.push_back({a, b, d, c});
+            cell_elements.push_back(es);
+          }
+        }
+      }
+    }
   }
 }
 
@@ -371,7 +490,43 @@ void CollapseRenderer::Impl::BuildScene() {
   line_actor->SetMapper(line_mapper);
   line_actor->GetProperty()->SetLineWidth(style.line_width);
   line_actor->GetProperty()->LightingOff();
+  line_actor->SetVisibility(style.members == MemberStyle::kLine);
   renderer->AddActor(line_actor);
+
+  // Solid members: boxes (own points, 8 per element, coloured per point) and slab panels (on
+  // the sphere points, coloured like the nodes). No normals: the mapper shades each face flat
+  // from its screen-space derivatives, both sides lit.
+  box_points->SetDataTypeToFloat();
+  boxes->SetPoints(box_points);
+  box_cells->SetData(box_offsets, box_connectivity);
+  boxes->SetPolys(box_cells);
+  box_colors->SetName("color");
+  box_colors->SetNumberOfComponents(3);
+  boxes->GetPointData()->SetScalars(box_colors);
+  box_mapper->SetInputData(boxes);
+  box_mapper->SetScalarModeToUsePointData();
+  box_mapper->SetColorModeToDirectScalars();
+  box_mapper->ScalarVisibilityOn();
+  box_actor->SetMapper(box_mapper);
+  // The headlight alone leaves faces seen edge-on black: a good share of ambient light.
+  box_actor->GetProperty()->SetAmbient(0.45);
+  box_actor->GetProperty()->SetDiffuse(0.6);
+  box_actor->SetVisibility(style.members == MemberStyle::kSolid);
+  renderer->AddActor(box_actor);
+
+  panel_cells->SetData(panel_offsets, panel_connectivity);
+  panels->SetPoints(points);
+  panels->SetPolys(panel_cells);
+  panels->GetPointData()->SetScalars(node_colors);
+  panel_mapper->SetInputData(panels);
+  panel_mapper->SetScalarModeToUsePointData();
+  panel_mapper->SetColorModeToDirectScalars();
+  panel_mapper->ScalarVisibilityOn();
+  panel_actor->SetMapper(panel_mapper);
+  panel_actor->GetProperty()->SetAmbient(0.45);
+  panel_actor->GetProperty()->SetDiffuse(0.6);
+  panel_actor->SetVisibility(style.members == MemberStyle::kSolid && !cell_nodes.empty());
+  renderer->AddActor(panel_actor);
 
   // Ground plane: three times the footprint, just below the lowest point (or z = 0).
   const double dx = bounds[1] - bounds[0], dy = bounds[3] - bounds[2];
@@ -455,9 +610,10 @@ void CollapseRenderer::Impl::BuildLegend() {
   }
   if (!style.legend) return;
 
-  std::vector<std::pair<std::string, Rgb8>> entries;
   const bool continuous = style.color == ColorBy::kDamage || style.color == ColorBy::kVelocity ||
                           style.color == ColorBy::kPlastic;
+  std::vector<LegendEntry> entries;  // discrete schemes
+  std::string title;
   if (continuous) {
     legend_table->SetNumberOfTableValues(kColormapSize);
     for (int i = 0; i < kColormapSize; ++i) {
@@ -470,70 +626,78 @@ void CollapseRenderer::Impl::BuildLegend() {
     legend->SetNumberOfLabels(5);
     legend->SetLabelFormat("%-#6.3g");
   } else {
+    auto entry = [](std::string label, Rgb8 c) { return LegendEntry{std::move(label), c, -1, 0}; };
     if (style.color == ColorBy::kFragment) {
-      entries = {{"standing structure", StandingColor()},
-                 {"fragment 1", FragmentColor(0)},
-                 {"fragment 2", FragmentColor(1)},
-                 {"fragment 3 ...", FragmentColor(2)}};
+      // Replaced at every frame by the heaviest fragments (ColorFragments).
+      entries = {entry("standing structure", StandingColor())};
+      title = "fragments";
+    } else if (style.color == ColorBy::kCause) {
+      entries = {entry("intact", CauseColor(0)), entry("tension", CauseColor(1)),
+                 entry("compression", CauseColor(2)), entry("rotation", CauseColor(3))};
+      const auto removed = static_cast<std::int8_t>(FailureCause::kRemoved);
+      if (std::find(model.element_cause.begin(), model.element_cause.end(), removed) !=
+          model.element_cause.end()) {
+        entries.push_back(entry("removed", CauseColor(removed)));
+      }
+      title = "failure cause";
     } else {
-      auto member = [](MemberKind k) {
-        return std::pair{std::string(ToString(k)), MemberColor(static_cast<int>(k))};
+      auto member = [&](MemberKind k) {
+        return entry(std::string(ToString(k)), MemberColor(static_cast<int>(k)));
       };
       entries = {member(MemberKind::kColumn), member(MemberKind::kBeam), member(MemberKind::kSlab)};
       if (!model.node_kind.empty() && std::any_of(model.node_kind.begin(), model.node_kind.end(),
                                                   [](auto k) { return k < 0; })) {
-        entries.push_back({"other", MemberColor(-1)});
+        entries.push_back(entry("other", MemberColor(-1)));
       }
-      if (model.node_kind.empty()) entries = {{"(no member kinds)", MemberColor(-1)}};
+      if (model.node_kind.empty()) entries = {entry("(no member kinds)", MemberColor(-1))};
+      title = "member";
     }
     legend_table->IndexedLookupOn();
-    legend_table->SetNumberOfTableValues(static_cast<vtkIdType>(entries.size()));
-    for (std::size_t i = 0; i < entries.size(); ++i) {
-      const Rgb8 c = entries[i].second;
-      legend_table->SetTableValue(static_cast<vtkIdType>(i), c.r / 255.0, c.g / 255.0, c.b / 255.0,
-                                  1.0);
-      legend_table->SetAnnotation(vtkVariant(static_cast<int>(i)), entries[i].first);
-    }
-    legend->SetTitle(style.color == ColorBy::kFragment ? "fragments" : "member");
     legend->DrawAnnotationsOn();
     legend->SetDrawNanAnnotation(false);
   }
   legend->SetLookupTable(legend_table);
   legend->SetOrientationToVertical();
   legend->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
-  legend->GetPositionCoordinate()->SetValue(continuous ? 0.90 : 0.86, 0.15);
-  legend->SetWidth(continuous ? 0.08 : 0.13);
+  legend->GetPositionCoordinate()->SetValue(continuous ? 0.90 : 0.77, 0.15);
+  legend->SetWidth(continuous ? 0.08 : 0.22);
   legend->SetHeight(0.7);
-  legend->SetMaximumWidthInPixels(std::max(60, style.width / 9));
-  legend->SetBarRatio(continuous ? 0.3 : 0.25);
+  legend->SetMaximumWidthInPixels(std::max(60, continuous ? style.width / 9 : style.width / 4));
+  legend->SetBarRatio(continuous ? 0.3 : 0.2);
   legend->UnconstrainedFontSizeOn();
   const int font = std::max(10, style.height / 48);
   detail::StyleText(legend->GetTitleTextProperty(), font, true);
   detail::StyleText(legend->GetLabelTextProperty(), font);
   detail::StyleText(legend->GetAnnotationTextProperty(), font);
   renderer->AddActor2D(legend);
+  if (!continuous) SetLegend(entries, title);
 }
 
-void CollapseRenderer::Impl::FitCamera() {
-  // Bounds of the initial configuration with the spheres, down to the ground.
-  for (int k = 0; k < 3; ++k) {
-    bounds[2 * k] = kInf;
-    bounds[2 * k + 1] = -kInf;
+void CollapseRenderer::Impl::SetLegend(const std::vector<LegendEntry>& entries,
+                                       const std::string& title) {
+  if (!style.legend || (entries == legend_entries && title == legend_title)) return;
+  legend_entries = entries;
+  legend_title = title;
+  // The scalar bar draws the annotations of an indexed table from index 0 at the top.
+  const auto n = static_cast<vtkIdType>(entries.size());
+  legend_table->ResetAnnotations();
+  legend_table->SetNumberOfTableValues(std::max<vtkIdType>(n, 1));
+  for (vtkIdType i = 0; i < n; ++i) {
+    const LegendEntry& en = entries[static_cast<std::size_t>(i)];
+    legend_table->SetTableValue(i, en.color.r / 255.0, en.color.g / 255.0, en.color.b / 255.0, 1.0);
+    legend_table->SetAnnotation(vtkVariant(static_cast<int>(i)), en.label);
   }
-  for (std::size_t i = 0; i < num_nodes; ++i) {
-    const Vec3& p = model.initial_position[i];
-    const double r = model.radius[i];
-    for (int k = 0; k < 3; ++k) {
-      bounds[2 * k] = std::min(bounds[2 * k], p[k] - r);
-      bounds[2 * k + 1] = std::max(bounds[2 * k + 1], p[k] + r);
-    }
-  }
-  if (num_nodes == 0) {
-    for (int k = 0; k < 3; ++k) {
-      bounds[2 * k] = -1;
-      bounds[2 * k + 1] = 1;
-    }
-  }
+  legend_table->Modified();
+  // Swatches of a constant size: the bar's height follows the number of entries; its top stays.
+  const double height = std::min(0.7, 0.03 + 0.09 * static_cast<double>(std::max<vtkIdType>(n, 1)));
+  legend->GetPositionCoordinate()->SetValue(0.77, 0.85 - height);
+  legend->SetHeight(height);
+  legend->SetTitle(title.c_str());
+  legend->Modified();
+}
+
+void CollapseRenderer::Impl::FitCamera(const double box[6]) {
+  for (int k = 0; k < 6; ++k) bounds[k] = box[k];
   bounds[4] = std::min(bounds[4], 0.0);  // the ground is at z = 0 unless the model is lower
   for (int k = 0; k < 3; ++k) center[k] = 0.5 * (bounds[2 * k] + bounds[2 * k + 1]);
 
@@ -541,7 +705,7 @@ void CollapseRenderer::Impl::FitCamera() {
   // for the orbit camera the largest over a full turn so that the zoom stays constant.
   const double tan_v = std::tan(0.5 * kViewAngle * kDegree);
   const double aspect = static_cast<double>(style.width) / style.height;
-  // Keep the right edge free for the legend.
+  // Keep the right quarter free for the legend (PlaceCamera shifts the scene left).
   const double tan_h = tan_v * aspect * (style.legend ? 0.74 : 0.95);
   const int samples = style.camera == CameraView::kOrbit ? 72 : 1;
   distance = 0;
@@ -562,11 +726,58 @@ void CollapseRenderer::Impl::FitCamera() {
   if (!(distance > 0)) distance = 10;
 }
 
+// Bounds of positions with the spheres (non-finite positions skipped); -1..1 when none.
+static void SphereBounds(std::span<const Vec3> position, const std::vector<double>& radius,
+                         double box[6]) {
+  for (int k = 0; k < 3; ++k) {
+    box[2 * k] = kInf;
+    box[2 * k + 1] = -kInf;
+  }
+  for (std::size_t i = 0; i < position.size(); ++i) {
+    const Vec3& p = position[i];
+    if (!p.allFinite()) continue;
+    for (int k = 0; k < 3; ++k) {
+      box[2 * k] = std::min(box[2 * k], p[k] - radius[i]);
+      box[2 * k + 1] = std::max(box[2 * k + 1], p[k] + radius[i]);
+    }
+  }
+  if (!(box[0] <= box[1])) {
+    for (int k = 0; k < 3; ++k) {
+      box[2 * k] = -1;
+      box[2 * k + 1] = 1;
+    }
+  }
+}
+
+void CollapseRenderer::Impl::FollowFrame(std::span<const Vec3> position) {
+  // The box grows at once (nothing leaves the image) and shrinks by a fifth of the difference a
+  // frame (no jumps when debris comes to rest or a piece lands).
+  double box[6];
+  SphereBounds(position, model.radius, box);
+  if (!follow_started) {
+    std::copy_n(box, 6, follow_bounds);
+    follow_started = true;
+  } else {
+    constexpr double kShrink = 0.2;
+    for (int k = 0; k < 3; ++k) {
+      double& lo = follow_bounds[2 * k];
+      double& hi = follow_bounds[2 * k + 1];
+      lo = std::min(box[2 * k], lo + kShrink * (box[2 * k] - lo));
+      hi = std::max(box[2 * k + 1], hi + kShrink * (box[2 * k + 1] - hi));
+    }
+  }
+  FitCamera(follow_bounds);
+  PlaceCamera();
+}
+
 void CollapseRenderer::Impl::PlaceCamera() {
   Vec3 dir, up;
   ViewDirection(style.camera, style.camera == CameraView::kOrbit ? orbit_deg : 0.0, dir, up);
   vtkCamera* camera = renderer->GetActiveCamera();
   camera->SetViewAngle(kViewAngle);
+  // With a legend the scene is centred in the left three quarters: it spans 2 % to 76 % of the
+  // width (FitCamera fits it into 74 %), the legend from 77 %.
+  camera->SetWindowCenter(style.legend ? 0.22 : 0.0, 0.0);
   camera->SetFocalPoint(center.data());
   const Vec3 pos = center + distance * dir;
   camera->SetPosition(pos.data());
@@ -617,9 +828,14 @@ void CollapseRenderer::Impl::ColorFragments(const CollapseFrame& f,
   for (int c : order) next_map[min_node[c]] = fragment_slots[c];
   slot_of_min_node = std::move(next_map);
 
+  bool any_left_out = false;
   auto node_color = [&](std::size_t i) {
-    const int c = f.fragment.empty() ? -1 : f.fragment[i];
-    if (c < 0 || fragment_slots[c] < 0) return StandingColor();
+    const int c = f.fragment.empty() ? 0 : f.fragment[i];
+    if (c < 0) {
+      any_left_out = true;
+      return RemovedColor();
+    }
+    if (f.fragment.empty() || fragment_slots[c] < 0) return StandingColor();
     return FragmentColor(fragment_slots[c]);
   };
   unsigned char* nc = node_colors->GetPointer(0);
@@ -634,6 +850,47 @@ void CollapseRenderer::Impl::ColorFragments(const CollapseFrame& f,
     const std::int32_t n0 = model.connectivity[2 * intact[k]];
     std::copy_n(nc + 3 * n0, 3, ec + 3 * k);
   }
+
+  // Legend: the standing structure, the heaviest fragments with their masses and colours, the
+  // nodes left out.
+  fragment_count = static_cast<int>(order.size());
+  std::vector<double> weight(count, 0.0);
+  for (std::size_t i = 0; i < f.fragment.size(); ++i) {
+    const int c = f.fragment[i];
+    if (c >= 0 && f.component_mass.empty()) weight[c] += 1;
+  }
+  if (!f.component_mass.empty()) {
+    for (std::size_t c = 0; c < count && c < f.component_mass.size(); ++c) {
+      weight[c] = f.component_mass[c];
+    }
+  }
+  std::vector<int> ranked = order;
+  std::stable_sort(ranked.begin(), ranked.end(),
+                   [&](int a, int b) { return weight[a] > weight[b]; });
+  std::vector<LegendEntry> entries;
+  const bool any_standing =
+      std::any_of(f.standing.begin(), f.standing.end(), [](std::uint8_t v) { return v != 0; });
+  if (any_standing || f.fragment.empty()) {
+    entries.push_back({"standing structure", StandingColor(), -1, 0});
+  }
+  const int named = std::min<int>(static_cast<int>(ranked.size()), style.legend_fragments);
+  for (int k = 0; k < named; ++k) {
+    const int c = ranked[k];
+    char text[96];
+    const double w = weight[c];
+    if (f.component_mass.empty()) {
+      std::snprintf(text, sizeof text, "fragment %d: %.0f nodes", k + 1, w);
+    } else if (w >= 1000) {
+      std::snprintf(text, sizeof text, "fragment %d: %.3g t", k + 1, w / 1000);
+    } else {
+      std::snprintf(text, sizeof text, "fragment %d: %.3g kg", k + 1, w);
+    }
+    entries.push_back({text, FragmentColor(fragment_slots[c]), c, w});
+  }
+  if (any_left_out) entries.push_back({"removed column", RemovedColor(), -1, 0});
+  std::string title =
+      std::to_string(fragment_count) + (fragment_count == 1 ? " fragment" : " fragments");
+  SetLegend(entries, title);
 }
 
 CollapseRenderer::CollapseRenderer(CollapseModel model, const CollapseStyle& style)
@@ -643,7 +900,14 @@ CollapseRenderer::CollapseRenderer(CollapseModel model, const CollapseStyle& sty
   m.num_elements = m.model.connectivity.size() / 2;
   m.Validate();
   m.BuildAdjacency();
-  m.FitCamera();
+  m.BuildSolids();
+  double box[6];
+  if (m.model.view_bounds) {
+    std::copy_n(m.model.view_bounds->data(), 6, box);
+  } else {
+    SphereBounds(m.model.initial_position, m.model.radius, box);
+  }
+  m.FitCamera(box);
   m.BuildScene();
   m.PlaceCamera();
 }
@@ -656,6 +920,18 @@ void CollapseRenderer::SetOrbitAngle(double degrees) {
 }
 
 const std::vector<int>& CollapseRenderer::FragmentSlots() const { return impl_->fragment_slots; }
+const std::vector<LegendEntry>& CollapseRenderer::Legend() const { return impl_->legend_entries; }
+int CollapseRenderer::FragmentCount() const { return impl_->fragment_count; }
+
+std::array<int, 4> CollapseRenderer::LegendBox() const {
+  const Impl& m = *impl_;
+  if (!m.style.legend) return {0, 0, 0, 0};
+  int* p0 = m.legend->GetPositionCoordinate()->GetComputedDisplayValue(m.renderer);
+  int* p1 = m.legend->GetPosition2Coordinate()->GetComputedDisplayValue(m.renderer);
+  const int x0 = p0[0], y0 = p0[1], x1 = p1[0], y1 = p1[1];
+  return {std::min(x0, x1), m.style.height - std::max(y0, y1), std::max(x0, x1),
+          m.style.height - std::min(y0, y1)};
+}
 const CollapseStyle& CollapseRenderer::Style() const { return impl_->style; }
 
 void CollapseRenderer::Render(const CollapseFrame& f, Image& image) {
@@ -749,8 +1025,8 @@ void CollapseRenderer::Render(const CollapseFrame& f, Image& image) {
       const bool damage = m.style.color == ColorBy::kDamage;
       for (std::size_t i = 0; i < n; ++i) {
         float v = 0;
-        for (std::int32_t j = m.incident_start[i]; j < m.incident_start[i + 1]; ++j) {
-          const std::int32_t e = m.incident[j];
+        for (std::int32_t j = m.adjacency.offset[i]; j < m.adjacency.offset[i + 1]; ++j) {
+          const std::int32_t e = NodeElementAdjacency::Element(m.adjacency.entry[j]);
           float ev = f.element_value[e];
           if (damage && !f.failure_time.empty() && !(f.failure_time[e] > f.time)) ev = 1.0f;
           if (std::isfinite(ev)) v = std::max(v, ev);
@@ -761,7 +1037,31 @@ void CollapseRenderer::Render(const CollapseFrame& f, Image& image) {
         put(ec + 3 * k, m.MapValue(f.element_value[intact_list[k]]));
       break;
     }
+    case ColorBy::kCause: {
+      // Node: the cause of its earliest failed element (grey while all are intact), so broken
+      // ends show why they broke; elements: their ends' colours (solid members blend along).
+      for (std::size_t i = 0; i < n; ++i) {
+        int cause = 0;
+        double first = kInf;
+        for (std::int32_t j = m.adjacency.offset[i]; j < m.adjacency.offset[i + 1]; ++j) {
+          const std::int32_t e = NodeElementAdjacency::Element(m.adjacency.entry[j]);
+          if (f.failure_time.empty() || f.failure_time[e] > f.time) continue;
+          const int c = m.model.element_cause.empty() ? 0 : m.model.element_cause[e];
+          if (c != 0 && f.failure_time[e] < first) {
+            first = f.failure_time[e];
+            cause = c;
+          }
+        }
+        put(nc + 3 * i, CauseColor(cause));
+      }
+      for (vtkIdType k = 0; k < ni; ++k) {
+        std::copy_n(nc + 3 * m.model.connectivity[2 * intact_list[k]], 3, ec + 3 * k);
+      }
+      break;
+    }
   }
+  if (m.style.members == MemberStyle::kSolid) m.UpdateSolids(f);
+  if (m.style.camera == CameraView::kFollow) m.FollowFrame(f.position);
   m.node_colors->Modified();
   m.element_colors->Modified();
   m.spheres->Modified();
@@ -773,6 +1073,114 @@ void CollapseRenderer::Render(const CollapseFrame& f, Image& image) {
   m.time_label->SetInput(label);
   m.renderer->ResetCameraClippingRange();
   m.context.RenderTo(image);
+}
+
+void CollapseRenderer::Impl::UpdateSolids(const CollapseFrame& f) {
+  const std::size_t n = num_nodes, ne = num_elements;
+  intact_flag.assign(ne, 0);
+  for (std::int32_t e : intact_list) intact_flag[e] = 1;
+
+  // Panels: slab cells whose four elements are intact, on the sphere points.
+  in_intact_cell.assign(ne, 0);
+  std::vector<vtkIdType> quads;
+  quads.reserve(4 * cell_nodes.size());
+  for (std::size_t c = 0; c < cell_nodes.size(); ++c) {
+    const auto& es = cell_elements[c];
+    if (!(intact_flag[es[0]] && intact_flag[es[1]] && intact_flag[es[2]] && intact_flag[es[3]])) {
+      continue;
+    }
+    for (int k = 0; k < 4; ++k) {
+      quads.push_back(cell_nodes[c][k]);
+      in_intact_cell[es[k]] = 1;
+    }
+  }
+  const auto nq = static_cast<vtkIdType>(quads.size() / 4);
+  panel_offsets->SetNumberOfValues(nq + 1);
+  panel_connectivity->SetNumberOfValues(4 * nq);
+  for (vtkIdType q = 0; q <= nq; ++q) panel_offsets->SetValue(q, 4 * q);
+  std::copy(quads.begin(), quads.end(), panel_connectivity->GetPointer(0));
+  panel_offsets->Modified();
+  panel_connectivity->Modified();
+  panel_cells->SetData(panel_offsets, panel_connectivity);
+  panels->Modified();
+
+  // Boxes: every intact element but the slab elements of intact panels.
+  const auto slab = static_cast<std::int8_t>(MemberKind::kSlab);
+  box_list.clear();
+  for (std::size_t k = 0; k < intact_list.size(); ++k) {
+    const std::int32_t e = intact_list[k];
+    if (in_intact_cell[e] && !model.element_kind.empty() && model.element_kind[e] == slab) {
+      continue;
+    }
+    box_list.push_back(static_cast<std::int32_t>(k));
+  }
+  const auto nb = static_cast<vtkIdType>(box_list.size());
+  box_points->SetNumberOfPoints(8 * nb);
+  box_colors->SetNumberOfTuples(8 * nb);
+  box_offsets->SetNumberOfValues(6 * nb + 1);
+  box_connectivity->SetNumberOfValues(24 * nb);
+  float* bp = static_cast<float*>(box_points->GetVoidPointer(0));
+  unsigned char* bc = box_colors->GetPointer(0);
+  vtkIdType* off = box_offsets->GetPointer(0);
+  vtkIdType* con = box_connectivity->GetPointer(0);
+  const unsigned char* nc = node_colors->GetPointer(0);
+  const unsigned char* ec = element_colors->GetPointer(0);
+  const bool end_colors = style.color == ColorBy::kCause;
+  static constexpr int kFaces[6][4] = {{0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6},
+                                       {3, 0, 4, 7}, {0, 3, 2, 1}, {4, 5, 6, 7}};
+  for (vtkIdType b = 0; b < nb; ++b) {
+    const std::int32_t k = box_list[b];
+    const std::int32_t e = intact_list[k];
+    const std::int32_t na = model.connectivity[2 * e], nbn = model.connectivity[2 * e + 1];
+    const Vec3& pa = f.position[na];
+    const Vec3& pb = f.position[nbn];
+    Vec3 t = pb - pa;
+    const double len = t.norm();
+    t = len > 0 && std::isfinite(len) ? Vec3(t / len) : Vec3(1, 0, 0);
+    // Depth along the vertical for horizontal members, along x for upright ones.
+    const Vec3 ref = std::abs(t.z()) > 0.7 ? Vec3(1, 0, 0) : Vec3(0, 0, 1);
+    Vec3 u = ref - ref.dot(t) * t;
+    u = u.norm() > 1e-9 ? Vec3(u.normalized()) : Vec3(0, 1, 0);
+    const Vec3 v = t.cross(u);
+    const Vec3 hu = 0.5 * depth[e] * u, hv = 0.5 * width[e] * v;
+    const Vec3 corner[4] = {-hu - hv, hu - hv, hu + hv, -hu + hv};
+    float* p = bp + 24 * b;
+    for (int end = 0; end < 2; ++end) {
+      const Vec3& base = end == 0 ? pa : pb;
+      const unsigned char* col = end_colors ? nc + 3 * (end == 0 ? na : nbn) : ec + 3 * k;
+      for (int c = 0; c < 4; ++c) {
+        const Vec3 q = base + corner[c];
+        const int idx = 4 * end + c;
+        p[3 * idx] = static_cast<float>(q.x());
+        p[3 * idx + 1] = static_cast<float>(q.y());
+        p[3 * idx + 2] = static_cast<float>(q.z());
+        std::copy_n(col, 3, bc + 3 * (8 * b + idx));
+      }
+    }
+    for (int face = 0; face < 6; ++face) {
+      off[6 * b + face] = 24 * b + 4 * face;
+      for (int j = 0; j < 4; ++j) con[24 * b + 4 * face + j] = 8 * b + kFaces[face][j];
+    }
+  }
+  off[6 * nb] = 24 * nb;
+  box_points->Modified();
+  box_colors->Modified();
+  box_offsets->Modified();
+  box_connectivity->Modified();
+  box_cells->SetData(box_offsets, box_connectivity);
+  boxes->Modified();
+
+  // Spheres only for the nodes with no intact element (loose spheres); the others are inside
+  // their members.
+  float* r = radii->GetPointer(0);
+  for (std::size_t i = 0; i < n; ++i) {
+    bool attached = false;
+    for (std::int32_t j = adjacency.offset[i]; j < adjacency.offset[i + 1] && !attached; ++j) {
+      attached = intact_flag[NodeElementAdjacency::Element(adjacency.entry[j])] != 0;
+    }
+    r[i] = attached ? 0.0f : static_cast<float>(model.radius[i]);
+  }
+  radii->Modified();
 }
 
 std::array<double, 2> CollapseRenderer::Project(const Vec3& p) const {

@@ -6,9 +6,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <numeric>
 #include <system_error>
 
+#include "rubble/analysis/report.hpp"
+#include "rubble/analysis/run_data.hpp"
+#include "rubble/engine/frame.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/render/element_fields.hpp"
 #include "rubble/render/movie.hpp"
@@ -17,14 +19,6 @@ namespace rubble::render {
 
 namespace {
 
-int Find(std::vector<int>& parent, int i) {
-  while (parent[i] != i) {
-    parent[i] = parent[parent[i]];
-    i = parent[i];
-  }
-  return i;
-}
-
 std::string FrameFileName(std::int64_t k) {
   char name[64];
   std::snprintf(name, sizeof name, "frame_%06lld.png", static_cast<long long>(k));
@@ -32,32 +26,6 @@ std::string FrameFileName(std::int64_t k) {
 }
 
 }  // namespace
-
-void LabelFragments(const RunStatic& run, const std::vector<double>& failure_time, double time,
-                    std::vector<int>& label, std::vector<std::uint8_t>& standing) {
-  const int n = static_cast<int>(run.NumNodes());
-  std::vector<int> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  const std::size_t ne = run.connectivity.size() / 2;
-  for (std::size_t e = 0; e < ne; ++e) {
-    if (e < failure_time.size() && !(failure_time[e] > time)) continue;
-    const int a = Find(parent, run.connectivity[2 * e]),
-              b = Find(parent, run.connectivity[2 * e + 1]);
-    if (a != b) parent[std::max(a, b)] = std::min(a, b);
-  }
-  label.assign(n, -1);
-  int count = 0;
-  std::vector<int> id_of_root(n, -1);
-  for (int i = 0; i < n; ++i) {
-    const int r = Find(parent, i);
-    if (id_of_root[r] < 0) id_of_root[r] = count++;
-    label[i] = id_of_root[r];
-  }
-  standing.assign(count, 0);
-  for (int i = 0; i < n; ++i) {
-    if (i < static_cast<int>(run.support.size()) && run.support[i] != 0) standing[label[i]] = 1;
-  }
-}
 
 std::vector<std::int64_t> ParseFrameList(std::string_view list, std::int64_t num_frames) {
   std::vector<std::int64_t> out;
@@ -107,6 +75,48 @@ std::vector<std::int64_t> ParseFrameList(std::string_view list, std::int64_t num
     pos = comma + 1;
   }
   return out;
+}
+
+CollapseModel MakeCollapseModel(const RunStatic& run) {
+  CollapseModel model;
+  model.initial_position = run.initial_position;
+  model.radius = run.radius;
+  model.connectivity = run.connectivity;
+  model.node_kind = run.node_kind;
+  model.element_kind = run.element_kind;
+  const std::size_t ne = run.connectivity.size() / 2;
+  // Sections of a generated frame (docs/scene-format.md): columns h_c x b_c, beams h_b deep and
+  // b_b wide, slab strips h_s thick and a quarter of their length wide (intact slab cells are
+  // drawn as panels instead). Explicit scenes: from the node radii.
+  if (run.has_frame && run.element_kind.size() == ne) {
+    const FrameGeometry g = ComputeFrameGeometry(run.frame);
+    model.element_depth.resize(ne);
+    model.element_width.resize(ne);
+    for (std::size_t e = 0; e < ne; ++e) {
+      double d = 0, w = 0;
+      switch (static_cast<MemberKind>(run.element_kind[e])) {
+        case MemberKind::kColumn:
+          d = g.h_c;
+          w = g.b_c;
+          break;
+        case MemberKind::kBeam:
+          d = g.h_b;
+          w = g.b_b;
+          break;
+        case MemberKind::kSlab:
+          d = g.h_s;
+          w = std::max(g.h_s, 0.25 * g.L_s);
+          break;
+        default:
+          d = w = 2 * std::min(run.radius[run.connectivity[2 * e]],
+                               run.radius[run.connectivity[2 * e + 1]]);
+      }
+      model.element_depth[e] = static_cast<float>(d);
+      model.element_width[e] = static_cast<float>(w);
+    }
+  }
+
+  return model;
 }
 
 RunRenderResult RenderRun(const RunRenderOptions& opt) {
@@ -159,6 +169,11 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
                      ": --color plastic needs the dataset /elements/plastic, which "
                      "this run file does not have");
   }
+  if (opt.color == ColorBy::kCause && !fields.HasFailureCause()) {
+    throw InputError(opt.input +
+                     ": --color cause needs the dataset /elements/failure_cause (plastic law), "
+                     "which this run file does not have");
+  }
   if (opt.color == ColorBy::kMember && run.node_kind.empty()) {
     throw InputError(opt.input +
                      ": --color member needs a generated frame (no member kinds in "
@@ -166,12 +181,7 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   }
 
   // Static model
-  CollapseModel model;
-  model.initial_position = run.initial_position;
-  model.radius = run.radius;
-  model.connectivity = run.connectivity;
-  model.node_kind = run.node_kind;
-  model.element_kind = run.element_kind;
+  CollapseModel model = MakeCollapseModel(run);
   const std::size_t ne = run.connectivity.size() / 2;
   Frame frame;
   if (fields.HasFailureCause()) {
@@ -198,12 +208,45 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   if (std::none_of(model.removed.begin(), model.removed.end(), [](auto r) { return r != 0; })) {
     model.removed.clear();
   }
+  if (opt.color == ColorBy::kCause) model.element_cause = fields.FailureCause();
+
+  // The whole run in view: the bounding box of every frame's spheres (and the initial ones).
+  if (opt.camera != CameraView::kFollow) {
+    std::array<double, 6> box = {kInf, -kInf, kInf, -kInf, kInf, -kInf};
+    auto add = [&](const std::vector<Vec3>& position) {
+      for (std::size_t i = 0; i < position.size(); ++i) {
+        const Vec3& p = position[i];
+        if (!p.allFinite()) continue;
+        for (int k = 0; k < 3; ++k) {
+          box[2 * k] = std::min(box[2 * k], p[k] - run.radius[i]);
+          box[2 * k + 1] = std::max(box[2 * k + 1], p[k] + run.radius[i]);
+        }
+      }
+    };
+    add(run.initial_position);
+    const analysis::PositionReader positions(reader);
+    std::vector<Vec3> p;
+    for (std::int64_t k = 0; k < num_frames; ++k) {
+      positions.Read(k, p);
+      add(p);
+    }
+    if (box[0] <= box[1]) model.view_bounds = box;
+  }
+
+  // The fragments as `rubble analyze` finds them (same function, same defaults).
+  const analysis::RunExtras extras = analysis::ReadRunExtras(reader);
+  analysis::FailureData failures;
+  failures.cause = extras.failure_cause;
+  failures.removal_time = extras.removal_time;
+  const analysis::FragmentOptions fragment_options = analysis::AnalyzeOptions{}.fragments;
+  const bool exclude_removed = analysis::AnalyzeOptions{}.exclude_removed_nodes;
 
   CollapseStyle style;
   style.width = opt.width;
   style.height = opt.height;
   style.color = opt.color;
   style.camera = opt.camera;
+  style.members = opt.members;
   if (opt.color == ColorBy::kVelocity) {
     // Free-fall speed from the top of the structure: a fixed scale for the whole movie.
     double zmin = kInf, zmax = -kInf;
@@ -232,10 +275,10 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     movie = std::make_unique<MovieWriter>(opt.movie, opt.width, opt.height, opt.fps);
   }
 
-  const FragmentFunction fragments =
-      opt.fragments ? opt.fragments : FragmentFunction(LabelFragments);
   std::vector<int> label;
   std::vector<std::uint8_t> standing;
+  std::vector<double> component_mass;
+  int fragment_count = 0;
   std::vector<float> values;
   Image image;
   RunRenderResult result;
@@ -249,12 +292,26 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     cf.failure_time = frame.failure_time;
     cf.velocity = frame.velocity;
     if (opt.color == ColorBy::kFragment) {
-      fragments(run, frame.failure_time, frame.time, label, standing);
+      failures.failure_time = frame.failure_time;
+      const analysis::FrameFragments found =
+          analysis::FindFrameFragments(run, frame, failures, fragment_options, exclude_removed);
+      const analysis::Components& c = found.components;
+      label = c.label;
+      for (std::size_t n = 0; n < label.size() && !found.excluded.empty(); ++n) {
+        if (found.excluded[n]) label[n] = -1;
+      }
+      standing.assign(static_cast<std::size_t>(c.count), 0);
+      for (int sc : c.standing) standing[static_cast<std::size_t>(sc)] = 1;
+      component_mass.assign(static_cast<std::size_t>(c.count), 0.0);
+      for (const analysis::Fragment& fr : found.fragments.fragments) {
+        component_mass[static_cast<std::size_t>(fr.component)] = fr.mass;
+      }
       cf.fragment = label;
       cf.standing = standing;
-      const auto falling = std::count(standing.begin(), standing.end(), 0);
+      cf.component_mass = component_mass;
+      fragment_count = static_cast<int>(found.fragments.fragments.size());
       cf.caption =
-          std::to_string(falling) + (falling == 1 ? " falling fragment" : " falling fragments");
+          std::to_string(fragment_count) + (fragment_count == 1 ? " fragment" : " fragments");
     } else if (opt.color == ColorBy::kDamage) {
       fields.ReadDamage(k, values);
       cf.element_value = values;
@@ -274,6 +331,13 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     if (!opt.out_dir.empty()) WritePng(image, (fs::path(opt.out_dir) / FrameFileName(k)).string());
     if (movie) movie->AddFrame(image);
     ++result.frames;
+    RenderedFrame rf;
+    rf.index = k;
+    rf.time = frame.time;
+    rf.fragments = fragment_count;
+    rf.drawn_fragments = opt.color == ColorBy::kFragment ? renderer.FragmentCount() : 0;
+    rf.legend = renderer.Legend();
+    result.rendered.push_back(std::move(rf));
     if (opt.progress) opt.progress(i + 1, total);
   }
   if (movie) movie->Close();

@@ -301,6 +301,46 @@ TEST_F(RenderCommandTest, RemovedColumnIsMarked) {
   }
 }
 
+TEST_F(RenderCommandTest, MembersFollowCameraAndCauseColours) {
+  const std::string with = (dir_ / "with_cause_options.h5").string();
+  fs::copy_file(run_, with, fs::copy_options::overwrite_existing);
+  const RunStatic run = SmallFrame();
+  std::vector<std::int8_t> cause(run.NumElements(), 0);
+  for (std::size_t e = 0; e < cause.size(); ++e) {
+    if (IsRemovedColumn(run, e)) cause[e] = static_cast<std::int8_t>(FailureCause::kRemoved);
+    if (TouchesCorner(run, e)) cause[e] = 1;  // tension
+  }
+  WriteFailureCause(with, cause);
+  std::vector<Image> images;
+  for (const std::string options :
+       {"--members solid", "--members line", "--camera follow", "--color cause"}) {
+    const fs::path out = dir_ / ("options_" + std::to_string(images.size()));
+    const Result r = Render("'" + with + "' --out '" + out.string() +
+                            "' --frames 9 --size 320x240 -q " + options);
+    ASSERT_EQ(r.code, 0) << options << ": " << r.err;
+    images.push_back(ReadPng((out / "frame_000009.png").string()));
+  }
+  EXPECT_FALSE(images[0].rgb == images[1].rgb) << "solid and line members look the same";
+  // (follow frames this frame's box, here the run's box: the corner falls inside it; the camera
+  // itself is tested in collapse_renderer_test.cpp)
+  // The corner node broke off in tension: its sphere is drawn in the tension colour.
+  int tension = 0;
+  const Rgb8 red = CauseColor(1);
+  for (int y = 0; y < images[3].height; ++y) {
+    for (int x = 0; x < images[3].width; ++x) {
+      const std::uint8_t* p = images[3].Pixel(x, y);
+      tension += std::abs(p[0] - red.r) + std::abs(p[1] - red.g) + std::abs(p[2] - red.b) < 20;
+    }
+  }
+  EXPECT_GT(tension, 10);
+  const Result bad =
+      Render("'" + with + "' --out '" + (dir_ / "bad").string() + "' --members tube");
+  EXPECT_NE(bad.code, 0);
+  // --color cause needs /elements/failure_cause.
+  ExpectOneLineError(
+      Render("'" + run_ + "' --out '" + (dir_ / "nocause").string() + "' --color cause"));
+}
+
 TEST_F(RenderCommandTest, NoXConnectionEvenWithDisplaySet) {
   // A fake X server: libxcb connects to the abstract socket "/tmp/.X11-unix/X<N>" first. If the
   // renderer touched X it would connect here; nothing may arrive.
@@ -371,21 +411,6 @@ TEST(FrameListTest, ParsesIndicesRangesAndNegatives) {
   for (const char* bad : {"", "1,", "a", "10", "-11", "5-3", "1.5"}) {
     EXPECT_THROW(ParseFrameList(bad, 10), InputError) << bad;
   }
-}
-
-TEST(LabelFragmentsTest, StandingAndFallingParts) {
-  RunStatic run;
-  run.support = {2, 0, 0, 0};
-  run.mass.assign(4, 1.0);
-  run.connectivity = {0, 1, 1, 2, 2, 3};
-  std::vector<double> failure_time = {kInf, 0.5, kInf};
-  std::vector<int> label;
-  std::vector<std::uint8_t> standing;
-  LabelFragments(run, failure_time, 1.0, label, standing);
-  EXPECT_EQ(label, (std::vector<int>{0, 0, 1, 1}));
-  EXPECT_EQ(standing, (std::vector<std::uint8_t>{1, 0}));
-  LabelFragments(run, failure_time, 0.25, label, standing);
-  EXPECT_EQ(label, (std::vector<int>{0, 0, 0, 0}));
 }
 
 }  // namespace

@@ -13,18 +13,6 @@
 
 namespace rubble::render {
 
-// Labels the nodes by connected component of the elements intact at `time`
-// (failure_time[e] > time): label[n] in [0, count), standing[c] = 1 when component c holds a
-// pinned or clamped node. `rubble render` passes rubble::analysis::FindComponents.
-using FragmentFunction =
-    std::function<void(const RunStatic& run, const std::vector<double>& failure_time, double time,
-                       std::vector<int>& label, std::vector<std::uint8_t>& standing)>;
-
-// A self-contained union-find implementation of FragmentFunction (same definition as
-// rubble::analysis::FindComponents), used when none is given.
-void LabelFragments(const RunStatic& run, const std::vector<double>& failure_time, double time,
-                    std::vector<int>& label, std::vector<std::uint8_t>& standing);
-
 struct RunRenderOptions {
   std::string input;       // run file (.h5)
   std::string out_dir;     // PNG frames frame_NNNNNN.png (run-file frame index); "" = none
@@ -34,16 +22,32 @@ struct RunRenderOptions {
   int width = 1280, height = 720;
   ColorBy color = ColorBy::kFragment;
   CameraView camera = CameraView::kIso;
+  MemberStyle members = MemberStyle::kSolid;
   double fps = 30;
-  FragmentFunction fragments;                                           // empty = LabelFragments
   std::function<void(std::int64_t done, std::int64_t total)> progress;  // after each frame
 };
 
-struct RunRenderResult {
-  std::int64_t frames = 0;    // frames rendered
-  double seconds = 0;         // wall time, all included
-  double render_seconds = 0;  // rendering + read-back only
+// What one rendered frame shows.
+struct RenderedFrame {
+  std::int64_t index = 0;  // frame index in the run file
+  double time = 0;         // [s]
+  // ColorBy::kFragment: the fragments rubble::analysis::FindFrameFragments finds (the count
+  // `rubble analyze --frame index` reports) and those the renderer drew and counted.
+  int fragments = 0, drawn_fragments = 0;
+  std::vector<LegendEntry> legend;  // the swatches drawn
 };
+
+struct RunRenderResult {
+  std::int64_t frames = 0;              // frames rendered
+  std::vector<RenderedFrame> rendered;  // one per frame rendered, in order
+  double seconds = 0;                   // wall time, all included
+  double render_seconds = 0;            // rendering + read-back only
+};
+
+// The static part of the renderer's model from a run file's static data: positions, radii,
+// connectivity, member kinds and, for a generated frame, the element sections of its
+// FrameGeometry (columns h_c x b_c, beams h_b deep and b_b wide, slab strips h_s thick).
+CollapseModel MakeCollapseModel(const RunStatic& run);
 
 // Throws rubble::InputError (one line) on bad input: missing or broken file, no frames, frame
 // index out of range, --color damage/plastic without the dataset; std::runtime_error on
