@@ -1,7 +1,10 @@
 // Renderer speed (docs/rendering.md, "Performance"). Synthetic building-like scene, no engine run:
 // 4 x 4 bays of 4 m, 4 storeys of 3 m (16 m x 16 m x 12 m); every floor a 71 x 71 slab grid and
-// 25 columns of 13 elements per storey: about 21.4k nodes and 41k elements.
-//   build-render/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+// 25 columns of 13 elements per storey: about 21.4k nodes and 41k elements. BM_PaperFrame*: the
+// paper's frame itself (examples/frame-4x4x4.toml, 20,669 nodes, 39,236 elements, generated, not
+// run), with the sections of its FrameGeometry, a corner of the top two storeys falling.
+//   build/bench/render_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
+//   build/bench/render_bench --benchmark_filter=PaperFrame --benchmark_repetitions=7
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -12,6 +15,8 @@
 #include <vector>
 
 #include "rubble/engine/run_file.hpp"
+#include "rubble/engine/scene_io.hpp"
+#include "rubble/engine/simulation.hpp"
 #include "rubble/render/collapse_renderer.hpp"
 #include "rubble/render/movie.hpp"
 #include "rubble/render/plot.hpp"
@@ -157,6 +162,64 @@ void FrameBench(benchmark::State& state, bool png, ColorBy color) {
   std::filesystem::remove(path);
 }
 
+// The paper's 4x4x4 frame at 1280x720: the generated structure (no steps), a corner block of the
+// two top storeys (x, y > 8 m, z > 6 m) falling as one fragment, the elements across its
+// boundary failed. Arg: MemberStyle (0 solid, 1 line).
+void BM_PaperFrame(benchmark::State& state) {
+  static const auto data = [] {
+    struct Data {
+      rubble::RunStatic run;
+      std::vector<int> fragment;
+      std::vector<double> failure_time;
+    } d;
+    const rubble::Scene scene =
+        rubble::LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml");
+    rubble::Simulation sim(scene, 1);
+    sim.FillRunStatic(d.run);
+    const std::size_t n = d.run.NumNodes(), e = d.run.connectivity.size() / 2;
+    d.fragment.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3& p = d.run.initial_position[i];
+      if (p.x() > 8.1 && p.y() > 8.1 && p.z() > 6.1) d.fragment[i] = 1;
+    }
+    d.failure_time.assign(e, rubble::kInf);
+    for (std::size_t k = 0; k < e; ++k) {
+      if (d.fragment[d.run.connectivity[2 * k]] != d.fragment[d.run.connectivity[2 * k + 1]]) {
+        d.failure_time[k] = 0.05;
+      }
+    }
+    return d;
+  }();
+  CollapseStyle style;
+  style.width = 1280;
+  style.height = 720;
+  style.members = state.range(0) == 0 ? MemberStyle::kSolid : MemberStyle::kLine;
+  CollapseRenderer renderer(MakeCollapseModel(data.run), style);
+  const std::vector<std::uint8_t> standing = {1, 0};
+  const std::vector<double> mass = {0, 1e5};
+  std::vector<Vec3> pos = data.run.initial_position;
+  CollapseFrame f;
+  f.position = pos;
+  f.failure_time = data.failure_time;
+  f.fragment = data.fragment;
+  f.standing = standing;
+  f.component_mass = mass;
+  Image image;
+  renderer.Render(f, image);  // first frame: shader compilation, not timed
+  int step = 0;
+  for (auto _ : state) {
+    ++step;
+    for (std::size_t i = 0; i < pos.size(); ++i) {
+      if (data.fragment[i] != 0) pos[i].z() = data.run.initial_position[i].z() - 0.02 * (step % 50);
+    }
+    f.time = 0.1 + 0.01 * step;
+    renderer.Render(f, image);
+    benchmark::DoNotOptimize(image.rgb.data());
+  }
+  state.counters["nodes"] = static_cast<double>(pos.size());
+  state.counters["elements"] = static_cast<double>(data.failure_time.size());
+}
+
 void BM_Frame(benchmark::State& state) { FrameBench(state, false, ColorBy::kFragment); }
 void BM_FrameVelocity(benchmark::State& state) { FrameBench(state, false, ColorBy::kVelocity); }
 void BM_FramePng(benchmark::State& state) { FrameBench(state, true, ColorBy::kFragment); }
@@ -266,6 +329,13 @@ void BM_Plot(benchmark::State& state) {
 
 }  // namespace
 
+BENCHMARK(BM_PaperFrame)
+    ->ArgName("line")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(3.0);
 BENCHMARK(BM_Frame)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
 BENCHMARK(BM_FrameVelocity)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_FramePng)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(3.0);
