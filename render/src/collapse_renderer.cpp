@@ -511,6 +511,8 @@ void CollapseRenderer::Impl::BuildScene() {
   // The headlight alone leaves faces seen edge-on black: a good share of ambient light.
   box_actor->GetProperty()->SetAmbient(0.45);
   box_actor->GetProperty()->SetDiffuse(0.6);
+  // Closed boxes with outward faces (UpdateSolids): the back faces need not be rasterised.
+  box_actor->GetProperty()->BackfaceCullingOn();
   box_actor->SetVisibility(style.members == MemberStyle::kSolid);
   renderer->AddActor(box_actor);
 
