@@ -193,7 +193,8 @@ void BM_PaperFrame(benchmark::State& state) {
   CollapseStyle style;
   style.width = 1280;
   style.height = 720;
-  style.members = state.range(0) == 0 ? MemberStyle::kSolid : MemberStyle::kLine;
+  style.members = state.range(0) == 1 ? MemberStyle::kLine : MemberStyle::kSolid;
+  style.ambient_occlusion = state.range(0) == 2;
   CollapseRenderer renderer(MakeCollapseModel(data.run), style);
   const std::vector<std::uint8_t> standing = {1, 0};
   const std::vector<double> mass = {0, 1e5};
@@ -333,6 +334,7 @@ BENCHMARK(BM_PaperFrame)
     ->ArgName("line")
     ->Arg(0)
     ->Arg(1)
+    ->Arg(2)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(3.0);

@@ -22,7 +22,7 @@ struct RenderArgs {
                                  members = "solid", movie;
   std::int64_t every = 1;
   double fps = 30;
-  bool quiet = false;
+  bool quiet = false, ambient_occlusion = false;
 };
 
 void ParseSize(const std::string& s, int& w, int& h) {
@@ -54,6 +54,7 @@ void Run(const RenderArgs& a) {
   opt.color = *color;
   opt.camera = *camera;
   opt.members = *members;
+  opt.ambient_occlusion = a.ambient_occlusion;
   if (!a.frames.empty()) {
     // The frame count is needed to resolve negative indices and to check ranges.
     const RunReader probe(a.file);
@@ -110,6 +111,8 @@ void AddRenderCommand(CLI::App& app, int& exit_code) {
                   "also write a movie: FILE.mp4 (H.264) or FILE.gif (ffmpeg)");
   cmd->add_option("--fps", args->fps, "movie frame rate (default 30)")
       ->check(CLI::Range(0.1, 240.0));
+  cmd->add_flag("--ambient-occlusion", args->ambient_occlusion,
+                "screen-space ambient occlusion (slower: about 3x a frame)");
   cmd->add_flag("--quiet,-q", args->quiet, "print nothing but errors");
   cmd->callback([args, &exit_code] {
     try {

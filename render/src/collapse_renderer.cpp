@@ -19,7 +19,9 @@
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
 #include <vtkProperty.h>
+#include <vtkRenderStepsPass.h>
 #include <vtkRenderer.h>
+#include <vtkSSAOPass.h>
 #include <vtkScalarBarActor.h>
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
@@ -445,6 +447,18 @@ void CollapseRenderer::Impl::BuildScene() {
   renderer->SetBackground2(bg_top);
   renderer->GradientBackgroundOn();
   if (style.antialias) renderer->UseFXAAOn();
+  if (style.ambient_occlusion) {
+    vtkNew<vtkRenderStepsPass> steps;
+    vtkNew<vtkSSAOPass> ssao;
+    const double size =
+        std::max({bounds[1] - bounds[0], bounds[3] - bounds[2], bounds[5] - bounds[4]});
+    ssao->SetRadius(0.03 * size);
+    ssao->SetBias(0.002 * size);
+    ssao->SetKernelSize(32);
+    ssao->BlurOn();
+    ssao->SetDelegatePass(steps);
+    renderer->SetPass(ssao);
+  }
 
   // Spheres
   points->SetDataTypeToFloat();

@@ -247,6 +247,7 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   style.color = opt.color;
   style.camera = opt.camera;
   style.members = opt.members;
+  style.ambient_occlusion = opt.ambient_occlusion;
   if (opt.color == ColorBy::kVelocity) {
     // Free-fall speed from the top of the structure: a fixed scale for the whole movie.
     double zmin = kInf, zmax = -kInf;

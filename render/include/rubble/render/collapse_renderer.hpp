@@ -90,9 +90,10 @@ struct CollapseStyle {
   CameraView camera = CameraView::kIso;
   double value_min = 0, value_max = 1;  // colour range of kDamage, kVelocity, kPlastic
   MemberStyle members = MemberStyle::kSolid;
-  float line_width = 2;      // intact elements with MemberStyle::kLine [px]
-  int legend_fragments = 5;  // fragments named in the legend (the heaviest)
-  bool antialias = false;    // FXAA (about +110 ms per 1280x720 frame on llvmpipe)
+  float line_width = 2;            // intact elements with MemberStyle::kLine [px]
+  int legend_fragments = 5;        // fragments named in the legend (the heaviest)
+  bool antialias = false;          // FXAA (about +110 ms per 1280x720 frame on llvmpipe)
+  bool ambient_occlusion = false;  // screen-space AO (vtkSSAOPass); see docs/rendering.md
   bool legend = true;
 };
 

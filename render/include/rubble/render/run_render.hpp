@@ -23,6 +23,7 @@ struct RunRenderOptions {
   ColorBy color = ColorBy::kFragment;
   CameraView camera = CameraView::kIso;
   MemberStyle members = MemberStyle::kSolid;
+  bool ambient_occlusion = false;  // CollapseStyle::ambient_occlusion
   double fps = 30;
   std::function<void(std::int64_t done, std::int64_t total)> progress;  // after each frame
 };
