@@ -479,8 +479,12 @@ TEST_F(RunFileTest, WrongShapeAndTypeAreNamed) {
     H5Ldelete(file, "/nodes/radius", H5P_DEFAULT);
     const hsize_t n[1] = {6};
     const hid_t space6 = H5Screate_simple(1, n, nullptr);
-    H5Dclose(H5Dcreate2(file, "/nodes/radius", H5T_IEEE_F64LE, space6, H5P_DEFAULT, H5P_DEFAULT,
-                        H5P_DEFAULT));
+    const hid_t d = H5Dcreate2(file, "/nodes/radius", H5T_IEEE_F64LE, space6, H5P_DEFAULT,
+                               H5P_DEFAULT, H5P_DEFAULT);
+    // Written: an unwritten dataset is an error of its own (no rows stored).
+    const double radius[6] = {0.1, 0.1, 0.1, 0.1, 0.1, 0.1};
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, radius);
+    H5Dclose(d);
     H5Sclose(space6);
     H5Fclose(file);
   }
