@@ -127,9 +127,8 @@ std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
   std::string shape;
   for (const auto& [key, values] : spec.grid) {
     shape += (shape.empty() ? "" : " x ") + std::to_string(values.size());
-    count = values.size() == 0 || count <= kMaxGridPoints / values.size()
-                ? count * values.size()
-                : kMaxGridPoints + 1;
+    count = values.size() == 0 || count <= kMaxGridPoints / values.size() ? count * values.size()
+                                                                          : kMaxGridPoints + 1;
   }
   if (count > kMaxGridPoints) {
     Fail(spec.path, "grid", shape,

@@ -130,10 +130,10 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
   if (any_label) {
     vtkChartLegend* legend = chart->GetLegend();
     detail::StyleText(legend->GetLabelProperties(), 13);
-    const bool left = spec.legend == LegendCorner::kTopLeft ||
-                      spec.legend == LegendCorner::kBottomLeft;
-    const bool top = spec.legend == LegendCorner::kTopLeft ||
-                     spec.legend == LegendCorner::kTopRight;
+    const bool left =
+        spec.legend == LegendCorner::kTopLeft || spec.legend == LegendCorner::kBottomLeft;
+    const bool top =
+        spec.legend == LegendCorner::kTopLeft || spec.legend == LegendCorner::kTopRight;
     legend->SetHorizontalAlignment(left ? vtkChartLegend::LEFT : vtkChartLegend::RIGHT);
     legend->SetVerticalAlignment(top ? vtkChartLegend::TOP : vtkChartLegend::BOTTOM);
   }
