@@ -86,11 +86,10 @@ void CopyInto(std::vector<Vec3>& dst,
 }
 
 py::dict EnergiesDict(const Energies& e) {
-  return py::dict(
-      "kinetic"_a = e.kinetic, "elastic"_a = e.elastic, "gravitational"_a = e.gravitational,
-      "external"_a = e.external, "damping"_a = e.damping, "plastic"_a = e.plastic,
-      "contact_elastic"_a = e.contact_elastic, "contact_dissipated"_a = e.contact_dissipated,
-      "removed"_a = e.removed, "total"_a = e.Total());
+  py::dict d;
+  for (const EnergyField& f : kEnergyFields) d[f.name] = e.*f.member;
+  d["total"] = e.Total();
+  return d;
 }
 
 // The CLI's default thread count (apps/rubble/cmd_run.cpp): one thread for small models, whose
@@ -491,18 +490,8 @@ PYBIND11_MODULE(_rubble, m) {
           "energies",
           [](const PyRunFile& f) {
             const std::vector<Energies> e = f.get().ReadEnergies();
-            const std::vector<std::pair<const char*, double Energies::*>> fields = {
-                {"kinetic", &Energies::kinetic},
-                {"elastic", &Energies::elastic},
-                {"gravitational", &Energies::gravitational},
-                {"external", &Energies::external},
-                {"damping", &Energies::damping},
-                {"plastic", &Energies::plastic},
-                {"contact_elastic", &Energies::contact_elastic},
-                {"contact_dissipated", &Energies::contact_dissipated},
-                {"removed", &Energies::removed}};
             py::dict d;
-            for (const auto& [name, field] : fields) {
+            for (const auto& [name, field] : kEnergyFields) {
               py::array_t<double> a(static_cast<py::ssize_t>(e.size()));
               auto r = a.mutable_unchecked<1>();
               for (std::size_t k = 0; k < e.size(); ++k) r(k) = e[k].*field;

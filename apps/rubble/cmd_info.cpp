@@ -71,16 +71,10 @@ Summary Summarize(const RunReader& reader) {
 }
 
 std::vector<std::pair<const char*, double>> EnergyRows(const Energies& e) {
-  return {{"kinetic", e.kinetic},
-          {"elastic", e.elastic},
-          {"gravitational", e.gravitational},
-          {"external", e.external},
-          {"damping", e.damping},
-          {"plastic", e.plastic},
-          {"contact_elastic", e.contact_elastic},
-          {"contact_dissipated", e.contact_dissipated},
-          {"removed", e.removed},
-          {"total", e.Total()}};
+  std::vector<std::pair<const char*, double>> rows;
+  for (const EnergyField& f : kEnergyFields) rows.emplace_back(f.name, e.*f.member);
+  rows.emplace_back("total", e.Total());
+  return rows;
 }
 
 std::vector<std::pair<const char*, double>> FrameRows(const FrameParams& f) {

@@ -45,22 +45,6 @@ constexpr unsigned kGzipLevel = 1;            // deflate level of per-frame node
 constexpr hsize_t kScalarChunkFrames = 1024;  // frames per chunk of the scalar series
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-struct EnergyField {
-  const char* name;
-  double Energies::*member;
-};
-constexpr std::array<EnergyField, 9> kEnergyFields{{
-    {"kinetic", &Energies::kinetic},
-    {"elastic", &Energies::elastic},
-    {"gravitational", &Energies::gravitational},
-    {"external", &Energies::external},
-    {"damping", &Energies::damping},
-    {"plastic", &Energies::plastic},
-    {"contact_elastic", &Energies::contact_elastic},
-    {"contact_dissipated", &Energies::contact_dissipated},
-    {"removed", &Energies::removed},
-}};
-
 // FrameParams scalars stored as attributes of /frame.
 struct FrameIntField {
   const char* name;

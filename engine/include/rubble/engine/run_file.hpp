@@ -6,6 +6,7 @@
 // schema and throws InputError (one line naming the file and the dataset) on anything wrong.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -44,6 +45,25 @@ struct Energies {
            std::abs(external - start.external);
   }
 };
+
+// The energy accounts by name, in the order of the run file's /energy group: the one list that
+// writers, readers, `rubble info` and the Python module iterate (a new account is a member of
+// Energies, a term of Total(), and a row here).
+struct EnergyField {
+  const char* name;
+  double Energies::*member;
+};
+inline constexpr std::array<EnergyField, 9> kEnergyFields{{
+    {"kinetic", &Energies::kinetic},
+    {"elastic", &Energies::elastic},
+    {"gravitational", &Energies::gravitational},
+    {"external", &Energies::external},
+    {"damping", &Energies::damping},
+    {"plastic", &Energies::plastic},
+    {"contact_elastic", &Energies::contact_elastic},
+    {"contact_dissipated", &Energies::contact_dissipated},
+    {"removed", &Energies::removed},
+}};
 
 // Everything about a run that does not change with time.
 struct RunStatic {
