@@ -77,8 +77,8 @@ def main():
     ap.add_argument("--rubble", default="build/apps/rubble")
     ap.add_argument("--thresholds", default="0.01,0.03,0.1")
     ap.add_argument("--later", type=float, default=1.0, help="seconds after the stop [s]")
-    ap.add_argument("--floor", type=float, default=None,
-                    help="rest_kinetic_energy [J] (default: the run's scene value, else 1)")
+    ap.add_argument("--floor", type=float, default=1.0,
+                    help="rest_kinetic_energy [J] (default 1, the examples' value)")
     ap.add_argument("--duration", type=float, default=0.05, help="rest_duration [s]")
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
@@ -95,9 +95,8 @@ def main():
         if not np.isfinite(removal):
             print(f"{path}: no removal recorded; skipped", file=sys.stderr)
             continue
-        floor = args.floor if args.floor is not None else 1.0
         for r in thresholds:
-            i = rest_frame(time, kinetic, removal, r, floor, args.duration)
+            i = rest_frame(time, kinetic, removal, r, args.floor, args.duration)
             if i is None:
                 rows.append([os.path.basename(path), fmt(r), "not at rest"] + ["-"] * (len(keys) + 1))
                 continue
