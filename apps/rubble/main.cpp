@@ -1,4 +1,5 @@
 // rubble: progressive-collapse simulation of RC frames (see README.md).
+#include <malloc.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -28,10 +29,22 @@ void UseShortOpenMPSpin(char** argv) {
   // exec failed (no /proc): carry on with the long spin.
 }
 
+// glibc gives freed memory back to the kernel as soon as 128 kB lie free at the top of the heap,
+// and serves blocks above a (dynamic) threshold by mmap / munmap. HDF5 allocates and frees its
+// chunk, filter and metadata buffers at every frame, so each frame paid for brk / munmap and
+// their TLB shoot-downs (costly in a virtual machine): a cantilever writing 1,001 frames spent
+// 13.8 s, 1.7 s of them user time (docs/PERFORMANCE.md, "Output"). Keeping up to 256 MB free at
+// the top and mmapping only blocks above 32 MB took it to 3.0 s. Set before anything allocates.
+void KeepFreedMemory() {
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   UseShortOpenMPSpin(argv);
+  KeepFreedMemory();
   CLI::App app{"rubble: DEM simulation of progressive collapse in RC frames"};
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("rubble ") + RUBBLE_APP_VERSION);
