@@ -67,27 +67,33 @@ def check_xdmf(xmf_path, f, frames):
         for item in grid.iter("DataItem"):
             if item.get("Format") != "HDF":
                 continue
-            # "FILE:/path" or, for one frame of a series, "FILE:/path|start:stride:count:space".
-            name, rest = item.text.strip().split(":", 1)
-            path, _, slab = rest.partition("|")
+            # "FILE:/path": a static dataset, or /xdmf/frame_K/NAME, a virtual view of frame K.
+            name, path = item.text.strip().split(":", 1)
             with h5py.File(os.path.join(here, name), "r") as g:
                 if path not in g:
                     fail(f"{xmf_path}: grid {k} references missing {path}")
                 shape = g[path].shape
-            dims = [int(v) for v in item.get("Dimensions").split()]
-            if not slab:
+                dims = [int(v) for v in item.get("Dimensions").split()]
                 if list(shape) != dims:
                     fail(f"{xmf_path}: grid {k}: {path} has shape {shape}, sidecar says {dims}")
-                continue
-            start, stride, count, space = ([int(v) for v in part.split()]
-                                           for part in slab.split(":"))
-            if not (len(start) == len(stride) == len(count) == len(space) == len(shape)):
-                fail(f"{xmf_path}: grid {k}: hyperslab {slab} does not match rank of {shape}")
-            if count != dims or start[0] != k or space[0] != k + 1:
-                fail(f"{xmf_path}: grid {k}: hyperslab {slab} (dims {dims}) is not frame {k}")
-            for s, st, c, n in zip(start, stride, count, shape):
-                if c > 0 and s + (c - 1) * st >= n:
-                    fail(f"{xmf_path}: grid {k}: hyperslab {slab} outside {shape}")
+                if path.startswith("/xdmf/"):
+                    view = g[path]
+                    frame_group, series = path.split("/")[2], path.split("/")[3]
+                    if frame_group != f"frame_{k:06d}":
+                        fail(f"{xmf_path}: grid {k} references {path}")
+                    if not view.is_virtual:
+                        fail(f"{xmf_path}: {path} is not a virtual dataset")
+                    sources = view.virtual_sources()
+                    if len(sources) != 1 or sources[0].file_name != ".":
+                        fail(f"{xmf_path}: {path} maps onto {sources}")
+                    source = sources[0].dset_name
+                    # Values of the first and the last grid against the series' row.
+                    if k in (0, len(grids) - 1):
+                        a, b = view[()], g[source][k]
+                        if a.shape != b.shape or not (
+                                (a == b) | (np.isnan(a) & np.isnan(b)) if a.dtype.kind == "f"
+                                else a == b).all():
+                            fail(f"{xmf_path}: grid {k}: {path} differs from {source}[{k}]")
     return len(grids)
 
 

@@ -13,7 +13,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libxdmf-dev
   ffmpeg python3 python3-h5py python3-numpy
-  python3-dev pybind11-dev python3-pytest
+  python3-dev pybind11-dev python3-pytest python3-meshio
 )
 missing=()
 for p in "${PKGS[@]}"; do

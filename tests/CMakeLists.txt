@@ -64,6 +64,11 @@ add_test(NAME xdmf_sidecar_reads_back
   COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/xdmf/test_xdmf_sidecar.py
           --rubble $<TARGET_FILE:rubble> --dump=${_xdmf3_dump} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(xdmf_sidecar_reads_back PROPERTIES TIMEOUT 300)
+# The same sidecars through meshio's TimeSeriesReader (python3-meshio).
+add_test(NAME xdmf_meshio_reads_back
+  COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/xdmf/test_meshio.py
+          --rubble $<TARGET_FILE:rubble> --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(xdmf_meshio_reads_back PROPERTIES TIMEOUT 300)
 
 # The hostile-input corpus (tests/hostile/, docs/RELIABILITY.md "Hostile inputs"): malformed,
 # absurd and damaged scenes, run files, sweep and study files against every subcommand, each

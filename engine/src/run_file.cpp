@@ -101,6 +101,16 @@ constexpr std::array<const char*, 8> kSchemaAttributes{
     "scene",      "scene_path", "format_version", "rubble_version",
     "integrator", "dt",         "dt_estimate",    "status"};
 
+// Per-frame views for XDMF readers: /xdmf/frame_NNNNNN/{position, velocity, ...} are virtual
+// datasets, each mapped onto one row of its series in this same file (no data are copied).
+constexpr const char* kXdmfGroup = "/xdmf";
+
+std::string XdmfFrameName(std::int64_t k) {
+  char name[32];
+  std::snprintf(name, sizeof name, "frame_%06lld", static_cast<long long>(k));
+  return name;
+}
+
 std::string XdmfPathFor(const std::string& path) {
   std::filesystem::path p(path);
   p.replace_extension(".xmf");
@@ -191,6 +201,7 @@ class XdmfSidecar {
     n_ = run.NumNodes();
     e_ = run.NumElements();
     has_frame_ = run.has_frame;
+    has_plasticity_ = run.has_plasticity;
     if (::ftruncate(fd_, 0) != 0) {
       throw WriteError(path_ + ": cannot write XDMF sidecar: " + std::strerror(errno));
     }
@@ -246,48 +257,36 @@ class XdmfSidecar {
            std::to_string(precision) + "\" Format=\"HDF\">" + h5_ + ":" + dataset + "</DataItem>";
   }
 
-  // Row k of a [F, rest...] series, in Xdmf 3's own HDF hyperslab syntax
-  // "FILE:/path|start:stride:count:dataspace" (ParaView's Xdmf3 readers then read just that
-  // frame; they do not support ItemType="HyperSlab" items). The dataspace's frame extent is
-  // k + 1, the frames written when this grid was; readers select in the dataset as stored.
-  void Slab(std::string& out, std::int64_t k, const std::vector<std::size_t>& rest,
-            const char* number_type, int precision, const char* dataset) const {
-    std::string count = "1", start = std::to_string(k), stride = "1", space = std::to_string(k + 1);
-    for (std::size_t r : rest) {
-      const std::string extent = std::to_string(r);
-      count.append(" ").append(extent);
-      start += " 0";
-      stride += " 1";
-      space.append(" ").append(extent);
-    }
-    Item(out, count, number_type, precision,
-         std::string(dataset) + "|" + start + ":" + stride + ":" + count + ":" + space);
+  // Frame k of a series: the whole virtual dataset /xdmf/frame_k/NAME (RunWriter maps it onto
+  // row k of the series), so every XDMF reader (Xdmf 3 and 2, meshio) reads just that frame.
+  void Frame(std::string& out, const std::string& group, const std::string& dims,
+             const char* number_type, int precision, const char* name) const {
+    Item(out, dims, number_type, precision, group + "/" + name);
   }
 
   void AppendGrid(std::int64_t k, double time, std::string& out) const {
-    char name[32];
-    std::snprintf(name, sizeof name, "frame_%06lld", static_cast<long long>(k));
+    const std::string name = XdmfFrameName(k), group = std::string(kXdmfGroup) + "/" + name;
     char time_text[40];
     std::snprintf(time_text, sizeof time_text, "%.17g", time);
     const std::string n = std::to_string(n_), e = std::to_string(e_);
-    out += "      <Grid Name=\"" + std::string(name) + "\" GridType=\"Uniform\">\n";
+    out += "      <Grid Name=\"" + name + "\" GridType=\"Uniform\">\n";
     out += "        <Time Value=\"" + std::string(time_text) + "\"/>\n";
     out += "        <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"" +
            e + "\">";
     Item(out, e + " 2", "Int", 4, "/elements/connectivity");
     out += "</Topology>\n";
     out += "        <Geometry GeometryType=\"XYZ\">";
-    Slab(out, k, {n_, 3}, "Float", 8, "/nodes/position");
+    Frame(out, group, n + " 3", "Float", 8, "position");
     out += "</Geometry>\n";
     auto attribute = [&](const char* attr, const char* type, const char* center) {
       out += "        <Attribute Name=\"" + std::string(attr) + "\" AttributeType=\"" + type +
              "\" Center=\"" + center + "\">";
     };
     attribute("velocity", "Vector", "Node");
-    Slab(out, k, {n_, 3}, "Float", 8, "/nodes/velocity");
+    Frame(out, group, n + " 3", "Float", 8, "velocity");
     out += "</Attribute>\n";
     attribute("angular_velocity", "Vector", "Node");
-    Slab(out, k, {n_, 3}, "Float", 8, "/nodes/angular_velocity");
+    Frame(out, group, n + " 3", "Float", 8, "angular_velocity");
     out += "</Attribute>\n";
     attribute("radius", "Scalar", "Node");
     Item(out, n, "Float", 8, "/nodes/radius");
@@ -298,9 +297,19 @@ class XdmfSidecar {
     attribute("support", "Scalar", "Node");
     Item(out, n, "Char", 1, "/nodes/support");
     out += "</Attribute>\n";
-    attribute("intact", "Scalar", "Cell");
-    Slab(out, k, {e_}, "UChar", 1, "/elements/intact");
-    out += "</Attribute>\n";
+    if (e_ > 0) {
+      attribute("intact", "Scalar", "Cell");
+      Frame(out, group, e, "UChar", 1, "intact");
+      out += "</Attribute>\n";
+      if (has_plasticity_) {
+        attribute("damage", "Scalar", "Cell");
+        Frame(out, group, e, "Float", 8, "damage");
+        out += "</Attribute>\n";
+        attribute("plastic", "Scalar", "Cell");
+        Frame(out, group, e, "Float", 8, "plastic");
+        out += "</Attribute>\n";
+      }
+    }
     if (has_frame_) {
       attribute("member_kind", "Scalar", "Cell");
       Item(out, e, "Char", 1, "/elements/member_kind");
@@ -315,6 +324,7 @@ class XdmfSidecar {
   std::string path_, h5_, grid_;
   std::size_t n_ = 0, e_ = 0;
   bool has_frame_ = false;
+  bool has_plasticity_ = false;
   bool created_ = false;
   int fd_ = -1;
   off_t end_ = 0;  // where the footer starts
@@ -384,6 +394,30 @@ bool AppendRow(Series& s, hsize_t k, const void* data) {
   return H5Dwrite(s.dset.get(), s.mem_type, s.mem.get(), file_space.get(), H5P_DEFAULT, data) >= 0;
 }
 
+// A virtual dataset `name` in `group` of the shape of one row of `s`, mapped onto row k of the
+// series `source` (its path in this file). Readers of the view see exactly that frame.
+bool CreateRowView(hid_t group, const char* name, Kind kind, const Series& s, hsize_t k,
+                   const char* source, const void* fill) {
+  const int rank = static_cast<int>(s.row.size()) + 1;
+  std::vector<hsize_t> dims{k + 1}, start(rank, 0), count{1};
+  dims.insert(dims.end(), s.row.begin(), s.row.end());
+  count.insert(count.end(), s.row.begin(), s.row.end());
+  start[0] = k;
+  Id view_space = h5::Space(H5Screate_simple(rank - 1, s.row.data(), nullptr));
+  Id source_space = h5::Space(H5Screate_simple(rank, dims.data(), nullptr));
+  Id dcpl = h5::Plist(H5Pcreate(H5P_DATASET_CREATE));
+  if (!view_space || !source_space || !dcpl ||
+      H5Sselect_hyperslab(source_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                          nullptr) < 0 ||
+      (fill != nullptr && H5Pset_fill_value(dcpl.get(), s.mem_type, fill) < 0) ||
+      H5Pset_virtual(dcpl.get(), view_space.get(), ".", source, source_space.get()) < 0) {
+    return false;
+  }
+  Id view = h5::Dataset(H5Dcreate2(group, name, h5::FileType(kind), view_space.get(), H5P_DEFAULT,
+                                   dcpl.get(), H5P_DEFAULT));
+  return static_cast<bool>(view);
+}
+
 // A fixed-size contiguous dataset written in full.
 Id WriteArray(hid_t loc, const char* name, Kind kind, const std::vector<hsize_t>& dims,
               const void* data) {
@@ -435,6 +469,7 @@ struct RunWriter::Impl {
   std::array<Series, kEnergyFields.size()> energy;
   Series energy_total;
   Id failure_time;
+  Id xdmf;  // the per-frame views of the XDMF sidecar
   bool has_plasticity = false;
   Series damage, plastic;                   // [F, E] with the plastic law
   Id failure_cause;                         // [E] int8, overwritten at every frame
@@ -523,6 +558,7 @@ void RunWriter::Impl::CloseHandles() {
   for (auto& s : energy) s = {};
   energy_total = {};
   failure_time.Reset();
+  xdmf.Reset();
   damage = {};
   plastic = {};
   failure_cause.Reset();
@@ -541,6 +577,7 @@ void RunWriter::Impl::Abandon(const std::string& what, const std::string& detail
   for (auto& s : energy) s.dset.Release();
   failure_time.Release();
   failure_cause.Release();
+  xdmf.Release();
   file.Release();
   RepairEndOfFile(path);
   sidecar.Release();
@@ -603,7 +640,8 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   Id nodes = h5::Group(H5Gcreate2(root, "nodes", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
   Id elements = h5::Group(H5Gcreate2(root, "elements", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
   Id energies = h5::Group(H5Gcreate2(root, "energy", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  if (!nodes || !elements || !energies) Fail("cannot create groups");
+  xdmf = h5::Group(H5Gcreate2(root, kXdmfGroup, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  if (!nodes || !elements || !energies || !xdmf) Fail("cannot create groups");
 
   WriteArray(nodes.get(), "id", Kind::kI64, {n}, run.node_id.data());
   WriteArray(nodes.get(), "mass", Kind::kF64, {n}, run.mass.data());
@@ -802,6 +840,29 @@ void RunWriter::Append(const Frame& frame) {
   if (ok && e > 0) {
     ok = H5Dwrite(w.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
                   frame.failure_time.data()) >= 0;
+  }
+  if (ok) {
+    // The frame's views for XDMF readers (the sidecar's grid of this frame names them).
+    Id views =
+        h5::Group(H5Gcreate2(w.xdmf.get(), XdmfFrameName(static_cast<std::int64_t>(k)).c_str(),
+                             H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    ok = static_cast<bool>(views) &&
+         CreateRowView(views.get(), "position", Kind::kF64, w.position, k, "/nodes/position",
+                       &kNaN) &&
+         CreateRowView(views.get(), "velocity", Kind::kF64, w.velocity, k, "/nodes/velocity",
+                       &kNaN) &&
+         CreateRowView(views.get(), "angular_velocity", Kind::kF64, w.angular_velocity, k,
+                       "/nodes/angular_velocity", &kNaN);
+    if (ok && e > 0) {
+      ok =
+          CreateRowView(views.get(), "intact", Kind::kU8, w.intact, k, "/elements/intact", nullptr);
+      if (ok && w.has_plasticity) {
+        ok = CreateRowView(views.get(), "damage", Kind::kF64, w.damage, k, "/elements/damage",
+                           &kNaN) &&
+             CreateRowView(views.get(), "plastic", Kind::kF64, w.plastic, k, "/elements/plastic",
+                           &kNaN);
+      }
+    }
   }
   if (!ok) w.Abandon("cannot write frame " + std::to_string(k));
   if (H5Fflush(w.file.get(), H5F_SCOPE_LOCAL) < 0) {

@@ -615,12 +615,33 @@ TEST_F(RunFileTest, SidecarListsEveryFrame) {
   const std::string xmf = ReadText(Path("side.xmf"));
   EXPECT_NE(xmf.find("CollectionType=\"Temporal\""), std::string::npos);
   EXPECT_NE(xmf.find("TopologyType=\"Polyline\""), std::string::npos);
-  // Frame 3 of the positions in Xdmf 3's hyperslab syntax (start:stride:count:dataspace).
-  EXPECT_NE(xmf.find(">side.h5:/nodes/position|3 0 0:1 1 1:1 8 3:4 8 3</DataItem>"),
+  // Frame 3 of the positions: a whole dataset, the virtual view of that row.
+  EXPECT_NE(xmf.find("Dimensions=\"8 3\" NumberType=\"Float\" Precision=\"8\" "
+                     "Format=\"HDF\">side.h5:/xdmf/frame_000003/position</DataItem>"),
             std::string::npos)
       << xmf;
   EXPECT_NE(xmf.find("Name=\"intact\""), std::string::npos);
   EXPECT_NE(xmf.find("<Time Value=\"0.30000000000000004\"/>"), std::string::npos);
+  // Every view reads as its frame of the series.
+  const hid_t file = H5Fopen(Path("side.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  for (int k = 0; k < 4; ++k) {
+    MakeFrame(run, k, f);
+    char name[64];
+    std::snprintf(name, sizeof name, "/xdmf/frame_%06d/velocity", k);
+    const hid_t view = H5Dopen2(file, name, H5P_DEFAULT);
+    ASSERT_GE(view, 0) << name;
+    const hid_t dcpl = H5Dget_create_plist(view);
+    EXPECT_EQ(H5Pget_layout(dcpl), H5D_VIRTUAL) << name;
+    H5Pclose(dcpl);
+    std::vector<double> v(3 * f.velocity.size());
+    ASSERT_GE(H5Dread(view, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+    for (std::size_t i = 0; i < f.velocity.size(); ++i) {
+      for (int c = 0; c < 3; ++c) EXPECT_EQ(v[3 * i + c], f.velocity[i][c]) << name << " " << i;
+    }
+    H5Dclose(view);
+  }
+  H5Fclose(file);
 }
 
 // `rubble info` on a good file (text and JSON) and on a bad one.

@@ -10,9 +10,7 @@ grid, the time, the Polyline topology and its connectivity, the positions and ev
 against the datasets h5py reads. Exit code 0 when all agree, 1 otherwise (also when the dump
 tool was not built: libxdmf-dev missing, see scripts/install-deps.sh).
 
-meshio (python3-meshio 7.0) is not used: its XDMF readers take only whole HDF5 datasets
-("FILE:/path", split on ':'), so they cannot read one frame of a [F, ...] series in any form
-(neither Xdmf 3's "|" hyperslab syntax nor ItemType="HyperSlab" items), see docs/hdf5-schema.md.
+meshio reads the same sidecars in test_meshio.py.
 """
 import argparse
 import os
@@ -33,6 +31,8 @@ ARRAYS = {
     "mass": ("nodes/mass", False),
     "support": ("nodes/support", False),
     "intact": ("elements/intact", True),
+    "damage": ("elements/damage", True),
+    "plastic": ("elements/plastic", True),
     "member_kind": ("elements/member_kind", False),
     "storey": ("elements/storey", False),
 }
