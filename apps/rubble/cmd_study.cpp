@@ -342,7 +342,15 @@ int Study(const StudyArgs& a) {
     plan.choices.grid = p.choices;
     plan.choices.set = p.set;
     if (!p.seeds.empty()) plan.choices.set.push_back({"protocol.seed", std::to_string(p.seeds[0])});
-    sweep::ValidatePoints(plan.choices);
+    const std::size_t nodes = sweep::ValidatePoints(plan.choices);
+    for (std::size_t m = 0; m < p.measures.size(); ++m) {
+      const Measure& me = p.measures[m];
+      if (me.node >= 0 && static_cast<std::size_t>(me.node) >= nodes) {
+        throw InputError(file + ": problem '" + p.name + "', measure '" + me.name +
+                         "': node: value '" + std::to_string(me.node) +
+                         "': no such node (the scene has " + std::to_string(nodes) + ")");
+      }
+    }
     if (!p.seeds.empty()) {
       plan.reference.path = file;
       plan.reference.base = p.base;

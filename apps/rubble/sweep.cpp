@@ -18,6 +18,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -25,6 +26,7 @@
 #include "rubble/analysis/report.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/scene_io.hpp"
+#include "rubble/engine/simulation.hpp"
 
 namespace rubble::app::sweep {
 
@@ -670,17 +672,24 @@ std::vector<std::unique_ptr<Chain>> MakeChains(const SweepSpec& spec) {
   return chains;
 }
 
-void ValidatePoints(const SweepSpec& spec) {
+std::size_t ValidatePoints(const SweepSpec& spec) {
+  std::size_t nodes = std::numeric_limits<std::size_t>::max();
   for (auto& chain : MakeChains(spec)) {
     for (const Point& p : chain->Next()) {
       try {
-        LoadScene(spec.base, p.Overrides(spec), spec.path);
+        const Scene scene = LoadScene(spec.base, p.Overrides(spec), spec.path);
+        // The run-level checks as well (at most kMaxSteps steps, a positive stability
+        // estimate: docs/RELIABILITY.md), so a point that cannot run fails here, before any
+        // run starts, not when it runs.
+        const Simulation check(scene, 1);
+        nodes = std::min(nodes, check.model().NumNodes());
       } catch (const InputError& e) {
         throw InputError(spec.path + ": point " + p.id + " (" + Describe(p.grid) +
                          "): " + e.what());
       }
     }
   }
+  return nodes;
 }
 
 std::vector<std::string> DescribePoints(const SweepSpec& spec) {

@@ -103,8 +103,10 @@ class Chain {
 std::vector<std::unique_ptr<Chain>> MakeChains(const SweepSpec& spec);
 
 // Every point the sweep can know before it runs (grid points, bisection ends), loaded as
-// scenes: a bad key or value fails here, before any run starts.
-void ValidatePoints(const SweepSpec& spec);
+// scenes and built as simulations: a bad key or value, or a run that would be meaningless
+// (Simulation's checks), fails here, before any run starts. Returns the fewest nodes of a
+// point's model (for checks of node indices).
+std::size_t ValidatePoints(const SweepSpec& spec);
 // One line per point known before the runs: "ID  key=value ..." (grid points, bracket ends).
 std::vector<std::string> DescribePoints(const SweepSpec& spec);
 

@@ -45,15 +45,6 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 # Known failures: case name -> why (with the issue it belongs to). Keep this list short and
 # honest; a case here still runs, and passes as XPASS once the bug is fixed.
 KNOWN = {
-    "sweep/base_bad_scene":
-        "sweep --dry-run loads each point's scene but not the run-level checks of the model "
-        "(steps <= 1e12, a positive stability estimate: docs/RELIABILITY.md 3), so t_end = 1e300 "
-        "passes the dry run and fails every point when it runs (issue 13)",
-    "sweep/grid_absurd_value":
-        "as sweep/base_bad_scene: a grid value t_end = 1e300 passes the dry run (issue 13)",
-    "study/measure_missing_node":
-        "a measure's node is checked against the scene only after the runs, when the "
-        "displacement is read (NodeDisplacement): the dry run passes (issue 13)",
 }
 
 CRASH_PATTERNS = [
