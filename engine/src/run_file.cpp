@@ -44,6 +44,27 @@ using h5::Kind;
 constexpr unsigned kGzipLevel = 1;            // deflate level of per-frame node/element data
 constexpr hsize_t kScalarChunkFrames = 1024;  // frames per chunk of the scalar series
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Checkpoint slots (docs/hdf5-schema.md, "Checkpoint"): written alternately, each marked valid
+// by its `sequence` attribute, which is deleted before the slot is rewritten and written back
+// only after the slot's data have been flushed.
+constexpr std::array<const char*, 2> kCheckpointSlots{"slot0", "slot1"};
+constexpr hsize_t kCheckpointChunkBytes = 1 << 20;  // at most this much per chunk
+
+Kind KindOf(StateType t) {
+  switch (t) {
+    case StateType::kF64:
+      return Kind::kF64;
+    case StateType::kI64:
+      return Kind::kI64;
+    case StateType::kI32:
+      return Kind::kI32;
+    case StateType::kI8:
+      return Kind::kI8;
+    case StateType::kU8:
+      return Kind::kU8;
+  }
+  return Kind::kF64;
+}
 
 // FrameParams scalars stored as attributes of /frame.
 struct FrameIntField {
@@ -384,6 +405,44 @@ bool AppendRow(Series& s, hsize_t k, const void* data) {
   return H5Dwrite(s.dset.get(), s.mem_type, s.mem.get(), file_space.get(), H5P_DEFAULT, data) >= 0;
 }
 
+// An existing series of a run file (a resumed run), checked to have rows of shape `row`.
+Series OpenSeries(hid_t loc, const std::string& name, Kind kind, std::vector<hsize_t> row,
+                  const std::string& file) {
+  const auto info = h5::Describe(loc, name);
+  std::vector<hsize_t> want{0};
+  want.insert(want.end(), row.begin(), row.end());
+  if (!info || info->type != h5::ToString(kind) || info->dims.size() != want.size() ||
+      !std::equal(info->dims.begin() + 1, info->dims.end(), want.begin() + 1)) {
+    want[0] = info && !info->dims.empty() ? info->dims[0] : 0;
+    throw InputError(file + ": cannot resume: dataset '" + name + "' is " +
+                     (info ? info->type + " " + Dims(info->dims) : std::string("missing")) +
+                     ", expected " + h5::ToString(kind) + " " + Dims(want) +
+                     " (a run of another model)");
+  }
+  Series s;
+  s.row = std::move(row);
+  s.mem_type = h5::MemoryType(kind);
+  std::vector<hsize_t> one{1};
+  for (hsize_t r : s.row) {
+    one.push_back(r);
+    s.row_elements *= r;
+  }
+  s.dset = h5::Dataset(H5Dopen2(loc, name.c_str(), H5P_DEFAULT));
+  s.mem = h5::Space(H5Screate_simple(static_cast<int>(one.size()), one.data(), nullptr));
+  if (!s.dset || !s.mem) {
+    throw InputError(file + ": cannot resume: cannot open dataset '" + name +
+                     "': " + h5::ErrorText());
+  }
+  return s;
+}
+
+// Cuts a series to its first `frames` frames.
+bool TruncateSeries(Series& s, hsize_t frames) {
+  std::vector<hsize_t> dims{frames};
+  dims.insert(dims.end(), s.row.begin(), s.row.end());
+  return H5Dset_extent(s.dset.get(), dims.data()) >= 0;
+}
+
 // A fixed-size contiguous dataset written in full.
 Id WriteArray(hid_t loc, const char* name, Kind kind, const std::vector<hsize_t>& dims,
               const void* data) {
@@ -419,6 +478,210 @@ Id FileAccessList() {
 }  // namespace
 
 // =============================================================================================
+// Checkpoint
+
+std::size_t StateTypeSize(StateType type) {
+  switch (type) {
+    case StateType::kF64:
+    case StateType::kI64:
+      return 8;
+    case StateType::kI32:
+      return 4;
+    case StateType::kI8:
+    case StateType::kU8:
+      return 1;
+  }
+  return 1;
+}
+
+const char* ToString(StateType type) { return h5::ToString(KindOf(type)); }
+
+void Checkpoint::PutBytes(const std::string& name, StateType type, std::uint64_t rows,
+                          std::uint64_t cols, const void* data) {
+  StateArray* a = nullptr;
+  for (StateArray& x : arrays) {
+    if (x.name == name) a = &x;
+  }
+  if (a == nullptr) {
+    arrays.emplace_back();
+    a = &arrays.back();
+    a->name = name;
+  }
+  a->type = type;
+  a->rows = rows;
+  a->cols = cols;
+  a->bytes.resize(rows * cols * StateTypeSize(type));
+  if (!a->bytes.empty()) std::memcpy(a->bytes.data(), data, a->bytes.size());
+}
+
+const StateArray* Checkpoint::Find(const std::string& name) const {
+  for (const StateArray& a : arrays) {
+    if (a.name == name) return &a;
+  }
+  return nullptr;
+}
+
+void Checkpoint::GetBytes(const std::string& name, StateType type, std::uint64_t cols,
+                          std::int64_t rows, std::vector<std::uint8_t>* out, void* fixed) const {
+  if (fixed != nullptr && rows < 0) throw std::logic_error("Checkpoint::GetBytes: rows needed");
+  const StateArray* a = Find(name);
+  const std::string what = "checkpoint array '" + name + "': ";
+  if (a == nullptr) throw InputError(what + "missing");
+  if (a->type != type || a->cols != cols) {
+    throw InputError(what + ToString(a->type) + " x " + std::to_string(a->cols) + ", expected " +
+                     ToString(type) + " x " + std::to_string(cols));
+  }
+  if (rows >= 0 && a->rows != static_cast<std::uint64_t>(rows)) {
+    throw InputError(what + std::to_string(a->rows) + " rows, expected " + std::to_string(rows));
+  }
+  if (a->bytes.size() != a->rows * a->cols * StateTypeSize(a->type)) {
+    throw InputError(what + "damaged (size)");
+  }
+  if (out != nullptr) *out = a->bytes;
+  if (fixed != nullptr && !a->bytes.empty()) std::memcpy(fixed, a->bytes.data(), a->bytes.size());
+}
+
+namespace {
+
+// Writes one state array as a dataset of a checkpoint slot: rank 1 [rows] or rank 2 [rows,
+// cols], chunked (equal chunks of at most kCheckpointChunkBytes, so little is allocated beyond
+// its size) and uncompressed, so that the next write of the slot overwrites it in place. One of
+// another type or shape (the contact list and the failures change their length) is deleted and
+// created again: the old one belonged to this slot, which is not valid while it is written, so
+// its space may be reused at once.
+bool WriteStateArray(hid_t slot, const StateArray& a) {
+  const Kind kind = KindOf(a.type);
+  const int rank = a.cols == 1 ? 1 : 2;
+  const hsize_t dims[2] = {a.rows, a.cols};
+  Id dset;
+  if (const auto info = h5::Describe(slot, a.name)) {
+    const bool same = info->type == h5::ToString(kind) &&
+                      info->dims.size() == static_cast<std::size_t>(rank) &&
+                      info->dims[0] == a.rows && (rank == 1 || info->dims[1] == a.cols);
+    if (same) {
+      dset = h5::Dataset(H5Dopen2(slot, a.name.c_str(), H5P_DEFAULT));
+      if (!dset) return false;
+    } else if (H5Ldelete(slot, a.name.c_str(), H5P_DEFAULT) < 0) {
+      return false;
+    }
+  }
+  if (!dset) {
+    const hsize_t row_bytes = a.cols * StateTypeSize(a.type);
+    // Equal chunks of at most kCheckpointChunkBytes (at least one row).
+    const hsize_t rows_per_chunk = std::max<hsize_t>(1, kCheckpointChunkBytes / row_bytes);
+    const hsize_t chunks = std::max<hsize_t>(1, (a.rows + rows_per_chunk - 1) / rows_per_chunk);
+    const hsize_t chunk_rows = std::max<hsize_t>(1, (a.rows + chunks - 1) / chunks);
+    const hsize_t max_dims[2] = {H5S_UNLIMITED, a.cols};
+    const hsize_t chunk[2] = {chunk_rows, a.cols};
+    Id space = h5::Space(H5Screate_simple(rank, dims, max_dims));
+    Id dcpl = h5::Plist(H5Pcreate(H5P_DATASET_CREATE));
+    Id lcpl = h5::Plist(H5Pcreate(H5P_LINK_CREATE));
+    if (!space || !dcpl || !lcpl || H5Pset_chunk(dcpl.get(), rank, chunk) < 0 ||
+        H5Pset_create_intermediate_group(lcpl.get(), 1) < 0) {
+      return false;
+    }
+    dset = h5::Dataset(H5Dcreate2(slot, a.name.c_str(), h5::FileType(kind), space.get(), lcpl.get(),
+                                  dcpl.get(), H5P_DEFAULT));
+    if (!dset) return false;
+  }
+  if (a.rows == 0) return true;
+  return H5Dwrite(dset.get(), h5::MemoryType(kind), H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                  a.bytes.data()) >= 0;
+}
+
+struct VisitedDatasets {
+  std::vector<std::string> names;
+};
+
+herr_t CollectDataset(hid_t, const char* name, const H5O_info_t* info, void* client) {
+  if (info->type == H5O_TYPE_DATASET)
+    static_cast<VisitedDatasets*>(client)->names.emplace_back(name);
+  return 0;
+}
+
+// The checkpoint in slot `slot` of an open run file (its arrays only `with_arrays`), or nullopt
+// when the slot is absent, not marked valid (no `sequence`: never completed, or a write was
+// interrupted) or unreadable.
+std::optional<Checkpoint> ReadCheckpointSlot(hid_t file, int slot, bool with_arrays) {
+  const std::string path = std::string("/checkpoint/") + kCheckpointSlots[slot];
+  if (H5Lexists(file, "checkpoint", H5P_DEFAULT) <= 0 ||
+      H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0) {
+    H5Eclear2(H5E_DEFAULT);
+    return std::nullopt;
+  }
+  Id group = h5::Group(H5Gopen2(file, path.c_str(), H5P_DEFAULT));
+  if (!group) {
+    H5Eclear2(H5E_DEFAULT);
+    return std::nullopt;
+  }
+  const auto sequence = h5::ReadAttribute(group.get(), "sequence");
+  const auto frames = h5::ReadAttribute(group.get(), "frames");
+  const auto step = h5::ReadAttribute(group.get(), "step");
+  const auto time = h5::ReadAttribute(group.get(), "time");
+  using T = h5::AttributeValue::Type;
+  if (!sequence || sequence->type != T::kInteger || !frames || frames->type != T::kInteger ||
+      !step || step->type != T::kInteger || !time || time->type != T::kDouble) {
+    H5Eclear2(H5E_DEFAULT);
+    return std::nullopt;
+  }
+  Checkpoint cp;
+  cp.slot = slot;
+  cp.sequence = sequence->integer;
+  cp.frames = frames->integer;
+  cp.step = step->integer;
+  cp.time = time->number;
+  if (!with_arrays) return cp;
+  VisitedDatasets visited;
+  if (H5Ovisit2(group.get(), H5_INDEX_NAME, H5_ITER_INC, CollectDataset, &visited, H5O_INFO_BASIC) <
+      0) {
+    H5Eclear2(H5E_DEFAULT);
+    return std::nullopt;
+  }
+  for (const std::string& name : visited.names) {
+    const auto info = h5::Describe(group.get(), name);
+    if (!info || info->dims.empty() || info->dims.size() > 2) return std::nullopt;
+    StateArray a;
+    a.name = name;
+    bool known = false;
+    for (StateType t :
+         {StateType::kF64, StateType::kI64, StateType::kI32, StateType::kI8, StateType::kU8}) {
+      if (info->type == h5::ToString(KindOf(t))) {
+        a.type = t;
+        known = true;
+      }
+    }
+    if (!known) return std::nullopt;
+    a.rows = info->dims[0];
+    a.cols = info->dims.size() == 2 ? info->dims[1] : 1;
+    Id dset = h5::Dataset(H5Dopen2(group.get(), name.c_str(), H5P_DEFAULT));
+    if (!dset) {
+      H5Eclear2(H5E_DEFAULT);
+      return std::nullopt;
+    }
+    a.bytes.resize(a.rows * a.cols * StateTypeSize(a.type));
+    if (!a.bytes.empty() && H5Dread(dset.get(), h5::MemoryType(KindOf(a.type)), H5S_ALL, H5S_ALL,
+                                    H5P_DEFAULT, a.bytes.data()) < 0) {
+      H5Eclear2(H5E_DEFAULT);
+      return std::nullopt;
+    }
+    cp.arrays.push_back(std::move(a));
+  }
+  return cp;
+}
+
+// The newest valid checkpoint of an open run file (without its arrays: the slot's attributes).
+std::optional<Checkpoint> ReadNewestCheckpoint(hid_t file, bool with_arrays) {
+  std::optional<Checkpoint> best;
+  for (int slot = 0; slot < static_cast<int>(kCheckpointSlots.size()); ++slot) {
+    std::optional<Checkpoint> cp = ReadCheckpointSlot(file, slot, with_arrays);
+    if (cp && (!best || cp->sequence > best->sequence)) best = std::move(cp);
+  }
+  return best;
+}
+
+}  // namespace
+
+// =============================================================================================
 // RunWriter
 
 struct RunWriter::Impl {
@@ -441,6 +704,8 @@ struct RunWriter::Impl {
   std::vector<double> quat_buffer;          // [N, 4] as (w, x, y, z)
   std::vector<std::uint8_t> intact_buffer;  // [E]
   XdmfSidecar sidecar;
+  int next_slot = 0;               // checkpoint slot written next
+  std::int64_t next_sequence = 1;  // its `sequence`
 
   [[noreturn]] void Fail(const std::string& what) const {
     throw std::runtime_error(path + ": " + what + ": " + h5::ErrorText());
@@ -454,6 +719,8 @@ struct RunWriter::Impl {
   [[noreturn]] void Abandon(const std::string& what, const std::string& detail = "");
   [[noreturn]] void FailCleanly(const std::string& what);
   void CheckRoom(std::uint64_t bytes, const std::string& what);
+  void OpenForResume(const RunStatic& run, const Checkpoint& from);
+  bool WriteCheckpointSlot(const Checkpoint& cp);
 };
 
 namespace {
@@ -653,6 +920,15 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
     energy[i] = CreateSeries(energies.get(), kEnergyFields[i].name, Kind::kF64, {}, false, &kNaN);
   }
   energy_total = CreateSeries(energies.get(), "total", Kind::kF64, {}, false, &kNaN);
+  // The checkpoint slots exist from the start, so that writing a checkpoint never changes the
+  // root group (a kill during that flush could then damage the whole file).
+  Id checkpoint = h5::Group(H5Gcreate2(root, "checkpoint", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  if (!checkpoint) Fail("cannot create group '/checkpoint'");
+  for (const char* slot : kCheckpointSlots) {
+    if (!h5::Group(H5Gcreate2(checkpoint.get(), slot, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT))) {
+      Fail(std::string("cannot create group '/checkpoint/") + slot + "'");
+    }
+  }
 }
 
 RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWriterOptions& options)
@@ -867,6 +1143,151 @@ void RunWriter::SetAttribute(const std::string& name, double value) {
     w.Flush();
   } catch (const std::runtime_error& err) {
     w.Abandon("cannot write attribute '" + name + "'", err.what());
+  }
+}
+
+bool RunWriter::Impl::WriteCheckpointSlot(const Checkpoint& cp) {
+  Id slot = h5::Group(H5Gopen2(file.get(),
+                               (std::string("/checkpoint/") + kCheckpointSlots[next_slot]).c_str(),
+                               H5P_DEFAULT));
+  if (!slot) return false;
+  // 1. The slot is no longer valid (the other one holds the newest complete checkpoint).
+  if (H5Aexists(slot.get(), "sequence") > 0 && H5Adelete(slot.get(), "sequence") < 0) return false;
+  if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) return false;
+  // 2. Its data, then 3. the mark, each flushed: a kill before the last flush leaves the slot
+  // without `sequence`, which readers skip.
+  try {
+    for (const StateArray& a : cp.arrays) {
+      if (!WriteStateArray(slot.get(), a)) return false;
+    }
+    h5::WriteAttribute(slot.get(), "frames", cp.frames);
+    h5::WriteAttribute(slot.get(), "step", cp.step);
+    h5::WriteAttribute(slot.get(), "time", cp.time);
+    if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) return false;
+    h5::WriteAttribute(slot.get(), "sequence", next_sequence);
+  } catch (const std::runtime_error&) {
+    return false;
+  }
+  return H5Fflush(file.get(), H5F_SCOPE_LOCAL) >= 0;
+}
+
+void RunWriter::WriteCheckpoint(const Checkpoint& cp) {
+  Impl& w = *impl_;
+  if (w.failed) throw WriteError(w.failure);
+  if (w.closed) throw std::logic_error(w.path + ": WriteCheckpoint after Close");
+  if (cp.frames < 0 || cp.frames > w.frames) {
+    throw std::invalid_argument(w.path + ": checkpoint of frame count " +
+                                std::to_string(cp.frames) + ", the file has " +
+                                std::to_string(w.frames));
+  }
+  std::uint64_t bytes = 0;
+  for (const StateArray& a : cp.arrays) bytes += a.bytes.size() + 1024;
+  w.CheckRoom(bytes, "checkpoint at frame " + std::to_string(cp.frames));
+  if (!w.WriteCheckpointSlot(cp)) {
+    w.Abandon("cannot write the checkpoint at frame " + std::to_string(cp.frames));
+  }
+  w.next_slot = 1 - w.next_slot;
+  ++w.next_sequence;
+}
+
+void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from) {
+  const hid_t root = file.get();
+  // The checkpoint must still be the newest one (nothing wrote the file since it was read).
+  const std::optional<Checkpoint> now = ReadNewestCheckpoint(root, /*with_arrays=*/false);
+  if (!now || now->sequence != from.sequence || now->slot != from.slot ||
+      now->frames != from.frames || now->step != from.step) {
+    throw InputError(path + ": cannot resume: its checkpoint changed since it was read");
+  }
+  const hsize_t n = num_nodes, e = num_elements;
+  time = OpenSeries(root, "/time", Kind::kF64, {}, path);
+  step = OpenSeries(root, "/step", Kind::kI64, {}, path);
+  position = OpenSeries(root, "/nodes/position", Kind::kF64, {n, 3}, path);
+  orientation = OpenSeries(root, "/nodes/orientation", Kind::kF64, {n, 4}, path);
+  velocity = OpenSeries(root, "/nodes/velocity", Kind::kF64, {n, 3}, path);
+  angular_velocity = OpenSeries(root, "/nodes/angular_velocity", Kind::kF64, {n, 3}, path);
+  intact = OpenSeries(root, "/elements/intact", Kind::kU8, {e}, path);
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    energy[i] =
+        OpenSeries(root, std::string("/energy/") + kEnergyFields[i].name, Kind::kF64, {}, path);
+  }
+  energy_total = OpenSeries(root, "/energy/total", Kind::kF64, {}, path);
+  if (has_plasticity) {
+    damage = OpenSeries(root, "/elements/damage", Kind::kF64, {e}, path);
+    plastic = OpenSeries(root, "/elements/plastic", Kind::kF64, {e}, path);
+    failure_cause = h5::Dataset(H5Dopen2(root, "/elements/failure_cause", H5P_DEFAULT));
+    if (!failure_cause) throw InputError(path + ": cannot resume: no '/elements/failure_cause'");
+  }
+  failure_time = h5::Dataset(H5Dopen2(root, "/elements/failure_time", H5P_DEFAULT));
+  if (!failure_time) throw InputError(path + ": cannot resume: no '/elements/failure_time'");
+  // The times of the frames kept, for the sidecar.
+  const hsize_t kept = static_cast<hsize_t>(from.frames);
+  std::vector<double> times(kept);
+  if (kept > 0) {
+    Id file_space = h5::Space(H5Dget_space(time.dset.get()));
+    Id mem = h5::Space(H5Screate_simple(1, &kept, nullptr));
+    const hsize_t start = 0;
+    if (!file_space || !mem ||
+        H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &kept, nullptr) <
+            0 ||
+        H5Dread(time.dset.get(), H5T_NATIVE_DOUBLE, mem.get(), file_space.get(), H5P_DEFAULT,
+                times.data()) < 0) {
+      throw InputError(path + ": cannot resume: cannot read '/time': " + h5::ErrorText());
+    }
+  }
+  // From here on the file is changed: the frames after the checkpoint's go, the status is
+  // "running" again.
+  bool ok = true;
+  for (Series* s : {&time, &step, &position, &orientation, &velocity, &angular_velocity, &intact,
+                    &energy_total}) {
+    ok = ok && TruncateSeries(*s, kept);
+  }
+  for (Series& s : energy) ok = ok && TruncateSeries(s, kept);
+  if (has_plasticity) ok = ok && TruncateSeries(damage, kept) && TruncateSeries(plastic, kept);
+  if (!ok) Abandon("cannot drop the frames after the checkpoint");
+  try {
+    h5::WriteAttribute(root, "status", std::string("running"));
+    Flush();
+  } catch (const std::runtime_error& err) {
+    Abandon("cannot resume", err.what());
+  }
+  frames = from.frames;
+  next_slot = 1 - from.slot;
+  next_sequence = from.sequence + 1;
+  sidecar.Open(path, run);
+  for (hsize_t k = 0; k < kept; ++k) sidecar.AddFrame(static_cast<std::int64_t>(k), times[k]);
+}
+
+RunWriter::RunWriter(const std::string& path, const RunStatic& run, const Checkpoint& from,
+                     const RunWriterOptions& options)
+    : impl_((h5::SilenceErrors(), new Impl)) {
+  Impl& w = *impl_;
+  w.path = path;
+  w.xmf_path = XdmfPathFor(path);
+  w.options = options;
+  w.num_nodes = run.NumNodes();
+  w.num_elements = run.NumElements();
+  w.has_plasticity = run.has_plasticity;
+  w.frame_bytes = 8 * 13 * static_cast<std::uint64_t>(w.num_nodes) +
+                  (w.has_plasticity ? 17 : 1) * static_cast<std::uint64_t>(w.num_elements) + 4096;
+  w.quat_buffer.resize(4 * w.num_nodes);
+  w.intact_buffer.resize(w.num_elements);
+  w.sidecar.Lock(w.xmf_path, path);
+  Id fapl = FileAccessList();
+  w.file = h5::File(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()));
+  if (!w.file) {
+    const std::string why = h5::ErrorText();
+    w.sidecar.Release();
+    throw InputError(path + ": cannot open to resume" + (why.empty() ? "" : ": " + why));
+  }
+  try {
+    w.OpenForResume(run, from);
+  } catch (const InputError&) {
+    // Nothing was changed yet: close the file as it was.
+    w.closed = true;
+    w.CloseHandles();
+    w.file.Reset();
+    w.sidecar.Release();
+    throw;
   }
 }
 
@@ -1255,6 +1676,10 @@ void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
       fail(kEnergyFields[i].name);
     }
   }
+}
+
+std::optional<Checkpoint> RunReader::ReadCheckpoint() const {
+  return ReadNewestCheckpoint(impl_->file.get(), /*with_arrays=*/true);
 }
 
 std::vector<Energies> RunReader::ReadEnergies() const {

@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <string>
@@ -107,6 +108,107 @@ struct Frame {
   Energies energies;
 };
 
+// The complete dynamic state of a run, for checkpoint and resume (docs/hdf5-schema.md,
+// "Checkpoint"): named arrays that the engine fills (Simulation::SaveState and the run loop)
+// and restores, and that RunWriter stores in the run file's /checkpoint group and RunReader
+// reads back, bit for bit. Names are paths inside a checkpoint slot ("model/x"); an array has
+// `rows` rows of `cols` elements (cols = 1: a plain vector; a scalar is one row).
+enum class StateType : std::uint8_t { kF64, kI64, kI32, kI8, kU8 };
+
+struct StateArray {
+  std::string name;
+  StateType type = StateType::kF64;
+  std::uint64_t rows = 0, cols = 1;
+  std::vector<std::uint8_t> bytes;  // rows * cols elements in native (little-endian) layout
+};
+
+// Element type and columns of the vector element types the state uses.
+template <typename T>
+struct StateTraits;
+template <>
+struct StateTraits<double> {
+  static constexpr StateType type = StateType::kF64;
+  static constexpr std::uint64_t cols = 1;
+};
+template <>
+struct StateTraits<std::int64_t> {
+  static constexpr StateType type = StateType::kI64;
+  static constexpr std::uint64_t cols = 1;
+};
+template <>
+struct StateTraits<std::int32_t> {
+  static constexpr StateType type = StateType::kI32;
+  static constexpr std::uint64_t cols = 1;
+};
+template <>
+struct StateTraits<std::int8_t> {
+  static constexpr StateType type = StateType::kI8;
+  static constexpr std::uint64_t cols = 1;
+};
+template <>
+struct StateTraits<std::uint8_t> {
+  static constexpr StateType type = StateType::kU8;
+  static constexpr std::uint64_t cols = 1;
+};
+template <>
+struct StateTraits<Vec3> {  // (x, y, z)
+  static constexpr StateType type = StateType::kF64;
+  static constexpr std::uint64_t cols = 3;
+};
+template <>
+struct StateTraits<Quat> {  // Eigen's storage order (x, y, z, w)
+  static constexpr StateType type = StateType::kF64;
+  static constexpr std::uint64_t cols = 4;
+};
+std::size_t StateTypeSize(StateType type);
+const char* ToString(StateType type);  // "float64", "int64", ...
+
+class Checkpoint {
+ public:
+  // The run file's frames this state belongs to: frames [0, frames) are kept on resume, later
+  // ones (written after the checkpoint, or the extra frame of an interruption) are dropped.
+  std::int64_t frames = 0;
+  std::int64_t step = 0;  // the step count of the state
+  double time = 0;        // [s]
+  // Set by RunReader: which slot of /checkpoint it came from and its sequence number (the
+  // writer of a resumed run writes the other slot next, with the next number).
+  int slot = -1;
+  std::int64_t sequence = 0;
+  std::vector<StateArray> arrays;
+
+  // Adds `name`, or replaces its contents (reusing the buffer).
+  void PutBytes(const std::string& name, StateType type, std::uint64_t rows, std::uint64_t cols,
+                const void* data);
+  template <typename T>
+  void Put(const std::string& name, const std::vector<T>& v) {
+    PutBytes(name, StateTraits<T>::type, v.size(), StateTraits<T>::cols, v.data());
+  }
+  template <typename T>
+  void PutScalar(const std::string& name, T value) {
+    PutBytes(name, StateTraits<T>::type, 1, StateTraits<T>::cols, &value);
+  }
+  // nullptr when absent.
+  const StateArray* Find(const std::string& name) const;
+  // Copies `name` into `out`. Throws InputError ("checkpoint array 'NAME': ...") when it is
+  // missing, of another type or shape, or (rows >= 0) not of `rows` rows. Into `out`, or into
+  // `fixed` (rows * cols elements; rows must be given).
+  void GetBytes(const std::string& name, StateType type, std::uint64_t cols, std::int64_t rows,
+                std::vector<std::uint8_t>* out, void* fixed) const;
+  template <typename T>
+  void Get(const std::string& name, std::vector<T>& out, std::int64_t rows = -1) const {
+    std::vector<std::uint8_t> bytes;
+    GetBytes(name, StateTraits<T>::type, StateTraits<T>::cols, rows, &bytes, nullptr);
+    out.resize(bytes.size() / sizeof(T));
+    if (!bytes.empty()) std::memcpy(static_cast<void*>(out.data()), bytes.data(), bytes.size());
+  }
+  template <typename T>
+  T GetScalar(const std::string& name) const {
+    T value{};
+    GetBytes(name, StateTraits<T>::type, StateTraits<T>::cols, 1, nullptr, &value);
+    return value;
+  }
+};
+
 // A write to a run file or its sidecar failed after the file was created: the device is full,
 // the file size limit (ulimit -f) is reached, an I/O error. The run fails (exit code 1), it is
 // not bad input. What the writer did about the file is in RunWriter's comment.
@@ -147,6 +249,14 @@ class RunWriter {
   // cannot be created or another writer holds it, WriteError when writing the static part
   // fails (the files are then removed). Also writes an XDMF sidecar (path with .xmf).
   RunWriter(const std::string& path, const RunStatic& run, const RunWriterOptions& options = {});
+  // Opens the existing run file `path` to continue it from `from` (read from it with
+  // RunReader::ReadCheckpoint; `rubble run --resume`): takes the lock, checks that `from` is
+  // still its newest checkpoint and that its series have the run's node and element counts
+  // (else InputError, one line naming the file, and the file is left as it was), then drops
+  // the frames after from.frames, sets `status` back to "running" and rewrites the sidecar for
+  // the frames kept. Appends continue at frame from.frames.
+  RunWriter(const std::string& path, const RunStatic& run, const Checkpoint& from,
+            const RunWriterOptions& options = {});
   // Throws InputError when another RunWriter (in any process) holds `path` now.
   static void CheckNotInUse(const std::string& path);
   // The sidecar of a run file: path with its extension replaced by .xmf.
@@ -158,6 +268,11 @@ class RunWriter {
   // Appends one frame (sizes must match the static part) and flushes the file. Throws
   // WriteError (see above).
   void Append(const Frame& frame);
+  // Stores `checkpoint` (checkpoint.frames <= NumFrames()) in the slot of /checkpoint that
+  // does not hold the newest one: its mark is removed and flushed, the arrays are written and
+  // flushed, then the mark (`sequence`) is written and flushed, so a kill at any point leaves
+  // at least the previous checkpoint valid. Throws WriteError like Append.
+  void WriteCheckpoint(const Checkpoint& checkpoint);
   // Records the final status ("completed", "failed: ...") as the root attribute `status`,
   // flushes and closes. Called by the destructor with "interrupted" if not called.
   void Close(const std::string& status);
@@ -201,6 +316,9 @@ class RunReader {
   // failure_time is the final one (the dataset is kept current at every frame); compare it
   // with frame.time to know which elements were intact at that frame.
   void ReadFrame(std::int64_t k, Frame& frame) const;
+  // The newest complete checkpoint (/checkpoint), or nullopt when there is none (a run file
+  // of a rubble without checkpoints, a run killed before its first one, a damaged slot).
+  std::optional<Checkpoint> ReadCheckpoint() const;
   // Energies of every frame, in one read.
   std::vector<Energies> ReadEnergies() const;
   // Every root attribute, sorted by name (the schema's and any added with SetAttribute).
