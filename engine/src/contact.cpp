@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "rubble/engine/beam.hpp"
@@ -722,6 +723,98 @@ double ContactModel::DissipatedPower(const NodeState& s, int threads) const {
     power -= pl.fd.dot(s.v[b] - s.v[a]) + pl.ta.dot(s.w[a]) + pl.tb.dot(s.w[b]);
   }
   return power;
+}
+
+// ---------------------------------------------------------------- checkpoint
+
+void ContactModel::SaveState(Checkpoint& cp) const {
+  const std::uint8_t flags[2] = {static_cast<std::uint8_t>(built_ ? 1 : 0),
+                                 static_cast<std::uint8_t>(dirty_ ? 1 : 0)};
+  cp.PutBytes("contact/flags", StateType::kU8, 2, 1, flags);  // built, dirty
+  cp.Put("contact/list/owner", list_.owner);
+  cp.Put("contact/list/other", list_.other);
+  cp.Put("contact/list/fwd_offset", list_.fwd_offset);
+  cp.Put("contact/list/rev_offset", list_.rev_offset);
+  cp.Put("contact/list/rev_slot", list_.rev_slot);
+  cp.Put("contact/list/active", list_.active);
+  cp.Put("contact/list/ground", list_.ground);
+  cp.Put("contact/list/x_build", list_.x_build);
+  cp.PutScalar("contact/list/cell", list_.cell);
+  cp.PutBytes("contact/extra_pairs", StateType::kI32, extra_pairs_.size(), 2, extra_pairs_.data());
+  const std::int64_t stats[6] = {stats_.rebuilds,       stats_.pairs,    stats_.ground_candidates,
+                                 stats_.active_spheres, stats_.touching, stats_.touching_ground};
+  cp.PutBytes("contact/stats", StateType::kI64, 6, 1, stats);
+}
+
+void ContactModel::RestoreState(const Checkpoint& cp, std::size_t n) {
+  std::uint8_t flags[2];
+  cp.GetBytes("contact/flags", StateType::kU8, 1, 2, nullptr, flags);
+  built_ = flags[0] != 0;
+  dirty_ = flags[1] != 0;
+  const std::int64_t ni = static_cast<std::int64_t>(n);
+  NeighbourList& l = list_;
+  cp.Get("contact/list/owner", l.owner);
+  const std::int64_t k = static_cast<std::int64_t>(l.owner.size());
+  cp.Get("contact/list/other", l.other, k);
+  cp.Get("contact/list/rev_slot", l.rev_slot, k);
+  cp.Get("contact/list/active", l.active);
+  cp.Get("contact/list/x_build", l.x_build);
+  l.cell = cp.GetScalar<double>("contact/list/cell");
+  if (built_) {
+    cp.Get("contact/list/fwd_offset", l.fwd_offset, ni + 1);
+    cp.Get("contact/list/rev_offset", l.rev_offset, ni + 1);
+    cp.Get("contact/list/ground", l.ground, ni);
+    if (l.x_build.size() != n) throw InputError("checkpoint array 'contact/list/x_build': size");
+    // The indices must stay inside the arrays they index.
+    for (std::int64_t m = 0; m < k; ++m) {
+      if (l.owner[m] < 0 || l.owner[m] >= ni || l.other[m] < 0 || l.other[m] >= ni ||
+          l.rev_slot[m] < 0 || l.rev_slot[m] >= k) {
+        throw InputError("checkpoint array 'contact/list': pair " + std::to_string(m) +
+                         " out of range");
+      }
+    }
+    for (std::size_t i = 0; i <= n; ++i) {
+      if (l.fwd_offset[i] < 0 || l.fwd_offset[i] > k || l.rev_offset[i] < 0 ||
+          l.rev_offset[i] > k) {
+        throw InputError("checkpoint array 'contact/list': offset out of range");
+      }
+    }
+    for (std::int32_t a : l.active) {
+      if (a < 0 || a >= ni) throw InputError("checkpoint array 'contact/list/active': range");
+    }
+  } else {
+    cp.Get("contact/list/fwd_offset", l.fwd_offset);
+    cp.Get("contact/list/rev_offset", l.rev_offset);
+    cp.Get("contact/list/ground", l.ground);
+  }
+  std::vector<std::uint8_t> extra;
+  cp.GetBytes("contact/extra_pairs", StateType::kI32, 2, -1, &extra, nullptr);
+  extra_pairs_.resize(extra.size() / sizeof(std::array<std::int32_t, 2>));
+  if (!extra.empty()) std::memcpy(extra_pairs_.data(), extra.data(), extra.size());
+  for (const auto& [a, b] : extra_pairs_) {
+    if (a < 0 || a >= ni || b < 0 || b >= ni) {
+      throw InputError("checkpoint array 'contact/extra_pairs': node out of range");
+    }
+  }
+  std::int64_t stats[6];
+  cp.GetBytes("contact/stats", StateType::kI64, 1, 6, nullptr, stats);
+  stats_.rebuilds = stats[0];
+  stats_.pairs = stats[1];
+  stats_.ground_candidates = stats[2];
+  stats_.active_spheres = stats[3];
+  stats_.touching = stats[4];
+  stats_.touching_ground = stats[5];
+  stats_.cell = l.cell;
+  // Scratch of the force evaluation, as after a build: zero loads, partition recomputed.
+  if (built_) {
+    GrowTo(other_loads_, l.owner.size());
+    node_fd_.assign(n, Vec3::Zero());
+    node_t_.assign(n, Vec3::Zero());
+    rev_acc_.assign(n, OtherLoads{});
+  }
+  partition_threads_ = 0;
+  GrowTo(extra_loads_, extra_pairs_.size());
+  GrowTo(extra_touch_, extra_pairs_.size());
 }
 
 // ---------------------------------------------------------------- energy, stability

@@ -191,6 +191,39 @@ void Gear5::Step(Model& model) {
   model.AccumulateExternalWork(dt);
 }
 
+void Gear5::SaveState(Checkpoint& cp) const {
+  const std::string name = Name();
+  cp.PutBytes("integrator/name", StateType::kU8, name.size(), 1, name.data());
+  // The scaled derivatives 1..5 of positions and rotation vectors (r0 are the positions; p0
+  // and q_start_ are scratch of one step).
+  for (int k = 1; k <= 5; ++k) {
+    cp.Put("integrator/r" + std::to_string(k), r_[k]);
+    cp.Put("integrator/p" + std::to_string(k), p_[k]);
+  }
+}
+
+namespace {
+
+void CheckIntegratorName(const Checkpoint& cp, const std::string& name) {
+  std::vector<std::uint8_t> saved;
+  cp.Get("integrator/name", saved);
+  const std::string text(saved.begin(), saved.end());
+  if (text != name) {
+    throw InputError("checkpoint of integrator '" + text + "', this run uses '" + name + "'");
+  }
+}
+
+}  // namespace
+
+void Gear5::RestoreState(const Checkpoint& cp, std::size_t nodes) {
+  CheckIntegratorName(cp, Name());
+  const std::int64_t n = static_cast<std::int64_t>(nodes);
+  for (int k = 1; k <= 5; ++k) {
+    cp.Get("integrator/r" + std::to_string(k), r_[k], n);
+    cp.Get("integrator/p" + std::to_string(k), p_[k], n);
+  }
+}
+
 // ---------------------------------------------------------------- VelocityVerlet
 
 void VelocityVerlet::Initialize(Model& model, double dt) {
@@ -201,6 +234,23 @@ void VelocityVerlet::Initialize(Model& model, double dt) {
 
 void VelocityVerlet::Restart(Model& model) {
   last_power_ = model.ComputeForces(loads_, /*commit=*/false);
+}
+
+void VelocityVerlet::SaveState(Checkpoint& cp) const {
+  const std::string name = Name();
+  cp.PutBytes("integrator/name", StateType::kU8, name.size(), 1, name.data());
+  // The loads of the last evaluation (the next step's first kick) and its damping power.
+  cp.Put("integrator/f", loads_.f);
+  cp.Put("integrator/t", loads_.t);
+  cp.PutScalar("integrator/last_power", last_power_);
+}
+
+void VelocityVerlet::RestoreState(const Checkpoint& cp, std::size_t nodes) {
+  CheckIntegratorName(cp, Name());
+  const std::int64_t n = static_cast<std::int64_t>(nodes);
+  cp.Get("integrator/f", loads_.f, n);
+  cp.Get("integrator/t", loads_.t, n);
+  last_power_ = cp.GetScalar<double>("integrator/last_power");
 }
 
 void VelocityVerlet::Step(Model& model) {

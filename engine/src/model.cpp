@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <sstream>
 #include <utility>
@@ -429,6 +430,122 @@ Energies Model::ComputeEnergies() const {
   en.contact_elastic = contacts_.ElasticEnergy(s, intact_.data());
   en.contact_dissipated = contact_dissipated_;
   return en;
+}
+
+void Model::SaveState(Checkpoint& cp) const {
+  const NodeState& s = nodes_;
+  cp.Put("model/x", s.x);
+  cp.Put("model/v", s.v);
+  cp.Put("model/q", s.q);
+  cp.Put("model/w", s.w);
+  cp.Put("model/intact", intact_);
+  cp.Put("model/failure_time", failure_time_);
+  cp.Put("model/failure_cause", failure_cause_);
+  // The failure events, in the order they happened.
+  const std::size_t f = failures_.size();
+  std::vector<double> event_time(f);
+  std::vector<std::int32_t> event_element(f);
+  std::vector<std::int8_t> event_cause(f);
+  for (std::size_t k = 0; k < f; ++k) {
+    event_time[k] = failures_[k].time;
+    event_element[k] = failures_[k].element;
+    event_cause[k] = static_cast<std::int8_t>(failures_[k].cause);
+  }
+  cp.Put("model/failures/time", event_time);
+  cp.Put("model/failures/element", event_element);
+  cp.Put("model/failures/cause", event_cause);
+  if (plastic_) {
+    const std::size_t m = plastic_state_.size();
+    std::vector<double> eps(m), rot(4 * m), damage(m);
+    std::vector<std::int8_t> sign(2 * m);
+    for (std::size_t e = 0; e < m; ++e) {
+      const PlasticState& h = plastic_state_[e];
+      eps[e] = h.eps_pl;
+      for (int j = 0; j < 4; ++j) rot[4 * e + j] = h.rot_pl[j];
+      sign[2 * e] = h.service_sign[0];
+      sign[2 * e + 1] = h.service_sign[1];
+      damage[e] = damage_[e];  // float -> double -> float is exact
+    }
+    cp.Put("model/plastic/eps_pl", eps);
+    cp.PutBytes("model/plastic/rot_pl", StateType::kF64, m, 4, rot.data());
+    cp.PutBytes("model/plastic/service_sign", StateType::kI8, m, 2, sign.data());
+    cp.Put("model/plastic/damage", damage);
+  }
+  // The accounts, the clock and what the protocol changes.
+  // plastic work, damping, removed, moment work, contact dissipated, time, global damping,
+  // load factor
+  const double scalars[8] = {plastic_work_,   dissipated_damping_, removed_energy_,
+                             moment_work_,    contact_dissipated_, time_,
+                             global_damping_, load_factor_};
+  cp.PutBytes("model/scalars", StateType::kF64, 8, 1, scalars);
+  contacts_.SaveState(cp);
+}
+
+void Model::RestoreState(const Checkpoint& cp) {
+  NodeState& s = nodes_;
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const std::int64_t m = static_cast<std::int64_t>(elements_.size());
+  cp.Get("model/x", s.x, n);
+  cp.Get("model/v", s.v, n);
+  cp.Get("model/q", s.q, n);
+  cp.Get("model/w", s.w, n);
+  cp.Get("model/intact", intact_, m);
+  cp.Get("model/failure_time", failure_time_, m);
+  cp.Get("model/failure_cause", failure_cause_, m);
+  std::vector<double> event_time;
+  std::vector<std::int32_t> event_element;
+  std::vector<std::int8_t> event_cause;
+  cp.Get("model/failures/time", event_time);
+  const std::int64_t f = static_cast<std::int64_t>(event_time.size());
+  cp.Get("model/failures/element", event_element, f);
+  cp.Get("model/failures/cause", event_cause, f);
+  failures_.clear();  // keeps the capacity reserved to the element count
+  for (std::int64_t k = 0; k < f; ++k) {
+    if (event_element[k] < 0 || event_element[k] >= m) {
+      throw InputError("checkpoint array 'model/failures/element': element " +
+                       std::to_string(event_element[k]) + " out of range");
+    }
+    failures_.push_back(
+        FailureEvent{event_time[k], event_element[k], static_cast<FailureCause>(event_cause[k])});
+  }
+  if (plastic_) {
+    std::vector<double> eps, rot, damage;
+    std::vector<std::int8_t> sign;
+    cp.Get("model/plastic/eps_pl", eps, m);
+    std::vector<std::uint8_t> bytes;
+    cp.GetBytes("model/plastic/rot_pl", StateType::kF64, 4, m, &bytes, nullptr);
+    rot.resize(4 * static_cast<std::size_t>(m));
+    if (!bytes.empty()) std::memcpy(rot.data(), bytes.data(), bytes.size());
+    cp.GetBytes("model/plastic/service_sign", StateType::kI8, 2, m, &bytes, nullptr);
+    sign.resize(2 * static_cast<std::size_t>(m));
+    if (!bytes.empty()) std::memcpy(sign.data(), bytes.data(), bytes.size());
+    cp.Get("model/plastic/damage", damage, m);
+    for (std::int64_t e = 0; e < m; ++e) {
+      PlasticState& h = plastic_state_[e];
+      h.eps_pl = eps[e];
+      for (int j = 0; j < 4; ++j) h.rot_pl[j] = rot[4 * e + j];
+      h.service_sign[0] = sign[2 * e];
+      h.service_sign[1] = sign[2 * e + 1];
+      damage_[e] = static_cast<float>(damage[e]);
+      pending_failure_[e] = 0;
+    }
+  }
+  double scalars[8];
+  cp.GetBytes("model/scalars", StateType::kF64, 1, 8, nullptr, scalars);
+  plastic_work_ = scalars[0];
+  dissipated_damping_ = scalars[1];
+  removed_energy_ = scalars[2];
+  moment_work_ = scalars[3];
+  contact_dissipated_ = scalars[4];
+  time_ = scalars[5];
+  global_damping_ = scalars[6];
+  load_factor_ = scalars[7];
+  // Failed elements carry no load into the node gather; the element list is rebuilt.
+  for (std::int64_t e = 0; e < m; ++e) {
+    if (!intact_[e]) element_loads_[e] = BeamLoads{};
+  }
+  live_dirty_ = true;
+  contacts_.RestoreState(cp, s.size());
 }
 
 StabilityEstimate Model::EstimateStability() const {

@@ -41,6 +41,7 @@ namespace rubble {
 struct NodeState;
 struct NodeLoads;
 struct BeamParams;
+class Checkpoint;
 
 // ---- Overlap geometry (closed forms; docs/model.md "Contacts") -----------------------------
 
@@ -255,6 +256,13 @@ class ContactModel {
   ContactStability EstimateStability(const NodeState& s) const;
 
   const ContactStats& stats() const { return stats_; }
+
+  // The search's state for a checkpoint (names "contact/..."): the Verlet list as built (its
+  // reference positions decide the next rebuild; its order is the force sum's), the pairs
+  // freed since, the flags and the statistics. Restore validates the sizes against the `n`
+  // spheres and throws InputError.
+  void SaveState(Checkpoint& cp) const;
+  void RestoreState(const Checkpoint& cp, std::size_t n);
 
   // Number of sphere contacts counted per sphere by EstimateStability (an alternating mode
   // along a line of spheres, as the highest mode of a chain: 4 k / m).

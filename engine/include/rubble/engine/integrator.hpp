@@ -25,6 +25,10 @@ class Integrator {
   // the next Step restarts from the current positions and velocities.
   virtual void Restart(Model& model) = 0;
   virtual double dt() const = 0;
+  // The history for a checkpoint (names "integrator/..."); RestoreState throws InputError when
+  // it does not fit (another integrator, another node count).
+  virtual void SaveState(Checkpoint& cp) const = 0;
+  virtual void RestoreState(const Checkpoint& cp, std::size_t nodes) = 0;
 };
 
 std::unique_ptr<Integrator> MakeIntegrator(IntegratorKind kind);
@@ -43,6 +47,8 @@ class Gear5 final : public Integrator {
   void Step(Model& model) override;
   void Restart(Model& model) override;
   double dt() const override { return dt_; }
+  void SaveState(Checkpoint& cp) const override;
+  void RestoreState(const Checkpoint& cp, std::size_t nodes) override;
 
  private:
   double dt_ = 0;
@@ -63,6 +69,8 @@ class VelocityVerlet final : public Integrator {
   void Step(Model& model) override;
   void Restart(Model& model) override;
   double dt() const override { return dt_; }
+  void SaveState(Checkpoint& cp) const override;
+  void RestoreState(const Checkpoint& cp, std::size_t nodes) override;
 
  private:
   double dt_ = 0;

@@ -133,6 +133,13 @@ class Model {
     }
   }
   int threads() const { return threads_; }
+  // The dynamic state for a checkpoint (names "model/..." and "contact/..."): node state,
+  // element flags, failure times and causes, the failure events, the plastic history, the
+  // energy accounts, the clock, the damping and load factor the protocol set, and the contact
+  // search. RestoreState (into a Model built from the same scene) throws InputError when the
+  // checkpoint does not fit it.
+  void SaveState(Checkpoint& cp) const;
+  void RestoreState(const Checkpoint& cp);
   // Contacts between spheres and with the ground (contact.hpp).
   const ContactModel& contacts() const { return contacts_; }
 
