@@ -1,6 +1,7 @@
 #include "rubble/engine/simulation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -203,6 +204,37 @@ bool Simulation::StateIsSane(double max_speed, std::string* why) const {
   return true;
 }
 
+void Simulation::SaveState(Checkpoint& cp) const {
+  cp.step = steps_;
+  cp.time = time_;
+  cp.PutScalar("sim/steps", steps_);
+  cp.PutScalar("sim/time", time_);
+  cp.PutScalar("sim/dt", dt_);
+  model_->SaveState(cp);
+  integrator_->SaveState(cp);
+}
+
+void Simulation::RestoreState(const Checkpoint& cp) {
+  const double dt = cp.GetScalar<double>("sim/dt");
+  if (dt != dt_) {
+    throw InputError("the checkpoint was written at dt = " + FormatNumber(dt) +
+                     " s, this run's dt is " + FormatNumber(dt_) + " s (--dt, --integrator?)");
+  }
+  const auto nodes = cp.Find("model/x");
+  const auto elements = cp.Find("model/intact");
+  if (nodes && elements &&
+      (nodes->rows != model_->NumNodes() || elements->rows != model_->NumElements())) {
+    throw InputError("the checkpoint is of a model of " + std::to_string(nodes->rows) + " nodes, " +
+                     std::to_string(elements->rows) + " elements, this one has " +
+                     std::to_string(model_->NumNodes()) + " nodes, " +
+                     std::to_string(model_->NumElements()) + " elements");
+  }
+  model_->RestoreState(cp);
+  integrator_->RestoreState(cp, model_->NumNodes());
+  steps_ = cp.GetScalar<std::int64_t>("sim/steps");
+  time_ = cp.GetScalar<double>("sim/time");
+}
+
 namespace {
 
 // "At rest": kinetic energy below a threshold for a sustained time. The threshold is the
@@ -234,6 +266,19 @@ class RestDetector {
     return settled && t - below_since_ >= duration_;
   }
   double peak() const { return peak_; }
+  // For checkpoints: start, below_since, peak, exceeded.
+  void Save(double* out) const {
+    out[0] = start_;
+    out[1] = below_since_;
+    out[2] = peak_;
+    out[3] = exceeded_ ? 1.0 : 0.0;
+  }
+  void Restore(const double* in) {
+    start_ = in[0];
+    below_since_ = in[1];
+    peak_ = in[2];
+    exceeded_ = in[3] != 0.0;
+  }
 
  private:
   double threshold_, duration_, relative_;
@@ -243,7 +288,81 @@ class RestDetector {
 
 enum class Phase { kRun, kEquilibrate, kWaitRemoval, kCollapse };
 
+// The step plan of a run: steps to t_end and steps per frame.
+struct StepPlan {
+  std::int64_t total_steps = 0, steps_per_frame = 1;
+};
+
+StepPlan PlanSteps(const RunControl& control, double dt) {
+  // Step counts as doubles first: a cast of one beyond int64 is undefined (a t_end of 1e300
+  // ran 0 steps and said "completed"; an output interval of 1e300 wrote every step).
+  const double total_d = std::ceil(control.t_end / dt - 1e-9);
+  if (!(total_d <= kMaxSteps)) {
+    throw InputError("run to t_end = " + FormatNumber(control.t_end) +
+                     " s at dt = " + FormatNumber(dt) + " s: " + FormatNumber(total_d) +
+                     " steps, more than " + FormatNumber(kMaxSteps));
+  }
+  StepPlan plan;
+  plan.total_steps = std::max<std::int64_t>(0, static_cast<std::int64_t>(total_d));
+  // An output interval beyond t_end: the first and the last frame.
+  const double per_frame_d = std::round(control.output_interval / dt);
+  plan.steps_per_frame = per_frame_d >= static_cast<double>(plan.total_steps)
+                             ? std::max<std::int64_t>(1, plan.total_steps)
+                             : std::max<std::int64_t>(1, static_cast<std::int64_t>(per_frame_d));
+  return plan;
+}
+
+// The run loop's own state in a checkpoint ("run/..."; docs/hdf5-schema.md).
+struct LoopState {
+  // run/counters (i64): phase, first_step, next_frame, frames, events_at_removal,
+  // total_steps, steps_per_frame, service_status
+  std::array<std::int64_t, 8> counters{};
+  // run/values (f64): t_end, removal_at, equilibrium_converged, equilibrium_time,
+  // removal_time, total_start, energy_noise, energy_scale
+  std::array<double, 8> values{};
+  std::array<double, 8> rest{};  // run/rest [2, 4]: rest, collapse_rest (RestDetector::Save)
+  std::array<double, kEnergyFields.size()> energy_start{};  // run/energy_start
+};
+
+void PutLoopState(Checkpoint& cp, const LoopState& l) {
+  cp.PutBytes("run/counters", StateType::kI64, l.counters.size(), 1, l.counters.data());
+  cp.PutBytes("run/values", StateType::kF64, l.values.size(), 1, l.values.data());
+  cp.PutBytes("run/rest", StateType::kF64, 2, 4, l.rest.data());
+  cp.PutBytes("run/energy_start", StateType::kF64, l.energy_start.size(), 1, l.energy_start.data());
+}
+
+LoopState GetLoopState(const Checkpoint& cp) {
+  LoopState l;
+  cp.GetBytes("run/counters", StateType::kI64, 1, static_cast<std::int64_t>(l.counters.size()),
+              nullptr, l.counters.data());
+  cp.GetBytes("run/values", StateType::kF64, 1, static_cast<std::int64_t>(l.values.size()), nullptr,
+              l.values.data());
+  cp.GetBytes("run/rest", StateType::kF64, 4, 2, nullptr, l.rest.data());
+  cp.GetBytes("run/energy_start", StateType::kF64, 1,
+              static_cast<std::int64_t>(l.energy_start.size()), nullptr, l.energy_start.data());
+  return l;
+}
+
 }  // namespace
+
+void CheckRunCheckpoint(const Checkpoint& cp, const Simulation& sim, const RunControl& control) {
+  const LoopState l = GetLoopState(cp);
+  const StepPlan plan = PlanSteps(control, sim.dt());
+  if (l.values[0] != control.t_end || l.counters[5] != plan.total_steps) {
+    throw InputError("the checkpoint is of a run to t_end = " + FormatNumber(l.values[0]) +
+                     " s, this one runs to " + FormatNumber(control.t_end) + " s (--t-end?)");
+  }
+  if (l.counters[6] != plan.steps_per_frame) {
+    throw InputError("the checkpoint is of a run with a frame every " +
+                     std::to_string(l.counters[6]) + " steps, this one writes one every " +
+                     std::to_string(plan.steps_per_frame) + " (output_interval?)");
+  }
+  if (l.counters[0] < static_cast<std::int64_t>(Phase::kRun) ||
+      l.counters[0] > static_cast<std::int64_t>(Phase::kCollapse) || l.counters[3] != cp.frames ||
+      l.counters[1] > cp.step || l.counters[2] <= cp.step) {
+    throw InputError("the checkpoint's run state is inconsistent (damaged?)");
+  }
+}
 
 RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control) {
   using Clock = std::chrono::steady_clock;
@@ -254,24 +373,15 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
   Model& model = sim.model();
   const ProtocolOptions& proto = sim.protocol();
   const double dt = sim.dt();
-  // Step counts as doubles first: a cast of one beyond int64 is undefined (a t_end of 1e300
-  // ran 0 steps and said "completed"; an output interval of 1e300 wrote every step).
-  const double total_d = std::ceil(control.t_end / dt - 1e-9);
-  if (!(total_d <= kMaxSteps)) {
-    throw InputError("run to t_end = " + FormatNumber(control.t_end) +
-                     " s at dt = " + FormatNumber(dt) + " s: " + FormatNumber(total_d) +
-                     " steps, more than " + FormatNumber(kMaxSteps));
-  }
-  const std::int64_t total_steps = std::max<std::int64_t>(0, static_cast<std::int64_t>(total_d));
-  // An output interval beyond t_end: the first and the last frame.
-  const double per_frame_d = std::round(control.output_interval / dt);
-  const std::int64_t steps_per_frame =
-      per_frame_d >= static_cast<double>(total_steps)
-          ? std::max<std::int64_t>(1, total_steps)
-          : std::max<std::int64_t>(1, static_cast<std::int64_t>(per_frame_d));
-  // Checks and progress between chunks of at most this many steps.
+  const StepPlan plan = PlanSteps(control, dt);
+  const std::int64_t total_steps = plan.total_steps;
+  const std::int64_t steps_per_frame = plan.steps_per_frame;
+  // Checks and progress between chunks of at most this many steps. Chunks start at frames, so
+  // a run resumed at a frame or at the end of a chunk (an interruption) checks at the same
+  // steps as one that was not stopped.
   const std::int64_t chunk = std::min<std::int64_t>(steps_per_frame, 200);
-  const std::int64_t first_step = sim.steps();
+  std::int64_t first_step = sim.steps();        // a resumed run: the original run's first step
+  const std::int64_t start_step = sim.steps();  // the step this call starts at
   // Energy budget watch (blow-up by slow growth): the budget's total may drift by integrator
   // error, never grow by more than energy_tolerance of the energy moved so far.
   const double energy_tolerance = sim.options().energy_tolerance;
@@ -395,7 +505,86 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     result.equilibrium_time = t;
     stop = true;
   };
-  if (proto.enabled) {
+  std::int64_t next_frame = first_step + steps_per_frame;
+  // The loop's state in a checkpoint, and back (a resumed run). `frames`: the frames kept.
+  auto loop_state = [&](std::int64_t frames) {
+    LoopState l;
+    l.counters = {static_cast<std::int64_t>(phase),
+                  first_step,
+                  next_frame,
+                  frames,
+                  static_cast<std::int64_t>(events_at_removal),
+                  total_steps,
+                  steps_per_frame,
+                  static_cast<std::int64_t>(result.service_status)};
+    l.values = {control.t_end,
+                removal_at,
+                result.equilibrium_converged ? 1.0 : 0.0,
+                result.equilibrium_time,
+                result.removal_time,
+                total_start,
+                energy_noise,
+                energy_scale};
+    rest.Save(&l.rest[0]);
+    collapse_rest.Save(&l.rest[4]);
+    for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+      l.energy_start[i] = energy_start.*kEnergyFields[i].member;
+    }
+    return l;
+  };
+  auto restore_loop_state = [&](const LoopState& l) {
+    phase = static_cast<Phase>(l.counters[0]);
+    first_step = l.counters[1];
+    next_frame = l.counters[2];
+    result.frames = l.counters[3];
+    events_at_removal = static_cast<std::size_t>(l.counters[4]);
+    result.service_status = static_cast<ServiceStatus>(l.counters[7]);
+    removal_at = l.values[1];
+    result.equilibrium_converged = l.values[2] != 0.0;
+    result.equilibrium_time = l.values[3];
+    result.removal_time = l.values[4];
+    total_start = l.values[5];
+    energy_noise = l.values[6];
+    energy_scale = l.values[7];
+    rest.Restore(&l.rest[0]);
+    collapse_rest.Restore(&l.rest[4]);
+    for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+      energy_start.*kEnergyFields[i].member = l.energy_start[i];
+    }
+  };
+  Checkpoint checkpoint;  // its buffers are reused from one checkpoint to the next
+  double last_checkpoint_wall = 0;
+  std::int64_t checkpoint_step = -1;
+  auto write_checkpoint = [&](std::int64_t frames) {
+    if (!writer || control.checkpoint_interval_s < 0 || checkpoint_step == sim.steps()) return;
+    const double w0 = wall();
+    sim.SaveState(checkpoint);
+    checkpoint.frames = frames;
+    PutLoopState(checkpoint, loop_state(frames));
+    try {
+      writer->WriteCheckpoint(checkpoint);
+      ++result.checkpoints;
+      checkpoint_step = sim.steps();
+    } catch (const WriteError& err) {
+      write_failed(err);
+    }
+    last_checkpoint_wall = wall();
+    result.checkpoint_wall_s += last_checkpoint_wall - w0;
+  };
+  // Read the wall clock only here, after a frame.
+  auto checkpoint_due = [&] {
+    return control.checkpoint_interval_s == 0 ||
+           (control.checkpoint_interval_s > 0 &&
+            wall() - last_checkpoint_wall >= control.checkpoint_interval_s);
+  };
+  const double collapse_damping = sim.options().global_damping;
+
+  if (control.resume) {
+    CheckRunCheckpoint(*control.resume, sim, control);
+    restore_loop_state(GetLoopState(*control.resume));
+    checkpoint_step = sim.steps();  // that checkpoint is in the file
+    result.resumed_at_step = sim.steps();
+  } else if (proto.enabled) {
     if (proto.equilibrate) {
       phase = Phase::kEquilibrate;
       set_attribute("phase", "equilibrate");
@@ -439,12 +628,11 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
       result.service_status = ServiceStatus::kNotChecked;
     }
   }
-  const double collapse_damping = sim.options().global_damping;
-
-  energy_baseline();
-  write_frame();
+  if (!control.resume) {
+    energy_baseline();
+    write_frame();
+  }
   double last_progress = -1e30;
-  std::int64_t next_frame = first_step + steps_per_frame;
   while (!stop && sim.steps() - first_step < total_steps) {
     const std::int64_t remaining = first_step + total_steps - sim.steps();
     const std::int64_t n = std::min({chunk, remaining, next_frame - sim.steps()});
@@ -496,20 +684,30 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     if (frame_now) {
       write_frame();
       next_frame = sim.steps() + steps_per_frame;
+      // A checkpoint right after the frame, unless the run ends here.
+      if (!stop && sim.steps() - first_step < total_steps && checkpoint_due()) {
+        write_checkpoint(result.frames);
+      }
     }
     const double w = wall();
     if (control.progress && w - last_progress >= control.progress_interval_s) {
       last_progress = w;
       RunProgress p{
-          sim.time(),   control.t_end, sim.steps(), w, w > 0 ? (sim.steps() - first_step) / w : 0.0,
+          sim.time(),   control.t_end, sim.steps(), w, w > 0 ? (sim.steps() - start_step) / w : 0.0,
           result.frames};
       control.progress(p);
     }
-    if (control.stop && control.stop->load()) {
+    // (A run that ended here anyway, at rest or at the equilibrium, is not interrupted.)
+    if (!stop && control.stop && control.stop->load()) {
       result.status = "interrupted";
       result.end_phase = EndPhase::kInterrupted;
       result.exit_code = 1;
-      write_frame();
+      // The state at the interruption as a last frame, unless this step's frame was just
+      // written. The checkpoint keeps only the regular frames: a resumed run drops that extra
+      // one and continues the series as if never stopped.
+      const std::int64_t regular_frames = result.frames;
+      if (!frame_now) write_frame();
+      write_checkpoint(regular_frames);
       break;
     }
   }
@@ -519,7 +717,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
     result.exit_code = 1;
   }
   result.peak_kinetic_energy = collapse_rest.peak();
-  result.steps = sim.steps() - first_step;
+  result.steps = sim.steps() - first_step;  // the whole run's, also when resumed
   result.wall_s = wall();
   result.time = sim.time();
   for (const FailureEvent& f : model.failures()) {
@@ -536,7 +734,7 @@ RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& co
                   control.t_end,
                   sim.steps(),
                   result.wall_s,
-                  result.wall_s > 0 ? result.steps / result.wall_s : 0.0,
+                  result.wall_s > 0 ? (sim.steps() - start_step) / result.wall_s : 0.0,
                   result.frames};
     control.progress(p);
   }

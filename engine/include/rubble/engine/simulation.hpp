@@ -58,6 +58,14 @@ class Simulation {
   // False when a position or velocity is not finite or a speed exceeds max_speed.
   bool StateIsSane(double max_speed, std::string* why) const;
 
+  // The complete dynamic state (names "sim/...", "model/...", "contact/...", "integrator/...";
+  // docs/hdf5-schema.md, "Checkpoint"): a Simulation built from the same scene and restored
+  // from it continues bit for bit as this one would (with the same thread count). Also sets
+  // cp.step and cp.time. RestoreState throws InputError (without a file name) when the
+  // checkpoint does not fit: another model, integrator or dt.
+  void SaveState(Checkpoint& cp) const;
+  void RestoreState(const Checkpoint& cp);
+
  private:
   SimulationOptions options_;
   std::unique_ptr<Model> model_;
@@ -85,6 +93,15 @@ struct RunControl {
   double progress_interval_s = 0.5;  // wall time between progress callbacks
   std::function<void(const RunProgress&)> progress;
   const std::atomic<bool>* stop = nullptr;  // set to true to interrupt (e.g. on SIGINT)
+  // Checkpoints into the writer (RunWriter::WriteCheckpoint): right after a frame, when this
+  // much wall time [s] has passed since the run (or its resumption) began or since the last
+  // checkpoint, 0 = after every frame; and when the run is interrupted (`stop`). < 0: never.
+  // Not after the last frame of a run that ends.
+  double checkpoint_interval_s = 300;
+  // Continue the run of this checkpoint instead of starting one: `sim` must hold its state
+  // already (Simulation::RestoreState) and the writer must have been opened on it (RunWriter's
+  // resume constructor). Check it first with CheckRunCheckpoint.
+  const Checkpoint* resume = nullptr;
 };
 
 struct RunResult {
@@ -103,9 +120,17 @@ struct RunResult {
   double removal_time = std::numeric_limits<double>::quiet_NaN();
   std::size_t failed_elements = 0;  // failures, not counting removed columns
   double peak_kinetic_energy = 0;   // [J] largest kinetic energy after the removal (at checks)
-  // The static solve, when the protocol equilibrated statically.
+  // The static solve, when the protocol equilibrated statically (not after a resume).
   std::optional<StaticResult> static_equilibrium;
+  std::int64_t checkpoints = 0;       // written by this call
+  double checkpoint_wall_s = 0;       // [s] spent writing them
+  std::int64_t resumed_at_step = -1;  // the checkpoint's step when resumed, else -1
 };
+
+// Throws InputError (without a file name) when `cp` cannot continue a run of `sim` under
+// `control`: it lacks the run loop's state, or was written for another t_end, dt or output
+// interval.
+void CheckRunCheckpoint(const Checkpoint& cp, const Simulation& sim, const RunControl& control);
 
 // Runs to control.t_end, writing a frame at t = 0 and every output_interval to `writer`
 // (may be null). Output and checks happen between batches of steps, never inside them.
@@ -115,7 +140,8 @@ struct RunResult {
 // rest_duration) or relax_t_max; a failure then ends the run ("service-failure"); (ii) the
 // columns are removed after removal_delay;
 // (iii) the run goes on without the relaxation damping until at rest or t_end. The phases
-// are recorded as root attributes of the run file (docs/hdf5-schema.md).
+// are recorded as root attributes of the run file (docs/hdf5-schema.md). Checkpoints and
+// resumption: RunControl::checkpoint_interval_s and RunControl::resume.
 RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control);
 
 }  // namespace rubble
