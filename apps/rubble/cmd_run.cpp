@@ -7,9 +7,11 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,13 +36,24 @@ struct RunArgs {
   bool t_end_given = false, dt_given = false;
   int threads = 0;
   bool quiet = false;
-  bool force = false;  // overwrite existing outputs
+  bool force = false;                // overwrite existing outputs
+  bool resume = false;               // continue the run file's run from its checkpoint
+  double checkpoint_interval = 300;  // [s] wall time between checkpoints; 0 = every frame
 };
 
 // The outputs, before anything is read or printed: a run file or summary that cannot be
 // written, that exists (without --force), that another run is writing, or that is the scene.
 void CheckRunOutputs(const RunArgs& a) {
-  CheckOutputFile(a.output, "--output", a.force, a.scene, "scene");
+  if (a.resume && a.force) {
+    throw InputError(
+        "--resume: cannot be combined with --force (--force starts the run over, "
+        "--resume continues it)");
+  }
+  // --resume opens the existing run file to continue it (and rewrites its summary).
+  CheckOutputFile(a.output, "--output", a.force || a.resume, a.scene, "scene");
+  if (a.resume && !std::filesystem::exists(a.output)) {
+    throw InputError("--output: value '" + a.output + "': no such run file to resume");
+  }
   const std::string xmf = RunWriter::XdmfPathFor(a.output);
   if (SameFile(xmf, a.scene)) {
     throw InputError("--output: value '" + a.output + "': its XDMF sidecar " + xmf +
@@ -48,7 +61,7 @@ void CheckRunOutputs(const RunArgs& a) {
   }
   RunWriter::CheckNotInUse(a.output);
   if (!a.summary_json.empty()) {
-    CheckOutputFile(a.summary_json, "--summary-json", a.force, a.scene, "scene");
+    CheckOutputFile(a.summary_json, "--summary-json", a.force || a.resume, a.scene, "scene");
     if (a.summary_json == a.output || a.summary_json == xmf || SameFile(a.summary_json, a.output)) {
       throw InputError("--summary-json: value '" + a.summary_json + "': is the run file's path");
     }
@@ -72,6 +85,9 @@ int Run(const RunArgs& a) {
     throw InputError("--dt: value '" + FormatNumber(a.dt) + "': must be positive");
   if (a.threads < 0)
     throw InputError("--threads: value '" + std::to_string(a.threads) + "': must be >= 1");
+  if (!(a.checkpoint_interval >= 0) || !std::isfinite(a.checkpoint_interval))
+    throw InputError("--checkpoint-interval: value '" + FormatNumber(a.checkpoint_interval) +
+                     "': must be >= 0 (seconds of wall time; 0 = at every frame)");
   Scene scene;
   try {
     scene = LoadScene(a.scene, a.overrides);
@@ -84,6 +100,41 @@ int Run(const RunArgs& a) {
     throw InputError(a.scene + ": out of memory for a model of " + SizeOf(scene) +
                      " (std::bad_alloc)");
   }
+}
+
+// The newest checkpoint of the run file to resume, restored into `sim`: refused (InputError,
+// one line naming the file) when the file has none, was written from another scene or with
+// other run options, or is complete.
+Checkpoint ReadCheckpointToResume(const RunArgs& a, const Scene& scene, Simulation& sim,
+                                  const RunControl& control) {
+  const std::string cannot = a.output + ": cannot resume: ";
+  std::optional<Checkpoint> cp;
+  {
+    RunReader reader(a.output);  // closed before the writer opens the file
+    if (reader.Static().scene_text != scene.source_text) {
+      throw InputError(cannot + "it was written from another scene (its 'scene' attribute is not " +
+                       a.scene + (a.overrides.empty() ? "" : " with these --set overrides") + ")");
+    }
+    if (reader.Status() == "completed") throw InputError(cannot + "the run is complete");
+    cp = reader.ReadCheckpoint();
+    if (!cp) {
+      throw InputError(cannot +
+                       "it holds no checkpoint (killed before the first one, or written "
+                       "by a rubble without checkpoints)");
+    }
+    if (cp->frames > reader.NumFrames()) {
+      throw InputError(cannot + "its checkpoint is of frame " + std::to_string(cp->frames) +
+                       ", but only " + std::to_string(reader.NumFrames()) +
+                       " frames are stored (damaged?)");
+    }
+  }
+  try {
+    sim.RestoreState(*cp);
+    CheckRunCheckpoint(*cp, sim, control);
+  } catch (const InputError& e) {
+    throw InputError(cannot + e.what());
+  }
+  return std::move(*cp);
 }
 
 int RunScene(const RunArgs& a, Scene& scene) {
@@ -109,6 +160,15 @@ int RunScene(const RunArgs& a, Scene& scene) {
 
   Simulation sim(scene, threads);
   const Model& model = sim.model();
+  RunControl control;
+  control.t_end = opt.t_end;
+  control.output_interval = opt.output_interval;
+  control.checkpoint_interval_s = a.checkpoint_interval;
+  std::optional<Checkpoint> checkpoint;
+  if (a.resume) {  // refused before anything is printed
+    checkpoint = ReadCheckpointToResume(a, scene, sim, control);
+    control.resume = &*checkpoint;
+  }
   std::fprintf(stderr,
                "rubble: %zu nodes, %zu elements, %s, %d thread(s)\n"
                "rubble: dt = %.4g s (%s); stability estimate %.4g s (omega_max = %.4g rad/s, "
@@ -132,17 +192,20 @@ int RunScene(const RunArgs& a, Scene& scene) {
   sim.FillRunStatic(run);
   std::unique_ptr<RunWriter> writer_ptr;
   try {
-    writer_ptr = std::make_unique<RunWriter>(a.output, run);
+    writer_ptr = checkpoint ? std::make_unique<RunWriter>(a.output, run, *checkpoint)
+                            : std::make_unique<RunWriter>(a.output, run);
   } catch (const WriteError& e) {
     std::fprintf(stderr, "rubble: error: %s\n", e.what());
     return 1;
   }
   RunWriter& writer = *writer_ptr;
+  if (checkpoint) {
+    std::fprintf(stderr, "rubble: resuming %s at frame %lld (t = %.6g s, step %lld)\n",
+                 a.output.c_str(), static_cast<long long>(checkpoint->frames), checkpoint->time,
+                 static_cast<long long>(checkpoint->step));
+  }
 
   ProgressPrinter progress(a.quiet);
-  RunControl control;
-  control.t_end = opt.t_end;
-  control.output_interval = opt.output_interval;
   control.progress = [&progress](const RunProgress& p) { progress(p); };
   control.stop = &g_stop;
   g_stop.store(false);
@@ -159,8 +222,10 @@ int RunScene(const RunArgs& a, Scene& scene) {
     return 1;
   }
 
-  const double node_steps =
-      static_cast<double>(result.steps) * static_cast<double>(model.NumNodes());
+  // The steps of this process (after the checkpoint when resumed).
+  const std::int64_t steps_now =
+      result.resumed_at_step >= 0 ? sim.steps() - result.resumed_at_step : result.steps;
+  const double node_steps = static_cast<double>(steps_now) * static_cast<double>(model.NumNodes());
   const double rate = result.wall_s > 0 ? node_steps / result.wall_s : 0.0;
   if (const auto& st = result.static_equilibrium) {
     std::fprintf(stderr,
@@ -217,6 +282,10 @@ int RunScene(const RunArgs& a, Scene& scene) {
         {"threads", threads},
         {"wall_time_s", number(result.wall_s)},
         {"node_steps_per_s", number(rate)},
+        {"resumed_at_step",
+         result.resumed_at_step >= 0 ? nlohmann::json(result.resumed_at_step) : nlohmann::json()},
+        {"checkpoints", result.checkpoints},
+        {"checkpoint_wall_time_s", number(result.checkpoint_wall_s)},
     };
     // Invalid UTF-8 in a path is replaced, not a reason to lose the summary.
     js << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
@@ -267,6 +336,14 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
   sub->add_flag("--force", args->force,
                 "Overwrite an existing run file and summary (never the scene, never a run "
                 "file another run is writing)");
+  sub->add_flag("--resume", args->resume,
+                "Continue the run of an existing run file (killed or interrupted) from its last "
+                "checkpoint, with the same scene and options; the frames written after the "
+                "checkpoint are replaced");
+  sub->add_option("--checkpoint-interval", args->checkpoint_interval,
+                  "Wall time [s] between checkpoints of the full state into the run file, "
+                  "written after a frame (default 300; 0 = after every frame); also on "
+                  "SIGINT/SIGTERM");
   sub->callback([args, t_end, dt, &exit_code] {
     args->t_end_given = t_end->count() > 0;
     args->dt_given = dt->count() > 0;
