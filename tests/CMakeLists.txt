@@ -18,6 +18,10 @@ function(rubble_add_test_suite name dir)
 endfunction()
 
 rubble_add_test_suite(rubble_engine_tests engine rubble::engine nlohmann_json::nlohmann_json)
+# checkpoint_test.cpp compares run files dataset by dataset through the HDF5 C API.
+target_include_directories(rubble_engine_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(rubble_engine_tests PRIVATE ${HDF5_C_DEFINITIONS})
+target_link_libraries(rubble_engine_tests PRIVATE ${HDF5_C_LIBRARIES})
 if(TARGET rubble_analysis)
   get_target_property(_analysis_type rubble_analysis TYPE)
   if(NOT _analysis_type STREQUAL "INTERFACE_LIBRARY")
