@@ -15,6 +15,19 @@ option(RUBBLE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(RUBBLE_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(RUBBLE_NATIVE "Optimise for the build machine (-march=native)" OFF)
 option(RUBBLE_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+# The libFuzzer targets (tests/fuzz/): clang only; implies RUBBLE_SANITIZE and adds coverage
+# instrumentation (-fsanitize=fuzzer-no-link) to every rubble target. docs/RELIABILITY.md 7.
+option(RUBBLE_FUZZ "Build the libFuzzer targets (clang; implies RUBBLE_SANITIZE)" OFF)
+# ctest entries (labels sanitize, fuzz) that build a second, instrumented tree with clang-14 in
+# BUILD/sanitize (scripts/build-sanitize.sh) and run the reduced test set and the fuzzers there.
+option(RUBBLE_SANITIZE_CHECKS
+  "Register the sanitizer and fuzzing checks (ctest -L 'sanitize|fuzz'; needs clang-14)" ON)
+if(RUBBLE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RUBBLE_FUZZ needs clang (CXX=clang++-14): libFuzzer is clang's")
+  endif()
+  set(RUBBLE_SANITIZE ON)
+endif()
 
 # Compiler flags live on small INTERFACE targets, not in global flags.
 add_library(rubble_warnings INTERFACE)
@@ -25,8 +38,14 @@ if(RUBBLE_NATIVE)
   target_compile_options(rubble_options INTERFACE -march=native)
 endif()
 if(RUBBLE_SANITIZE)
-  target_compile_options(rubble_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  # Every undefined-behaviour report is fatal (-fno-sanitize-recover), so that a test or a
+  # fuzzer fails on it instead of printing and going on.
+  target_compile_options(rubble_options INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(rubble_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(RUBBLE_FUZZ)
+  target_compile_options(rubble_options INTERFACE -fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -74,3 +74,32 @@ add_test(NAME hostile_corpus
   COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/hostile/run_corpus.py
           --rubble $<TARGET_FILE:rubble>)
 set_tests_properties(hostile_corpus PROPERTIES TIMEOUT 300 LABELS hostile)
+
+# Sanitizers and fuzzing (docs/RELIABILITY.md 7). In the instrumented tree (RUBBLE_SANITIZE,
+# RUBBLE_FUZZ: scripts/build-sanitize.sh) a reduced engine suite and the libFuzzer targets;
+# in the ordinary tree, the ctest entries that build that tree (fixture sanitize_build) and run
+# them: ctest -L 'sanitize|fuzz' --output-on-failure.
+if(RUBBLE_SANITIZE)
+  # The reduced set: the readers and writers of scenes and run files, the element laws and the
+  # contact detection, which are quick; the long physics runs (frames under gravity, the
+  # dynamics convergence studies) would take minutes under the sanitizers.
+  set(_sanitize_sources
+    engine/scene_io_test.cpp engine/examples_test.cpp engine/run_file_test.cpp
+    engine/frame_test.cpp engine/beam_test.cpp engine/beam_batch_test.cpp
+    engine/rotation_math_test.cpp engine/outcomes_test.cpp engine/contact_test.cpp
+    engine/plastic_test.cpp)
+  list(TRANSFORM _sanitize_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+  add_executable(rubble_engine_sanitize_tests ${_sanitize_sources})
+  target_link_libraries(rubble_engine_sanitize_tests PRIVATE rubble::engine
+    nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main rubble_warnings)
+  target_include_directories(rubble_engine_sanitize_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # No rubble binary in this tree: the one test that runs it is filtered out (build-sanitize.sh).
+  target_compile_definitions(rubble_engine_sanitize_tests PRIVATE
+    RUBBLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RUBBLE_BINARY="/nonexistent/rubble")
+endif()
+if(RUBBLE_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+if(RUBBLE_SANITIZE_CHECKS AND NOT RUBBLE_SANITIZE)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/sanitize/checks.cmake)
+endif()

@@ -1,6 +1,11 @@
 // Scene files (TOML): strict reading and validation. Reference: docs/scene-format.md.
 #include "rubble/engine/scene_io.hpp"
 
+// The instrumented build compiles toml++ header-only with its internal assertions off, as
+// Debian's library is built (engine/CMakeLists.txt, docs/RELIABILITY.md 7).
+#ifdef RUBBLE_TOML_NO_ASSERT
+#define TOML_ASSERT(expr) static_cast<void>(0)
+#endif
 #include <toml++/toml.h>
 
 #include <algorithm>
