@@ -76,8 +76,14 @@ toml::table ParseTomlFile(const std::string& path) {
     // A directory, a FIFO (the read would block) or a device (/dev/zero: it would never end).
     throw InputError(path + ": not a regular file");
   }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open (" + std::strerror(errno) + ")");
+  std::ostringstream text;
+  text << in.rdbuf();
+  // What toml++ 3.3.0 reads with undefined behaviour is refused first (scene_io.hpp).
+  CheckTomlText(text.str(), path);
   try {
-    return toml::parse_file(path);
+    return toml::parse(text.str(), path);
   } catch (const toml::parse_error& e) {
     std::ostringstream os;
     os << path << ":" << e.source().begin.line << ": " << e.description();

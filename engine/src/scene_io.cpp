@@ -826,6 +826,7 @@ std::string OneLine(std::string s) {
 }
 
 toml::table ParseToml(std::string_view text, const std::string& path) {
+  CheckTomlText(text, path);
   const std::string file = path.empty() ? std::string("<scene>") : path;
 #if TOML_EXCEPTIONS
   try {
@@ -905,6 +906,128 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
   return scene;
 }
 
+void CheckTomlText(std::string_view text, const std::string& path) {
+  enum class State { kNormal, kComment, kBasic, kLiteral, kMlBasic, kMlLiteral };
+  State state = State::kNormal;
+  bool escaped = false;  // the character after a backslash in a basic string
+  bool trim = false;     // after a line-ending backslash in a multi-line basic string
+  // Outside strings: the open arrays ('[') and inline tables ('{', with whether their current
+  // key's '=' was seen), whether the top level's was, and whether we are in a bare value
+  // (a number, a date, a boolean: toml++ reads it on up to whitespace, ']', '}', ',' or '#').
+  std::vector<std::pair<char, bool>> nest;
+  bool after_eq = false, bare_value = false;
+  auto in_value = [&] {
+    return nest.empty() ? after_eq : (nest.back().first == '[' || nest.back().second);
+  };
+  std::size_t line = 1, column = 1, skip = 0;
+  auto fail = [&](const std::string& what) {
+    throw InputError((path.empty() ? std::string("<scene>") : path) + ":" + std::to_string(line) +
+                     ":" + std::to_string(column) + ": TOML syntax error: " + what);
+  };
+  auto three = [&](std::size_t i, char q) {
+    return i + 2 < text.size() && text[i] == q && text[i + 1] == q && text[i + 2] == q;
+  };
+  // A UTF-8 byte order mark is allowed (and skipped by toml++).
+  const std::size_t start = text.substr(0, 3) == "\xEF\xBB\xBF" ? 3 : 0;
+  for (std::size_t i = start; i < text.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if (skip > 0) {
+      --skip;
+    } else if (escaped) {
+      escaped = false;
+    } else {
+      switch (state) {
+        case State::kNormal:
+          if (c >= 0x80) {
+            fail(
+                "a non-ASCII character outside a string or comment (keys are ASCII; quote a "
+                "name with other characters)");
+          }
+          if (bare_value) {
+            if (c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == ']' || c == '}' ||
+                c == ',' || c == '#') {
+              bare_value = false;
+            } else if (c == '"' || c == '\'') {
+              fail("a quote inside a bare value");
+            } else {
+              break;
+            }
+          }
+          if (c == '#') {
+            state = State::kComment;
+          } else if (c == '"') {
+            state = three(i, '"') ? State::kMlBasic : State::kBasic;
+            skip = state == State::kMlBasic ? 2 : 0;
+          } else if (c == '\'') {
+            state = three(i, '\'') ? State::kMlLiteral : State::kLiteral;
+            skip = state == State::kMlLiteral ? 2 : 0;
+          } else if (c == '\n') {
+            if (nest.empty()) after_eq = false;
+          } else if (c == '=' && !in_value()) {
+            (nest.empty() ? after_eq : nest.back().second) = true;
+          } else if ((c == '[' || c == '{') && in_value()) {
+            nest.emplace_back(static_cast<char>(c), false);
+          } else if (c == ']' || c == '}') {
+            if (!nest.empty()) nest.pop_back();
+          } else if (c == ',') {
+            if (!nest.empty() && nest.back().first == '{') nest.back().second = false;
+          } else if (c != ' ' && c != '\t' && c != '\r' && in_value()) {
+            bare_value = true;
+          }
+          break;
+        case State::kComment:
+          if (c == '\n') state = State::kNormal;
+          break;
+        case State::kBasic:
+          if (c == '\\') {
+            escaped = true;
+          } else if (c == '"' || c == '\n') {
+            state = State::kNormal;
+          }
+          break;
+        case State::kLiteral:
+          if (c == '\'' || c == '\n') state = State::kNormal;
+          break;
+        case State::kMlBasic:
+          if (trim) {
+            if (c == ' ' || c == '\t' || c == '\n' || c == '\r') break;
+            trim = false;
+            if (c >= 0x80) {
+              fail(
+                  "a non-ASCII character first after a line-ending backslash in a multi-line "
+                  "string (write it as an escape, e.g. \\u00e9)");
+            }
+          }
+          if (c == '\\') {
+            std::size_t j = i + 1;
+            while (j < text.size() && (text[j] == ' ' || text[j] == '\t' || text[j] == '\r')) ++j;
+            if (j < text.size() && text[j] == '\n') {
+              trim = true;
+            } else {
+              escaped = true;
+            }
+          } else if (three(i, '"')) {
+            state = State::kNormal;
+            skip = 2;
+          }
+          break;
+        case State::kMlLiteral:
+          if (three(i, '\'')) {
+            state = State::kNormal;
+            skip = 2;
+          }
+          break;
+      }
+    }
+    if (c == '\n') {
+      ++line;
+      column = 1;
+    } else if ((c & 0xC0) != 0x80) {
+      ++column;  // columns count code points, as toml++'s do
+    }
+  }
+}
+
 namespace {
 
 std::string ReadSceneText(const std::string& path) {
@@ -932,6 +1055,38 @@ std::string ReadSceneText(const std::string& path) {
 
 Scene LoadScene(const std::string& path) { return ParseScene(ReadSceneText(path), path); }
 
+namespace {
+
+// toml++ 3.3.0's formatter estimates the width of each value in an array or inline table with
+// static_cast<size_t>(log10(|v|)): undefined for a non-finite number, and its integer branch
+// negates INT64_MIN (found by the sanitized tests, docs/RELIABILITY.md 7). Such values are
+// refused before ApplySceneOverrides writes the scene back as text; the scene reader refuses
+// every non-finite number anyway ("must be finite").
+void CheckFormattable(const toml::node& node, const std::string& key, const std::string& file) {
+  if (const auto* f = node.as_floating_point(); f && !std::isfinite(f->get())) {
+    std::ostringstream value;
+    value << f->get();
+    throw InputError(InputErrorMessage(file, key, value.str(), "must be finite"));
+  }
+  if (const auto* i = node.as_integer();
+      i && i->get() == std::numeric_limits<std::int64_t>::min()) {
+    throw InputError(InputErrorMessage(file, key, std::to_string(i->get()),
+                                       "must be above -2^63 (the TOML writer cannot hold it)"));
+  }
+  if (const auto* a = node.as_array()) {
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      CheckFormattable(*a->get(k), key + "[" + std::to_string(k) + "]", file);
+    }
+  } else if (const auto* t = node.as_table()) {
+    for (const auto& [name, child] : *t) {
+      CheckFormattable(
+          child, key.empty() ? std::string(name.str()) : key + "." + std::string(name.str()), file);
+    }
+  }
+}
+
+}  // namespace
+
 std::string ApplySceneOverrides(std::string_view toml_text, const std::string& path,
                                 const std::vector<std::string>& overrides,
                                 std::string_view origin) {
@@ -947,6 +1102,11 @@ std::string ApplySceneOverrides(std::string_view toml_text, const std::string& p
     if (eq == std::string::npos || eq == 0) fail("expected KEY=VALUE, e.g. frame.alpha=0.7");
     // The value as TOML: parse "v = VALUE" so numbers, strings, arrays and inline tables work.
     toml::table holder;
+    try {
+      CheckTomlText(item.substr(eq + 1), std::string(origin));
+    } catch (const InputError&) {
+      fail("not a TOML value (strings need quotes: key=\"text\")");
+    }
 #if TOML_EXCEPTIONS
     try {
       holder = toml::parse("v = " + item.substr(eq + 1));
@@ -975,6 +1135,7 @@ std::string ApplySceneOverrides(std::string_view toml_text, const std::string& p
       start = dot + 1;
     }
   }
+  CheckFormattable(root, "", path);
   std::ostringstream out;
   out << toml::toml_formatter(root) << '\n';
   return out.str();

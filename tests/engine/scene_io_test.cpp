@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "rubble/engine/frame.hpp"
@@ -486,6 +487,76 @@ TEST(ParseScene, SyntaxErrorNamesFileLineAndColumn) {
   }
   // Redefined keys are syntax errors in TOML.
   EXPECT_THROW(ParseScene("[simulation]\nt_end = 1\nt_end = 2\n", "dup.toml"), InputError);
+}
+
+// toml++ 3.3.0 reaches an unreachable branch (undefined behaviour) for a non-ASCII character
+// where only ASCII is valid TOML, or first after a line-ending backslash in a multi-line string
+// (found by the scene fuzzer, docs/RELIABILITY.md 7): such text is refused before toml++
+// sees it, naming the line and column; non-ASCII text in strings and comments stays valid.
+TEST(CheckTomlText, RefusesWhatTomlPlusPlusMisreadsAndKeepsUnicodeInStringsAndComments) {
+  const std::vector<std::string> ok = {
+      "# b\xC3\xA9ton, 20 \xC2\xB0"
+      "C\nx = 1\n",
+      "name = \"b\xC3\xA9ton\"\n",
+      "name = 'b\xC3\xA9ton' # \xC3\xA9\n",
+      "s = \"\"\"\nb\xC3\xA9ton\"\"\"\n",
+      "s = '''\\\n\xC3\xA9'''\n",
+      "s = \"\\\"\xC3\xA9\"\n",
+      "\"b\xC3\xA9ton\" = 1\n",
+      "\xEF\xBB\xBFx = 1\n",
+      "s = \"\"\"\\\n  x\xC3\xA9\"\"\"\n",
+      "s = \"\"\"a\"\"\"\"\"\n",
+      "x = {a = \"\xC3\xA9\", b = [1, \"\xC3\xA9\"], c = 1979-05-27T07:32:00Z}\n",
+      "a.\"\xC3\xA9\" = 1\n[b.\"\xC3\xA9\"]\nx = [\n  1, # \xC3\xA9\n  -2.5e3,\n]\ny = 'z'\n",
+  };
+  for (const std::string& text : ok) {
+    EXPECT_NO_THROW(CheckTomlText(text, "ok.toml")) << text;
+    // Valid TOML, read by toml++ (the overrides parse and rewrite the text).
+    EXPECT_NO_THROW(ApplySceneOverrides(text, "ok.toml", {"zz=1"}, "--set")) << text;
+  }
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"x = 1\nb\xC3\xA9ton = 1\n", "bad.toml:2:2:"},
+      {"[b\xC3\xA9ton]\n", "bad.toml:1:3:"},
+      {"[ \xD2\x93]\n", "bad.toml:1:3:"},
+      {"x = \xC3\xA9\n", "bad.toml:1:5:"},
+      {"x = \"a\" \xC3\xA9\n", "bad.toml:1:9:"},
+      {"s = \"\"\"\\\n\xC2\xA7\"\"\"\n", "bad.toml:2:1:"},
+      {"s = \"\"\"\\  \r\n\n   \xC2\xA7\"\"\"\n", "bad.toml:3:4:"},
+      // toml++ reads a bare value on past a quote: these strings are inside the value.
+      {"x = 1.\"\xC3\xA9\"\n", "bad.toml:1:7:"},
+      {"x = [1[\"\xC3\xA9\"]]\n", "bad.toml:1:8:"},
+      {"x = a=\"\xC3\xA9\"\n", "bad.toml:1:7:"},
+      {"t = 0.01\x11\"t\xC3\xABst\" = 1\n", "bad.toml:1:10:"},
+  };
+  for (const auto& [text, where] : bad) {
+    try {
+      CheckTomlText(text, "bad.toml");
+      ADD_FAILURE() << "accepted: " << text;
+    } catch (const InputError& e) {
+      const std::string message = e.what();
+      EXPECT_EQ(message.rfind(where + " TOML syntax error: a ", 0), 0u) << message;
+    }
+  }
+  // Through the scene reader and a --set value.
+  EXPECT_THROW(ParseScene("[simulation]\nt_end = 1\n[\xC3\xA9]\n", "s.toml"), InputError);
+  EXPECT_THROW(ApplySceneOverrides("x = 1\n", "s.toml", {"x=\xC3\xA9"}, "--set"), InputError);
+}
+
+// toml++ 3.3.0's formatter (which writes the scene back after --set) casts log10 of each array
+// value to an integer, undefined for NaN and infinity (found by the sanitized tests): such a
+// value is refused first, naming its key, as the scene reader would.
+TEST(ApplySceneOverrides, RefusesNonFiniteNumbersBeforeWritingTheSceneBack) {
+  for (const std::string value : {"nan", "inf", "-inf"}) {
+    try {
+      ApplySceneOverrides("[simulation]\ngravity = [0.0, 0.0, -9.81]\n", "s.toml",
+                          {"simulation.gravity=[0.0, 0.0, " + value + "]"}, "--set");
+      ADD_FAILURE() << value;
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()),
+                "s.toml: key 'simulation.gravity[2]': value '" + value + "': must be finite");
+    }
+  }
+  EXPECT_THROW(ApplySceneOverrides("t = 1\n", "s.toml", {"x=nan"}, "--set"), InputError);
 }
 
 TEST(LoadScene, ReadsAFileAndReportsAMissingOne) {

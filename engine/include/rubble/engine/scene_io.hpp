@@ -23,6 +23,13 @@ Scene ParseScene(std::string_view toml_text, const std::string& path);
 // that is not KEY=VALUE, a VALUE that is not TOML, or a path through a non-table.
 std::string ApplySceneOverrides(std::string_view toml_text, const std::string& path,
                                 const std::vector<std::string>& overrides, std::string_view origin);
+// Throws InputError "FILE:LINE:COL: TOML syntax error: ..." for the text that toml++ 3.3.0
+// (Debian 12's) reads with undefined behaviour (an unreachable branch of its whitespace table,
+// marzer/tomlplusplus #190, found by the scene fuzzer: docs/RELIABILITY.md 7): a non-ASCII
+// character outside strings and comments (never valid TOML: bare keys are ASCII), or first
+// after a line-ending backslash in a multi-line basic string. Every TOML text rubble reads goes
+// through it before toml++ (scenes, --set values, sweep and study files).
+void CheckTomlText(std::string_view toml_text, const std::string& path);
 // LoadScene with ApplySceneOverrides (no overrides: the file's text, as LoadScene).
 Scene LoadScene(const std::string& path, const std::vector<std::string>& overrides,
                 std::string_view origin = "--set");
