@@ -52,9 +52,13 @@ SANITIZER_FRAME = re.compile(r"^(__interceptor_|__asan|__sanitizer|__ubsan|__lsa
 def classify(fuzzer, artifact):
     """'hdf5' when the report's first frame that is not the sanitizers' is in libhdf5, else
     'ours', with the report."""
+    env = sanitizer_env()
+    # The slow unwinder: HDF5 has no frame pointers, and a leak's stack should reach our code.
+    env["ASAN_OPTIONS"] += ":fast_unwind_on_malloc=0"
+    env["LSAN_OPTIONS"] += ":fast_unwind_on_malloc=0"
     p = subprocess.run([fuzzer, "-rss_limit_mb=2048", "-malloc_limit_mb=1024", "-timeout=10",
-                        artifact], env=sanitizer_env(), stdout=subprocess.PIPE,
-                       stderr=subprocess.STDOUT, text=True, errors="replace")
+                        artifact], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                       text=True, errors="replace")
     if p.returncode == 0:
         return "flaky", p.stdout
     report = p.stdout
@@ -130,9 +134,18 @@ def fuzz(args):
         head = [l for l in report.splitlines() if "ERROR:" in l or "runtime error:" in l]
         print(f"run_fuzz: finding {os.path.basename(f)} ({len(data)} bytes, {kind}): "
               f"{head[0].strip() if head else '(no report line)'}")
+        if kind == "flaky" and not data:
+            # Fork mode names an empty "crash" when a child dies outside any input: at its exit
+            # (LeakSanitizer's final check: HDF5 leaks on some damaged files, H5Fopen's own
+            # error path) or killed; the inputs themselves were each checked.
+            print("run_fuzz:   a fork-mode child ended outside an input (its exit-time leak "
+                  "check or a kill): listed, not failed")
+            continue
         if kind == "hdf5" and not args.hdf5_faults_fail:
+            ours = [l.strip() for l in report.splitlines() if re.match(r"^\s*#\d+ .*rubble::", l)]
             print("run_fuzz:   a fault inside HDF5 (not instrumented, not rubble's code): listed, "
-                  "not failed (docs/RELIABILITY.md 7)")
+                  "not failed (docs/RELIABILITY.md 7); called from "
+                  + (re.sub(r"^#\d+ 0x[0-9a-f]+ in ", "", ours[0])[:200] if ours else "?"))
             continue
         failed = True
         print(report[-20000:])

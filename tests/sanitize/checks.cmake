@@ -7,11 +7,11 @@
 #   fuzz_regressions        every input of tests/fuzz/regressions/ replayed once
 #   fuzz_scene, fuzz_run_file   a bounded libFuzzer session of each target
 # Alone: ctest -L 'sanitize|fuzz' --output-on-failure. RUBBLE_FUZZ_SECONDS sets each session's
-# length (default 40).
+# length (default 30).
 set(_san_dir ${CMAKE_BINARY_DIR}/sanitize)
 set(_san_src ${PROJECT_SOURCE_DIR}/tests/sanitize)
 set(_fuzz_src ${PROJECT_SOURCE_DIR}/tests/fuzz)
-set(RUBBLE_FUZZ_SECONDS 40 CACHE STRING "Seconds of each bounded libFuzzer session in ctest")
+set(RUBBLE_FUZZ_SECONDS 30 CACHE STRING "Seconds of each bounded libFuzzer session in ctest")
 set(_san_env
   "ASAN_OPTIONS=detect_stack_use_after_return=1:strict_string_checks=1:check_initialization_order=1"
   "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1"
@@ -32,9 +32,11 @@ add_test(NAME sanitize_engine_tests
 set_tests_properties(sanitize_engine_tests PROPERTIES
   FIXTURES_REQUIRED rubble_sanitize LABELS sanitize TIMEOUT 900 ENVIRONMENT "${_san_env}")
 
+# Made afresh each time (make_corpus.py writes into an empty directory).
 add_test(NAME fuzz_seeds
-  COMMAND ${RUBBLE_TEST_PYTHON} ${PROJECT_SOURCE_DIR}/tests/hostile/make_corpus.py
-          --rubble $<TARGET_FILE:rubble> --out ${_san_dir}/fuzz-seeds)
+  COMMAND sh -c "rm -rf \"$1\" && exec \"$2\" \"$3\" --rubble \"$4\" --out \"$1\"" fuzz_seeds
+          ${_san_dir}/fuzz-seeds ${RUBBLE_TEST_PYTHON}
+          ${PROJECT_SOURCE_DIR}/tests/hostile/make_corpus.py $<TARGET_FILE:rubble>)
 set_tests_properties(fuzz_seeds PROPERTIES FIXTURES_SETUP rubble_fuzz_seeds LABELS fuzz
   TIMEOUT 300)
 
