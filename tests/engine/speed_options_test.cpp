@@ -330,5 +330,74 @@ TEST(StabilityLimit, EnergyGrowthIsCaughtBeforeTheSpeedLimit) {
   std::remove(path.c_str());
 }
 
+// A dt from 1x to 8x the derived one, on two scenes (the cantilever and a one-cell frame under
+// gravity, elastic, with global damping) and both integrators: below the measured limit the run
+// completes; above it (by 30 % or more) it ends as a blow-up with exit 1, never as a
+// completed run; and once a run blows up, every larger dt does (issue 13, "instability caught
+// early"; the limits: docs/ACCURACY.md, "Stability where methods fail").
+struct DtScene {
+  const char* name;
+  std::string path;
+  std::vector<std::string> overrides;
+  double t_end;
+};
+
+RunResult RunAt(const DtScene& d, const std::string& integrator, double dt) {
+  std::vector<std::string> o = d.overrides;
+  o.push_back("simulation.integrator=\"" + integrator + "\"");
+  Scene sc = LoadScene(d.path, o);
+  sc.simulation.dt = dt;
+  Simulation sim(sc, 1);
+  RunControl control;
+  control.t_end = d.t_end;
+  control.output_interval = d.t_end / 20;
+  return RunSimulation(sim, nullptr, control);
+}
+
+TEST(StabilityLimit, DtFrom1To8TimesTheDerivedOneOnTwoScenes) {
+  const std::string ex = std::string(RUBBLE_SOURCE_DIR) + "/examples/";
+  const std::vector<DtScene> scenes = {
+      {"cantilever", ex + "cantilever.toml", {}, 0.25},
+      {"frame", ex + "frame-4x4x4.toml", {"frame.cells=[1,1,1]"}, 0.03},
+  };
+  const double multiples[] = {1, 1.5, 2, 3, 4, 5, 6, 8};
+  for (const DtScene& d : scenes) {
+    for (const std::string integrator : {"gear5", "verlet"}) {
+      std::vector<std::string> o = d.overrides;
+      o.push_back("simulation.integrator=\"" + integrator + "\"");
+      const double derived = Simulation(LoadScene(d.path, o), 1).dt();
+      // The measured limit, by bisection to 2 %.
+      double lo = derived, hi = derived;
+      while (RunAt(d, integrator, hi).end_phase != EndPhase::kBlowUp) {
+        lo = hi;
+        hi *= 2;
+        ASSERT_LT(hi, 100 * derived) << d.name << " " << integrator << ": never blows up";
+      }
+      while (hi / lo > 1.02) {
+        const double mid = std::sqrt(lo * hi);
+        (RunAt(d, integrator, mid).end_phase == EndPhase::kBlowUp ? hi : lo) = mid;
+      }
+      std::printf("%s, %s: derived dt %.4g s, limit %.4g s (%.2fx)\n", d.name, integrator.c_str(),
+                  derived, lo, lo / derived);
+      bool blown = false;
+      for (double m : multiples) {
+        const RunResult r = RunAt(d, integrator, m * derived);
+        const bool blew = r.end_phase == EndPhase::kBlowUp;
+        std::printf("  %.1fx: %s\n", m, blew ? "blow-up" : "completed");
+        if (m * derived < 0.95 * lo) {
+          EXPECT_EQ(r.exit_code, 0) << d.name << " " << integrator << " " << m << "x";
+        }
+        if (m * derived > 1.3 * lo) {
+          EXPECT_TRUE(blew) << d.name << " " << integrator << " " << m << "x: " << r.status;
+          EXPECT_EQ(r.exit_code, 1);
+        }
+        if (blown) EXPECT_TRUE(blew) << d.name << " " << integrator << " " << m << "x";
+        blown = blown || blew;
+      }
+      EXPECT_TRUE(blown) << d.name << " " << integrator << ": 8x the derived dt ran clean";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace rubble
