@@ -149,8 +149,8 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
     // The paper's alpha_c,D: Eq. alfac_sym solved with its Table DYN_omega.
     const BeamLaw law{*fp};
     render::PlotSeries paper{"paper alpha_c,D (Table DYN_omega)", {}, {}, false};
-    const double table[][2] = {{0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
-    for (const auto& [b, dyn] : table) {
+    const double dyn_omega[][2] = {{0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
+    for (const auto& [b, dyn] : dyn_omega) {
       paper.x.push_back(b);
       paper.y.push_back(law.AlphaC(dyn, 1.0));
     }
