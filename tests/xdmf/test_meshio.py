@@ -13,7 +13,6 @@ grid, through the same meshio code. Exit code 0 when all agree, 1 otherwise.
 """
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -40,20 +39,7 @@ ATTRIBUTES = {
     "storey": ("elements/storey", False, "cell"),
 }
 
-failures = []
-
-
-def fail(message):
-    failures.append(message)
-    print("FAIL: " + message)
-
-
-def run(cmd):
-    print("+ " + " ".join(cmd), flush=True)
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.stdout.write(done.stdout[-4000:] + done.stderr[-4000:])
-        raise SystemExit(f"FAIL: exit code {done.returncode} from {cmd[0]}")
+from sidecar_runs import fail, failures, make_runs, run  # noqa: F401
 
 
 def same(a, b):
@@ -111,16 +97,8 @@ def main():
     parser.add_argument("--source", required=True)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="rubble-meshio-") as tmp:
-        cantilever = os.path.join(tmp, "c.h5")
-        run([args.rubble, "run", os.path.join(args.source, "examples/cantilever.toml"), "-o",
-             cantilever, "-q"])
-        check("cantilever", cantilever)
-        frame = os.path.join(tmp, "f.h5")
-        run([args.rubble, "run", os.path.join(args.source, "examples/frame-column-removal.toml"),
-             "-o", frame, "-q", "--threads", "1", "--t-end", "0.3",
-             "--set", "frame.cells=[2,1,1]", "--set", "protocol.remove=[[1,0,1]]",
-             "--set", "protocol.relax_t_max=0.05", "--set", "simulation.output_interval=0.02"])
-        check("frame", frame)
+        for label, path in make_runs(args.rubble, args.source, tmp).items():
+            check(label, path)
     if failures:
         print(f"{len(failures)} failure(s)")
         return 1

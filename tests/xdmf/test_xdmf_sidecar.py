@@ -14,7 +14,6 @@ meshio reads the same sidecars in test_meshio.py.
 """
 import argparse
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -38,21 +37,7 @@ ARRAYS = {
 }
 CENTERS = {"nodes": "Node", "elements": "Cell"}
 
-failures = []
-
-
-def fail(message):
-    failures.append(message)
-    print("FAIL: " + message)
-
-
-def run(cmd):
-    print("+ " + " ".join(cmd), flush=True)
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
-        sys.stdout.write(done.stdout[-4000:] + done.stderr[-4000:])
-        raise SystemExit(f"FAIL: exit code {done.returncode} from {cmd[0]}")
-    return done.stdout
+from sidecar_runs import fail, failures, make_runs, run  # noqa: F401
 
 
 def parse_dump(text):
@@ -122,16 +107,9 @@ def main():
               "was not found when CMake configured; run scripts/install-deps.sh and reconfigure")
         return 1
     with tempfile.TemporaryDirectory(prefix="rubble-xdmf-") as tmp:
-        cantilever = os.path.join(tmp, "c.h5")
-        run([args.rubble, "run", os.path.join(args.source, "examples/cantilever.toml"), "-o",
-             cantilever, "-q"])
-        check("cantilever", cantilever, args.dump)
-        frame = os.path.join(tmp, "f.h5")
-        run([args.rubble, "run", os.path.join(args.source, "examples/frame-column-removal.toml"),
-             "-o", frame, "-q", "--threads", "1", "--t-end", "0.3",
-             "--set", "frame.cells=[2,1,1]", "--set", "protocol.remove=[[1,0,1]]",
-             "--set", "protocol.relax_t_max=0.05", "--set", "simulation.output_interval=0.02"])
-        if check("frame", frame, args.dump) == 0:
+        runs = make_runs(args.rubble, args.source, tmp)
+        check("cantilever", runs["cantilever"], args.dump)
+        if check("frame", runs["frame"], args.dump) == 0:
             fail("frame: no element failed, so failed elements are not covered")
     if failures:
         print(f"{len(failures)} failure(s)")

@@ -39,8 +39,8 @@ std::unique_ptr<Integrator> MakeIntegrator(IntegratorKind kind);
 // whose increment each step is applied to the orientation quaternion.
 class Gear5 final : public Integrator {
  public:
-  static constexpr double kC[6] = {3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0,
-                                   1.0 / 60.0};
+  static constexpr double kC[6] = {3.0 / 16.0,  251.0 / 360.0, 1.0,
+                                   11.0 / 18.0, 1.0 / 6.0,     1.0 / 60.0};
   const char* Name() const override { return "gear5"; }
   double DefaultSafety() const override { return 0.25; }
   void Initialize(Model& model, double dt) override;
