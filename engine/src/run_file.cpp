@@ -748,6 +748,9 @@ struct RunWriter::Impl {
   void Flush() const {
     if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) Fail("cannot flush");
   }
+  // The members both constructors set from their arguments (sizes checked), and the buffers.
+  void Setup(const std::string& file_path, const RunStatic& run,
+             const RunWriterOptions& writer_options);
   void WriteStatic(const RunStatic& run);
   void CloseHandles();
   // `detail`: the error text when an exception already took it off HDF5's stack.
@@ -969,16 +972,15 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   }
 }
 
-RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWriterOptions& options)
-    : impl_((h5::SilenceErrors(), new Impl)) {  // before Impl: its members call H5open
-  Impl& w = *impl_;
-  w.path = path;
-  w.xmf_path = XdmfPathFor(path);
-  w.options = options;
-  w.num_nodes = run.NumNodes();
-  w.num_elements = run.NumElements();
-  w.has_plasticity = run.has_plasticity;
-  const std::size_t n = w.num_nodes, e = w.num_elements;
+void RunWriter::Impl::Setup(const std::string& file_path, const RunStatic& run,
+                            const RunWriterOptions& writer_options) {
+  path = file_path;
+  xmf_path = XdmfPathFor(file_path);
+  options = writer_options;
+  num_nodes = run.NumNodes();
+  num_elements = run.NumElements();
+  has_plasticity = run.has_plasticity;
+  const std::size_t n = num_nodes, e = num_elements;
   CheckSize(run.node_id, n, "node_id");
   CheckSize(run.radius, n, "radius");
   CheckSize(run.inertia, n, "inertia");
@@ -992,10 +994,19 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWri
     CheckSize(run.element_kind, e, "element_kind");
     CheckSize(run.element_storey, e, "element_storey");
   }
-  // A frame: node data (x, v, w: 3 doubles, q: 4), element data, and its grid in the sidecar
-  // (~2 kB, on the same device).
-  w.frame_bytes = 8 * 13 * static_cast<std::uint64_t>(n) +
-                  (w.has_plasticity ? 17 : 1) * static_cast<std::uint64_t>(e) + 4096;
+  // A frame: node data (x, v, w: 3 doubles, q: 4), element data, its views for XDMF readers
+  // (2.7-3.7 kB) and its grid in the sidecar (~2 kB, on the same device).
+  frame_bytes = 8 * 13 * static_cast<std::uint64_t>(n) +
+                (has_plasticity ? 17 : 1) * static_cast<std::uint64_t>(e) + 8192;
+  quat_buffer.resize(4 * n);
+  intact_buffer.resize(e);
+}
+
+RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWriterOptions& options)
+    : impl_((h5::SilenceErrors(), new Impl)) {  // before Impl: its members call H5open
+  Impl& w = *impl_;
+  w.Setup(path, run, options);
+  const std::size_t n = w.num_nodes, e = w.num_elements;
   const std::uint64_t static_bytes = run.scene_text.size() + run.scene_path.size() +
                                      (8 * 9 + 9) * static_cast<std::uint64_t>(n) +
                                      (8 * 3 + 6) * static_cast<std::uint64_t>(e);
@@ -1025,8 +1036,6 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWri
       }
       w.Abandon("cannot write the static part", msg);
     }
-    w.quat_buffer.resize(4 * n);
-    w.intact_buffer.resize(e);
     w.sidecar.Open(path, run);
   } catch (const WriteError&) {
     if (!w.closed) {
@@ -1334,16 +1343,7 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const Checkp
                      const RunWriterOptions& options)
     : impl_((h5::SilenceErrors(), new Impl)) {
   Impl& w = *impl_;
-  w.path = path;
-  w.xmf_path = XdmfPathFor(path);
-  w.options = options;
-  w.num_nodes = run.NumNodes();
-  w.num_elements = run.NumElements();
-  w.has_plasticity = run.has_plasticity;
-  w.frame_bytes = 8 * 13 * static_cast<std::uint64_t>(w.num_nodes) +
-                  (w.has_plasticity ? 17 : 1) * static_cast<std::uint64_t>(w.num_elements) + 4096;
-  w.quat_buffer.resize(4 * w.num_nodes);
-  w.intact_buffer.resize(w.num_elements);
+  w.Setup(path, run, options);
   w.sidecar.Lock(w.xmf_path, path);
   Id fapl = FileAccessList();
   w.file = h5::File(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()));
