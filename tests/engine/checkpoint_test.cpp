@@ -30,6 +30,7 @@
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
+#include "test_files.hpp"
 
 namespace rubble {
 namespace {
@@ -37,29 +38,8 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-struct ScopedDir {
-  fs::path path;
-  ScopedDir() {
-    static int counter = 0;
-    path = fs::temp_directory_path() /
-           ("rubble_checkpoint_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~ScopedDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  ScopedDir(const ScopedDir&) = delete;
-  ScopedDir& operator=(const ScopedDir&) = delete;
-};
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using test::ReadText;
+using test::ScopedDir;
 
 // Starts `rubble args...` with stdout to /dev/null and stderr to `err`; returns its pid.
 pid_t Spawn(const std::vector<std::string>& args, const fs::path& err) {

@@ -19,36 +19,15 @@
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
+#include "test_files.hpp"
 
 namespace rubble {
 namespace {
 
 namespace fs = std::filesystem;
 
-// A fresh temporary directory, removed with its files when the test ends.
-struct ScopedDir {
-  fs::path path;
-  ScopedDir() {
-    static int counter = 0;
-    path = fs::temp_directory_path() /
-           ("rubble_reliability_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~ScopedDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  ScopedDir(const ScopedDir&) = delete;
-  ScopedDir& operator=(const ScopedDir&) = delete;
-};
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using test::ReadText;
+using test::ScopedDir;
 
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
