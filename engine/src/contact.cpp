@@ -226,7 +226,9 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
     CheckCoefficient(set.c.mu, false, file, ("mu" + sfx).c_str());
     CheckCoefficient(set.c.gamma_t, false, file, ("gamma_t" + sfx).c_str());
     CheckCoefficient(set.c.gamma_w, false, file, ("gamma_w" + sfx).c_str());
+    CheckCoefficient(set.c.mu_static, false, file, ("mu_static" + sfx).c_str());
   }
+  CheckCoefficient(options_.tangential_stiffness, true, file, "tangential_stiffness");
   CheckCoefficient(options_.skin, false, file, "skin");
   CheckCoefficient(options_.max_overlap, true, file, "max_overlap");
 
@@ -280,6 +282,12 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
   thread_partials_.assign(static_cast<std::size_t>(Threads(0)) * 8, 0.0);
   extra_pairs_.clear();
   extra_pairs_.reserve(256);
+  springs_ = options_.friction == FrictionLaw::kSpring;
+  pair_xi_.clear();
+  extra_xi_.clear();
+  ground_xi_.assign(springs_ ? n : 0, Vec3::Zero());
+  spring_time_ = 0.0;
+  spring_time_set_ = false;
   stats_ = ContactStats{};
   stats_.skin = skin_;
 }
@@ -321,6 +329,7 @@ void ContactModel::OnElementRemoved(std::int32_t n0, std::int32_t n1, const std:
   // The pair joins the extra list (checked every step until the next build, which lists it
   // normally). Amortised growth; each element is removed once.
   extra_pairs_.push_back({n0, n1});
+  if (springs_) extra_xi_.push_back(Vec3::Zero());
 }
 
 // ---------------------------------------------------------------- neighbour list
@@ -495,9 +504,41 @@ void ContactModel::MarkSharedReceivers(int team) {
   }
 }
 
+void ContactModel::CollectSprings() {
+  carry_.clear();
+  const auto keep = [&](std::int32_t a, std::int32_t b, const Vec3& xi) {
+    if (xi.squaredNorm() > 0.0) carry_.push_back(SpringCarry{std::min(a, b), std::max(a, b), xi});
+  };
+  if (built_) {
+    for (std::size_t k = 0; k < list_.owner.size() && k < pair_xi_.size(); ++k) {
+      keep(list_.owner[k], list_.other[k], pair_xi_[k]);
+    }
+  }
+  for (std::size_t k = 0; k < extra_pairs_.size() && k < extra_xi_.size(); ++k) {
+    keep(extra_pairs_[k][0], extra_pairs_[k][1], extra_xi_[k]);
+  }
+  std::sort(carry_.begin(), carry_.end(), [](const SpringCarry& p, const SpringCarry& q) {
+    return p.lo < q.lo || (p.lo == q.lo && p.hi < q.hi);
+  });
+}
+
+Vec3 ContactModel::CarriedSpring(std::int32_t a, std::int32_t b) const {
+  const SpringCarry key{std::min(a, b), std::max(a, b), Vec3::Zero()};
+  const auto it = std::lower_bound(carry_.begin(), carry_.end(), key,
+                                   [](const SpringCarry& p, const SpringCarry& q) {
+                                     return p.lo < q.lo || (p.lo == q.lo && p.hi < q.hi);
+                                   });
+  if (it != carry_.end() && it->lo == key.lo && it->hi == key.hi) return it->xi;
+  return Vec3::Zero();
+}
+
 double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out,
-                               int threads) {
+                               int threads, double time, bool commit) {
   if (!options_.enabled) return 0.0;
+  // The springs' slip step: the time since their last committed update.
+  const double spring_dt = spring_time_set_ ? std::max(0.0, time - spring_time_) : 0.0;
+  const bool springs = springs_;
+  const double kappa = options_.tangential_stiffness;
   const int nt = Threads(threads);
   if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
     thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
@@ -526,10 +567,21 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
       }
     }
     if (must_build || worst > limit2) {  // the same decision in every thread
+      if (springs) {
+#pragma omp single
+        CollectSprings();  // barrier: the old list is read before Build replaces it
+      }
       Build(s, intact, list_);
 #pragma omp single
       {
         built_ = true;
+        if (springs) {
+          GrowTo(pair_xi_, list_.owner.size());
+          for (std::size_t i = 0; i < s.size(); ++i) {
+            if (!list_.ground[i]) ground_xi_[i].setZero();  // off the ground: its spring is gone
+          }
+          extra_xi_.clear();
+        }
         GrowTo(other_loads_, list_.owner.size());
         node_fd_.assign(s.size(), Vec3::Zero());
         node_t_.assign(s.size(), Vec3::Zero());
@@ -543,7 +595,14 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
         for (std::uint8_t f : list_.ground) g += f;
         stats_.ground_candidates = g;
         stats_.cell = list_.cell;
-      }  // barrier
+      }               // barrier
+      if (springs) {  // each listed pair takes the spring it had, in the old list or the extras
+        const std::int64_t k_total = static_cast<std::int64_t>(list_.owner.size());
+#pragma omp for schedule(static)
+        for (std::int64_t k = 0; k < k_total; ++k) {
+          pair_xi_[k] = CarriedSpring(list_.owner[k], list_.other[k]);
+        }
+      }
     }
     const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
     const int team = omp_get_num_threads(), tid = omp_get_thread_num();
@@ -576,6 +635,30 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     // Pass 2, per sphere: the accumulator or the slots (the same sum, bit for bit), then the
     // ground.
     double power = 0.0, touching = 0.0, on_ground = 0.0;
+    // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
+    const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
+                             const PairLoads& pl, double pair_power) {
+      if (!hit) {
+        if (shared[b]) other_loads[rev_slot[k]] = OtherLoads{};
+        return;
+      }
+      out.f[a] -= pl.f;  // no other thread writes a in this pass
+      out.t[a] += pl.ta;
+      node_fd[a] -= pl.fd;
+      node_t[a] += pl.ta;
+      OtherLoads& ob = shared[b] ? other_loads[rev_slot[k]] : rev_acc[b];
+      if (shared[b]) {
+        ob.f = pl.f;
+        ob.fd = pl.fd;
+        ob.t = pl.tb;
+      } else {  // only this thread writes b's accumulator, in pair order
+        ob.f += pl.f;
+        ob.fd += pl.fd;
+        ob.t += pl.tb;
+      }
+      touching += 1.0;
+      power += pair_power;
+    };
     std::int32_t lane_k[2] = {0, 0}, lane_a[2] = {0, 0}, lane_b[2] = {0, 0};
     int lanes = 0;
     const auto flush = [&](int count) {
@@ -592,35 +675,28 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
           r.hit[l] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
                                        r.loads[l], r.power[l]);
         }
-        if (!r.hit[l]) {
-          if (shared[b]) other_loads[rev_slot[lane_k[l]]] = OtherLoads{};
-          continue;
-        }
-        const PairLoads& pl = r.loads[l];
-        out.f[a] -= pl.f;  // no other thread writes a in this pass
-        out.t[a] += pl.ta;
-        node_fd[a] -= pl.fd;
-        node_t[a] += pl.ta;
-        OtherLoads& ob = shared[b] ? other_loads[rev_slot[lane_k[l]]] : rev_acc[b];
-        if (shared[b]) {
-          ob.f = pl.f;
-          ob.fd = pl.fd;
-          ob.t = pl.tb;
-        } else {  // only this thread writes b's accumulator, in pair order
-          ob.f += pl.f;
-          ob.fd += pl.fd;
-          ob.t += pl.tb;
-        }
-        touching += 1.0;
-        power += r.power[l];
+        deliver(lane_k[l], a, b, r.hit[l], r.loads[l], r.power[l]);
       }
     };
+    Vec3* pair_xi = springs ? pair_xi_.data() : nullptr;
     const std::int64_t m_end = OwnerRangeEnd(nactive, team, tid);
     for (std::int64_t m = OwnerRangeEnd(nactive, team, tid - 1); m < m_end; ++m) {
       const std::int32_t a = active[m];
       node_fd[a].setZero();
       node_t[a].setZero();
       for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
+        if (springs) {  // one pair at a time, with its spring (no SIMD lanes)
+          const std::int32_t b = other[k];
+          Vec3 xi = pair_xi[k];
+          const TangentialSpring spring{&xi, spring_dt, kappa};
+          PairLoads pl;
+          double pair_power = 0.0;
+          const bool hit = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
+                                             radius[b], pl, pair_power, &spring);
+          if (commit) pair_xi[k] = hit ? xi : Vec3::Zero();
+          deliver(k, a, b, hit, pl, pair_power);
+          continue;
+        }
         lane_k[lanes] = k;
         lane_a[lanes] = a;
         lane_b[lanes] = other[k];
@@ -650,7 +726,12 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
       }
       if (ground[i]) {
         double p = 0.0;
-        if (GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p)) {
+        Vec3 xi = springs ? ground_xi_[i] : Vec3::Zero();
+        const TangentialSpring spring{&xi, spring_dt, kappa};
+        const bool hit = GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p,
+                                       springs ? &spring : nullptr);
+        if (springs && commit) ground_xi_[i] = hit ? xi : Vec3::Zero();
+        if (hit) {
           power += p;
           on_ground += 1.0;
         }
@@ -675,12 +756,16 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
   // Pairs freed by element removals since the build (few; serial, in removal order).
   GrowTo(extra_loads_, extra_pairs_.size());
   GrowTo(extra_touch_, extra_pairs_.size());
+  if (springs) GrowTo(extra_xi_, extra_pairs_.size());
   for (std::size_t k = 0; k < extra_pairs_.size(); ++k) {
     const auto [a, b] = extra_pairs_[k];
     PairLoads& pl = extra_loads_[k];
     double p = 0.0;
-    extra_touch_[k] =
-        SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b], pl, p);
+    Vec3 xi = springs ? extra_xi_[k] : Vec3::Zero();
+    const TangentialSpring spring{&xi, spring_dt, kappa};
+    extra_touch_[k] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
+                                        radius[b], pl, p, springs ? &spring : nullptr);
+    if (springs && commit) extra_xi_[k] = extra_touch_[k] ? xi : Vec3::Zero();
     if (!extra_touch_[k]) continue;
     out.f[a] -= pl.f;
     out.t[a] += pl.ta;
@@ -691,6 +776,10 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
   }
   stats_.touching = static_cast<std::int64_t>(touching);
   stats_.touching_ground = static_cast<std::int64_t>(on_ground);
+  if (commit) {
+    spring_time_ = time;
+    spring_time_set_ = true;
+  }
   return total;
 }
 
@@ -744,6 +833,13 @@ void ContactModel::SaveState(Checkpoint& cp) const {
   const std::int64_t stats[6] = {stats_.rebuilds,       stats_.pairs,    stats_.ground_candidates,
                                  stats_.active_spheres, stats_.touching, stats_.touching_ground};
   cp.PutBytes("contact/stats", StateType::kI64, 6, 1, stats);
+  if (springs_) {  // the spring law's history (absent with the viscous law)
+    cp.Put("contact/spring/pair", pair_xi_);
+    cp.Put("contact/spring/extra", extra_xi_);
+    cp.Put("contact/spring/ground", ground_xi_);
+    const double clock[2] = {spring_time_, spring_time_set_ ? 1.0 : 0.0};
+    cp.PutBytes("contact/spring/time", StateType::kF64, 2, 1, clock);
+  }
 }
 
 void ContactModel::RestoreState(const Checkpoint& cp, std::size_t n) {
@@ -815,6 +911,15 @@ void ContactModel::RestoreState(const Checkpoint& cp, std::size_t n) {
   partition_threads_ = 0;
   GrowTo(extra_loads_, extra_pairs_.size());
   GrowTo(extra_touch_, extra_pairs_.size());
+  if (springs_) {
+    cp.Get("contact/spring/pair", pair_xi_, built_ ? k : -1);
+    cp.Get("contact/spring/extra", extra_xi_, static_cast<std::int64_t>(extra_pairs_.size()));
+    cp.Get("contact/spring/ground", ground_xi_, ni);
+    double clock[2];
+    cp.GetBytes("contact/spring/time", StateType::kF64, 1, 2, nullptr, clock);
+    spring_time_ = clock[0];
+    spring_time_set_ = clock[1] != 0.0;
+  }
 }
 
 // ---------------------------------------------------------------- energy, stability
@@ -862,9 +967,14 @@ ContactStability ContactModel::EstimateStability(const NodeState& s) const {
     const double a2_lens = r * r * (f - 0.25 * f * f);
     const double a2_cap = r * r * std::max(f * (2.0 - f), 0.0);
     const double k = z2 * c.Y * kPi * a2_lens + with_ground * g.Y * kPi * a2_cap;
-    const double omega = std::sqrt(k * inv_m);
     // Tangential slip is resisted with the translational and rotational mobility.
     const double slip = inv_m + r * r * inv_i;
+    double omega = std::sqrt(k * inv_m);
+    if (options_.friction == FrictionLaw::kSpring) {  // the springs load that mobility
+      const double kt = options_.tangential_stiffness *
+                        (z2 * c.Y * kPi * a2_lens + with_ground * g.Y * kPi * a2_cap);
+      omega = std::max(omega, std::sqrt(kt * slip));
+    }
     const double rate = std::max({(z2 * c.gamma_n + with_ground * g.gamma_n) * inv_m,
                                   (z2 * c.gamma_t + with_ground * g.gamma_t) * slip,
                                   (z2 * c.gamma_w + with_ground * g.gamma_w) * inv_i});

@@ -375,7 +375,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     out.f[l.node] += load_factor_ * l.force;
     out.t[l.node] += load_factor_ * l.moment;
   }
-  contacts_.AddForces(nodes_, intact_.data(), out, nt);
+  contacts_.AddForces(nodes_, intact_.data(), out, nt, time_, commit);
   double total = 0.0, any_failed = 0.0;
   for (int t = 0; t < nt; ++t) {
     total += partials[t * 8];

@@ -28,6 +28,16 @@ const char* ToString(EquilibriumMethod m) {
   return "unknown";
 }
 
+const char* ToString(FrictionLaw f) {
+  switch (f) {
+    case FrictionLaw::kViscous:
+      return "viscous";
+    case FrictionLaw::kSpring:
+      return "spring";
+  }
+  return "unknown";
+}
+
 const char* ToString(Support s) {
   switch (s) {
     case Support::kFree:
@@ -50,6 +60,13 @@ std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s) {
 std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s) {
   for (EquilibriumMethod m : {EquilibriumMethod::kStatic, EquilibriumMethod::kDynamic}) {
     if (s == ToString(m)) return m;
+  }
+  return std::nullopt;
+}
+
+std::optional<FrictionLaw> ParseFrictionLaw(std::string_view s) {
+  for (FrictionLaw f : {FrictionLaw::kViscous, FrictionLaw::kSpring}) {
+    if (s == ToString(f)) return f;
   }
   return std::nullopt;
 }

@@ -521,10 +521,10 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
       t != nullptr || std::find(connected.begin(), connected.end(), false) != connected.end();
   if (!t) return c;
   const std::string path = "contact";
-  r.CheckKeys(
-      *t, path,
-      {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
-       "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin", "max_overlap"});
+  r.CheckKeys(*t, path,
+              {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
+               "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin",
+               "max_overlap", "friction", "mu_static", "mu_static_ground", "tangential_stiffness"});
   if (const auto b = r.Bool(*t, path, "enabled")) c.enabled = *b;
   if (const auto b = r.Bool(*t, path, "ground")) c.ground = *b;
   for (const auto& [suffix, law] :
@@ -535,7 +535,15 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
     r.ReadNumber(*t, path, "mu" + suffix, Range::kNonNegative, law->mu);
     r.ReadNumber(*t, path, "gamma_t" + suffix, Range::kNonNegative, law->gamma_t);
     r.ReadNumber(*t, path, "gamma_w" + suffix, Range::kNonNegative, law->gamma_w);
+    r.ReadNumber(*t, path, "mu_static" + suffix, Range::kNonNegative, law->mu_static);
   }
+  if (const auto name = r.String(*t, path, "friction")) {
+    const auto law = ParseFrictionLaw(*name);
+    if (!law)
+      r.Fail(Join(path, "friction"), *t->get("friction"), "expected \"viscous\" or \"spring\"");
+    c.friction = *law;
+  }
+  r.ReadNumber(*t, path, "tangential_stiffness", Range::kPositive, c.tangential_stiffness);
   r.ReadNumber(*t, path, "skin", Range::kPositive, c.skin);
   r.ReadNumber(*t, path, "max_overlap", Range::kUnit, c.max_overlap);
   return c;

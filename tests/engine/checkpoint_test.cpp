@@ -342,7 +342,8 @@ void ExpectSameState(const Checkpoint& want, const Checkpoint& got, const std::s
 // collapse: before and after the removal, between a failure and the next rebuild of the
 // contact list (pairs freed by failures are summed apart until then), with debris on the
 // floors. Checked through the whole state (SaveState of both) after 150 further steps.
-void RestoredCopyStepsAlike(const std::string& integrator, double t_end, std::int64_t every) {
+void RestoredCopyStepsAlike(const std::string& integrator, double t_end, std::int64_t every,
+                            const std::vector<std::string>& more = {}) {
   std::vector<std::string> sets = {
       "frame.cells=[2,2,2]",
       "frame.n_column=3",
@@ -352,6 +353,7 @@ void RestoredCopyStepsAlike(const std::string& integrator, double t_end, std::in
       "protocol.remove=[[0,0,2]]",
       "simulation.integrator=\"" + integrator + "\"",
       "simulation.dt_safety=" + std::string(integrator == "gear5" ? "0.3" : "1.6")};
+  sets.insert(sets.end(), more.begin(), more.end());
   const Scene scene = LoadScene(ScenePath(), sets);
   Simulation a(scene, 1);
   // The protocol by hand: damped relaxation, then the column removed.
@@ -389,6 +391,12 @@ void RestoredCopyStepsAlike(const std::string& integrator, double t_end, std::in
 TEST(SimulationState, RestoredVerletCopyStepsAlike) { RestoredCopyStepsAlike("verlet", 2.5, 200); }
 
 TEST(SimulationState, RestoredGearCopyStepsAlike) { RestoredCopyStepsAlike("gear5", 1.0, 1500); }
+
+// The spring friction law's history (slip displacements of pairs, extra pairs and ground
+// contacts, carried across rebuilds) is part of the state.
+TEST(SimulationState, RestoredSpringFrictionCopyStepsAlike) {
+  RestoredCopyStepsAlike("verlet", 2.5, 200, {"contact.friction=\"spring\""});
+}
 
 // ---- refusals ------------------------------------------------------------------------------
 

@@ -347,6 +347,111 @@ TEST(ContactFriction, ViscousSlipDecaysExponentially) {
   EXPECT_LT(RelErr(slip, v0 * std::exp(-rate * sim.time())), 5 * kFrictionTol) << slip;
 }
 
+// ---------------------------------------------------------------- static friction (spring law)
+
+constexpr double kStickTol = 1e-7;  // [m] creep of a sticking block over 0.5 s (viscous: 1.4 mm)
+
+// A rigid-ish block on the ground: two spheres of kMass joined by one element along x, at
+// their resting overlap, under gravity tilted by theta about y (an incline along +x), with
+// the spring friction law on the ground (mu_static 0.6). A block cannot roll, so it sticks
+// below tan(theta) = mu_static and slides above it. Ground damping 2e3 N s/m (near
+// critical), so that the block settles in its normal direction within 0.2 s (the paper's
+// 1e5 is overdamped: it sinks in for seconds).
+Scene BlockOnIncline(double tan_theta, FrictionLaw law) {
+  Scene sc = test::LineScene(1, 0.3, 0.05, Vec3::UnitX(), kR, Support::kFree);
+  const double Yg = 5e7, cos_t = 1.0 / std::sqrt(1.0 + tan_theta * tan_theta);
+  double h = 1e-3;  // resting cap depth under m g cos(theta)
+  for (int k = 0; k < 50; ++k) {
+    h -= (Yg * CapVolume(kR, h) - kMass * kG * cos_t) / (Yg * kPi * CapContactRadius2(kR, h));
+  }
+  for (NodeRecord& r : sc.nodes) {
+    r.mass = kMass;
+    r.x.z() = kR - h;
+  }
+  sc.simulation.gravity = kG * Vec3(tan_theta * cos_t, 0.0, -cos_t);
+  sc.simulation.integrator = IntegratorKind::kVerlet;
+  sc.contact.enabled = true;
+  sc.contact.friction = law;
+  sc.contact.sphere_ground.mu_static = 0.6;
+  sc.contact.sphere_ground.gamma_n = 2e3;
+  return sc;
+}
+
+double MeanX(const NodeState& s) { return 0.5 * (s.x[0].x() + s.x[1].x()); }
+
+TEST(ContactSpringFriction, BlockSticksBelowTheFrictionAngleAcrossRebuilds) {
+  Scene sc = BlockOnIncline(0.3, FrictionLaw::kSpring);
+  // A third sphere far off, flying fast, makes the list rebuild every few steps: the
+  // springs must survive each rebuild (a lost spring lets the block slip m g sin / k_t).
+  NodeRecord flyer = sc.nodes[0];
+  flyer.id = 2;
+  flyer.x = Vec3(0, 50, 100);
+  flyer.v = Vec3(0, 10, 0);
+  sc.nodes.push_back(flyer);
+  Simulation sim(sc, 1);
+  // Settling (element and springs, time constant ~0.13 s) decays to < 1e-7 m/s by 1.5 s.
+  sim.Advance(static_cast<std::int64_t>(std::llround(1.5 / sim.dt())));
+  const double x_half = MeanX(sim.model().nodes());
+  const std::int64_t rebuilds = sim.model().contacts().stats().rebuilds;
+  sim.Advance(static_cast<std::int64_t>(std::llround(0.5 / sim.dt())));
+  const NodeState& s = sim.model().nodes();
+  EXPECT_LT(std::abs(MeanX(s) - x_half), kStickTol) << "creeps";
+  EXPECT_LT(s.v[0].norm() + s.v[1].norm(), 1e-7);
+  EXPECT_GT(sim.model().contacts().stats().rebuilds - rebuilds, 50);
+  EXPECT_EQ(sim.model().contacts().stats().touching_ground, 2);
+  // The spring holds the whole downhill pull with an elastic slip of m g sin / k_t (< 1 mm).
+  EXPECT_LT(std::abs(MeanX(s) - sc.nodes[0].x.x() - 0.15), 1e-3);
+}
+
+TEST(ContactSpringFriction, ViscousLawLetsTheSameBlockCreepAtTheClosedFormSpeed) {
+  // The paper's history-free law on the same incline: the block slides on at the speed
+  // where gamma_t^g v balances m g sin(theta) per sphere.
+  Scene sc = BlockOnIncline(0.3, FrictionLaw::kViscous);
+  Simulation sim(sc, 1);
+  sim.Advance(static_cast<std::int64_t>(std::llround(0.5 / sim.dt())));
+  const double sin_t = 0.3 / std::sqrt(1.0 + 0.09);
+  const double v = kMass * kG * sin_t / sc.contact.sphere_ground.gamma_t;
+  const NodeState& s = sim.model().nodes();
+  EXPECT_LT(RelErr(0.5 * (s.v[0].x() + s.v[1].x()), v), kFrictionTol);
+}
+
+TEST(ContactSpringFriction, BlockSlidesAboveTheFrictionAngleAtCoulombAcceleration) {
+  const double tan_t = 1.2, mu = 0.6;
+  Scene sc = BlockOnIncline(tan_t, FrictionLaw::kSpring);
+  Simulation sim(sc, 1);
+  const Energies e0 = sim.model().ComputeEnergies();
+  sim.Advance(static_cast<std::int64_t>(std::llround(0.2 / sim.dt())));
+  const double v1 = 0.5 * (sim.model().nodes().v[0].x() + sim.model().nodes().v[1].x());
+  const double t1 = sim.time();
+  sim.Advance(static_cast<std::int64_t>(std::llround(0.3 / sim.dt())));
+  const NodeState& s = sim.model().nodes();
+  const double a = (0.5 * (s.v[0].x() + s.v[1].x()) - v1) / (sim.time() - t1);
+  const double cos_t = 1.0 / std::sqrt(1.0 + tan_t * tan_t), sin_t = tan_t * cos_t;
+  EXPECT_LT(RelErr(a, kG * (sin_t - mu * cos_t)), kFrictionTol) << a;
+  // The budget closes: friction work (incl. the springs' elastic slip) in the dissipation.
+  const Energies e = sim.model().ComputeEnergies();
+  EXPECT_GT(e.contact_dissipated, 0.0);
+  EXPECT_LT(std::abs(e.Total() - e0.Total()) / e.MovedSince(e0), kBudgetTol);
+}
+
+TEST(ContactSpringFriction, TrialEvaluationsLeaveTheSpringsAlone) {
+  // ComputeForces without commit (an integrator's start-up) must not move the history:
+  // evaluating twice at the same state gives the same loads.
+  Scene sc = BlockOnIncline(0.3, FrictionLaw::kSpring);
+  Simulation sim(sc, 1);
+  sim.Advance(1000);
+  NodeLoads a, b;
+  a.Resize(2);
+  b.Resize(2);
+  sim.model().set_time(sim.time() + 0.01);  // a long trial step
+  sim.model().ComputeForces(a, /*commit=*/false);
+  sim.model().ComputeForces(b, /*commit=*/false);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(a.f[i], b.f[i]);
+    EXPECT_EQ(a.t[i], b.t[i]);
+  }
+}
+
 TEST(ContactDynamics, OffCentreCollisionWithFrictionConservesMomenta) {
   Scene sc =
       LooseScene({Vec3(0, 0, 1), Vec3(0.3, 0.08, 1.02)}, {Vec3(2, 0.1, 0), Vec3(-1, 0, 0.2)});
@@ -627,7 +732,14 @@ TEST(ContactScene, StrictValidation) {
               "bad.toml: key 'contact.gama_n': value '1.0': unknown key; did you mean "
               "'gamma_n'? (allowed here: enabled, ground, Y, gamma_n, mu, gamma_t, gamma_w, "
               "Y_ground, gamma_n_ground, mu_ground, gamma_t_ground, gamma_w_ground, skin, "
-              "max_overlap)");
+              "max_overlap, friction, mu_static, mu_static_ground, tangential_stiffness)");
+  ExpectError(base + "friction = \"sticky\"\n",
+              "bad.toml: key 'contact.friction': value '\"sticky\"': expected \"viscous\" or "
+              "\"spring\"");
+  ExpectError(base + "mu_static = -0.5\n",
+              "bad.toml: key 'contact.mu_static': value '-0.5': must be >= 0");
+  ExpectError(base + "tangential_stiffness = 0\n",
+              "bad.toml: key 'contact.tangential_stiffness': value '0': must be > 0");
   ExpectError(base + "Y_ground = nan\n",
               "bad.toml: key 'contact.Y_ground': value 'nan': must be finite");
   ExpectError(base + "gamma_t = -1.0\n",

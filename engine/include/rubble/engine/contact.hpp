@@ -1,10 +1,19 @@
 // Contacts between spheres and with the ground (paper Sec. "Hertzian contact between the
 // spheres", Table "tabMDimpacts"; the law and its choices are in docs/model.md, "Contacts").
 //
-// Law (per contact, history-free):
+// Law (per contact; history-free with the paper's friction):
 //   normal      F_n = max(0, Y V + gamma_n u)      V overlap volume, u approach speed
 //   tangential  F_t = -min(mu F_n, gamma_t |v_t|) v_t / |v_t|    v_t slip at the contact point
 //   rolling     T   = -gamma_w (w_b - w_a) on b, +gamma_w (w_b - w_a) on a
+// With [contact] friction = "spring" the tangential force has a history instead (static
+// friction, as the Cundall-Strack law of LAMMPS' gran/hertz/history): a slip displacement xi
+// accumulates v_t dt (turned into the current tangent plane, its length kept),
+//   F_t = -k_t xi - gamma_t v_t,  k_t = tangential_stiffness x Y pi a^2  (a: contact radius),
+// and where |F_t| > mu_static F_n the contact slips: F_t is cut to mu_static F_n and xi reset
+// so that -k_t xi - gamma_t v_t gives the cut force. xi is zero for a new contact and dropped
+// when the spheres part. The whole F_t stays in the dissipative part of the loads (its stored
+// energy, k_t xi^2 / 2 per contact, is counted in the contact dissipation account; see
+// docs/model.md).
 // V is the exact lens volume of two spheres or the cap volume of a sphere below the ground
 // plane z = 0. The contact point is the centre of the intersection circle (the lens plane, or
 // the ground plane), so the tangential force gives torques on both spheres, and force and
@@ -95,6 +104,56 @@ double CapVolumeIntegral(double r, double h);
 
 // ---- Contact loads ---------------------------------------------------------------------------
 
+// The tangential spring of one contact under friction = "spring": `xi` holds its slip
+// displacement [m] and receives the new one; `dt` is the time since xi was last updated
+// (the slip v_t dt is added); `kappa` is k_t / (Y pi a^2). A null spring is the viscous law.
+struct TangentialSpring {
+  Vec3* xi = nullptr;
+  double dt = 0;
+  double kappa = 1;
+};
+
+// Tangential force on b (on the sphere, for the ground) at slip velocity vt (|vt|^2 = vt2) in
+// the tangent plane of normal n, normal force fn and contact radius^2 a2, and its power
+// -F_t . v_t into `power`: the viscous law, or the spring law when `spring` is given.
+[[gnu::always_inline]] inline Vec3 TangentialForce(const ContactCoefficients& c, double fn,
+                                                   const Vec3& n, const Vec3& vt, double vt2,
+                                                   double a2, const TangentialSpring* spring,
+                                                   double& power) {
+  if (spring == nullptr) {
+    // min(mu F_n, gamma_t |v_t|) compared squared: the viscous branch (always, with the
+    // paper's mu) needs neither |v_t| nor a division.
+    const double coulomb = c.mu * fn;
+    double scale = c.gamma_t;  // |F_t| / |v_t|
+    if (coulomb * coulomb < c.gamma_t * c.gamma_t * vt2) scale = coulomb / std::sqrt(vt2);
+    power = scale * vt2;
+    return (-scale) * vt;
+  }
+  Vec3 xi = *spring->xi;
+  const double l2 = xi.squaredNorm();
+  if (l2 > 0.0) {  // into the current tangent plane, length kept
+    xi -= xi.dot(n) * n;
+    const double p2 = xi.squaredNorm();
+    xi *= p2 > 0.0 ? std::sqrt(l2 / p2) : 0.0;
+  }
+  xi += spring->dt * vt;
+  const double kt = spring->kappa * c.Y * kPi * a2;
+  Vec3 ft = (-kt) * xi - c.gamma_t * vt;
+  const double cap = c.mu_static * fn;
+  const double f2 = ft.squaredNorm();
+  if (f2 > cap * cap) {  // slip: the force cut to the Coulomb cone, xi to match it
+    ft *= cap / std::sqrt(f2);
+    if (kt > 0.0) {
+      xi = (-1.0 / kt) * (ft + c.gamma_t * vt);
+    } else {
+      xi.setZero();
+    }
+  }
+  *spring->xi = xi;
+  power = -ft.dot(vt);
+  return ft;
+}
+
 // Loads of one sphere pair (a, b): force on b (a gets -f) and its dissipative part (damping
 // and friction; the rest is the elastic Y V n), torques on a and b (all dissipative).
 struct PairLoads {
@@ -109,7 +168,8 @@ struct PairLoads {
 [[gnu::always_inline]] inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa,
                                                      const Vec3& xb, const Vec3& va, const Vec3& vb,
                                                      const Vec3& wa, const Vec3& wb, double ra,
-                                                     double rb, PairLoads& out, double& power) {
+                                                     double rb, PairLoads& out, double& power,
+                                                     const TangentialSpring* spring = nullptr) {
   const Vec3 dx = xb - xa;
   const double d2 = dx.squaredNorm();
   const double rs = ra + rb;
@@ -140,14 +200,11 @@ struct PairLoads {
   Vec3 fd = (fn - elastic) * n;
   const Vec3 vt = vc - vn * n;
   const double vt2 = vt.squaredNorm();
-  // min(mu F_n, gamma_t |v_t|) compared squared: the viscous branch (always, with the
-  // paper's mu) needs neither |v_t| nor a division.
-  const double coulomb = c.mu * fn;
-  double scale = c.gamma_t;  // |F_t| / |v_t|
-  if (coulomb * coulomb < c.gamma_t * c.gamma_t * vt2) scale = coulomb / std::sqrt(vt2);
-  const Vec3 ft_vec = (-scale) * vt;  // on b
+  double pt = 0.0;
+  const double a2 = d > std::abs(dr) ? ra * ra - la * la : 0.0;
+  const Vec3 ft_vec = TangentialForce(c, fn, n, vt, vt2, a2, spring, pt);  // on b
   fd += ft_vec;
-  p += scale * vt2;
+  p += pt;
   const Vec3 m = n.cross(ft_vec);
   out.ta.noalias() = -la * m;  // (la n) x (-F_t)
   out.tb.noalias() = -lb * m;  // (-lb n) x F_t
@@ -166,7 +223,8 @@ struct PairLoads {
 // fd; returns false without contact.
 [[gnu::always_inline]] inline bool GroundContact(const ContactCoefficients& c, const Vec3& x,
                                                  const Vec3& v, const Vec3& w, double r, Vec3& f,
-                                                 Vec3& t, Vec3& fd, double& power) {
+                                                 Vec3& t, Vec3& fd, double& power,
+                                                 const TangentialSpring* spring = nullptr) {
   const double h = r - x.z();
   if (!(h > 0.0)) return false;
   const double volume = CapVolume(r, h);
@@ -182,16 +240,16 @@ struct PairLoads {
   Vec3 torque = (-c.gamma_w) * w;
   p += c.gamma_w * w.squaredNorm();
   const double vt2 = vc.x() * vc.x() + vc.y() * vc.y();
-  const double coulomb = c.mu * fn;
-  double scale = c.gamma_t;  // |F_t| / |v_t|, as for a sphere pair
-  if (coulomb * coulomb < c.gamma_t * c.gamma_t * vt2) scale = coulomb / std::sqrt(vt2);
-  const double fx = -scale * vc.x(), fy = -scale * vc.y();
+  double pt = 0.0;
+  const Vec3 ft = TangentialForce(c, fn, Vec3::UnitZ(), Vec3(vc.x(), vc.y(), 0.0), vt2,
+                                  CapContactRadius2(r, h), spring, pt);
+  const double fx = ft.x(), fy = ft.y();
   force.x() += fx;
   force.y() += fy;
   // (-lever e_z) x (fx, fy, 0) = lever (fy, -fx, 0)
   torque.x() += lever * fy;
   torque.y() -= lever * fx;
-  p += scale * vt2;
+  p += pt;
   fd += force;
   force.z() += elastic;
   f += force;
@@ -235,8 +293,12 @@ class ContactModel {
 
   // Adds the contact forces and torques at the current state to `out` and returns the
   // dissipated power [W] at the velocities of this evaluation. `intact` is the element flag
-  // array. Allocation-free, except in a rebuild that outgrows the buffers.
-  double AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out, int threads);
+  // array. Allocation-free, except in a rebuild that outgrows the buffers. With the spring
+  // friction law, `time` [s] is the clock of this evaluation: the springs slip by v_t times
+  // the time since the last committed evaluation, and keep the result only with `commit`
+  // (a trial evaluation, e.g. an integrator's start-up, leaves them as they were).
+  double AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out, int threads,
+                   double time = 0.0, bool commit = true);
 
   // Power of the dissipative contact loads of the last AddForces at the velocities of `s`
   // (the integrator's end-of-step velocities): -sum (f_d . v + t . w) [W]. For velocity
@@ -294,6 +356,10 @@ class ContactModel {
   // True when the candidate pair (a, b) must not collide now (rules a and b).
   bool Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
                 const std::uint8_t* intact) const;
+  // Spring law across a rebuild: the non-zero springs of the listed and extra pairs, sorted
+  // by (lower, higher) node, before the build; a new list's pair takes its old spring.
+  void CollectSprings();
+  Vec3 CarriedSpring(std::int32_t a, std::int32_t b) const;
 
   ContactOptions options_;
   double skin_ = 0;
@@ -328,6 +394,18 @@ class ContactModel {
   std::vector<std::array<std::int32_t, 2>> extra_pairs_;
   std::vector<PairLoads> extra_loads_;
   std::vector<std::uint8_t> extra_touch_;
+  // Spring friction law (options_.friction): slip displacements of the listed pairs (list
+  // order), of the extra pairs and of each sphere on the ground, and the clock of their last
+  // committed update.
+  bool springs_ = false;
+  std::vector<Vec3> pair_xi_, extra_xi_, ground_xi_;
+  double spring_time_ = 0.0;
+  bool spring_time_set_ = false;
+  struct SpringCarry {
+    std::int32_t lo, hi;
+    Vec3 xi;
+  };
+  std::vector<SpringCarry> carry_;  // rebuild scratch
   ContactStats stats_;
 };
 

@@ -30,9 +30,13 @@ enum class IntegratorKind { kGear5, kVerlet };
 // (static_solver.hpp) or damped dynamic relaxation.
 enum class EquilibriumMethod { kStatic, kDynamic };
 enum class Support : std::int8_t { kFree = 0, kPinned = 1, kClamped = 2 };
+// Tangential law of the contacts ([contact] friction): the paper's history-free viscous
+// friction, or a tangential spring capped by static (Coulomb) friction (contact.hpp).
+enum class FrictionLaw { kViscous, kSpring };
 
 const char* ToString(IntegratorKind k);
 const char* ToString(EquilibriumMethod m);
+const char* ToString(FrictionLaw f);
 const char* ToString(Support s);
 
 struct SimulationOptions {
@@ -183,6 +187,9 @@ struct ContactCoefficients {
   double mu = 5e3;       // Coulomb cap of the tangential force, mu x normal force [-]
   double gamma_t = 5e3;  // dynamic (viscous) sliding friction [N s/m]
   double gamma_w = 50;   // rolling friction [N m s]
+  // Static friction coefficient of the spring law (friction = "spring") [-]: the tangential
+  // force stays below mu_static x normal force. Not in the paper (its law is viscous).
+  double mu_static = 0.6;
 };
 
 // Contacts between spheres and with the ground plane z = 0 ([contact] table).
@@ -193,6 +200,10 @@ struct ContactOptions {
   ContactCoefficients sphere_ground{5e7, 1e5, 1e4, 1e4, 100};  // the paper's superscript g
   double skin = 0;           // [m] Verlet-list skin; 0 = automatic (0.25 x mean radius)
   double max_overlap = 0.1;  // overlap / radius assumed by the time-step estimate [-]
+  FrictionLaw friction = FrictionLaw::kViscous;  // the paper's law by default
+  // Spring law: tangential stiffness k_t = tangential_stiffness x Y pi a^2 (the normal contact
+  // stiffness; Mindlin's ratio 2 (1 - nu) / (2 - nu) is 1 for the paper's E = 2 G) [-].
+  double tangential_stiffness = 1.0;
 };
 
 struct Scene {
@@ -225,7 +236,8 @@ std::string FormatVec3(const Vec3& v);
 // (MemberKind: outcomes.hpp). std::nullopt for anything else.
 std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s);
 std::optional<EquilibriumMethod> ParseEquilibriumMethod(
-    std::string_view s);  // "static" | "dynamic"
+    std::string_view s);                                          // "static" | "dynamic"
+std::optional<FrictionLaw> ParseFrictionLaw(std::string_view s);  // "viscous" | "spring"
 std::optional<Support> ParseSupport(std::string_view s);
 
 // Saint-Venant torsion constant of a solid b x h rectangle, with a = max(b, h), c = min(b, h):
