@@ -1,5 +1,5 @@
-// Small helpers over the HDF5 C API used by the run-file writer and reader (run_file.cpp):
-// an owning id, error-stack capture, dataset creation and attribute access.
+// Small helpers over the HDF5 C API used by the run-file writer and reader (run_writer.cpp,
+// run_reader.cpp): an owning id, error-stack capture, dataset creation and attribute access.
 // Internal to rubble::engine; not a public header.
 #pragma once
 

@@ -1,5 +1,6 @@
-// Run files (engine/src/run_file.cpp): round trip, schema checks on bad files, survival of a
-// SIGKILL mid-run, an independent h5py read, the XDMF sidecar and `rubble info`.
+// Run files (engine/src/run_writer.cpp, run_reader.cpp, xdmf.cpp): round trip, schema checks on
+// bad files, survival of a SIGKILL mid-run, an independent h5py read, the XDMF sidecar and
+// `rubble info`.
 #include "rubble/engine/run_file.hpp"
 
 #include <gtest/gtest.h>
