@@ -21,13 +21,7 @@ namespace {
 
 using h5::Id;
 using h5::Kind;
-using runfile::Dims;
-using runfile::FileAccessList;
-using runfile::kCheckpointSlots;
-using runfile::kConcreteFields;
-using runfile::kFrameDoubleFields;
-using runfile::kFrameIntFields;
-using runfile::KindOf;
+using namespace runfile;  // NOLINT(build/namespaces): the layout this file reads
 
 struct VisitedDatasets {
   std::vector<std::string> names;
@@ -140,6 +134,9 @@ struct RunReader::Impl {
   Id time, step, position, orientation, velocity, angular_velocity, intact, failure_time;
   std::array<Id, kEnergyFields.size()> energy;
   Id energy_total;
+  // The plastic law's element data; invalid ids when the file has none.
+  Id failure_cause;
+  std::array<Id, kElementSeriesFields.size()> element_series;
   mutable std::vector<double> quat_buffer;
 
   [[noreturn]] void Error(const std::string& what) const { throw InputError(path + ": " + what); }
@@ -288,13 +285,32 @@ struct RunReader::Impl {
     // Decompressing the node data proves the chunks are whole.
     std::vector<double> buffer(4 * n);
     std::vector<std::uint8_t> flags(e);
-    const bool ok = ReadRow(position, Kind::kF64, kk, {n, 3}, buffer.data()) &&
-                    ReadRow(orientation, Kind::kF64, kk, {n, 4}, buffer.data()) &&
-                    ReadRow(velocity, Kind::kF64, kk, {n, 3}, buffer.data()) &&
-                    ReadRow(angular_velocity, Kind::kF64, kk, {n, 3}, buffer.data()) &&
-                    ReadRow(intact, Kind::kU8, kk, {e}, flags.data());
+    bool ok = ReadRow(position, Kind::kF64, kk, {n, 3}, buffer.data()) &&
+              ReadRow(orientation, Kind::kF64, kk, {n, 4}, buffer.data()) &&
+              ReadRow(velocity, Kind::kF64, kk, {n, 3}, buffer.data()) &&
+              ReadRow(angular_velocity, Kind::kF64, kk, {n, 3}, buffer.data()) &&
+              ReadRow(intact, Kind::kU8, kk, {e}, flags.data());
+    for (const Id& series : element_series) {
+      if (!ok || !series || e == 0) continue;
+      std::vector<double> row(e);
+      ok = ChunkAllocated(series, kk, 2) && ReadRow(series, Kind::kF64, kk, {e}, row.data());
+    }
     H5Eclear2(H5E_DEFAULT);
     return ok;
+  }
+
+  void CheckFrame(std::int64_t k) const {
+    if (k < 0 || k >= frames) {
+      throw std::out_of_range(path + ": frame " + std::to_string(k) + " out of range [0, " +
+                              std::to_string(frames) + ")");
+    }
+  }
+
+  // Row k of element series i into `out` ([E]); false when the read fails.
+  bool ReadElementRow(std::size_t i, std::int64_t k, std::vector<double>& out) const {
+    const hsize_t e = run.NumElements();
+    out.resize(e);
+    return ReadRow(element_series[i], Kind::kF64, static_cast<hsize_t>(k), {e}, out.data());
   }
 
   void Open();
@@ -424,6 +440,23 @@ void RunReader::Impl::Open() {
     energy[i] = series(std::string("/energy/") + kEnergyFields[i].name, Kind::kF64, {});
   }
   energy_total = series("/energy/total", Kind::kF64, {});
+  // The plastic law's element data, when the file has them (the elastic law writes none):
+  // failure_cause is static like failure_time, the element series count like the others.
+  const char* cause = "/elements/failure_cause";
+  if (H5Lexists(root, cause, H5P_DEFAULT) > 0) failure_cause = Require(cause, Kind::kI8, {e});
+  bool all_plastic = static_cast<bool>(failure_cause);
+  for (std::size_t i = 0; i < kElementSeriesFields.size(); ++i) {
+    const std::string name = std::string("/elements/") + kElementSeriesFields[i].name;
+    if (H5Lexists(root, name.c_str(), H5P_DEFAULT) <= 0) {
+      all_plastic = false;
+      continue;
+    }
+    // Without elements the writer appends no rows: they tell nothing about the frames.
+    element_series[i] =
+        e > 0 ? series(name, Kind::kF64, {e}) : Require(name, Kind::kF64, {kAnyFrames, 0});
+  }
+  H5Eclear2(H5E_DEFAULT);
+  run.has_plasticity = all_plastic;
 
   times.resize(f);
   if (f > 0) {
@@ -459,10 +492,7 @@ std::string RunReader::Status() const { return StringAttribute("status").value_o
 
 void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
   const Impl& r = *impl_;
-  if (k < 0 || k >= r.frames) {
-    throw std::out_of_range(r.path + ": frame " + std::to_string(k) + " out of range [0, " +
-                            std::to_string(r.frames) + ")");
-  }
+  r.CheckFrame(k);
   const hsize_t kk = static_cast<hsize_t>(k);
   const hsize_t n = r.run.NumNodes(), e = r.run.NumElements();
   frame.time = r.times[kk];
@@ -471,8 +501,8 @@ void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
   frame.angular_velocity.resize(n);
   frame.orientation.resize(n);
   frame.failure_time.resize(e);
-  auto fail = [&](const char* name) {
-    r.Error(std::string("dataset '") + name + "': cannot read frame " + std::to_string(k) + ": " +
+  auto fail = [&](const std::string& name) {
+    r.Error("dataset '" + name + "': cannot read frame " + std::to_string(k) + ": " +
             h5::ErrorText());
   };
   if (!r.ReadRow(r.step, Kind::kI64, kk, {}, &frame.step)) fail("/step");
@@ -496,11 +526,79 @@ void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
                        frame.failure_time.data()) < 0) {
     fail("/elements/failure_time");
   }
+  if (!r.failure_cause) {
+    frame.failure_cause.clear();
+  } else {
+    frame.failure_cause.resize(e);
+    if (e > 0 && H5Dread(r.failure_cause.get(), H5T_NATIVE_INT8, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                         frame.failure_cause.data()) < 0) {
+      fail("/elements/failure_cause");
+    }
+  }
+  for (std::size_t i = 0; i < kElementSeriesFields.size(); ++i) {
+    std::vector<double>& values = frame.*kElementSeriesFields[i].member;
+    if (!r.element_series[i]) {
+      values.clear();
+    } else if (!r.ReadElementRow(i, k, values)) {
+      fail(std::string("/elements/") + kElementSeriesFields[i].name);
+    }
+  }
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
     if (!r.ReadRow(r.energy[i], Kind::kF64, kk, {}, &(frame.energies.*kEnergyFields[i].member))) {
       fail(kEnergyFields[i].name);
     }
   }
+}
+
+void RunReader::ReadPositions(std::int64_t k, std::vector<Vec3>& position) const {
+  const Impl& r = *impl_;
+  r.CheckFrame(k);
+  const hsize_t n = r.run.NumNodes();
+  position.resize(n);
+  if (!r.ReadRow(r.position, Kind::kF64, static_cast<hsize_t>(k), {n, 3}, position.data())) {
+    r.Error("dataset '/nodes/position': cannot read frame " + std::to_string(k) + ": " +
+            h5::ErrorText());
+  }
+}
+
+// ReadDamage and ReadPlastic name their rows of kElementSeriesFields.
+constexpr std::size_t kDamage = 0, kPlastic = 1;
+static_assert(kElementSeriesFields[kDamage].member == &Frame::damage &&
+              kElementSeriesFields[kPlastic].member == &Frame::plastic);
+
+bool RunReader::HasFailureCause() const { return static_cast<bool>(impl_->failure_cause); }
+bool RunReader::HasDamage() const { return static_cast<bool>(impl_->element_series[kDamage]); }
+bool RunReader::HasPlastic() const { return static_cast<bool>(impl_->element_series[kPlastic]); }
+
+std::vector<std::int8_t> RunReader::ReadFailureCause() const {
+  const Impl& r = *impl_;
+  std::vector<std::int8_t> out;
+  if (!r.failure_cause) return out;
+  out.resize(r.run.NumElements());
+  if (!out.empty() && H5Dread(r.failure_cause.get(), H5T_NATIVE_INT8, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                              out.data()) < 0) {
+    r.Error("dataset '/elements/failure_cause': cannot read: " + h5::ErrorText());
+  }
+  return out;
+}
+
+void RunReader::ReadElementSeries(std::size_t i, std::int64_t k, std::vector<double>& out) const {
+  const Impl& r = *impl_;
+  const std::string name = std::string("/elements/") + kElementSeriesFields[i].name;
+  if (!r.element_series[i]) r.Error("no dataset '" + name + "' (a run without the plastic law)");
+  r.CheckFrame(k);
+  if (!r.ReadElementRow(i, k, out)) {
+    r.Error("dataset '" + name + "': cannot read frame " + std::to_string(k) + ": " +
+            h5::ErrorText());
+  }
+}
+
+void RunReader::ReadDamage(std::int64_t k, std::vector<double>& out) const {
+  ReadElementSeries(kDamage, k, out);
+}
+
+void RunReader::ReadPlastic(std::int64_t k, std::vector<double>& out) const {
+  ReadElementSeries(kPlastic, k, out);
 }
 
 std::optional<Checkpoint> RunReader::ReadCheckpoint() const {

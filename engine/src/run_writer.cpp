@@ -30,16 +30,7 @@ namespace {
 
 using h5::Id;
 using h5::Kind;
-using runfile::Dims;
-using runfile::FileAccessList;
-using runfile::kCheckpointSlots;
-using runfile::kConcreteFields;
-using runfile::kFrameDoubleFields;
-using runfile::kFrameIntFields;
-using runfile::KindOf;
-using runfile::kXdmfGroup;
-using runfile::XdmfFrameName;
-using runfile::XdmfSidecar;
+using namespace runfile;  // NOLINT(build/namespaces): the layout this file writes
 
 constexpr unsigned kGzipLevel = 1;            // deflate level of per-frame node/element data
 constexpr hsize_t kScalarChunkFrames = 1024;  // frames per chunk of the scalar series
@@ -265,7 +256,7 @@ struct RunWriter::Impl {
   Id failure_time;
   Id xdmf;  // the per-frame views of the XDMF sidecar
   bool has_plasticity = false;
-  Series damage, plastic;                   // [F, E] with the plastic law
+  std::array<Series, kElementSeriesFields.size()> element_series;  // [F, E], plastic law
   Id failure_cause;                         // [E] int8, overwritten at every frame
   std::vector<double> quat_buffer;          // [N, 4] as (w, x, y, z)
   std::vector<std::uint8_t> intact_buffer;  // [E]
@@ -290,6 +281,9 @@ struct RunWriter::Impl {
   void CheckRoom(std::uint64_t bytes, const std::string& what);
   void OpenForResume(const RunStatic& run, const Checkpoint& from);
   bool WriteCheckpointSlot(const Checkpoint& cp);
+  // RunWriter::SetAttribute (a string or a double).
+  template <typename T>
+  void SetRootAttribute(const std::string& name, const T& value);
 };
 
 namespace {
@@ -356,8 +350,7 @@ void RunWriter::Impl::CloseHandles() {
   energy_total = {};
   failure_time.Reset();
   xdmf.Reset();
-  damage = {};
-  plastic = {};
+  for (auto& s : element_series) s = {};
   failure_cause.Reset();
 }
 
@@ -368,10 +361,11 @@ void RunWriter::Impl::Abandon(const std::string& what, const std::string& detail
   // Forget the file's handles without closing them (HDF5 would flush on close); the process'
   // exit closes the descriptor, and HDF5's exit-time clean-up is off (h5::SilenceErrors).
   for (Series* s : {&time, &step, &position, &orientation, &velocity, &angular_velocity, &intact,
-                    &energy_total, &damage, &plastic}) {
+                    &energy_total}) {
     s->dset.Release();
   }
   for (auto& s : energy) s.dset.Release();
+  for (auto& s : element_series) s.dset.Release();
   failure_time.Release();
   failure_cause.Release();
   xdmf.Release();
@@ -481,8 +475,10 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   if (has_plasticity) {
     const std::vector<std::int8_t> none(e, 0);
     failure_cause = WriteArray(elements.get(), "failure_cause", Kind::kI8, {e}, none.data());
-    damage = CreateSeries(elements.get(), "damage", Kind::kF64, {e}, true, &kNaN);
-    plastic = CreateSeries(elements.get(), "plastic", Kind::kF64, {e}, true, &kNaN);
+    for (std::size_t i = 0; i < kElementSeriesFields.size(); ++i) {
+      element_series[i] =
+          CreateSeries(elements.get(), kElementSeriesFields[i].name, Kind::kF64, {e}, true, &kNaN);
+    }
   }
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
     energy[i] = CreateSeries(energies.get(), kEnergyFields[i].name, Kind::kF64, {}, false, &kNaN);
@@ -644,10 +640,11 @@ void RunWriter::Append(const Frame& frame) {
   ok = ok && AppendRow(w.energy_total, k, &total) && AppendRow(w.step, k, &frame.step) &&
        AppendRow(w.time, k, &frame.time);
   if (ok && w.has_plasticity && e > 0) {
-    ok = AppendRow(w.damage, k, frame.damage.data()) &&
-         AppendRow(w.plastic, k, frame.plastic.data()) &&
-         H5Dwrite(w.failure_cause.get(), H5T_NATIVE_INT8, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                  frame.failure_cause.data()) >= 0;
+    for (std::size_t i = 0; ok && i < kElementSeriesFields.size(); ++i) {
+      ok = AppendRow(w.element_series[i], k, (frame.*kElementSeriesFields[i].member).data());
+    }
+    ok = ok && H5Dwrite(w.failure_cause.get(), H5T_NATIVE_INT8, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                        frame.failure_cause.data()) >= 0;
   }
   if (ok && e > 0) {
     ok = H5Dwrite(w.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
@@ -669,10 +666,11 @@ void RunWriter::Append(const Frame& frame) {
       ok =
           CreateRowView(views.get(), "intact", Kind::kU8, w.intact, k, "/elements/intact", nullptr);
       if (ok && w.has_plasticity) {
-        ok = CreateRowView(views.get(), "damage", Kind::kF64, w.damage, k, "/elements/damage",
-                           &kNaN) &&
-             CreateRowView(views.get(), "plastic", Kind::kF64, w.plastic, k, "/elements/plastic",
-                           &kNaN);
+        for (std::size_t i = 0; ok && i < kElementSeriesFields.size(); ++i) {
+          const char* name = kElementSeriesFields[i].name;
+          ok = CreateRowView(views.get(), name, Kind::kF64, w.element_series[i], k,
+                             (std::string("/elements/") + name).c_str(), &kNaN);
+        }
       }
     }
   }
@@ -707,20 +705,24 @@ void RunWriter::Close(const std::string& status) {
   w.sidecar.Release();
 }
 
-void RunWriter::SetAttribute(const std::string& name, const std::string& value) {
-  Impl& w = *impl_;
+template <typename T>
+void RunWriter::Impl::SetRootAttribute(const std::string& name, const T& value) {
   if (std::find(kSchemaAttributes.begin(), kSchemaAttributes.end(), name) !=
       kSchemaAttributes.end()) {
     throw std::invalid_argument("RunWriter::SetAttribute: '" + name + "' is set by the writer");
   }
-  if (w.failed) return;  // the run is over; the WriteError said why
-  if (w.closed) throw std::logic_error(w.path + ": SetAttribute after Close");
+  if (failed) return;  // the run is over; the WriteError said why
+  if (closed) throw std::logic_error(path + ": SetAttribute after Close");
   try {
-    h5::WriteAttribute(w.file.get(), name, value);
-    w.Flush();
+    h5::WriteAttribute(file.get(), name, value);
+    Flush();
   } catch (const std::runtime_error& err) {
-    w.Abandon("cannot write attribute '" + name + "'", err.what());
+    Abandon("cannot write attribute '" + name + "'", err.what());
   }
+}
+
+void RunWriter::SetAttribute(const std::string& name, const std::string& value) {
+  impl_->SetRootAttribute(name, value);
 }
 
 void RunWriter::SetAttribute(const std::string& name, const char* value) {
@@ -728,19 +730,7 @@ void RunWriter::SetAttribute(const std::string& name, const char* value) {
 }
 
 void RunWriter::SetAttribute(const std::string& name, double value) {
-  Impl& w = *impl_;
-  if (std::find(kSchemaAttributes.begin(), kSchemaAttributes.end(), name) !=
-      kSchemaAttributes.end()) {
-    throw std::invalid_argument("RunWriter::SetAttribute: '" + name + "' is set by the writer");
-  }
-  if (w.failed) return;  // the run is over; the WriteError said why
-  if (w.closed) throw std::logic_error(w.path + ": SetAttribute after Close");
-  try {
-    h5::WriteAttribute(w.file.get(), name, value);
-    w.Flush();
-  } catch (const std::runtime_error& err) {
-    w.Abandon("cannot write attribute '" + name + "'", err.what());
-  }
+  impl_->SetRootAttribute(name, value);
 }
 
 bool RunWriter::Impl::WriteCheckpointSlot(const Checkpoint& cp) {
@@ -809,8 +799,10 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
   }
   energy_total = OpenSeries(root, "/energy/total", Kind::kF64, {}, path);
   if (has_plasticity) {
-    damage = OpenSeries(root, "/elements/damage", Kind::kF64, {e}, path);
-    plastic = OpenSeries(root, "/elements/plastic", Kind::kF64, {e}, path);
+    for (std::size_t i = 0; i < kElementSeriesFields.size(); ++i) {
+      element_series[i] = OpenSeries(root, std::string("/elements/") + kElementSeriesFields[i].name,
+                                     Kind::kF64, {e}, path);
+    }
     failure_cause = h5::Dataset(H5Dopen2(root, "/elements/failure_cause", H5P_DEFAULT));
     if (!failure_cause) throw InputError(path + ": cannot resume: no '/elements/failure_cause'");
   }
@@ -841,7 +833,9 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
     ok = ok && TruncateSeries(*s, kept);
   }
   for (Series& s : energy) ok = ok && TruncateSeries(s, kept);
-  if (has_plasticity) ok = ok && TruncateSeries(damage, kept) && TruncateSeries(plastic, kept);
+  if (has_plasticity) {
+    for (Series& s : element_series) ok = ok && TruncateSeries(s, kept);
+  }
   // The dropped frames' views go too (their frames are written again, with new views).
   for (hsize_t k = kept; ok; ++k) {
     const std::string name = XdmfFrameName(static_cast<std::int64_t>(k));
@@ -889,6 +883,93 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const Checkp
     w.sidecar.Release();
     throw;
   }
+}
+
+// =============================================================================================
+// Element data added to a closed run file
+
+namespace {
+
+// A closed run file opened for adding one dataset to /elements: checked with RunReader (it
+// is a run file, and its frame and element counts), then opened for writing.
+struct ElementDataFile {
+  std::string path;
+  std::int64_t frames = 0;
+  hsize_t elements = 0;
+  Id file, group;
+
+  explicit ElementDataFile(const std::string& file_path) : path(file_path) {
+    RunWriter::CheckNotInUse(path);
+    {
+      const RunReader reader(path);  // closed before the file is opened for writing
+      frames = reader.NumFrames();
+      elements = reader.Static().NumElements();
+    }
+    Id fapl = FileAccessList();
+    file = h5::File(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()));
+    if (file) group = h5::Group(H5Gopen2(file.get(), "elements", H5P_DEFAULT));
+    if (!group) throw InputError(path + ": cannot open for writing: " + h5::ErrorText());
+  }
+  [[noreturn]] void Fail(const std::string& name, const std::string& why) const {
+    throw InputError(path + ": cannot write '/elements/" + name + "': " + why);
+  }
+  // Deletes /elements/NAME when it exists.
+  void Replace(const std::string& name) const {
+    if (H5Lexists(group.get(), name.c_str(), H5P_DEFAULT) > 0 &&
+        H5Ldelete(group.get(), name.c_str(), H5P_DEFAULT) < 0) {
+      Fail(name, h5::ErrorText());
+    }
+  }
+  void Close(const std::string& name) {
+    group.Reset();
+    if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0 || !file.Reset()) Fail(name, h5::ErrorText());
+  }
+};
+
+}  // namespace
+
+void AddElementSeries(const std::string& path, const std::string& name,
+                      const std::vector<double>& values) {
+  if (std::none_of(kElementSeriesFields.begin(), kElementSeriesFields.end(),
+                   [&](const ElementSeriesField& f) { return name == f.name; })) {
+    throw InputError(path + ": '" + name + "' is not an element series (damage | plastic)");
+  }
+  h5::SilenceErrors();
+  ElementDataFile f(path);
+  const hsize_t e = f.elements, frames = static_cast<hsize_t>(f.frames);
+  if (values.size() != frames * e) {
+    f.Fail(name, std::to_string(values.size()) + " values, expected " + std::to_string(frames) +
+                     " frames x " + std::to_string(e) + " elements");
+  }
+  f.Replace(name);
+  try {
+    Series s = CreateSeries(f.group.get(), name.c_str(), Kind::kF64, {e}, true, &kNaN);
+    for (hsize_t k = 0; k < frames; ++k) {
+      if (!AppendRow(s, k, values.data() + k * e)) f.Fail(name, h5::ErrorText());
+    }
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::runtime_error& err) {  // CreateSeries
+    f.Fail(name, err.what());
+  }
+  f.Close(name);
+}
+
+void AddFailureCause(const std::string& path, const std::vector<std::int8_t>& cause) {
+  const std::string name = "failure_cause";
+  h5::SilenceErrors();
+  ElementDataFile f(path);
+  if (cause.size() != f.elements) {
+    f.Fail(name, std::to_string(cause.size()) + " values, expected " + std::to_string(f.elements) +
+                     " elements");
+  }
+  f.Replace(name);
+  try {
+    WriteArray(f.group.get(), name.c_str(), Kind::kI8, {f.elements}, cause.data());
+  } catch (const std::runtime_error& err) {  // WriteArray
+    f.Fail(name, err.what());
+  }
+  f.Close(name);
 }
 
 std::int64_t RunWriter::NumFrames() const { return impl_->frames; }

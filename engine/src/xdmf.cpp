@@ -187,12 +187,11 @@ void XdmfSidecar::AppendGrid(std::int64_t k, double time, std::string& out) cons
     Frame(out, group, e, "UChar", 1, "intact");
     out += "</Attribute>\n";
     if (has_plasticity_) {
-      attribute("damage", "Scalar", "Cell");
-      Frame(out, group, e, "Float", 8, "damage");
-      out += "</Attribute>\n";
-      attribute("plastic", "Scalar", "Cell");
-      Frame(out, group, e, "Float", 8, "plastic");
-      out += "</Attribute>\n";
+      for (const ElementSeriesField& f : kElementSeriesFields) {
+        attribute(f.name, "Scalar", "Cell");
+        Frame(out, group, e, "Float", 8, f.name);
+        out += "</Attribute>\n";
+      }
     }
   }
   if (has_frame_) {

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <sstream>
 #include <string>
@@ -689,6 +690,172 @@ TEST_F(RunFileTest, RubbleInfo) {
   out.clear();
   EXPECT_EQ(RunCommand(binary + " info --help", &out), 0);
   EXPECT_NE(out.find("--json"), std::string::npos) << out;
+}
+
+// The plastic law's element data of frame k: the failure causes so far (element j fails by
+// cause 1 + j % 4 as in MakeFrame), damage and plastic with a NaN (the writer's fill value).
+void AddPlasticData(const RunStatic& run, Frame& f) {
+  const std::size_t e = run.NumElements();
+  f.failure_cause.assign(e, 0);
+  f.damage.resize(e);
+  f.plastic.resize(e);
+  for (std::size_t j = 0; j < e; ++j) {
+    if (f.failure_time[j] <= f.time) f.failure_cause[j] = static_cast<std::int8_t>(1 + j % 4);
+    f.damage[j] = std::min(1.0, f.time + 0.01 * static_cast<double>(j));
+    f.plastic[j] = j == 2 ? std::nan("") : 1e-3 * static_cast<double>(j) * f.time;
+  }
+}
+
+void WritePlasticRun(const std::string& path, RunStatic run, int frames) {
+  run.has_plasticity = true;
+  RunWriter writer(path, run);
+  Frame f;
+  for (int k = 0; k < frames; ++k) {
+    MakeFrame(run, k, f);
+    AddPlasticData(run, f);
+    writer.Append(f);
+  }
+  writer.Close("completed");
+}
+
+// NaN-aware equality of two series rows.
+void ExpectSameValues(const std::vector<double>& got, const std::vector<double>& want) {
+  ASSERT_EQ(got.size(), want.size());
+  for (std::size_t j = 0; j < got.size(); ++j) {
+    if (std::isnan(want[j])) {
+      EXPECT_TRUE(std::isnan(got[j])) << j;
+    } else {
+      EXPECT_EQ(got[j], want[j]) << j;
+    }
+  }
+}
+
+TEST_F(RunFileTest, PlasticLawDataRoundTrip) {
+  const RunStatic run = MakeStatic(7, 9, /*has_frame=*/true);
+  const std::string path = Path("plastic.h5");
+  constexpr int kFrames = 5;
+  WritePlasticRun(path, run, kFrames);
+  RunReader reader(path);
+  ASSERT_EQ(reader.NumFrames(), kFrames);
+  EXPECT_TRUE(reader.Static().has_plasticity);
+  EXPECT_TRUE(reader.HasFailureCause());
+  EXPECT_TRUE(reader.HasDamage());
+  EXPECT_TRUE(reader.HasPlastic());
+  Frame want, last, got;
+  MakeFrame(run, kFrames - 1, last);
+  AddPlasticData(run, last);
+  // failure_cause is the final one, like failure_time.
+  EXPECT_EQ(reader.ReadFailureCause(), last.failure_cause);
+  std::vector<double> damage, plastic;
+  std::vector<Vec3> position;
+  for (int k = 0; k < kFrames; ++k) {
+    MakeFrame(run, k, want);
+    AddPlasticData(run, want);
+    reader.ReadDamage(k, damage);
+    reader.ReadPlastic(k, plastic);
+    ExpectSameValues(damage, want.damage);
+    ExpectSameValues(plastic, want.plastic);
+    reader.ReadPositions(k, position);
+    EXPECT_EQ(position, want.position);
+    reader.ReadFrame(k, got);
+    ExpectFramesEqual(got, want);
+    EXPECT_EQ(got.failure_cause, last.failure_cause);
+    ExpectSameValues(got.damage, want.damage);
+    ExpectSameValues(got.plastic, want.plastic);
+  }
+  EXPECT_THROW(reader.ReadDamage(kFrames, damage), std::out_of_range);
+  EXPECT_THROW(reader.ReadPositions(-1, position), std::out_of_range);
+}
+
+TEST_F(RunFileTest, ElasticRunHasNoPlasticLawData) {
+  const std::string path = Path("elastic.h5");
+  WriteRun(path, MakeStatic(4, 3, /*has_frame=*/false), 2);
+  RunReader reader(path);
+  EXPECT_FALSE(reader.Static().has_plasticity);
+  EXPECT_FALSE(reader.HasFailureCause());
+  EXPECT_FALSE(reader.HasDamage());
+  EXPECT_FALSE(reader.HasPlastic());
+  EXPECT_TRUE(reader.ReadFailureCause().empty());
+  std::vector<double> row;
+  EXPECT_THROW(reader.ReadDamage(0, row), InputError);
+  Frame f;
+  f.failure_cause.assign(3, 1);  // stale buffers are cleared
+  f.damage.assign(3, 0.5);
+  reader.ReadFrame(1, f);
+  EXPECT_TRUE(f.failure_cause.empty());
+  EXPECT_TRUE(f.damage.empty());
+  EXPECT_TRUE(f.plastic.empty());
+}
+
+TEST_F(RunFileTest, PlasticLawDataOfTheWrongShapeIsNamed) {
+  const std::string path = Path("bad_cause.h5");
+  {
+    EditedRunFile f(path);  // 5 elements
+    const hsize_t dims[1] = {3};
+    const hid_t space = H5Screate_simple(1, dims, nullptr);
+    H5Dclose(H5Dcreate2(f.file(), "/elements/failure_cause", H5T_STD_I8LE, space, H5P_DEFAULT,
+                        H5P_DEFAULT, H5P_DEFAULT));
+    H5Sclose(space);
+  }
+  EXPECT_EQ(OpenError(path), path + ": dataset '/elements/failure_cause': shape [3], expected [5]");
+}
+
+// A kill can leave the last frame without its damage row: the reader drops that frame.
+TEST_F(RunFileTest, FrameWithoutItsDamageRowIsDropped) {
+  const std::string path = Path("short_damage.h5");
+  WritePlasticRun(path, MakeStatic(6, 5, true), 3);
+  {
+    const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t d = H5Dopen2(file, "/elements/damage", H5P_DEFAULT);
+    const hsize_t dims[2] = {2, 5};
+    ASSERT_GE(H5Dset_extent(d, dims), 0);
+    H5Dclose(d);
+    H5Fclose(file);
+  }
+  RunReader reader(path);
+  EXPECT_EQ(reader.NumFrames(), 2);
+}
+
+TEST_F(RunFileTest, AddedElementDataReadLikeTheWritersOwn) {
+  const RunStatic run = MakeStatic(6, 5, /*has_frame=*/true);
+  constexpr int kFrames = 3;
+  const std::string written = Path("written.h5"), added = Path("added.h5");
+  WritePlasticRun(written, run, kFrames);
+  WriteRun(added, run, kFrames);
+  std::vector<double> damage, plastic;
+  Frame f;
+  for (int k = 0; k < kFrames; ++k) {
+    MakeFrame(run, k, f);
+    AddPlasticData(run, f);
+    damage.insert(damage.end(), f.damage.begin(), f.damage.end());
+    plastic.insert(plastic.end(), f.plastic.begin(), f.plastic.end());
+  }
+  AddElementSeries(added, "damage", damage);
+  AddElementSeries(added, "plastic", plastic);
+  AddFailureCause(added, f.failure_cause);
+  AddElementSeries(added, "damage", damage);  // replaces it
+  const RunReader a(written), b(added);
+  EXPECT_TRUE(b.Static().has_plasticity);
+  EXPECT_EQ(b.ReadFailureCause(), a.ReadFailureCause());
+  Frame fa, fb;
+  for (int k = 0; k < kFrames; ++k) {
+    a.ReadFrame(k, fa);
+    b.ReadFrame(k, fb);
+    ExpectSameValues(fb.damage, fa.damage);
+    ExpectSameValues(fb.plastic, fa.plastic);
+  }
+  // Wrong sizes and names: one line naming the file.
+  auto error = [](const std::function<void()>& write) {
+    try {
+      write();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  ExpectOneLineNamingFile(error([&] { AddElementSeries(added, "damage", {1.0, 2.0}); }), added);
+  ExpectOneLineNamingFile(error([&] { AddElementSeries(added, "strain", damage); }), added);
+  ExpectOneLineNamingFile(error([&] { AddFailureCause(added, {1}); }), added);
 }
 
 }  // namespace

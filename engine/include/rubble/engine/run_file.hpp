@@ -108,6 +108,19 @@ struct Frame {
   Energies energies;
 };
 
+// The plastic law's per-frame element series, /elements/NAME [F, E] f64, in the order the
+// writer appends them: the one list that the writer (series, per-frame views), the reader
+// (crash recovery, ReadFrame) and the XDMF sidecar iterate (a new per-frame element field is
+// a member of Frame, a row here and a row of docs/hdf5-schema.md).
+struct ElementSeriesField {
+  const char* name;
+  std::vector<double> Frame::*member;
+};
+inline constexpr std::array<ElementSeriesField, 2> kElementSeriesFields{{
+    {"damage", &Frame::damage},
+    {"plastic", &Frame::plastic},
+}};
+
 // The complete dynamic state of a run, for checkpoint and resume (docs/hdf5-schema.md,
 // "Checkpoint"): named arrays that the engine fills (Simulation::SaveState and the run loop)
 // and restores, and that RunWriter stores in the run file's /checkpoint group and RunReader
@@ -292,6 +305,16 @@ class RunWriter {
   std::unique_ptr<Impl> impl_;
 };
 
+// Adds (or replaces) the plastic law's element data in an existing run file that no RunWriter
+// holds, laid out as RunWriter writes them (docs/hdf5-schema.md): for tests and
+// post-processing tools. AddElementSeries: `name` is an element series of
+// kElementSeriesFields ("damage", "plastic"), `values` its NumFrames() x E values (row-major,
+// RunReader's frame count). AddFailureCause: /elements/failure_cause [E]. The per-frame XDMF
+// views and the sidecar are not updated. Throws InputError (one line naming the file).
+void AddElementSeries(const std::string& path, const std::string& name,
+                      const std::vector<double>& values);
+void AddFailureCause(const std::string& path, const std::vector<std::int8_t>& cause);
+
 // A root attribute of a run file as read back: a string or a number (integers as double).
 struct RunAttribute {
   std::string name;
@@ -312,10 +335,27 @@ class RunReader {
   std::int64_t NumFrames() const;
   std::vector<double> Times() const;
   std::string Status() const;  // root attribute `status`
-  // Reads frame k (0 <= k < NumFrames()) into `frame`, reusing its buffers.
-  // failure_time is the final one (the dataset is kept current at every frame); compare it
-  // with frame.time to know which elements were intact at that frame.
+  // Reads frame k (0 <= k < NumFrames()) into `frame`, reusing its buffers: with the plastic
+  // law's failure_cause, damage and plastic when the file has them (else they are cleared).
+  // failure_time and failure_cause are the final ones (the datasets are kept current at every
+  // frame); compare failure_time with frame.time to know which elements were intact at that
+  // frame.
   void ReadFrame(std::int64_t k, Frame& frame) const;
+  // Only /nodes/position of frame k (resized to N): a quarter of ReadFrame's reading, for
+  // passes over every frame.
+  void ReadPositions(std::int64_t k, std::vector<Vec3>& position) const;
+  // The plastic law's element data (docs/hdf5-schema.md), each present or not: files of the
+  // elastic law have none of them (Static().has_plasticity: all three are present). A dataset
+  // that is present but of the wrong type or shape is an InputError of the constructor.
+  bool HasFailureCause() const;
+  bool HasDamage() const;
+  bool HasPlastic() const;
+  // /elements/failure_cause [E] (FailureCause as int; the final one); empty when absent.
+  std::vector<std::int8_t> ReadFailureCause() const;
+  // Row k of /elements/damage or /elements/plastic into `out` ([E]). Throws InputError when
+  // the file has no such dataset, std::out_of_range when k is not a frame.
+  void ReadDamage(std::int64_t k, std::vector<double>& out) const;
+  void ReadPlastic(std::int64_t k, std::vector<double>& out) const;
   // The newest complete checkpoint (/checkpoint), or nullopt when there is none (a run file
   // of a rubble without checkpoints, a run killed before its first one, a damaged slot).
   std::optional<Checkpoint> ReadCheckpoint() const;
@@ -329,6 +369,8 @@ class RunReader {
   const std::string& path() const;
 
  private:
+  // Row k of kElementSeriesFields[i].
+  void ReadElementSeries(std::size_t i, std::int64_t k, std::vector<double>& out) const;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
