@@ -40,11 +40,9 @@ file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sr
 add_library(rubble_render STATIC ${RUBBLE_RENDER_SOURCES})
 add_library(rubble::render ALIAS rubble_render)
 target_include_directories(rubble_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_include_directories(rubble_render SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
-target_compile_definitions(rubble_render PRIVATE ${HDF5_C_DEFINITIONS})
 target_link_libraries(rubble_render
   PUBLIC rubble::engine rubble::analysis
-  PRIVATE rubble_warnings PkgConfig::OSMESA ${VTK_LIBRARIES} ${HDF5_C_LIBRARIES} ${CMAKE_DL_LIBS})
+  PRIVATE rubble_warnings PkgConfig::OSMESA ${VTK_LIBRARIES} ${CMAKE_DL_LIBS})
 # The VTK object factories are registered from the translation units of rubble_render, which
 # are the only ones that include VTK headers.
 vtk_module_autoinit(TARGETS rubble_render MODULES ${VTK_LIBRARIES})

@@ -12,12 +12,26 @@
 #include "rubble/analysis/run_data.hpp"
 #include "rubble/engine/frame.hpp"
 #include "rubble/engine/scene.hpp"
-#include "rubble/render/element_fields.hpp"
 #include "rubble/render/movie.hpp"
 
 namespace rubble::render {
 
 namespace {
+
+// Largest finite value of /elements/plastic over all frames (0 when there is none), as the
+// renderer's floats.
+float MaxPlastic(const RunReader& reader) {
+  float max_value = 0;
+  std::vector<double> row;
+  for (std::int64_t k = 0; k < reader.NumFrames(); ++k) {
+    reader.ReadPlastic(k, row);
+    for (double v : row) {
+      const auto f = static_cast<float>(v);
+      if (std::isfinite(f)) max_value = std::max(max_value, f);
+    }
+  }
+  return max_value;
+}
 
 std::string FrameFileName(std::int64_t k) {
   char name[64];
@@ -143,7 +157,6 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   }
 
   RunReader reader(opt.input);  // one-line InputError for missing, non-HDF5 or broken files
-  ElementFields fields(opt.input);
   const RunStatic& run = reader.Static();
   const std::int64_t num_frames = reader.NumFrames();
   if (num_frames == 0) throw InputError(opt.input + ": the run file has no frames");
@@ -159,17 +172,17 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     for (std::int64_t k = 0; k < num_frames; k += opt.every) selection.push_back(k);
   }
 
-  if (opt.color == ColorBy::kDamage && !fields.HasDamage()) {
+  if (opt.color == ColorBy::kDamage && !reader.HasDamage()) {
     throw InputError(opt.input +
                      ": --color damage needs the dataset /elements/damage, which this "
                      "run file does not have");
   }
-  if (opt.color == ColorBy::kPlastic && !fields.HasPlastic()) {
+  if (opt.color == ColorBy::kPlastic && !reader.HasPlastic()) {
     throw InputError(opt.input +
                      ": --color plastic needs the dataset /elements/plastic, which "
                      "this run file does not have");
   }
-  if (opt.color == ColorBy::kCause && !fields.HasFailureCause()) {
+  if (opt.color == ColorBy::kCause && !reader.HasFailureCause()) {
     throw InputError(opt.input +
                      ": --color cause needs the dataset /elements/failure_cause (plastic law), "
                      "which this run file does not have");
@@ -184,8 +197,8 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   CollapseModel model = MakeCollapseModel(run);
   const std::size_t ne = run.connectivity.size() / 2;
   Frame frame;
-  if (fields.HasFailureCause()) {
-    const auto cause = fields.FailureCause();
+  if (reader.HasFailureCause()) {
+    const auto cause = reader.ReadFailureCause();
     model.removed.assign(ne, 0);
     for (std::size_t e = 0; e < ne && e < cause.size(); ++e) {
       model.removed[e] = cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved) ? 1 : 0;
@@ -208,7 +221,7 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   if (std::none_of(model.removed.begin(), model.removed.end(), [](auto r) { return r != 0; })) {
     model.removed.clear();
   }
-  if (opt.color == ColorBy::kCause) model.element_cause = fields.FailureCause();
+  if (opt.color == ColorBy::kCause) model.element_cause = reader.ReadFailureCause();
 
   // The whole run in view: the bounding box of every frame's spheres (and the initial ones).
   if (opt.camera != CameraView::kFollow) {
@@ -224,10 +237,9 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
       }
     };
     add(run.initial_position);
-    const analysis::PositionReader positions(reader);
     std::vector<Vec3> p;
     for (std::int64_t k = 0; k < num_frames; ++k) {
-      positions.Read(k, p);
+      reader.ReadPositions(k, p);
       add(p);
     }
     if (box[0] <= box[1]) model.view_bounds = box;
@@ -259,7 +271,7 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
         run.initial_position.empty() ? 1.0 : std::max(zmax - std::min(zmin, 0.0), 0.05);
     style.value_max = std::sqrt(2 * 9.81 * h);
   } else if (opt.color == ColorBy::kPlastic) {
-    const float m = fields.MaxPlastic();
+    const float m = MaxPlastic(reader);
     style.value_max = m > 0 ? m : 1.0;
   }
   CollapseRenderer renderer(std::move(model), style);
@@ -314,10 +326,10 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
       cf.caption =
           std::to_string(fragment_count) + (fragment_count == 1 ? " fragment" : " fragments");
     } else if (opt.color == ColorBy::kDamage) {
-      fields.ReadDamage(k, values);
+      values.assign(frame.damage.begin(), frame.damage.end());
       cf.element_value = values;
     } else if (opt.color == ColorBy::kPlastic) {
-      fields.ReadPlastic(k, values);
+      values.assign(frame.plastic.begin(), frame.plastic.end());
       cf.element_value = values;
     }
     cf.caption = "frame " + std::to_string(k) + "/" + std::to_string(num_frames - 1) +
