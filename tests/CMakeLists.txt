@@ -27,6 +27,11 @@ if(TARGET rubble_analysis)
   if(NOT _analysis_type STREQUAL "INTERFACE_LIBRARY")
     rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis
       nlohmann_json::nlohmann_json)
+    # test_runs.hpp damages run files (deletes links, adds a malformed failure_cause) through
+    # the HDF5 C API.
+    target_include_directories(rubble_analysis_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+    target_compile_definitions(rubble_analysis_tests PRIVATE ${HDF5_C_DEFINITIONS})
+    target_link_libraries(rubble_analysis_tests PRIVATE ${HDF5_C_LIBRARIES})
   endif()
 endif()
 if(TARGET rubble_analysis)

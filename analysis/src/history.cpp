@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "rubble/analysis/run_data.hpp"
 #include "rubble/engine/scene.hpp"
 
 namespace rubble::analysis {
@@ -35,7 +34,6 @@ DemolitionHistory ScanFrames(const RunReader& reader, const std::vector<double>&
   }
   std::sort(sorted_failures.begin(), sorted_failures.end());
 
-  PositionReader positions(reader);
   std::vector<Vec3> position;
   Components components;
   std::ptrdiff_t failed_count = -1;
@@ -49,7 +47,7 @@ DemolitionHistory ScanFrames(const RunReader& reader, const std::vector<double>&
       failed_count = failed;
       ++history.component_updates;
     }
-    positions.Read(static_cast<std::int64_t>(k), position);
+    reader.ReadPositions(static_cast<std::int64_t>(k), position);
     if (with_dr) {
       demolition->Evaluate(components, position, state);
       history.total.push_back(state.total);

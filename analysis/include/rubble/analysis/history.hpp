@@ -1,8 +1,8 @@
 // One pass over every frame of a run: DR(t) and the mechanism detectors.
 //
-// Reads only the positions of each frame (PositionReader); failure times are the final ones,
-// read once. The components are recomputed only when an element fails between two frames,
-// so a pass costs about one decompressed position chunk per frame plus O(slab nodes).
+// Reads only the positions of each frame (RunReader::ReadPositions); failure times are the final
+// ones, read once. The components are recomputed only when an element fails between two frames, so
+// a pass costs about one decompressed position chunk per frame plus O(slab nodes).
 #pragma once
 
 #include <cstdint>

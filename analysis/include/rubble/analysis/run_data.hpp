@@ -1,9 +1,8 @@
-// Run-file content the analysis needs beyond what rubble::RunReader exposes, and a fast
-// positions-only frame reader.
+// Run-file content the analysis needs beyond the static part and the frames: the optional
+// attributes and the final failure causes, read through rubble::RunReader.
 #pragma once
 
 #include <cstdint>
-#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -20,26 +19,10 @@ struct RunExtras {
   std::optional<std::string> service_status;  // root attribute `service_status`
 };
 
-// Reads the optional content of reader's file. Throws InputError (one line naming the file and
-// the dataset) when /elements/failure_cause exists but has the wrong shape or cannot be read.
-// Numeric `end_phase` / `service_status` attributes are returned as their decimal text.
+// Reads the optional content of reader's file (RunReader has checked the shape of
+// /elements/failure_cause when it opened the file). Throws InputError (one line naming the
+// file and the dataset) when it cannot be read. Numeric `end_phase` / `service_status`
+// attributes are returned as their decimal text.
 RunExtras ReadRunExtras(const RunReader& reader);
-
-// Reads /nodes/position of one frame at a time, nothing else: a frame of N nodes costs one
-// chunk of 24 N bytes (decompressed), about a quarter of RunReader::ReadFrame.
-class PositionReader {
- public:
-  // Opens reader.path() a second time (read-only). Throws InputError when that fails.
-  explicit PositionReader(const RunReader& reader);
-  ~PositionReader();
-  PositionReader(const PositionReader&) = delete;
-  PositionReader& operator=(const PositionReader&) = delete;
-  // Frame k (0 <= k < reader.NumFrames()) into `position` (resized to N).
-  void Read(std::int64_t k, std::vector<Vec3>& position) const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
 
 }  // namespace rubble::analysis
