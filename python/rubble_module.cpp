@@ -201,8 +201,8 @@ py::dict ReadFrame(const PyRunFile& self, std::int64_t k) {
   auto in = intact.mutable_unchecked<1>();
   for (std::size_t e = 0; e < f.failure_time.size(); ++e) in(e) = !(f.failure_time[e] <= f.time);
   d["intact"] = intact;
-  // RunReader reads neither the plastic law's /elements/damage, /elements/plastic nor
-  // /elements/failure_cause (the analysis reads the latter itself): not in the dict.
+  // The plastic law's failure_cause, damage and plastic (Frame members that ReadFrame fills
+  // when the file has them) are not in the dict yet.
   return d;
 }
 
