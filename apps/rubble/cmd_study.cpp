@@ -32,12 +32,18 @@ namespace fs = std::filesystem;
 using sweep::Json;
 using sweep::Setting;
 
-// A measure of a problem: a table column ("failed", "dr", ...) or a node's final displacement.
+// What a measure reads from the last frame of a run file (`quantity`): a node's displacement
+// (final minus initial position) or velocity, or the total momentum sum m v of all nodes.
+enum class Quantity { kDisplacement, kVelocity, kMomentum };
+
+// A measure of a problem: a table column ("failed", "dr", ...) or a final-state quantity.
 struct Measure {
   std::string name, column;
+  Quantity quantity = Quantity::kDisplacement;
   int node = -1;
   int component = 2;            // x, y, z
   std::optional<double> exact;  // closed form; otherwise the reference ensemble
+  bool FromRunFile() const { return node >= 0 || quantity == Quantity::kMomentum; }
 };
 
 struct Problem {
@@ -141,9 +147,9 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
       if (!m) Fail(path, at + ".measure", sweep::TomlText(mn), "expected a table");
       for (const auto& [k, v] : *m) {
         if (k.str() != "name" && k.str() != "column" && k.str() != "node" &&
-            k.str() != "component" && k.str() != "exact")
+            k.str() != "component" && k.str() != "quantity" && k.str() != "exact")
           Fail(path, at + ".measure." + std::string(k.str()), sweep::TomlText(v),
-               "unknown key (allowed here: name, column, node, component, exact)");
+               "unknown key (allowed here: name, column, node, component, quantity, exact)");
       }
       Measure me;
       me.name = m && m->get("name") ? m->get("name")->value_or(std::string()) : "";
@@ -165,13 +171,37 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
           Fail(path, at + ".measure.component", sweep::TomlText(*c), "expected x, y or z");
         me.component = comp[0] - 'x';
       }
+      if (const toml::node* q = m->get("quantity")) {
+        const std::string quantity = q->value_or(std::string());
+        if (quantity == "displacement") {
+          me.quantity = Quantity::kDisplacement;
+        } else if (quantity == "velocity") {
+          me.quantity = Quantity::kVelocity;
+        } else if (quantity == "momentum") {
+          me.quantity = Quantity::kMomentum;
+        } else {
+          Fail(path, at + ".measure.quantity", sweep::TomlText(*q),
+               "expected \"displacement\", \"velocity\" (of `node`) or \"momentum\" (all "
+               "nodes)");
+        }
+        if (!me.column.empty())
+          Fail(path, at + ".measure.quantity", sweep::TomlText(*q),
+               "a final-state quantity, not for a `column` measure");
+        if (me.quantity == Quantity::kMomentum && me.node >= 0)
+          Fail(path, at + ".measure.node", std::to_string(me.node),
+               "\"momentum\" is the total over all nodes: give no node");
+        if (me.quantity != Quantity::kMomentum && me.node < 0)
+          Fail(path, at + ".measure.node", "(missing)",
+               "quantity " + sweep::TomlText(*q) + " needs node = N");
+      }
       if (const toml::node* e = m->get("exact")) {
         me.exact = e->value<double>();
         if (!me.exact || !std::isfinite(*me.exact))
           Fail(path, at + ".measure.exact", sweep::TomlText(*e), "expected a finite number");
       }
-      if (me.column.empty() && me.node < 0)
-        Fail(path, at + ".measure." + me.name, "", "needs column = \"...\" or node = N");
+      if (me.column.empty() && !me.FromRunFile())
+        Fail(path, at + ".measure." + me.name, "",
+             "needs column = \"...\", node = N or quantity = \"momentum\"");
       if (!me.exact && p.seeds.size() < 2)
         Fail(path, at + ".seeds", "",
              "a measure without `exact` needs a reference ensemble of >= 2 seeds");
@@ -182,14 +212,27 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
   return problems;
 }
 
-// Final minus initial coordinate of a node, from its run file.
-double NodeDisplacement(const std::string& h5, int node, int component) {
+// A measure's quantity in the last frame of a run file: a node's final minus initial coordinate
+// or its final velocity, or the total momentum.
+double FinalState(const std::string& h5, const Measure& m) {
   RunReader reader(h5);
-  if (node >= static_cast<int>(reader.Static().initial_position.size()))
-    throw InputError(h5 + ": node " + std::to_string(node) + " out of range");
+  const RunStatic& st = reader.Static();
+  if (m.node >= static_cast<int>(st.NumNodes()))
+    throw InputError(h5 + ": node " + std::to_string(m.node) + " out of range");
   Frame frame;
   reader.ReadFrame(reader.NumFrames() - 1, frame);
-  return frame.position[node][component] - reader.Static().initial_position[node][component];
+  const int c = m.component;
+  switch (m.quantity) {
+    case Quantity::kDisplacement:
+      return frame.position[m.node][c] - st.initial_position[m.node][c];
+    case Quantity::kVelocity:
+      return frame.velocity[m.node][c];
+    case Quantity::kMomentum:
+      break;
+  }
+  double p = 0;
+  for (std::size_t i = 0; i < st.NumNodes(); ++i) p += st.mass[i] * frame.velocity[i][c];
+  return p;
 }
 
 bool Finished(const Json& row) {
@@ -199,10 +242,8 @@ bool Finished(const Json& row) {
 
 double Value(const Measure& m, const Json& row, const std::string& dir) {
   if (!Finished(row)) return NAN;
-  if (m.node >= 0) {
-    return NodeDisplacement((fs::path(dir) / row["run_file"].get<std::string>()).string(), m.node,
-                            m.component);
-  }
+  if (m.FromRunFile())
+    return FinalState((fs::path(dir) / row["run_file"].get<std::string>()).string(), m);
   if (!row.contains(m.column) || !row[m.column].is_number()) return NAN;
   return row[m.column].get<double>();
 }

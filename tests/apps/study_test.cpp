@@ -78,22 +78,30 @@ class Study : public ::testing::Test {
     *err = ReadText(e);
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
+  // `rubble study accuracy FILE -o DIR/out EXTRA`.
+  int RunOn(const fs::path& file, const std::string& extra, std::string* err) {
+    return Run("'" + file.string() + "' -o '" + (dir_ / "out").string() + "'" + extra, err);
+  }
   fs::path dir_;
 };
 
+// The head of a [[problem]] on a shipped example scene.
+std::string ProblemHead(const std::string& name, const std::string& example) {
+  return "[[problem]]\nname = \"" + name + "\"\nbase = \"" + RUBBLE_SOURCE_DIR + "/examples/" +
+         example + "\"\n";
+}
+
 TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
   const fs::path file = dir_ / "study.toml";
-  std::ofstream(file) << "[[problem]]\nname = \"cantilever\"\nbase = \"" << RUBBLE_SOURCE_DIR
-                      << "/examples/cantilever.toml\"\n"
-                         "default = { \"simulation.integrator\" = \"gear5\", "
+  std::ofstream(file) << ProblemHead("cantilever", "cantilever.toml")
+                      << "default = { \"simulation.integrator\" = \"gear5\", "
                          "\"simulation.dt_safety\" = 0.25 }\n"
                          "[problem.choices]\n\"simulation.integrator\" = [\"gear5\", \"verlet\"]\n"
                          "\"simulation.dt_safety\" = [0.25, 1.9]\n"
                          "[[problem.measure]]\nname = \"tip\"\nnode = 8\ncomponent = \"z\"\n"
                          "exact = -0.0105351\n"
-                         "[[problem]]\nname = \"portal\"\nbase = \""
-                      << RUBBLE_SOURCE_DIR
-                      << "/examples/frame-column-removal.toml\"\nseeds = [1, 2]\n"
+                      << ProblemHead("portal", "frame-column-removal.toml")
+                      << "seeds = [1, 2]\n"
                          "[problem.set]\n\"frame.cells\" = [2, 1, 1]\n\"frame.alpha\" = 1.2\n"
                          "\"frame.beta\" = 0.0\n\"protocol.remove\" = [[1, 0, 1]]\n"
                          "\"protocol.relax_t_max\" = 0.05\n\"protocol.perturbation\" = 1e-4\n"
@@ -103,8 +111,7 @@ TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
                          "[problem.choices]\n\"simulation.dt_safety\" = [1.6]\n"
                          "[[problem.measure]]\nname = \"failed\"\ncolumn = \"failed\"\n";
   std::string err;
-  ASSERT_EQ(Run("'" + file.string() + "' -o '" + (dir_ / "out").string() + "' --jobs 2", &err), 0)
-      << err;
+  ASSERT_EQ(RunOn(file, " --jobs 2", &err), 0) << err;
   const auto rows = ReadCsv(dir_ / "out" / "accuracy.csv");
   ASSERT_EQ(rows.size(), 5u);  // 4 cantilever choices, 1 portal choice
   for (const char* col : {"problem", "measure", "integrator", "dt", "dt_fraction", "inertia_scale",
@@ -154,14 +161,77 @@ TEST_F(Study, ExampleStudyFileIsValidInFullAndQuick) {
 
 TEST_F(Study, BadStudyFileIsOneLineAndExit2) {
   const fs::path file = dir_ / "bad.toml";
-  std::ofstream(file) << "[[problem]]\nname = \"x\"\nbase = \"" << RUBBLE_SOURCE_DIR
-                      << "/examples/cantilever.toml\"\n[problem.choices]\n"
+  std::ofstream(file) << ProblemHead("x", "cantilever.toml")
+                      << "[problem.choices]\n"
                          "\"simulation.dt_safty\" = [0.5]\n"
                          "[[problem.measure]]\nname = \"tip\"\nnode = 8\nexact = 1.0\n";
   std::string err;
-  EXPECT_EQ(Run("'" + file.string() + "' -o '" + (dir_ / "out").string() + "'", &err), 2);
+  EXPECT_EQ(RunOn(file, "", &err), 2);
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
   EXPECT_NE(err.find("dt_safty"), std::string::npos) << err;
+}
+
+// Final-state measures of the head-on pair (examples/head-on-pair.toml): a node's velocity
+// and the total momentum, read from the last frame of each run file.
+TEST_F(Study, FinalVelocityAndMomentumMeasures) {
+  const fs::path file = dir_ / "pair.toml";
+  std::ofstream(file) << ProblemHead("pair", "head-on-pair.toml")
+                      << "contacts = true\n"
+                         "[problem.choices]\n\"simulation.integrator\" = [\"gear5\", \"verlet\"]\n"
+                         "\"simulation.dt_safety\" = [0.05]\n"
+                         "[[problem.measure]]\nname = \"rebound\"\nnode = 0\ncomponent = \"x\"\n"
+                         "quantity = \"velocity\"\nexact = -0.5\n"
+                         "[[problem.measure]]\nname = \"momentum\"\nquantity = \"momentum\"\n"
+                         "component = \"x\"\nexact = 0.0\n"
+                         "[[problem.measure]]\nname = \"moved\"\nnode = 1\ncomponent = \"x\"\n"
+                         "quantity = \"displacement\"\nexact = 0.05\n";
+  std::string err;
+  ASSERT_EQ(RunOn(file, " --jobs 2", &err), 0) << err;
+  const auto rows = ReadCsv(dir_ / "out" / "accuracy.csv");
+  ASSERT_EQ(rows.size(), 6u);  // 2 choices x 3 measures
+  for (const auto& r : rows) {
+    SCOPED_TRACE(r.at("measure") + " " + r.at("choice"));
+    const double value = std::stod(r.at("value")), error = std::stod(r.at("error"));
+    if (r.at("measure") == "rebound") {
+      // Sphere 0 came in at +0.5 m/s and leaves at -0.5 m/s (elastic, equal masses).
+      EXPECT_NEAR(value, -0.5, 5e-3);
+      EXPECT_LT(error, 1e-2);
+    } else if (r.at("measure") == "momentum") {
+      EXPECT_LT(std::abs(value), 1e-9);  // kg m/s, against 5.24 per sphere
+    } else {
+      // Sphere 1 at -0.5 m/s for 0.1 s, then back at +0.5 m/s after the contact (~30 ms):
+      // it ends 0.05 m - 0.5 m/s x the contact time beyond its start.
+      EXPECT_GT(value, 0.0);
+      EXPECT_LT(value, 0.05);
+      EXPECT_NEAR(error, std::abs(value - 0.05) / 0.05, 1e-4);
+    }
+  }
+}
+
+TEST_F(Study, BadMeasureQuantityIsOneLineAndExit2) {
+  const std::string head = ProblemHead("x", "head-on-pair.toml") +
+                           "[problem.choices]\n"
+                           "\"simulation.dt_safety\" = [0.5]\n[[problem.measure]]\nname = \"v\"\n";
+  // (measure body, words the message must name)
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {"node = 0\nquantity = \"speed\"\nexact = 1.0\n", {"quantity", "speed"}},
+      {"node = 0\nquantity = 3\nexact = 1.0\n", {"quantity", "'3'"}},
+      {"quantity = \"velocity\"\nexact = 1.0\n", {"node", "velocity"}},
+      {"node = 1\nquantity = \"momentum\"\nexact = 0.0\n", {"node", "momentum"}},
+      {"column = \"energy_closure\"\nquantity = \"velocity\"\nexact = 0.0\n",
+       {"quantity", "column"}},
+  };
+  for (const auto& [body, names] : cases) {
+    SCOPED_TRACE(body);
+    const fs::path file = dir_ / "bad.toml";
+    std::ofstream(file) << head << body;
+    std::string err;
+    EXPECT_EQ(RunOn(file, "", &err), 2);
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find(file.string()), std::string::npos) << err;
+    for (const std::string& n : names) EXPECT_NE(err.find(n), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(dir_ / "out"));
+  }
 }
 
 }  // namespace
