@@ -17,6 +17,8 @@ solution of the ODE (to ~1e-12). Used by examples/elastica.toml and
 examples/study-accuracy.toml (docs/ACCURACY.md).
 
     scripts/elastica_exact.py [ALPHA ...]      (default: 2)
+
+Needs numpy and scipy (python3-scipy; on this machine /usr/bin/python3 has them).
 """
 import sys
 
