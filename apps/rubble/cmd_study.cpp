@@ -266,6 +266,8 @@ std::string SettingOf(const Json& row, const std::string& key) {
 struct Result {
   std::string problem, measure, integrator, label;
   double dt = NAN, dt_fraction = NAN, error = NAN, spread = NAN, wall = NAN, value = NAN;
+  double cpu = NAN;   // CPU seconds of the run process (sweep column cpu_s)
+  double cost = NAN;  // what the chart and the front weigh: cpu, or wall where cpu is missing
   std::string inertia, elements, output_interval;
   bool contacts = false, is_default = false, pareto = false;
   std::int64_t steps = 0;
@@ -303,8 +305,8 @@ void MarkPareto(std::vector<Result*>& rs) {
     a->pareto = true;
     for (const Result* b : rs) {
       if (b == a || !std::isfinite(b->error)) continue;
-      if (b->error <= a->error && b->wall <= a->wall &&
-          (b->error < a->error || b->wall < a->wall)) {
+      if (b->error <= a->error && b->cost <= a->cost &&
+          (b->error < a->error || b->cost < a->cost)) {
         a->pareto = false;
         break;
       }
@@ -317,7 +319,7 @@ void Chart(const std::vector<Result*>& rs, const std::string& title, const std::
            bool ensemble) {
   render::PlotSpec spec;
   spec.title = title;
-  spec.x_label = "wall time of the run [s]";
+  spec.x_label = "CPU time of the run [s]";
   spec.y_label = "error";
   spec.log_x = spec.log_y = true;
   std::map<std::string, render::PlotSeries> by;
@@ -329,18 +331,18 @@ void Chart(const std::vector<Result*>& rs, const std::string& title, const std::
     render::PlotSeries& s = by[r->integrator];
     s.label = r->integrator;
     s.points = true;
-    s.x.push_back(r->wall);
+    s.x.push_back(r->cost);
     s.y.push_back(e);
     if (r->pareto) fr.push_back(r);
     if (r->is_default) {
-      def.x.push_back(r->wall);
+      def.x.push_back(r->cost);
       def.y.push_back(e);
     }
   }
   std::sort(fr.begin(), fr.end(),
-            [](const Result* a, const Result* b) { return a->wall < b->wall; });
+            [](const Result* a, const Result* b) { return a->cost < b->cost; });
   for (const Result* r : fr) {
-    front.x.push_back(r->wall);
+    front.x.push_back(r->cost);
     front.y.push_back(std::max(r->error, 1e-16));
   }
   for (auto& [k, s] : by) spec.series.push_back(s);
@@ -349,7 +351,7 @@ void Chart(const std::vector<Result*>& rs, const std::string& title, const std::
     // One ensemble spread: a method below this line is inside the reference's own scatter.
     double lo = INFINITY, hi = 0;
     for (const Result* r : rs) {
-      if (std::isfinite(r->wall)) lo = std::min(lo, r->wall), hi = std::max(hi, r->wall);
+      if (std::isfinite(r->cost)) lo = std::min(lo, r->cost), hi = std::max(hi, r->cost);
     }
     if (hi > lo)
       spec.series.push_back({"reference spread (error = 1)", {lo, hi}, {1.0, 1.0}, false});
@@ -419,7 +421,8 @@ int Study(const StudyArgs& a) {
 
   std::ostringstream csv;
   csv << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
-         "output_interval,value,reference,error,spread,wall_s,steps,is_default,pareto,choice\n";
+         "output_interval,value,reference,error,spread,wall_s,cpu_s,steps,is_default,pareto,"
+         "choice\n";
   sweep::InstallStopSignals();
   std::ostringstream summary;
   int exit_code = 0;
@@ -490,6 +493,8 @@ int Study(const StudyArgs& a) {
         res.output_interval = ChoiceValue(p, r, "simulation.output_interval", "scene");
         res.contacts = p.contacts;
         res.wall = r["wall_s"].is_number() ? r["wall_s"].get<double>() : NAN;
+        res.cpu = r.contains("cpu_s") && r["cpu_s"].is_number() ? r["cpu_s"].get<double>() : NAN;
+        res.cost = std::isfinite(res.cpu) ? res.cpu : res.wall;
         res.steps = r["steps"].is_number() ? r["steps"].get<std::int64_t>() : 0;
         res.value = Value(m, r, choice_dir);
         if (!std::isfinite(res.value)) {
@@ -503,7 +508,9 @@ int Study(const StudyArgs& a) {
         }
         res.is_default = !p.defaults.empty();
         for (const Setting& d : p.defaults) {
-          if (!SameValue(ChoiceValue(p, r, d.key, ""), d.toml)) res.is_default = false;
+          // A default on a key this grid does not vary is the base scene's own value.
+          const std::string v = ChoiceValue(p, r, d.key, "");
+          if (!v.empty() && !SameValue(v, d.toml)) res.is_default = false;
         }
         for (const auto& choice : p.choices) {
           res.label +=
@@ -514,15 +521,18 @@ int Study(const StudyArgs& a) {
       std::vector<Result*> ptrs;
       for (Result& r : results) ptrs.push_back(&r);
       MarkPareto(ptrs);
-      // Does any choice beat the default on both error and wall time (beyond 10 % timing noise)?
+      // Does any choice beat the default on both error and cost (CPU time), beyond the noise:
+      // cost and error lower by more than 10 %, and for an ensemble measure the error lower by
+      // more than half a reference spread (a 5-member ensemble tells no finer)?
       for (const Result& d : results) {
         if (!d.is_default) continue;
         std::string by;
         for (const Result& r : results) {
-          if (&r != &d && r.error < d.error && r.wall < 0.9 * d.wall) by += " [" + r.label + "]";
+          const bool better = r.error < 0.9 * d.error && (m.exact || d.error - r.error > 0.5);
+          if (&r != &d && better && r.cost < 0.9 * d.cost) by += " [" + r.label + "]";
         }
         summary << p.name << " " << m.name << ": default error " << Cell(d.error) << ", "
-                << Cell(d.wall) << " s: "
+                << Cell(d.cost) << " CPU s: "
                 << (by.empty() ? "no choice beats it on both error and time"
                                : "beaten on both by" + by)
                 << "\n";
@@ -532,8 +542,9 @@ int Study(const StudyArgs& a) {
             << Cell(r.dt_fraction) << "," << r.inertia << "," << r.elements << ","
             << (r.contacts ? "true" : "false") << "," << r.output_interval << "," << Cell(r.value)
             << "," << Cell(mean) << "," << Cell(r.error) << "," << Cell(r.spread) << ","
-            << Cell(r.wall) << "," << r.steps << "," << (r.is_default ? "true" : "false") << ","
-            << (r.pareto ? "true" : "false") << ",\"" << r.label << "\"\n";
+            << Cell(r.wall) << "," << Cell(r.cpu) << "," << r.steps << ","
+            << (r.is_default ? "true" : "false") << "," << (r.pareto ? "true" : "false") << ",\""
+            << r.label << "\"\n";
       }
 #ifdef RUBBLE_HAVE_RENDER
       Chart(ptrs,

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <toml++/toml.h>
 #include <unistd.h>
@@ -441,6 +442,7 @@ const std::vector<std::string> kResultColumns = {
     "time",
     "steps",
     "wall_s",
+    "cpu_s",
     "node_steps_per_s",
     "run_file",
     "error",
@@ -811,7 +813,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const pid_t pid = Launch(exe, args, stem + ".log");
     running.emplace(pid, Running{p, std::chrono::steady_clock::now()});
   };
-  auto complete = [&](const Running& r, int wstatus) {
+  auto complete = [&](const Running& r, int wstatus, const struct rusage& usage) {
     const Point& p = r.point;
     const std::string stem = (runs / p.id).string();
     Json row;
@@ -822,6 +824,10 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     row["run_file"] = "runs/" + p.id + ".h5";
     row["wall_s"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
+    // CPU seconds of the run process (user + system): unlike wall_s, not inflated when other
+    // processes share the cores.
+    row["cpu_s"] = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                   1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
     const Json summary = ReadJson(stem + ".run.json");
     const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
     row["exit_code"] = code;
@@ -884,7 +890,8 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     }
     if (running.empty()) break;
     int wstatus = 0;
-    const pid_t pid = waitpid(-1, &wstatus, 0);
+    struct rusage usage {};
+    const pid_t pid = wait4(-1, &wstatus, 0, &usage);
     if (pid < 0) {
       if (errno == EINTR) {
         if (g_stop.load()) {
@@ -892,14 +899,14 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
         }
         continue;
       }
-      throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+      throw std::runtime_error(std::string("wait4: ") + std::strerror(errno));
     }
     auto it = running.find(pid);
     if (it == running.end()) continue;
     const Running r = it->second;
     running.erase(it);
     if (g_stop.load()) continue;  // interrupted: the point stays unfinished and is redone
-    complete(r, wstatus);
+    complete(r, wstatus, usage);
   }
   out.interrupted = g_stop.load();
   // Every boundary chain's state: finished ones with their result, interrupted ones with the

@@ -59,7 +59,7 @@ class Sweep : public ::testing::Test {
     if (err) *err = ReadText(e);
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
-  // table.csv without the timing columns (wall_s, node_steps_per_s).
+  // table.csv without the timing columns (wall_s, cpu_s, node_steps_per_s).
   static std::vector<std::vector<std::string>> Table(const fs::path& csv) {
     std::vector<std::vector<std::string>> rows;
     std::istringstream in(ReadText(csv));
@@ -73,7 +73,9 @@ class Sweep : public ::testing::Test {
       if (line.back() == ',') cells.push_back("");
       if (rows.empty()) {
         for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
-          if (cells[i] != "wall_s" && cells[i] != "node_steps_per_s") keep.push_back(i);
+          if (cells[i] != "wall_s" && cells[i] != "cpu_s" && cells[i] != "node_steps_per_s") {
+            keep.push_back(i);
+          }
         }
       }
       std::vector<std::string> kept;
