@@ -45,7 +45,8 @@ std::string Text(double v) {
 struct Summary {
   std::int64_t frames = 0;
   double t_first = 0, t_last = 0;
-  std::size_t failed = 0;
+  std::size_t failed = 0;   // failed by the failure rule (or of unknown cause)
+  std::size_t removed = 0;  // deleted by the protocol (the column removal), not failures
   bool has_energies = false;
   Energies last;
   double total_first = 0, total_last = 0;
@@ -65,7 +66,13 @@ Summary Summarize(const RunReader& reader) {
     s.total_last = s.last.Total();
     Frame frame;
     reader.ReadFrame(s.frames - 1, frame);
-    for (double t : frame.failure_time) s.failed += t <= s.t_last ? 1 : 0;
+    const std::vector<std::int8_t>& cause = frame.failure_cause;  // empty: elastic-law files
+    for (std::size_t e = 0; e < frame.failure_time.size(); ++e) {
+      if (!(frame.failure_time[e] <= s.t_last)) continue;
+      const bool removed =
+          e < cause.size() && cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved);
+      ++(removed ? s.removed : s.failed);
+    }
   }
   return s;
 }
@@ -124,6 +131,7 @@ void PrintJson(const RunReader& reader, const Summary& s) {
       {"t_first", s.frames > 0 ? JsonNumber(s.t_first) : Json(nullptr)},
       {"t_last", s.frames > 0 ? JsonNumber(s.t_last) : Json(nullptr)},
       {"failed_elements", s.failed},
+      {"removed_elements", s.removed},
   };
   if (s.has_energies) {
     Json e = Json::object();
@@ -173,8 +181,11 @@ void PrintText(const RunReader& reader, const Summary& s) {
     row("time", "(no frames)");
   } else {
     row("time", Text(s.t_first) + " .. " + Text(s.t_last) + " s");
-    row("failed elements", std::to_string(s.failed) + " of " + std::to_string(run.NumElements()) +
-                               " by t = " + Text(s.t_last) + " s");
+    row("failed elements",
+        std::to_string(s.failed) + " of " + std::to_string(run.NumElements()) +
+            " by t = " + Text(s.t_last) + " s" +
+            (s.removed > 0 ? " (and " + std::to_string(s.removed) + " removed by the protocol)"
+                           : ""));
     std::printf("energies at t = %s s [J]\n", Text(s.t_last).c_str());
     for (const auto& [name, value] : EnergyRows(s.last)) {
       std::printf("  %-20s % .9g\n", name, value);

@@ -116,8 +116,12 @@ TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
   ASSERT_EQ(rows.size(), 5u);  // 4 cantilever choices, 1 portal choice
   for (const char* col : {"problem", "measure", "integrator", "dt", "dt_fraction", "inertia_scale",
                           "elements_per_member", "contacts", "output_interval", "error", "spread",
-                          "wall_s", "steps", "is_default"}) {
+                          "wall_s", "cpu_s", "steps", "is_default"}) {
     EXPECT_TRUE(rows[0].count(col)) << col;
+  }
+  for (const auto& r : rows) {  // the run's own CPU seconds: positive, finite
+    const double cpu = std::stod(r.at("cpu_s"));
+    EXPECT_TRUE(cpu > 0.0 && std::isfinite(cpu)) << r.at("cpu_s");
   }
   int defaults = 0, unstable = 0, front = 0;
   for (const auto& r : rows) {

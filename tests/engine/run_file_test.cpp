@@ -676,6 +676,19 @@ TEST_F(RunFileTest, RubbleInfo) {
   EXPECT_EQ(info.at("integrator"), "gear5") << out;
   EXPECT_EQ(info.at("attributes").at("end_phase"), "arrest") << out;
   EXPECT_EQ(info.at("failed_elements"), 2);  // elements 1 and 3 fail at t = 0.05 and 0.25
+  EXPECT_EQ(info.at("removed_elements"), 0);
+  // With failure causes, an element the protocol removed (the column) is not a failure.
+  AddFailureCause(path, {0, static_cast<std::int8_t>(FailureCause::kRemoved), 0,
+                         static_cast<std::int8_t>(FailureCause::kRotation), 0});
+  out.clear();
+  ASSERT_EQ(RunCommand(binary + " info --json " + path, &out), 0) << out;
+  const nlohmann::json with_causes = nlohmann::json::parse(out);
+  EXPECT_EQ(with_causes.at("failed_elements"), 1) << out;
+  EXPECT_EQ(with_causes.at("removed_elements"), 1) << out;
+  out.clear();
+  ASSERT_EQ(RunCommand(binary + " info " + path, &out), 0) << out;
+  EXPECT_NE(out.find("1 of 5 by t = 0.3 s (and 1 removed by the protocol)"), std::string::npos)
+      << out;
   EXPECT_TRUE(info.at("energies").is_object()) << out;
   EXPECT_TRUE(info.at("frame").at("cells_x").is_number_integer()) << out;
   EXPECT_TRUE(info.at("frame").at("concrete_name").is_string()) << out;
