@@ -201,8 +201,18 @@ py::dict ReadFrame(const PyRunFile& self, std::int64_t k) {
   auto in = intact.mutable_unchecked<1>();
   for (std::size_t e = 0; e < f.failure_time.size(); ++e) in(e) = !(f.failure_time[e] <= f.time);
   d["intact"] = intact;
-  // The plastic law's failure_cause, damage and plastic (Frame members that ReadFrame fills
-  // when the file has them) are not in the dict yet.
+  // The plastic law's data where the file has it (None otherwise): failure_cause (E,) int8,
+  // the final one as failure_time (docs/hdf5-schema.md codes), damage and plastic (E,) of
+  // this frame.
+  if (f.failure_cause.empty()) {
+    d["failure_cause"] = py::none();
+  } else {
+    py::array_t<std::int8_t> cause(static_cast<py::ssize_t>(f.failure_cause.size()));
+    std::copy(f.failure_cause.begin(), f.failure_cause.end(), cause.mutable_data());
+    d["failure_cause"] = cause;
+  }
+  d["damage"] = f.damage.empty() ? py::object(py::none()) : VectorView(f.damage, owner, false);
+  d["plastic"] = f.plastic.empty() ? py::object(py::none()) : VectorView(f.plastic, owner, false);
   return d;
 }
 

@@ -230,6 +230,10 @@ def test_run_file_equals_h5py(demo_run):
                                           h5["nodes/orientation"][i][:, [1, 2, 3, 0]])
             np.testing.assert_array_equal(f["intact"], h5["elements/intact"][i] != 0)
             np.testing.assert_array_equal(f["failure_time"], h5["elements/failure_time"])
+            np.testing.assert_array_equal(f["failure_cause"], h5["elements/failure_cause"])
+            assert f["failure_cause"].dtype == np.int8
+            np.testing.assert_array_equal(f["damage"], h5["elements/damage"][i])
+            np.testing.assert_array_equal(f["plastic"], h5["elements/plastic"][i])
             for name, value in f["energies"].items():
                 assert value == h5["energy/" + name][i], name
         for name, series in run.energies().items():
