@@ -167,40 +167,35 @@ void XdmfSidecar::AppendGrid(std::int64_t k, double time, std::string& out) cons
     out += "        <Attribute Name=\"" + std::string(attr) + "\" AttributeType=\"" + type +
            "\" Center=\"" + center + "\">";
   };
-  attribute("velocity", "Vector", "Node");
-  Frame(out, group, n + " 3", "Float", 8, "velocity");
-  out += "</Attribute>\n";
-  attribute("angular_velocity", "Vector", "Node");
-  Frame(out, group, n + " 3", "Float", 8, "angular_velocity");
-  out += "</Attribute>\n";
-  attribute("radius", "Scalar", "Node");
-  Item(out, n, "Float", 8, "/nodes/radius");
-  out += "</Attribute>\n";
-  attribute("mass", "Scalar", "Node");
-  Item(out, n, "Float", 8, "/nodes/mass");
-  out += "</Attribute>\n";
-  attribute("support", "Scalar", "Node");
-  Item(out, n, "Char", 1, "/nodes/support");
-  out += "</Attribute>\n";
-  if (e_ > 0) {
-    attribute("intact", "Scalar", "Cell");
-    Frame(out, group, e, "UChar", 1, "intact");
+  // An attribute over this frame's view of a series, or over a static dataset.
+  auto frame_attribute = [&](const char* attr, const char* type, const char* center,
+                             const std::string& dims, const char* number_type, int precision) {
+    attribute(attr, type, center);
+    Frame(out, group, dims, number_type, precision, attr);
     out += "</Attribute>\n";
+  };
+  auto static_attribute = [&](const char* attr, const char* center, const std::string& dims,
+                              const char* number_type, int precision, const std::string& dataset) {
+    attribute(attr, "Scalar", center);
+    Item(out, dims, number_type, precision, dataset);
+    out += "</Attribute>\n";
+  };
+  frame_attribute("velocity", "Vector", "Node", n + " 3", "Float", 8);
+  frame_attribute("angular_velocity", "Vector", "Node", n + " 3", "Float", 8);
+  static_attribute("radius", "Node", n, "Float", 8, "/nodes/radius");
+  static_attribute("mass", "Node", n, "Float", 8, "/nodes/mass");
+  static_attribute("support", "Node", n, "Char", 1, "/nodes/support");
+  if (e_ > 0) {
+    frame_attribute("intact", "Scalar", "Cell", e, "UChar", 1);
     if (has_plasticity_) {
       for (const ElementSeriesField& f : kElementSeriesFields) {
-        attribute(f.name, "Scalar", "Cell");
-        Frame(out, group, e, "Float", 8, f.name);
-        out += "</Attribute>\n";
+        frame_attribute(f.name, "Scalar", "Cell", e, "Float", 8);
       }
     }
   }
   if (has_frame_) {
-    attribute("member_kind", "Scalar", "Cell");
-    Item(out, e, "Char", 1, "/elements/member_kind");
-    out += "</Attribute>\n";
-    attribute("storey", "Scalar", "Cell");
-    Item(out, e, "Int", 4, "/elements/storey");
-    out += "</Attribute>\n";
+    static_attribute("member_kind", "Cell", e, "Char", 1, "/elements/member_kind");
+    static_attribute("storey", "Cell", e, "Int", 4, "/elements/storey");
   }
   out += "      </Grid>\n";
 }

@@ -164,7 +164,9 @@ struct PairLoads {
 };
 
 // Contact of spheres a and b. Returns false (and leaves `out` alone) when they do not overlap.
-// `power` gets the dissipated power (normal damping, friction, rolling friction), >= 0.
+// `power` gets the dissipated power (normal damping, friction, rolling friction): >= 0 for
+// the viscous law; with a `spring`, the tangential part is -F_t . v_t, which is negative while
+// the spring is being unloaded (its stored energy returns).
 [[gnu::always_inline]] inline bool SpherePairContact(const ContactCoefficients& c, const Vec3& xa,
                                                      const Vec3& xb, const Vec3& va, const Vec3& vb,
                                                      const Vec3& wa, const Vec3& wb, double ra,
