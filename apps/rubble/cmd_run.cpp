@@ -177,6 +177,10 @@ int RunScene(const RunArgs& a, Scene& scene) {
                opt.dt ? "from the scene" : "derived", sim.dt_estimate(), sim.stability().omega_max,
                ToString(sim.stability().mode),
                model.DescribeElement(sim.stability().element).c_str());
+  if (scene.simulation.inertia_scale_auto || model.inertia_scale() != 1.0) {
+    std::fprintf(stderr, "rubble: rotational inertia x %.4g (%s)\n", model.inertia_scale(),
+                 scene.simulation.inertia_scale_auto ? "inertia_scale = \"auto\"" : "the scene's");
+  }
   if (opt.dt && *opt.dt > sim.dt_estimate()) {
     std::fprintf(stderr, "rubble: warning: dt %.4g s exceeds the stability estimate %.4g s\n",
                  *opt.dt, sim.dt_estimate());
@@ -273,6 +277,7 @@ int RunScene(const RunArgs& a, Scene& scene) {
         {"integrator", sim.integrator().Name()},
         {"dt", number(sim.dt())},
         {"dt_estimate", number(sim.dt_estimate())},
+        {"inertia_scale", number(model.inertia_scale())},
         {"t_end", number(opt.t_end)},
         {"time", number(result.time)},
         {"steps", result.steps},

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -52,6 +53,8 @@ struct Problem {
   std::vector<Setting> set, reference, defaults;
   std::vector<std::pair<std::string, std::vector<std::string>>> choices;
   std::vector<std::int64_t> seeds;  // reference ensemble (protocol.seed)
+  // Ensemble of every choice (protocol.seed); empty: one run per choice, at seeds[0].
+  std::vector<std::int64_t> choice_seeds;
   std::vector<Measure> measures;
 };
 
@@ -90,9 +93,9 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
     const std::string at = "problem[" + std::to_string(i) + "]";
     if (!t) Fail(path, at, "", "expected a table");
     for (const auto& [k, v] : *t) {
-      static const char* known[] = {"name",        "what",    "base",     "contacts", "set",
-                                    "reference",   "default", "choices",  "quick",    "seeds",
-                                    "quick_seeds", "measure", "full_only"};
+      static const char* known[] = {"name",        "what",    "base",      "contacts",    "set",
+                                    "reference",   "default", "choices",   "quick",       "seeds",
+                                    "quick_seeds", "measure", "full_only", "choice_seeds"};
       if (std::find_if(std::begin(known), std::end(known),
                        [&](const char* n) { return k.str() == n; }) == std::end(known))
         Fail(path, at + "." + std::string(k.str()), "", "unknown key");
@@ -129,16 +132,21 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
       for (const toml::node& x : *a) values.push_back(sweep::TomlText(x));
       p.choices.emplace_back(std::string(k.str()), values);
     }
-    const toml::node* seeds = t->get(quick && t->get("quick_seeds") ? "quick_seeds" : "seeds");
-    if (seeds) {
+    auto read_seeds = [&](const char* key, std::vector<std::int64_t>& out) {
+      const toml::node* seeds = t->get(key);
+      if (!seeds) return;
+      const std::string where = at + "." + key;
       const toml::array* a = seeds->as_array();
-      if (!a) Fail(path, at + ".seeds", sweep::TomlText(*seeds), "expected an array of integers");
+      if (!a || a->empty())
+        Fail(path, where, sweep::TomlText(*seeds), "expected an array of integers");
       for (const toml::node& x : *a) {
         const auto s = x.value<std::int64_t>();
-        if (!s) Fail(path, at + ".seeds", sweep::TomlText(x), "expected an integer");
-        p.seeds.push_back(*s);
+        if (!s) Fail(path, where, sweep::TomlText(x), "expected an integer");
+        out.push_back(*s);
       }
-    }
+    };
+    read_seeds(quick && t->get("quick_seeds") ? "quick_seeds" : "seeds", p.seeds);
+    read_seeds("choice_seeds", p.choice_seeds);
     const toml::array* ms = t->get("measure") ? t->get("measure")->as_array() : nullptr;
     if (!ms || ms->empty()) Fail(path, at + ".measure", "", "expected [[problem.measure]] tables");
     const std::vector<std::string> columns = sweep::TableColumns(sweep::SweepSpec{});
@@ -271,6 +279,7 @@ struct Result {
   std::string inertia, elements, output_interval;
   bool contacts = false, is_default = false, pareto = false;
   std::int64_t steps = 0;
+  int runs = 1;  // members of the choice's ensemble (value, cost and steps are their means)
 };
 
 // The choice's value of a key: from its grid settings, else the problem's fixed settings.
@@ -384,7 +393,14 @@ int Study(const StudyArgs& a) {
     plan.choices.base = p.base;
     plan.choices.grid = p.choices;
     plan.choices.set = p.set;
-    if (!p.seeds.empty()) plan.choices.set.push_back({"protocol.seed", std::to_string(p.seeds[0])});
+    if (!p.choice_seeds.empty()) {
+      // Every choice is an ensemble: its outcome is the members' mean (chaotic problems).
+      std::vector<std::string> seeds;
+      for (std::int64_t s : p.choice_seeds) seeds.push_back(std::to_string(s));
+      plan.choices.grid.push_back({"protocol.seed", seeds});
+    } else if (!p.seeds.empty()) {
+      plan.choices.set.push_back({"protocol.seed", std::to_string(p.seeds[0])});
+    }
     const std::size_t nodes = sweep::ValidatePoints(plan.choices);
     for (std::size_t m = 0; m < p.measures.size(); ++m) {
       const Measure& me = p.measures[m];
@@ -421,7 +437,7 @@ int Study(const StudyArgs& a) {
 
   std::ostringstream csv;
   csv << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
-         "output_interval,value,reference,error,spread,wall_s,cpu_s,steps,is_default,pareto,"
+         "output_interval,value,reference,error,spread,wall_s,cpu_s,steps,runs,is_default,pareto,"
          "choice\n";
   sweep::InstallStopSignals();
   std::ostringstream summary;
@@ -474,9 +490,34 @@ int Study(const StudyArgs& a) {
           spread = std::sqrt(ss / (v.size() - 1));
         }
       }
+      // The choices' rows grouped by choice (one row each, or an ensemble by protocol.seed).
+      std::vector<std::vector<const Json*>> groups;
+      {
+        std::map<std::string, std::size_t> index;
+        for (const Json& r : choice_rows) {
+          std::string key;
+          for (const auto& choice : p.choices)
+            key += choice.first + "=" + SettingOf(r, choice.first) + " ";
+          const auto [it, added] = index.emplace(key, groups.size());
+          if (added) groups.emplace_back();
+          groups[it->second].push_back(&r);
+        }
+      }
       std::vector<Result> results;
-      for (const Json& r : choice_rows) {
+      for (const std::vector<const Json*>& group : groups) {
+        const Json& r = *group.front();
+        // The ensemble's mean outcome and mean cost of one run; a member that failed (blew up)
+        // leaves the choice without an answer.
+        auto mean_of = [&](const char* column) {
+          double sum = 0;
+          for (const Json* g : group) {
+            if (!g->contains(column) || !(*g)[column].is_number()) return double{NAN};
+            sum += (*g)[column].get<double>();
+          }
+          return sum / static_cast<double>(group.size());
+        };
         Result res;
+        res.runs = static_cast<int>(group.size());
         res.problem = p.name;
         res.measure = m.name;
         res.integrator = r["integrator"].is_string() ? r["integrator"].get<std::string>() : "?";
@@ -488,15 +529,23 @@ int Study(const StudyArgs& a) {
                               ? std::stod(safety) * res.dt / est
                               : NAN;
         res.inertia = ChoiceValue(p, r, "simulation.inertia_scale", "1");
+        if (SameValue(res.inertia, "auto") && r.contains("inertia_scale") &&
+            r["inertia_scale"].is_number()) {  // the factor "auto" chose
+          char applied[32];
+          std::snprintf(applied, sizeof applied, "auto:%.3g", r["inertia_scale"].get<double>());
+          res.inertia = applied;
+        }
         res.elements = ChoiceValue(p, r, "frame.n_column", "h/L~1");
         if (res.elements == "0") res.elements = "h/L~1";  // 0: the generator's h/L ~ 1 rule
         res.output_interval = ChoiceValue(p, r, "simulation.output_interval", "scene");
         res.contacts = p.contacts;
-        res.wall = r["wall_s"].is_number() ? r["wall_s"].get<double>() : NAN;
-        res.cpu = r.contains("cpu_s") && r["cpu_s"].is_number() ? r["cpu_s"].get<double>() : NAN;
+        res.wall = mean_of("wall_s");
+        res.cpu = mean_of("cpu_s");
         res.cost = std::isfinite(res.cpu) ? res.cpu : res.wall;
-        res.steps = r["steps"].is_number() ? r["steps"].get<std::int64_t>() : 0;
-        res.value = Value(m, r, choice_dir);
+        const double steps = mean_of("steps");
+        res.steps = std::isfinite(steps) ? std::llround(steps) : 0;
+        res.value = 0;
+        for (const Json* g : group) res.value += Value(m, *g, choice_dir) / group.size();
         if (!std::isfinite(res.value)) {
           res.error = INFINITY;  // the run failed (blow-up): no answer at any cost
         } else if (m.exact) {
@@ -522,14 +571,18 @@ int Study(const StudyArgs& a) {
       for (Result& r : results) ptrs.push_back(&r);
       MarkPareto(ptrs);
       // Does any choice beat the default on both error and cost (CPU time), beyond the noise:
-      // cost and error lower by more than 10 %, and for an ensemble measure the error lower by
-      // more than half a reference spread (a 5-member ensemble tells no finer)?
+      // cost and error lower by more than 10 %, the cost also by more than kCostNoise (what
+      // starting a process costs varies by that much: the head-on pair's short runs, 12-453
+      // steps, took 0.21-0.33 CPU s), and for an ensemble measure the error lower by more than
+      // half a reference spread (a 5-member ensemble tells no finer)?
+      constexpr double kCostNoise = 0.15;  // [CPU s]
       for (const Result& d : results) {
         if (!d.is_default) continue;
         std::string by;
         for (const Result& r : results) {
           const bool better = r.error < 0.9 * d.error && (m.exact || d.error - r.error > 0.5);
-          if (&r != &d && better && r.cost < 0.9 * d.cost) by += " [" + r.label + "]";
+          const bool cheaper = r.cost < 0.9 * d.cost && d.cost - r.cost > kCostNoise;
+          if (&r != &d && better && cheaper) by += " [" + r.label + "]";
         }
         summary << p.name << " " << m.name << ": default error " << Cell(d.error) << ", "
                 << Cell(d.cost) << " CPU s: "
@@ -542,7 +595,7 @@ int Study(const StudyArgs& a) {
             << Cell(r.dt_fraction) << "," << r.inertia << "," << r.elements << ","
             << (r.contacts ? "true" : "false") << "," << r.output_interval << "," << Cell(r.value)
             << "," << Cell(mean) << "," << Cell(r.error) << "," << Cell(r.spread) << ","
-            << Cell(r.wall) << "," << Cell(r.cpu) << "," << r.steps << ","
+            << Cell(r.wall) << "," << Cell(r.cpu) << "," << r.steps << "," << r.runs << ","
             << (r.is_default ? "true" : "false") << "," << (r.pareto ? "true" : "false") << ",\""
             << r.label << "\"\n";
       }

@@ -439,6 +439,7 @@ const std::vector<std::string> kResultColumns = {
     "integrator",
     "dt",
     "dt_estimate",
+    "inertia_scale",
     "time",
     "steps",
     "wall_s",
@@ -833,7 +834,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     row["exit_code"] = code;
     if (!summary.is_null()) {
       for (const char* k : {"status", "end_phase", "service_status", "integrator", "dt",
-                            "dt_estimate", "time", "steps", "node_steps_per_s"}) {
+                            "dt_estimate", "inertia_scale", "time", "steps", "node_steps_per_s"}) {
         if (summary.contains(k)) row[k] = summary[k];
       }
     } else if (WIFSIGNALED(wstatus)) {

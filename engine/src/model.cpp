@@ -134,6 +134,15 @@ Model::Model(const Scene& scene) {
   if (has_frame_) frame_ = *scene.frame;
   thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
   contacts_.Initialize(scene.contact, nodes_, elements_, scene.source_path);
+  inertia_scale_ = scene.simulation.inertia_scale;
+  if (scene.simulation.inertia_scale_auto) {
+    // The inertia above carries no factor yet (the scene's inertia_scale is 1 with "auto").
+    inertia_scale_ = ChooseInertiaScale();
+    for (std::size_t i = 0; i < n; ++i) {
+      s.inertia[i] *= inertia_scale_;
+      s.inv_inertia[i] /= inertia_scale_;  // 0 (clamped) stays 0
+    }
+  }
 }
 
 void Model::BuildPlasticity(const Scene& scene) {
@@ -548,7 +557,7 @@ void Model::RestoreState(const Checkpoint& cp) {
   contacts_.RestoreState(cp, s.size());
 }
 
-StabilityEstimate Model::EstimateStability() const {
+Model::RowBounds Model::GershgorinRows(double inv_inertia_factor, StabilityEstimate* est) const {
   // Gershgorin bound on the rows of M^-1/2 K M^-1/2 of the linearised, assembled system,
   // with each element's local stiffness blocks (axial, two bending planes, torsion).
   const NodeState& s = nodes_;
@@ -563,7 +572,8 @@ StabilityEstimate Model::EstimateStability() const {
       const std::int32_t a = end == 0 ? p.n0 : p.n1;
       const std::int32_t b = end == 0 ? p.n1 : p.n0;
       const double sa = std::sqrt(s.inv_mass[a]), sb = std::sqrt(s.inv_mass[b]);
-      const double ra = std::sqrt(s.inv_inertia[a]), rb = std::sqrt(s.inv_inertia[b]);
+      const double ra = std::sqrt(s.inv_inertia[a] * inv_inertia_factor);
+      const double rb = std::sqrt(s.inv_inertia[b] * inv_inertia_factor);
       const double k_ax = p.EA / L;
       double row_t = k_ax * sa * (sa + sb);
       double row_r = p.GJ / L * ra * (ra + rb);
@@ -585,24 +595,54 @@ StabilityEstimate Model::EstimateStability() const {
       }
     }
   }
-  StabilityEstimate est;
+  RowBounds bounds;
   double best = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
+    bounds.trans = std::max(bounds.trans, trans[i]);
+    bounds.rot = std::max(bounds.rot, rot[i]);
+    if (!est) continue;
     if (trans[i] > best) {
       best = trans[i];
-      est.node = static_cast<std::int32_t>(i);
-      est.element = trans_arg[i];
-      est.mode = StabilityMode::kTranslational;
+      est->node = static_cast<std::int32_t>(i);
+      est->element = trans_arg[i];
+      est->mode = StabilityMode::kTranslational;
     }
     if (rot[i] > best) {
       best = rot[i];
-      est.node = static_cast<std::int32_t>(i);
-      est.element = rot_arg[i];
-      est.mode = StabilityMode::kRotational;
+      est->node = static_cast<std::int32_t>(i);
+      est->element = rot_arg[i];
+      est->mode = StabilityMode::kRotational;
     }
   }
+  return bounds;
+}
+
+double Model::ChooseInertiaScale() const {
+  // The rotational rows fall as the factor grows (as 1/scale, their coupling terms as
+  // 1/sqrt(scale)), the translational ones only through their coupling terms: bisect on the
+  // factor for the point where the rotational rows stop bounding omega_max. Scaling further
+  // would buy only the coupling terms' few per cent of dt and bias the rotations more.
+  const double contact = contacts_.EstimateStability(nodes_).omega;
+  auto excess = [&](double scale) {
+    const RowBounds b = GershgorinRows(1.0 / scale, nullptr);
+    return b.rot - std::max(b.trans, contact * contact);
+  };
+  if (excess(1.0) <= 0) return 1.0;
+  double lo = 1.0, hi = kAutoInertiaScaleMax;
+  if (excess(hi) > 0) return hi;
+  while (hi - lo > 1e-3 * lo) {
+    const double mid = 0.5 * (lo + hi);
+    (excess(mid) > 0 ? lo : hi) = mid;
+  }
+  return hi;
+}
+
+StabilityEstimate Model::EstimateStability() const {
+  StabilityEstimate est;
+  const RowBounds rows = GershgorinRows(1.0, &est);
+  const double best = std::max(rows.trans, rows.rot);
   est.omega_max = std::sqrt(best);
-  const ContactStability contact = contacts_.EstimateStability(s);
+  const ContactStability contact = contacts_.EstimateStability(nodes_);
   if (contact.omega > est.omega_max) {
     est.omega_max = contact.omega;
     est.node = contact.omega_node;

@@ -424,7 +424,12 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
   r.ReadNumber(*t, path, "global_damping", Range::kNonNegative, s.global_damping);
   r.ReadNumber(*t, path, "energy_tolerance", Range::kNonNegative, s.energy_tolerance);
-  if (const auto k = r.Number(*t, path, "inertia_scale", Range::kPositive)) {
+  if (const toml::node* v = t->get("inertia_scale"); v && v->is_string()) {
+    if (v->as_string()->get() != "auto") {
+      r.Fail(Join(path, "inertia_scale"), *v, "expected a number >= 1 or \"auto\"");
+    }
+    s.inertia_scale_auto = true;
+  } else if (const auto k = r.Number(*t, path, "inertia_scale", Range::kPositive)) {
     if (*k < 1.0) {
       r.Fail(Join(path, "inertia_scale"), *t->get("inertia_scale"),
              "must be >= 1 (it scales the rotational inertia up, never down)");

@@ -57,9 +57,18 @@ std::string ReadText(const fs::path& path) {
 
 // The small frame's overrides (each a `--set KEY=VALUE`).
 const std::vector<std::string> kOverrides = {
-    "frame.cells=[2,2,2]",      "frame.n_column=3",     "frame.n_beam=3",
-    "frame.alpha=0.6",          "frame.beta=0.2",       "protocol.remove=[[0,0,2]]",
-    "protocol.relax_t_max=0.3", "simulation.t_end=2.5", "simulation.output_interval=0.02",
+    "frame.cells=[2,2,2]",
+    "frame.n_column=3",
+    "frame.n_beam=3",
+    "frame.alpha=0.6",
+    "frame.beta=0.2",
+    "protocol.remove=[[0,0,2]]",
+    "protocol.relax_t_max=0.3",
+    "simulation.t_end=2.5",
+    "simulation.output_interval=0.02",
+    // The scene was chosen (partial collapse) with the rotational inertia x 4; the example's
+    // "auto" gives 1 on this coarse mesh, and with it the frame collapses totally.
+    "simulation.inertia_scale=4",
 };
 
 class CollapseSystem : public ::testing::Test {

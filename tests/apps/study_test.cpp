@@ -80,7 +80,18 @@ class Study : public ::testing::Test {
   }
   // `rubble study accuracy FILE -o DIR/out EXTRA`.
   int RunOn(const fs::path& file, const std::string& extra, std::string* err) {
-    return Run("'" + file.string() + "' -o '" + (dir_ / "out").string() + "'" + extra, err);
+    return RunTo(file, dir_ / "out", extra, err);
+  }
+  // `rubble study accuracy FILE -o OUT EXTRA` (built by appending: GCC 12 warns, wrongly, of an
+  // overlapping memcpy in "'" + std::string&&).
+  int RunTo(const fs::path& file, const fs::path& out, const std::string& extra, std::string* err) {
+    std::string args = "'";
+    args += file.string();
+    args += "' -o '";
+    args += out.string();
+    args += "'";
+    args += extra;
+    return Run(args, err);
   }
   fs::path dir_;
 };
@@ -151,6 +162,65 @@ TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
   EXPECT_GE(std::stod(p.at("error")), 0.0);
   EXPECT_TRUE(fs::exists(dir_ / "out" / "portal" / "reference" / "table.csv"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "summary.txt"));
+}
+
+// With `choice_seeds`, every choice is an ensemble (one run per seed, protocol.seed a grid
+// axis of the choices' sweep): its row's value, CPU time and steps are the members' means, and
+// `runs` counts them; an "auto" inertia scale is reported with the factor it chose.
+TEST_F(Study, ChoiceEnsembleIsTheMembersMean) {
+  const fs::path file = dir_ / "study.toml";
+  std::ofstream(file) << ProblemHead("portal", "frame-column-removal.toml")
+                      << "seeds = [1, 2]\nchoice_seeds = [3, 4]\n"
+                         "default = { \"simulation.inertia_scale\" = \"auto\" }\n"
+                         "[problem.set]\n\"frame.cells\" = [2, 1, 1]\n\"frame.alpha\" = 1.2\n"
+                         "\"frame.beta\" = 0.0\n\"protocol.remove\" = [[1, 0, 1]]\n"
+                         "\"protocol.relax_t_max\" = 0.05\n\"protocol.perturbation\" = 1e-4\n"
+                         "\"simulation.t_end\" = 0.3\n"
+                         "[problem.reference]\n\"simulation.integrator\" = \"gear5\"\n"
+                         "\"simulation.dt_safety\" = 0.25\n\"simulation.inertia_scale\" = 1\n"
+                         "[problem.choices]\n\"simulation.inertia_scale\" = [1, \"auto\"]\n"
+                         "[[problem.measure]]\nname = \"failed\"\ncolumn = \"failed\"\n";
+  std::string err;
+  ASSERT_EQ(RunOn(file, " --jobs 2", &err), 0) << err;
+  const auto rows = ReadCsv(dir_ / "out" / "accuracy.csv");
+  ASSERT_EQ(rows.size(), 2u);  // two choices, one measure
+  const auto members = ReadCsv(dir_ / "out" / "portal" / "choices" / "table.csv");
+  ASSERT_EQ(members.size(), 4u);  // 2 choices x 2 seeds
+  for (const auto& r : rows) {
+    SCOPED_TRACE(r.at("choice"));
+    EXPECT_EQ(r.at("runs"), "2");
+    const bool automatic = r.at("inertia_scale").rfind("auto:", 0) == 0;
+    EXPECT_EQ(r.at("is_default"), automatic ? "true" : "false");
+    double failed = 0, cpu = 0, applied = 0;
+    int n = 0;
+    for (const auto& m : members) {
+      if ((m.at("simulation.inertia_scale") == "auto") != automatic) continue;
+      ++n;
+      failed += std::stod(m.at("failed"));
+      cpu += std::stod(m.at("cpu_s"));
+      applied = std::stod(m.at("inertia_scale"));
+    }
+    ASSERT_EQ(n, 2);
+    EXPECT_NEAR(std::stod(r.at("value")), failed / n, 1e-4 * std::max(1.0, failed / n));
+    EXPECT_NEAR(std::stod(r.at("cpu_s")), cpu / n, 1e-3 * cpu / n);
+    if (automatic) {
+      // This mesh (h/L ~ 1) is bound by its rotational modes at x 1: "auto" scales, below the cap.
+      EXPECT_GT(applied, 1.5);
+      EXPECT_LT(applied, 10.0);
+      EXPECT_NEAR(std::stod(r.at("inertia_scale").substr(5)), applied, 0.01 * applied);
+    } else {
+      EXPECT_EQ(applied, 1.0);
+    }
+  }
+  // A bad choice_seeds is the usual one-line error.
+  std::ofstream(file) << ProblemHead("portal", "frame-column-removal.toml")
+                      << "seeds = [1, 2]\nchoice_seeds = \"many\"\n"
+                         "[problem.choices]\n\"simulation.dt_safety\" = [1.6]\n"
+                         "[[problem.measure]]\nname = \"failed\"\ncolumn = \"failed\"\n";
+  EXPECT_EQ(RunTo(file, dir_ / "bad", "", &err), 2);
+  EXPECT_NE(err.find("choice_seeds"), std::string::npos) << err;
+  EXPECT_NE(err.find("many"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
 TEST_F(Study, ExampleStudyFileIsValidInFullAndQuick) {

@@ -68,10 +68,10 @@ void ExpectPaperScenario(const std::string& name, bool contacts) {
   EXPECT_EQ(s.protocol.remove[0].j, 0);
   EXPECT_EQ(s.protocol.remove[0].storey, 1);
   // The speed levers the ensembles support (docs/ACCURACY.md): Verlet at 1.6 / omega_max
-  // with the rotational inertia x 4.
+  // with the rotational inertia scaled as far as the rotational modes bound dt ("auto").
   EXPECT_EQ(s.simulation.integrator, IntegratorKind::kVerlet);
   EXPECT_EQ(s.simulation.dt_safety, 1.6);
-  EXPECT_EQ(s.simulation.inertia_scale, 4.0);
+  EXPECT_TRUE(s.simulation.inertia_scale_auto);
   if (contacts) {
     EXPECT_EQ(s.protocol.rest_relative, 0.01);
   }

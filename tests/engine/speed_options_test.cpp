@@ -139,6 +139,64 @@ TEST(InertiaScale, ScalesTheSphereInertiaAndTheRotationalLimit) {
   EXPECT_NEAR(m9.EstimateStability().omega_max, std::sqrt(E * 0.01 / (L * m)), 1e-6);
 }
 
+// inertia_scale = "auto" scales the stocky cantilever's tip inertia just until its rotational
+// row (closed form above) falls to the translational one, max(EA / (L m), 12EI/(L^3 m) +
+// 6EI/(L^2 sqrt(m I))): the factor that solves that equation, found here by its own
+// bisection on the closed forms, to 1e-3; a slender bar whose top mode is translational
+// keeps its inertia (factor 1); a string other than "auto" is a one-line error.
+TEST(InertiaScale, AutoScalesOnlyAsFarAsTheRotationalModesBoundDt) {
+  const std::string stocky =
+      ApplySceneOverrides(kCantilever, "c.toml", {"section=[{name=\"bar\",b=0.1,h=0.1}]"}, "--set");
+  const Model automatic(ParseScene(
+      ApplySceneOverrides(stocky, "c.toml", {"simulation.inertia_scale=\"auto\""}, "--set"),
+      "c.toml"));
+  const double r = 0.05, m = 1.0, L = 1.0, E = 2e11, I_sec = 0.1 * 0.1 * 0.1 * 0.1 / 12;
+  // (The torsion row GJ/L / I is below the bending one for this square section.)
+  const double i1 = 0.4 * m * r * r;
+  auto excess = [&](double scale) {
+    const double inertia = scale * i1;
+    const double coupling = 6 * E * I_sec / (L * L * std::sqrt(m * inertia));
+    const double rot = 4 * E * I_sec / (L * inertia) + coupling;
+    const double trans = std::max(E * 0.01 / (L * m), 12 * E * I_sec / (L * L * L * m) + coupling);
+    return rot - trans;
+  };
+  ASSERT_GT(excess(1.0), 0);  // the rotational mode bounds dt at the paper's inertia
+  double lo = 1, hi = 10;
+  ASSERT_LT(excess(hi), 0);
+  for (int k = 0; k < 60; ++k) (excess(0.5 * (lo + hi)) > 0 ? lo : hi) = 0.5 * (lo + hi);
+  EXPECT_GT(lo, 1.5);  // a real factor, not the cap
+  EXPECT_NEAR(automatic.inertia_scale(), lo, 1e-3 * lo);
+  EXPECT_NEAR(automatic.nodes().inertia[1], automatic.inertia_scale() * i1, 1e-12 * i1);
+  EXPECT_NEAR(automatic.nodes().inv_inertia[1], 1 / (automatic.inertia_scale() * i1), 1e-9 / i1);
+  EXPECT_EQ(automatic.nodes().inv_inertia[0], 0.0);  // the clamped root stays clamped
+  // At that factor the two rows meet: omega_max is the translational bound (the coupling term
+  // included), within the bisection's tolerance.
+  const StabilityEstimate est = automatic.EstimateStability();
+  const double trans = std::sqrt(E * 0.01 / (L * m));
+  EXPECT_NEAR(est.omega_max, trans, 1e-3 * trans);
+
+  // The slender bar (b = h = 0.01 m): its top mode is axial at the paper's inertia.
+  const Model slender(ParseScene(
+      ApplySceneOverrides(kCantilever, "c.toml", {"simulation.inertia_scale=\"auto\""}, "--set"),
+      "c.toml"));
+  EXPECT_EQ(slender.inertia_scale(), 1.0);
+  EXPECT_EQ(slender.EstimateStability().mode, StabilityMode::kTranslational);
+  EXPECT_NEAR(slender.nodes().inertia[1], i1, 1e-15);
+
+  try {
+    ParseScene(
+        ApplySceneOverrides(kCantilever, "c.toml", {"simulation.inertia_scale=\"fast\""}, "--set"),
+        "c.toml");
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("simulation.inertia_scale"), std::string::npos) << message;
+    EXPECT_NE(message.find("fast"), std::string::npos) << message;
+    EXPECT_NE(message.find("auto"), std::string::npos) << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+  }
+}
+
 Scene SmallFrame(int n_column = 3) {
   Scene sc;
   sc.source_path = "<speed>";

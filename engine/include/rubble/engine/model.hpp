@@ -116,6 +116,11 @@ class Model {
   void AccumulateExternalWork(double dt);
 
   StabilityEstimate EstimateStability() const;
+  // The factor the spheres' rotational inertia carries (the scene's inertia_scale, or the one
+  // "auto" chose).
+  double inertia_scale() const { return inertia_scale_; }
+  // The largest factor inertia_scale = "auto" picks.
+  static constexpr double kAutoInertiaScaleMax = 10.0;
   // One-line description of element e for messages.
   std::string DescribeElement(std::int32_t e) const;
 
@@ -194,6 +199,17 @@ class Model {
   FrameParams frame_;
   ContactModel contacts_;
   double contact_dissipated_ = 0;  // [J]
+  double inertia_scale_ = 1;
+
+  // Largest translational and rotational Gershgorin row of M^-1/2 K M^-1/2 (rad^2/s^2), with
+  // every free sphere's inverse rotational inertia times inv_inertia_factor; fills est's node,
+  // element and mode when est is given.
+  struct RowBounds {
+    double trans = 0, rot = 0;
+  };
+  RowBounds GershgorinRows(double inv_inertia_factor, StabilityEstimate* est) const;
+  // inertia_scale = "auto": the smallest factor whose rotational rows do not exceed the others.
+  double ChooseInertiaScale() const;
 };
 
 }  // namespace rubble

@@ -51,6 +51,11 @@ struct SimulationOptions {
   // sphere's inertia 2/5 m r^2 is multiplied by this factor (>= 1), which lowers the
   // rotational eigenfrequencies that bound dt; 1 = the paper's uniform spheres.
   double inertia_scale = 1.0;
+  // inertia_scale = "auto": the model picks the smallest factor in [1, kAutoInertiaScaleMax]
+  // at which the rotational rows of its stability estimate no longer exceed the translational
+  // (and contact) ones, i.e. it scales only as far as the rotational modes bound dt; 1 on a
+  // mesh whose top mode is translational (docs/model.md).
+  bool inertia_scale_auto = false;
   // Blow-up detection by the energy budget, checked at every frame: the run fails when the
   // total energy has grown by more than this fraction of the energy moved so far (a slowly
   // growing instability never reaches the speed limit); 0 = off.
