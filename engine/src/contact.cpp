@@ -4,16 +4,13 @@
 
 #include <omp.h>
 
-#if defined(__GNUC__) && defined(__SSE2__)
-#include <immintrin.h>
-#endif
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <limits>
 
+#include "rubble/engine/adjacency.hpp"
 #include "rubble/engine/beam.hpp"
 #include "rubble/engine/model.hpp"
 
@@ -35,13 +32,14 @@ constexpr std::int64_t kMinParallel = 4096;
 
 int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
 
-// ---- Two sphere pairs at once, in the lanes of SSE2 registers ---------------------------------
+// ---- Two sphere pairs at once, in SIMD lanes -------------------------------------------------
 //
 // SpherePairContact is bound by one dependent chain per pair (sqrt, division, the relative
 // velocity, the friction); two pairs in the lanes of one set of registers run two chains for
-// about the price of one. The formulas are SpherePairContact's. Every listed pair goes through
-// these lanes (a lone pair with a copy of itself in the second lane), so a pair's result never
-// depends on its partner or on how the list is split among threads. Lanes off the common path
+// about the price of one. The law is contact.hpp's kernel (LensContactGeometry, PairLaw,
+// ViscousTangentialForce) on two-lane packs. Every listed pair goes through these lanes (a
+// lone pair with a copy of itself in the second lane), so a pair's result never depends on
+// its partner or on how the list is split among threads. Lanes off the common path
 // (coincident centres, one sphere inside the other) are flagged and redone by
 // SpherePairContact.
 struct PairBatch {
@@ -51,74 +49,41 @@ struct PairBatch {
   bool fallback[2] = {false, false};
 };
 
-#if defined(__GNUC__) && defined(__SSE2__)
-using V2 = double __attribute__((vector_size(16)));
-struct V3 {
-  V2 x, y, z;
-};
-inline V2 Splat(double a) { return V2{a, a}; }
-inline V2 Sqrt(V2 a) { return reinterpret_cast<V2>(_mm_sqrt_pd(reinterpret_cast<__m128d>(a))); }
-inline V2 Dot(const V3& a, const V3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-inline V3 Cross(const V3& a, const V3& b) {
-  return V3{a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-inline V3 Lanes(const Vec3& p, const Vec3& q) {
-  return V3{V2{p.x(), q.x()}, V2{p.y(), q.y()}, V2{p.z(), q.z()}};
-}
-inline V3 Scale(V2 s, const V3& a) { return V3{s * a.x, s * a.y, s * a.z}; }
-inline V3 Sub(const V3& a, const V3& b) { return V3{a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline V3 Add(const V3& a, const V3& b) { return V3{a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3 Lane(const V3& a, int l) { return Vec3(a.x[l], a.y[l], a.z[l]); }
-
+#if RUBBLE_SIMD
 [[gnu::always_inline]] inline void SpherePairBatch(const ContactCoefficients& c, const Vec3* x,
                                                    const Vec3* v, const Vec3* w,
                                                    const double* radius, const std::int32_t a[2],
                                                    const std::int32_t b[2], PairBatch& out) {
-  const V3 xa = Lanes(x[a[0]], x[a[1]]), xb = Lanes(x[b[0]], x[b[1]]);
-  const V2 ra{radius[a[0]], radius[a[1]]}, rb{radius[b[0]], radius[b[1]]};
-  const V3 dx = Sub(xb, xa);
-  const V2 d2 = Dot(dx, dx);
-  const V2 rs = ra + rb;
+  using L = simd::Pack<2>;
+  using V = simd::V3<L>;
+  using simd::Splat;
+  const V xa = simd::Gather3<L>([&](int l) -> const Vec3& { return x[a[l]]; });
+  const V xb = simd::Gather3<L>([&](int l) -> const Vec3& { return x[b[l]]; });
+  const L ra = simd::Gather<L>([&](int l) { return radius[a[l]]; });
+  const L rb = simd::Gather<L>([&](int l) { return radius[b[l]]; });
+  const V dx = xb - xa;
+  const L d2 = simd::Dot(dx, dx);
+  const L rs = ra + rb;
   const auto touch = d2 < rs * rs;  // lane masks: all ones or zero
-  if (!touch[0] && !touch[1]) return;
-  const V2 d = Sqrt(d2);
-  const V2 dr = ra - rb;
-  const V2 abs_dr = dr < Splat(0.0) ? -dr : dr;
-  const auto common = (d > abs_dr) & (d > Splat(1e-12) * rs);
-  const V2 inv_d = Splat(1.0) / d;
-  const V3 n = Scale(inv_d, dx);
-  const V2 delta = rs - d;
-  const V2 volume =
-      Splat(kPi / 12.0) * delta * delta * (Splat(3.0) * rs - delta - Splat(3.0) * dr * dr * inv_d);
-  const V2 la = Splat(0.5) * (d + dr * rs * inv_d);
-  const V2 lb = d - la;
-  const V3 va = Lanes(v[a[0]], v[a[1]]), vb = Lanes(v[b[0]], v[b[1]]);
-  const V3 wa = Lanes(w[a[0]], w[a[1]]), wb = Lanes(w[b[0]], w[b[1]]);
-  const V3 vc = Sub(Sub(vb, va), Cross(Add(Scale(lb, wb), Scale(la, wa)), n));
-  const V2 vn = Dot(vc, n);
-  const V2 elastic = Splat(c.Y) * volume;
-  const V2 fn_trial = elastic - Splat(c.gamma_n) * vn;
-  const V2 fn = fn_trial > Splat(0.0) ? fn_trial : Splat(0.0);
-  const V2 dn = fn - elastic;
-  V2 p = -dn * vn;
-  V3 fd = Scale(dn, n);
-  const V3 vt = Sub(vc, Scale(vn, n));
-  const V2 vt2 = Dot(vt, vt);
-  const V2 coulomb = Splat(c.mu) * fn;
-  const V2 gt = Splat(c.gamma_t);
-  // Both branches in both lanes; the Coulomb one is discarded where it is not taken (also
-  // where vt2 = 0, which it would divide by).
-  const V2 scale = coulomb * coulomb < gt * gt * vt2 ? coulomb / Sqrt(vt2) : gt;
-  const V3 ft = Scale(-scale, vt);
-  fd = Add(fd, ft);
-  p += scale * vt2;
-  const V3 m = Cross(n, ft);
-  const V3 wrel = Sub(wb, wa);
-  const V2 gw = Splat(c.gamma_w);
-  const V3 ta = Add(Scale(-la, m), Scale(gw, wrel));
-  const V3 tb = Sub(Scale(-lb, m), Scale(gw, wrel));
-  p += gw * Dot(wrel, wrel);
-  const V3 f = Add(fd, Scale(elastic, n));
+  if (!simd::Any(touch)) return;
+  const L d = simd::Sqrt(d2);
+  const L dr = ra - rb;
+  const L abs_dr = dr < Splat<L>(0.0) ? -dr : dr;
+  const auto common = (d > abs_dr) & (d > Splat<L>(1e-12) * rs);
+  const V va = simd::Gather3<L>([&](int l) -> const Vec3& { return v[a[l]]; });
+  const V vb = simd::Gather3<L>([&](int l) -> const Vec3& { return v[b[l]]; });
+  const V wa = simd::Gather3<L>([&](int l) -> const Vec3& { return w[a[l]]; });
+  const V wb = simd::Gather3<L>([&](int l) -> const Vec3& { return w[b[l]]; });
+  V f, fd, ta, tb;
+  L p;
+  // Both branches of the friction in both lanes; the Coulomb one is discarded where it is not
+  // taken (also where vt2 = 0, which it would divide by).
+  PairLaw(
+      c, LensContactGeometry(dx, d, ra, rb), va, vb, wa, wb,
+      [&](L fn, const V&, const V& vt, L vt2, L, L& pt) {
+        return ViscousTangentialForce(c, fn, vt, vt2, pt);
+      },
+      f, fd, ta, tb, p);
   for (int l = 0; l < 2; ++l) {
     if (!touch[l]) continue;
     if (!common[l]) {
@@ -127,10 +92,10 @@ inline Vec3 Lane(const V3& a, int l) { return Vec3(a.x[l], a.y[l], a.z[l]); }
     }
     out.hit[l] = true;
     out.power[l] = p[l];
-    out.loads[l].f = Lane(f, l);
-    out.loads[l].fd = Lane(fd, l);
-    out.loads[l].ta = Lane(ta, l);
-    out.loads[l].tb = Lane(tb, l);
+    out.loads[l].f = simd::Lane(f, l);
+    out.loads[l].fd = simd::Lane(fd, l);
+    out.loads[l].ta = simd::Lane(ta, l);
+    out.loads[l].tb = simd::Lane(tb, l);
   }
 }
 #else
@@ -246,29 +211,22 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
                               : kAutoSkinFraction * (n > 0 ? r_sum / static_cast<double>(n) : 0.0);
   if (!(skin_ > 0.0)) skin_ = kAutoSkinFraction * std::max(r_max_, 1e-3);
 
-  // Node -> (other node, element), in element order.
-  bond_offset_.assign(n + 1, 0);
-  for (const BeamParams& p : elements) {
-    ++bond_offset_[p.n0 + 1];
-    ++bond_offset_[p.n1 + 1];
+  // Node -> (element, other node), in element order: adjacency.hpp's builder, with the node
+  // at the element's other end beside each entry.
+  bonds_ = BuildNodeElementAdjacency(n, elements.size(), [&](std::size_t e, int end) {
+    return end == 0 ? elements[e].n0 : elements[e].n1;
+  });
+  bond_node_.resize(bonds_.entry.size());
+  for (std::size_t k = 0; k < bonds_.entry.size(); ++k) {
+    const BeamParams& p = elements[NodeElementAdjacency::Element(bonds_.entry[k])];
+    bond_node_[k] = NodeElementAdjacency::End(bonds_.entry[k]) == 0 ? p.n1 : p.n0;
   }
-  for (std::size_t i = 0; i < n; ++i) bond_offset_[i + 1] += bond_offset_[i];
-  bond_node_.resize(bond_offset_[n]);
-  bond_element_.resize(bond_offset_[n]);
-  std::vector<std::int32_t> fill(bond_offset_.begin(), bond_offset_.end() - 1);
   rule_b_possible_ = false;
-  for (std::size_t e = 0; e < elements.size(); ++e) {
-    const BeamParams& p = elements[e];
-    bond_node_[fill[p.n0]] = p.n1;
-    bond_element_[fill[p.n0]++] = static_cast<std::int32_t>(e);
-    bond_node_[fill[p.n1]] = p.n0;
-    bond_element_[fill[p.n1]++] = static_cast<std::int32_t>(e);
-  }
   // Rule (b) can only matter if some two-hop pair overlaps at rest.
   for (std::size_t a = 0; a < n && !rule_b_possible_; ++a) {
-    for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1] && !rule_b_possible_; ++k) {
+    for (std::int32_t k = bonds_.offset[a]; k < bonds_.offset[a + 1] && !rule_b_possible_; ++k) {
       const std::int32_t mid = bond_node_[k];
-      for (std::int32_t l = bond_offset_[mid]; l < bond_offset_[mid + 1]; ++l) {
+      for (std::int32_t l = bonds_.offset[mid]; l < bonds_.offset[mid + 1]; ++l) {
         const std::int32_t b = bond_node_[l];
         if (b == static_cast<std::int32_t>(a)) continue;
         const double rs = s.radius[a] + s.radius[b];
@@ -298,19 +256,19 @@ bool ContactModel::Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
                             const std::uint8_t* intact) const {
   // (a) an intact element joins them. When it is removed, OnElementRemoved puts the pair on
   // the extra list until the next build.
-  for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1]; ++k) {
-    if (bond_node_[k] == b && intact[bond_element_[k]]) return true;
+  for (std::int32_t k = bonds_.offset[a]; k < bonds_.offset[a + 1]; ++k) {
+    if (bond_node_[k] == b && intact[BondElement(k)]) return true;
   }
   // (b) overlapping at rest and joined through two intact elements. A removal may end it:
   // OnElementRemoved then asks for a rebuild.
   if (!rule_b_possible_) return false;
   const double rs = s.radius[a] + s.radius[b];
   if (!((x_rest_[a] - x_rest_[b]).squaredNorm() < rs * rs)) return false;
-  for (std::int32_t k = bond_offset_[a]; k < bond_offset_[a + 1]; ++k) {
-    if (!intact[bond_element_[k]]) continue;
+  for (std::int32_t k = bonds_.offset[a]; k < bonds_.offset[a + 1]; ++k) {
+    if (!intact[BondElement(k)]) continue;
     const std::int32_t mid = bond_node_[k];
-    for (std::int32_t l = bond_offset_[mid]; l < bond_offset_[mid + 1]; ++l) {
-      if (bond_node_[l] == b && intact[bond_element_[l]]) return true;
+    for (std::int32_t l = bonds_.offset[mid]; l < bonds_.offset[mid + 1]; ++l) {
+      if (bond_node_[l] == b && intact[BondElement(l)]) return true;
     }
   }
   return false;
@@ -320,8 +278,8 @@ void ContactModel::OnElementRemoved(std::int32_t n0, std::int32_t n1, const std:
   if (!options_.enabled) return;
   if (rule_b_possible_) dirty_ = true;  // rule (b) exclusions may have ended
   // Still joined by another intact element, or already freed: nothing changes.
-  for (std::int32_t k = bond_offset_[n0]; k < bond_offset_[n0 + 1]; ++k) {
-    if (bond_node_[k] == n1 && intact[bond_element_[k]]) return;
+  for (std::int32_t k = bonds_.offset[n0]; k < bonds_.offset[n0 + 1]; ++k) {
+    if (bond_node_[k] == n1 && intact[BondElement(k)]) return;
   }
   for (const auto& [a, b] : extra_pairs_) {
     if ((a == n0 && b == n1) || (a == n1 && b == n0)) return;

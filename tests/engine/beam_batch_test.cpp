@@ -94,7 +94,7 @@ TEST(BeamBatch, SmallRotationsMatchScalarKernel) {
   std::mt19937 rng(5);
   const Batch b = MakeBatch(rng, 64 * kBeamBatch, 1e-3);
   CompareWithScalar(b);
-#if RUBBLE_BEAM_SIMD
+#if RUBBLE_SIMD
   int simd = 0;
   for (std::size_t e0 = 0; e0 + kBeamBatch <= b.elements.size(); e0 += kBeamBatch) {
     BeamKinematics k[kBeamBatch];

@@ -1,5 +1,6 @@
 // Node -> element adjacency of two-node elements (CSR), the one builder for the model's force
-// gather and the renderer's per-node values of element quantities.
+// gather, the contacts' exclusion rule (bonded pairs) and the renderer's per-node values of
+// element quantities.
 #pragma once
 
 #include <cstddef>

@@ -13,87 +13,49 @@
 // lanes of the batch are evaluated by BeamComputeKinematics.
 #pragma once
 
-#include <bit>
 #include <cstdint>
-#include <limits>
 
 #include "rubble/engine/beam.hpp"
-
-#if defined(__GNUC__) && defined(__SSE2__)
-#include <immintrin.h>
-#define RUBBLE_BEAM_SIMD 1
-#else
-#define RUBBLE_BEAM_SIMD 0
-#endif
+#include "rubble/engine/simd.hpp"
 
 namespace rubble {
 
 // Elements per BeamComputeKinematicsBatch call: 4 with AVX (one 256-bit register per
 // quantity), 2 with SSE2, 1 without GCC vector extensions. Wider batches run out of registers.
-#if RUBBLE_BEAM_SIMD && defined(__AVX__)
+#if RUBBLE_SIMD && defined(__AVX__)
 inline constexpr int kBeamBatch = 4;
-#elif RUBBLE_BEAM_SIMD
+#elif RUBBLE_SIMD
 inline constexpr int kBeamBatch = 2;
 #else
 inline constexpr int kBeamBatch = 1;
 #endif
 
-#if RUBBLE_BEAM_SIMD
+#if RUBBLE_SIMD
 namespace beam_simd {
 
-using Lanes = double __attribute__((vector_size(8 * kBeamBatch)));
-using Mask = long long __attribute__((vector_size(8 * kBeamBatch)));
-
-struct V3 {
-  Lanes x, y, z;
-};
-struct Q4 {
-  Lanes w, x, y, z;
-};
-
-inline Lanes Sqrt(Lanes a) {
-#if defined(__AVX__)
-  return _mm256_sqrt_pd(a);
-#else
-  return _mm_sqrt_pd(a);
-#endif
+// The lane arithmetic is simd.hpp's.
+using Lanes = simd::Pack<kBeamBatch>;
+using Mask = simd::Mask<kBeamBatch>;
+using V3 = simd::V3<Lanes>;
+using Q4 = simd::Q4<Lanes>;
+using simd::All;
+using simd::AxisY;
+using simd::ConjMul;
+using simd::Cross;
+using simd::Dot;
+using simd::Lane;
+using simd::Mul;
+using simd::NegateWhere;
+using simd::Sqrt;
+template <class Get>
+inline V3 Gather3(Get get) {
+  return simd::Gather3<Lanes>(get);
 }
-inline bool All(Mask m) {
-  bool all = true;
-  for (int i = 0; i < kBeamBatch; ++i) all = all && m[i] != 0;
-  return all;
-}
-// -a where m is set, a elsewhere (exact: flips the sign bit).
-inline Lanes NegateWhere(Mask m, Lanes a) {
-  constexpr long long kSignBit = std::numeric_limits<long long>::min();
-  return std::bit_cast<Lanes>(std::bit_cast<Mask>(a) ^ (m & kSignBit));
+template <class Get>
+inline Q4 GatherQ(Get get) {
+  return simd::GatherQ<Lanes>(get);
 }
 
-inline V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline V3 operator*(Lanes s, const V3& a) { return {s * a.x, s * a.y, s * a.z}; }
-// Same association as Eigen's dot and cross of Vec3: (x + y) + z.
-inline Lanes Dot(const V3& a, const V3& b) { return (a.x * b.x + a.y * b.y) + a.z * b.z; }
-inline V3 Cross(const V3& a, const V3& b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-// QuatMul, QuatConjMul, QuatAxisY of math.hpp, lane-wise.
-inline Q4 Mul(const Q4& a, const Q4& b) {
-  return {(a.w * b.w - a.x * b.x) - (a.y * b.y + a.z * b.z),
-          (a.w * b.x + a.x * b.w) + (a.y * b.z - a.z * b.y),
-          (a.w * b.y - a.x * b.z) + (a.y * b.w + a.z * b.x),
-          (a.w * b.z + a.x * b.y) - (a.y * b.x - a.z * b.w)};
-}
-inline Q4 ConjMul(const Q4& a, const Q4& b) {
-  return {(a.w * b.w + a.x * b.x) + (a.y * b.y + a.z * b.z),
-          (a.w * b.x - a.x * b.w) - (a.y * b.z - a.z * b.y),
-          (a.w * b.y - a.y * b.w) - (a.z * b.x - a.x * b.z),
-          (a.w * b.z - a.z * b.w) - (a.x * b.y - a.y * b.x)};
-}
-inline V3 AxisY(const Q4& q) {
-  return {2.0 * (q.x * q.y - q.w * q.z), 1.0 - 2.0 * (q.x * q.x + q.z * q.z),
-          2.0 * (q.y * q.z + q.w * q.x)};
-}
 // RotationVectorFromScaledQuat's series branch; false when a lane needs the other branch.
 inline bool RotationVector(const Q4& q, Lanes inv_n2, V3& out) {
   const Lanes v2 = (q.x * q.x + q.y * q.y) + q.z * q.z;
@@ -106,31 +68,6 @@ inline bool RotationVector(const Q4& q, Lanes inv_n2, V3& out) {
   out = {f * q.x, f * q.y, f * q.z};
   return true;
 }
-
-template <typename Get>
-inline V3 Gather3(Get get) {
-  V3 r;
-  for (int i = 0; i < kBeamBatch; ++i) {
-    const Vec3& a = get(i);
-    r.x[i] = a.x();
-    r.y[i] = a.y();
-    r.z[i] = a.z();
-  }
-  return r;
-}
-template <typename Get>
-inline Q4 GatherQ(Get get) {
-  Q4 r;
-  for (int i = 0; i < kBeamBatch; ++i) {
-    const Quat& a = get(i);
-    r.w[i] = a.w();
-    r.x[i] = a.x();
-    r.y[i] = a.y();
-    r.z[i] = a.z();
-  }
-  return r;
-}
-inline Vec3 Lane(const V3& a, int i) { return Vec3(a.x[i], a.y[i], a.z[i]); }
 
 // BeamComputeKinematics for *p[0 .. kBeamBatch), lane-wise; false (k untouched) when a lane
 // leaves the common path. The elements need not be consecutive, and a lane may repeat another.
@@ -205,7 +142,7 @@ inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q
 }
 
 }  // namespace beam_simd
-#endif  // RUBBLE_BEAM_SIMD
+#endif  // RUBBLE_SIMD
 
 // BeamComputeKinematics of the kBeamBatch elements *p[0 .. kBeamBatch) into k[0 .. kBeamBatch),
 // with the node arrays x, q, v, w indexed by the elements' n0 and n1. A lane may repeat
@@ -213,7 +150,7 @@ inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q
 // callers leave failed elements out (Model::ComputeForces batches the intact ones).
 inline void BeamComputeKinematicsBatch(const BeamParams* const* p, const Vec3* x, const Quat* q,
                                        const Vec3* v, const Vec3* w, BeamKinematics* k) {
-#if RUBBLE_BEAM_SIMD
+#if RUBBLE_SIMD
   if (beam_simd::Kinematics(p, x, q, v, w, k)) return;
 #endif
   for (int i = 0; i < kBeamBatch; ++i) {

@@ -41,8 +41,10 @@
 #include <string>
 #include <vector>
 
+#include "rubble/engine/adjacency.hpp"
 #include "rubble/engine/math.hpp"
 #include "rubble/engine/scene.hpp"
+#include "rubble/engine/simd.hpp"
 #include "rubble/engine/types.hpp"
 
 namespace rubble {
@@ -102,7 +104,102 @@ inline double CapContactRadius2(double r, double h) {
 }
 double CapVolumeIntegral(double r, double h);
 
-// ---- Contact loads ---------------------------------------------------------------------------
+// ---- The contact law: one kernel for one contact or several in SIMD lanes -----------------
+//
+// The law's pieces are templates on the lane type L: double with vectors V = Vec3 (one
+// contact, the scalar law below) or a pack of lanes with V = simd::V3<L> (several sphere
+// pairs at once, ContactModel's force loop). The normal and tangential pieces are shared by
+// the sphere pairs and the ground; the same operations in the same order in every
+// instantiation, so each lane gives the one-contact result bit for bit (simd.hpp).
+
+// Geometry of a lens contact on the common path (0 < d < ra + rb, neither sphere inside the
+// other): unit normal n from a to b, distances la, lb of the lens plane from the centres
+// (la = (d^2 + ra^2 - rb^2) / (2 d)), lens volume and squared contact radius.
+template <class L, class V>
+struct LensGeometry {
+  V n;
+  L la, lb, volume, a2;
+};
+
+template <class L, class V>
+[[gnu::always_inline]] inline LensGeometry<L, V> LensContactGeometry(const V& dx, L d, L ra, L rb) {
+  using simd::Splat;
+  const L rs = ra + rb;
+  const L inv_d = Splat<L>(1.0) / d;
+  const L delta = rs - d;
+  const L dr = ra - rb;
+  LensGeometry<L, V> g;
+  g.n = inv_d * dx;
+  g.volume = Splat<L>(kPi / 12.0) * delta * delta *
+             (Splat<L>(3.0) * rs - delta - Splat<L>(3.0) * dr * dr * inv_d);
+  g.la = Splat<L>(0.5) * (d + dr * rs * inv_d);  // (d^2 + ra^2 - rb^2) / (2 d)
+  g.lb = d - g.la;
+  g.a2 = ra * ra - g.la * g.la;
+  return g;
+}
+
+// Normal force F_n = max(0, Y V - gamma_n vn) from the elastic part Y V and the normal
+// relative speed vn (approach speed u = -vn); its dissipated power (F_n - Y V) u into `power`.
+template <class L>
+[[gnu::always_inline]] inline L NormalForce(const ContactCoefficients& c, L elastic, L vn,
+                                            L& power) {
+  using simd::Splat;
+  const L fn_trial = elastic - Splat<L>(c.gamma_n) * vn;
+  const L fn = fn_trial > Splat<L>(0.0) ? fn_trial : Splat<L>(0.0);
+  power = -(fn - elastic) * vn;
+  return fn;
+}
+
+// The viscous tangential law F_t = -min(mu F_n, gamma_t |v_t|) v_t / |v_t| at slip vt
+// (|vt|^2 = vt2), and its power -F_t . v_t. The minimum is compared squared: the viscous
+// branch (always, with the paper's mu) needs neither |v_t| nor a division.
+template <class L, class V>
+[[gnu::always_inline]] inline V ViscousTangentialForce(const ContactCoefficients& c, L fn,
+                                                       const V& vt, L vt2, L& power) {
+  using simd::Splat;
+  const L coulomb = Splat<L>(c.mu) * fn;
+  const L gt = Splat<L>(c.gamma_t);
+  const L scale =
+      coulomb * coulomb < gt * gt * vt2 ? coulomb / simd::Sqrt(vt2) : gt;  // |F_t|/|v_t|
+  power = scale * vt2;
+  return (-scale) * vt;
+}
+
+// The loads of a sphere pair (a, b) at lens geometry g: force f on b (a gets -f) and its
+// dissipative part fd (damping and friction; the rest is the elastic Y V n), torques ta, tb
+// on a and b (all dissipative) and the dissipated power. `tangential(fn, n, vt, vt2, a2,
+// power)` is the tangential law (force on b).
+template <class L, class V, class Tangential>
+[[gnu::always_inline]] inline void PairLaw(const ContactCoefficients& c,
+                                           const LensGeometry<L, V>& g, const V& va, const V& vb,
+                                           const V& wa, const V& wb, Tangential&& tangential, V& f,
+                                           V& fd, V& ta, V& tb, L& power) {
+  using simd::Splat;
+  // Velocity of b relative to a at the contact point (lever arms la n and -lb n).
+  const V vc = (vb - va) - simd::Cross(g.lb * wb + g.la * wa, g.n);
+  const L vn = simd::Dot(vc, g.n);
+  const L elastic = Splat<L>(c.Y) * g.volume;
+  L p;
+  const L fn = NormalForce(c, elastic, vn, p);
+  V fdis = (fn - elastic) * g.n;
+  const V vt = vc - vn * g.n;
+  const L vt2 = simd::SquaredNorm(vt);
+  L pt = Splat<L>(0.0);
+  const V ft = tangential(fn, g.n, vt, vt2, g.a2, pt);
+  fdis += ft;
+  p += pt;
+  const V m = simd::Cross(g.n, ft);
+  ta = -g.la * m;  // (la n) x (-F_t)
+  tb = -g.lb * m;  // (-lb n) x F_t
+  const V wrel = wb - wa;
+  const L gw = Splat<L>(c.gamma_w);
+  ta += gw * wrel;  // rolling friction
+  tb -= gw * wrel;
+  p += gw * simd::SquaredNorm(wrel);
+  f = fdis + elastic * g.n;
+  fd = fdis;
+  power = p;
+}
 
 // The tangential spring of one contact under friction = "spring": `xi` holds its slip
 // displacement [m] and receives the new one; `dt` is the time since xi was last updated
@@ -120,15 +217,7 @@ struct TangentialSpring {
                                                    const Vec3& n, const Vec3& vt, double vt2,
                                                    double a2, const TangentialSpring* spring,
                                                    double& power) {
-  if (spring == nullptr) {
-    // min(mu F_n, gamma_t |v_t|) compared squared: the viscous branch (always, with the
-    // paper's mu) needs neither |v_t| nor a division.
-    const double coulomb = c.mu * fn;
-    double scale = c.gamma_t;  // |F_t| / |v_t|
-    if (coulomb * coulomb < c.gamma_t * c.gamma_t * vt2) scale = coulomb / std::sqrt(vt2);
-    power = scale * vt2;
-    return (-scale) * vt;
-  }
+  if (spring == nullptr) return ViscousTangentialForce(c, fn, vt, vt2, power);
   Vec3 xi = *spring->xi;
   const double l2 = xi.squaredNorm();
   if (l2 > 0.0) {  // into the current tangent plane, length kept
@@ -163,7 +252,8 @@ struct PairLoads {
   Vec3 tb = Vec3::Zero();
 };
 
-// Contact of spheres a and b. Returns false (and leaves `out` alone) when they do not overlap.
+// Contact of spheres a and b (one pair: PairLaw with double lanes, and the cases the SIMD
+// lanes leave out). Returns false (and leaves `out` alone) when they do not overlap.
 // `power` gets the dissipated power (normal damping, friction, rolling friction): >= 0 for
 // the viscous law; with a `spring`, the tangential part is -F_t . v_t, which is negative while
 // the spring is being unloaded (its stored energy returns).
@@ -178,45 +268,20 @@ struct PairLoads {
   if (!(d2 < rs * rs)) return false;
   const double d = std::sqrt(d2);
   if (!(d > 1e-12 * rs)) return false;  // coincident centres: no direction
-  const double inv_d = 1.0 / d;
-  const Vec3 n = inv_d * dx;  // from a to b
-  const double delta = rs - d;
-  const double dr = ra - rb;
-  double volume, la;
-  if (d > std::abs(dr)) {
-    volume = (kPi / 12.0) * delta * delta * (3.0 * rs - delta - 3.0 * dr * dr * inv_d);
-    la = 0.5 * (d + dr * rs * inv_d);  // (d^2 + ra^2 - rb^2) / (2 d)
-  } else {                             // one sphere inside the other
+  LensGeometry<double, Vec3> g = LensContactGeometry(dx, d, ra, rb);
+  if (!(d > std::abs(ra - rb))) {  // one sphere inside the other
     const double r_min = ra < rb ? ra : rb;
-    volume = (4.0 / 3.0) * kPi * r_min * r_min * r_min;
-    la = ra < rb ? 0.0 : d;
+    g.volume = (4.0 / 3.0) * kPi * r_min * r_min * r_min;
+    g.la = ra < rb ? 0.0 : d;
+    g.lb = d - g.la;
+    g.a2 = 0.0;
   }
-  const double lb = d - la;
-  // Velocity of b relative to a at the contact point (lever arms la n and -lb n).
-  const Vec3 vc = (vb - va) - (lb * wb + la * wa).cross(n);
-  const double vn = vc.dot(n);
-  const double elastic = c.Y * volume;
-  const double fn_trial = elastic - c.gamma_n * vn;  // approach speed u = -vn
-  const double fn = fn_trial > 0.0 ? fn_trial : 0.0;
-  double p = -(fn - elastic) * vn;  // (F_n - Y V) u >= 0
-  Vec3 fd = (fn - elastic) * n;
-  const Vec3 vt = vc - vn * n;
-  const double vt2 = vt.squaredNorm();
-  double pt = 0.0;
-  const double a2 = d > std::abs(dr) ? ra * ra - la * la : 0.0;
-  const Vec3 ft_vec = TangentialForce(c, fn, n, vt, vt2, a2, spring, pt);  // on b
-  fd += ft_vec;
-  p += pt;
-  const Vec3 m = n.cross(ft_vec);
-  out.ta.noalias() = -la * m;  // (la n) x (-F_t)
-  out.tb.noalias() = -lb * m;  // (-lb n) x F_t
-  const Vec3 wrel = wb - wa;
-  out.ta += c.gamma_w * wrel;
-  out.tb -= c.gamma_w * wrel;
-  p += c.gamma_w * wrel.squaredNorm();
-  out.f = fd + elastic * n;
-  out.fd = fd;
-  power = p;
+  PairLaw(
+      c, g, va, vb, wa, wb,
+      [&](double fn, const Vec3& n, const Vec3& vt, double vt2, double a2, double& pt) {
+        return TangentialForce(c, fn, n, vt, vt2, a2, spring, pt);
+      },
+      out.f, out.fd, out.ta, out.tb, power);
   return true;
 }
 
@@ -235,9 +300,8 @@ struct PairLoads {
   const Vec3 vc(v.x() - lever * w.y(), v.y() + lever * w.x(), v.z());
   const double vn = vc.z();
   const double elastic = c.Y * volume;
-  const double fn_trial = elastic - c.gamma_n * vn;
-  const double fn = fn_trial > 0.0 ? fn_trial : 0.0;
-  double p = -(fn - elastic) * vn;
+  double p;
+  const double fn = NormalForce(c, elastic, vn, p);
   Vec3 force(0.0, 0.0, fn - elastic);  // dissipative part first
   Vec3 torque = (-c.gamma_w) * w;
   p += c.gamma_w * w.squaredNorm();
@@ -368,9 +432,12 @@ class ContactModel {
   double r_max_ = 0;
   bool built_ = false;
   bool dirty_ = true;
-  bool rule_b_possible_ = false;           // some two-hop pair overlaps at rest
-  std::vector<std::int32_t> bond_offset_;  // CSR node -> (other node, element)
-  std::vector<std::int32_t> bond_node_, bond_element_;
+  bool rule_b_possible_ = false;         // some two-hop pair overlaps at rest
+  NodeElementAdjacency bonds_;           // node -> elements (adjacency.hpp)
+  std::vector<std::int32_t> bond_node_;  // [2 E] the other end's node of each bonds_ entry
+  std::int32_t BondElement(std::int32_t k) const {
+    return NodeElementAdjacency::Element(bonds_.entry[k]);
+  }
   std::vector<Vec3> x_rest_;
   std::vector<std::uint8_t> held_;  // 1 = position fixed (pinned or clamped)
   NeighbourList list_;
