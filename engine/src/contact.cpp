@@ -294,19 +294,10 @@ void ContactModel::OnElementRemoved(std::int32_t n0, std::int32_t n1, const std:
 
 bool ContactModel::NeedsRebuild(const NodeState& s, const NeighbourList& list, int threads) const {
   if (list.x_build.size() != s.size()) return true;
-  const std::int64_t n = static_cast<std::int64_t>(s.size());
-  const double limit2 = 0.25 * skin_ * skin_;
   double worst = 0.0;
-  const Vec3* x = s.x.data();
-  const Vec3* x0 = list.x_build.data();
-#pragma omp parallel for schedule(static) num_threads(threads) \
-    reduction(max                                              \
-              : worst) if (n >= kMinParallel)
-  for (std::int64_t i = 0; i < n; ++i) {
-    const double d2 = (x[i] - x0[i]).squaredNorm();
-    worst = d2 > worst ? d2 : worst;
-  }
-  return worst > limit2;
+#pragma omp parallel num_threads(threads) if (static_cast <std::int64_t>(s.size()) >= kMinParallel)
+  SkinCheck(s, list, worst);
+  return worst > 0.25 * skin_ * skin_;
 }
 
 void ContactModel::Build(const NodeState& s, const std::uint8_t* intact,
@@ -490,13 +481,17 @@ Vec3 ContactModel::CarriedSpring(std::int32_t a, std::int32_t b) const {
   return Vec3::Zero();
 }
 
+// AddForces in the order of docs/model.md, "Contacts": the neighbour search (skin check,
+// rebuild), the owners' split among the threads, the pair law over each thread's owners
+// (pass 1), the gather per sphere with the ground law (pass 2), the pairs freed by removals.
+// One parallel region per evaluation; the steps inside it are called by every thread and
+// share its barriers (no step adds one).
 double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, NodeLoads& out,
                                int threads, double time, bool commit) {
   if (!options_.enabled) return 0.0;
   // The springs' slip step: the time since their last committed update.
-  const double spring_dt = spring_time_set_ ? std::max(0.0, time - spring_time_) : 0.0;
-  const bool springs = springs_;
-  const double kappa = options_.tangential_stiffness;
+  const SpringStep spring{springs_, spring_time_set_ ? std::max(0.0, time - spring_time_) : 0.0,
+                          options_.tangential_stiffness, commit};
   const int nt = Threads(threads);
   if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
     thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
@@ -505,213 +500,275 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const bool must_build =
       !built_ || (dirty_ && rule_b_possible_) || list_.x_build.size() != s.size();
-  const double limit2 = 0.25 * skin_ * skin_;
-  const ContactCoefficients cs = options_.sphere_sphere, cg = options_.sphere_ground;
+  double* partials = thread_partials_.data();
+  double worst = 0.0;  // largest squared displacement since the build
+#pragma omp parallel num_threads(nt) if (n >= kMinParallel)
+  {
+    if (!must_build) SkinCheck(s, list_, worst);
+    if (must_build || worst > 0.25 * skin_ * skin_) {  // the same decision in every thread
+      Rebuild(s, intact, spring.on);
+    }
+    PartitionOwners();
+    ThreadSums sums;
+    SumOwnerPairs(s, out, spring, sums);
+#pragma omp barrier
+    GatherAndGround(s, out, spring, sums);
+    double* mine = partials + omp_get_thread_num() * 8;
+    mine[0] = sums.power;
+    mine[2] = sums.touching;
+    mine[3] = sums.on_ground;
+  }
+  dirty_ = false;
+  ThreadSums total;
+  for (int t = 0; t < nt; ++t) {
+    total.power += partials[t * 8];
+    total.touching += partials[t * 8 + 2];
+    total.on_ground += partials[t * 8 + 3];
+  }
+  AddExtraPairs(s, out, spring, total);
+  stats_.touching = static_cast<std::int64_t>(total.touching);
+  stats_.touching_ground = static_cast<std::int64_t>(total.on_ground);
+  if (commit) {
+    spring_time_ = time;
+    spring_time_set_ = true;
+  }
+  return total.power;
+}
+
+// The skin check (a step of a parallel region): the largest squared displacement since the
+// build of `list` into `worst`, shared by the team (a max reduction).
+void ContactModel::SkinCheck(const NodeState& s, const NeighbourList& list, double& worst) const {
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const Vec3* x = s.x.data();
+  const Vec3* x0 = list.x_build.data();
+#pragma omp for schedule(static) reduction(max : worst)
+  for (std::int64_t i = 0; i < n; ++i) {
+    const double d2 = (x[i] - x0[i]).squaredNorm();
+    worst = d2 > worst ? d2 : worst;
+  }
+}
+
+// The rebuild (a step of the parallel region): the new list, its scratch and statistics, and
+// with the spring law each listed pair's spring carried over from the old list or the extras.
+void ContactModel::Rebuild(const NodeState& s, const std::uint8_t* intact, bool springs) {
+  if (springs) {
+#pragma omp single
+    CollectSprings();  // barrier: the old list is read before Build replaces it
+  }
+  Build(s, intact, list_);
+#pragma omp single
+  {
+    built_ = true;
+    if (springs) {
+      GrowTo(pair_xi_, list_.owner.size());
+      for (std::size_t i = 0; i < s.size(); ++i) {
+        if (!list_.ground[i]) ground_xi_[i].setZero();  // off the ground: its spring is gone
+      }
+      extra_xi_.clear();
+    }
+    GrowTo(other_loads_, list_.owner.size());
+    node_fd_.assign(s.size(), Vec3::Zero());
+    node_t_.assign(s.size(), Vec3::Zero());
+    rev_acc_.assign(s.size(), OtherLoads{});
+    partition_threads_ = 0;  // receivers' flags are recomputed by PartitionOwners
+    extra_pairs_.clear();    // pairs freed by removals are in the new list
+    ++stats_.rebuilds;
+    stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
+    stats_.active_spheres = static_cast<std::int64_t>(list_.active.size());
+    std::int64_t g = 0;
+    for (std::uint8_t f : list_.ground) g += f;
+    stats_.ground_candidates = g;
+    stats_.cell = list_.cell;
+  }  // barrier
+  if (springs) {
+    const std::int64_t k_total = static_cast<std::int64_t>(list_.owner.size());
+#pragma omp for schedule(static)
+    for (std::int64_t k = 0; k < k_total; ++k) {
+      pair_xi_[k] = CarriedSpring(list_.owner[k], list_.other[k]);
+    }
+  }
+}
+
+// Owners are split into contiguous ranges, one per thread. A receiver whose pairs all have
+// owners in one range is summed by scatter (in pair order, the order of its reverse range);
+// one with owners in several ranges gets its pairs through the slots. Recomputed (a step of
+// the parallel region, with a barrier) after a build or when the team size changes.
+void ContactModel::PartitionOwners() {
+  const int team = omp_get_num_threads();
+  if (partition_threads_ == team) return;
+#pragma omp barrier
+#pragma omp single
+  {
+    MarkSharedReceivers(team);
+    partition_threads_ = team;
+  }
+}
+
+// Pass 1 (a step of the parallel region, no barrier), over this thread's owners in order:
+// each sphere's pairs as owner, two at a time (SpherePairBatch; one at a time with their
+// springs). The owner's side is added to its loads here; the other side is scattered to the
+// receiver's accumulator, or, for a receiver shared between ranges, written to the pair's
+// slot in its reverse range.
+void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                                 ThreadSums& sums) {
+  const ContactCoefficients cs = options_.sphere_sphere;
   const Vec3* x = s.x.data();
   const Vec3* v = s.v.data();
   const Vec3* w = s.w.data();
   const double* radius = s.radius.data();
-  double* partials = thread_partials_.data();
-  double worst = 0.0;  // largest squared displacement since the build
-  // One parallel region per evaluation: skin check, (rarely) the rebuild, the two passes.
-#pragma omp parallel num_threads(nt) if (n >= kMinParallel)
-  {
-    if (!must_build) {
-      const Vec3* x0 = list_.x_build.data();
-#pragma omp for schedule(static) reduction(max : worst)
-      for (std::int64_t i = 0; i < n; ++i) {
-        const double d2 = (x[i] - x0[i]).squaredNorm();
-        worst = d2 > worst ? d2 : worst;
+  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  const int team = omp_get_num_threads(), tid = omp_get_thread_num();
+  const std::int32_t* other = list_.other.data();
+  const std::int32_t* fwd = list_.fwd_offset.data();
+  const std::int32_t* rev_slot = list_.rev_slot.data();
+  const std::int32_t* active = list_.active.data();
+  OtherLoads* other_loads = other_loads_.data();
+  OtherLoads* rev_acc = rev_acc_.data();
+  const std::uint8_t* shared = shared_receiver_.data();
+  Vec3* node_fd = node_fd_.data();
+  Vec3* node_t = node_t_.data();
+  const bool springs = spring.on;
+  double power = sums.power, touching = sums.touching;
+  // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
+  const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
+                           const PairLoads& pl, double pair_power) {
+    if (!hit) {
+      if (shared[b]) other_loads[rev_slot[k]] = OtherLoads{};
+      return;
+    }
+    out.f[a] -= pl.f;  // no other thread writes a in this pass
+    out.t[a] += pl.ta;
+    node_fd[a] -= pl.fd;
+    node_t[a] += pl.ta;
+    OtherLoads& ob = shared[b] ? other_loads[rev_slot[k]] : rev_acc[b];
+    if (shared[b]) {
+      ob.f = pl.f;
+      ob.fd = pl.fd;
+      ob.t = pl.tb;
+    } else {  // only this thread writes b's accumulator, in pair order
+      ob.f += pl.f;
+      ob.fd += pl.fd;
+      ob.t += pl.tb;
+    }
+    touching += 1.0;
+    power += pair_power;
+  };
+  std::int32_t lane_k[2] = {0, 0}, lane_a[2] = {0, 0}, lane_b[2] = {0, 0};
+  int lanes = 0;
+  const auto flush = [&](int count) {
+    if (count == 1) {  // a lone pair: its copy fills the second lane
+      lane_k[1] = lane_k[0];
+      lane_a[1] = lane_a[0];
+      lane_b[1] = lane_b[0];
+    }
+    PairBatch r;
+    SpherePairBatch(cs, x, v, w, radius, lane_a, lane_b, r);
+    for (int l = 0; l < count; ++l) {
+      const std::int32_t a = lane_a[l], b = lane_b[l];
+      if (r.fallback[l]) {
+        r.hit[l] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
+                                     r.loads[l], r.power[l]);
+      }
+      deliver(lane_k[l], a, b, r.hit[l], r.loads[l], r.power[l]);
+    }
+  };
+  Vec3* pair_xi = springs ? pair_xi_.data() : nullptr;
+  const std::int64_t m_end = OwnerRangeEnd(nactive, team, tid);
+  for (std::int64_t m = OwnerRangeEnd(nactive, team, tid - 1); m < m_end; ++m) {
+    const std::int32_t a = active[m];
+    node_fd[a].setZero();
+    node_t[a].setZero();
+    for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
+      if (springs) {  // one pair at a time, with its spring (no SIMD lanes)
+        const std::int32_t b = other[k];
+        Vec3 xi = pair_xi[k];
+        const TangentialSpring ts{&xi, spring.dt, spring.kappa};
+        PairLoads pl;
+        double pair_power = 0.0;
+        const bool hit = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
+                                           radius[b], pl, pair_power, &ts);
+        if (spring.commit) pair_xi[k] = hit ? xi : Vec3::Zero();
+        deliver(k, a, b, hit, pl, pair_power);
+        continue;
+      }
+      lane_k[lanes] = k;
+      lane_a[lanes] = a;
+      lane_b[lanes] = other[k];
+      if (++lanes == 2) {
+        flush(2);
+        lanes = 0;
       }
     }
-    if (must_build || worst > limit2) {  // the same decision in every thread
-      if (springs) {
-#pragma omp single
-        CollectSprings();  // barrier: the old list is read before Build replaces it
-      }
-      Build(s, intact, list_);
-#pragma omp single
-      {
-        built_ = true;
-        if (springs) {
-          GrowTo(pair_xi_, list_.owner.size());
-          for (std::size_t i = 0; i < s.size(); ++i) {
-            if (!list_.ground[i]) ground_xi_[i].setZero();  // off the ground: its spring is gone
-          }
-          extra_xi_.clear();
-        }
-        GrowTo(other_loads_, list_.owner.size());
-        node_fd_.assign(s.size(), Vec3::Zero());
-        node_t_.assign(s.size(), Vec3::Zero());
-        rev_acc_.assign(s.size(), OtherLoads{});
-        partition_threads_ = 0;  // receivers' flags are recomputed below
-        extra_pairs_.clear();    // pairs freed by removals are in the new list
-        ++stats_.rebuilds;
-        stats_.pairs = static_cast<std::int64_t>(list_.owner.size());
-        stats_.active_spheres = static_cast<std::int64_t>(list_.active.size());
-        std::int64_t g = 0;
-        for (std::uint8_t f : list_.ground) g += f;
-        stats_.ground_candidates = g;
-        stats_.cell = list_.cell;
-      }               // barrier
-      if (springs) {  // each listed pair takes the spring it had, in the old list or the extras
-        const std::int64_t k_total = static_cast<std::int64_t>(list_.owner.size());
-#pragma omp for schedule(static)
-        for (std::int64_t k = 0; k < k_total; ++k) {
-          pair_xi_[k] = CarriedSpring(list_.owner[k], list_.other[k]);
-        }
-      }
-    }
-    const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
-    const int team = omp_get_num_threads(), tid = omp_get_thread_num();
-    // Owners are split into contiguous ranges, one per thread. A receiver whose pairs all
-    // have owners in one range is summed by scatter (in pair order, the order of its reverse
-    // range); one with owners in several ranges gets its pairs through the slots.
-    if (partition_threads_ != team) {
-#pragma omp barrier
-#pragma omp single
-      {
-        MarkSharedReceivers(team);
-        partition_threads_ = team;
-      }
-    }
-    const std::int32_t* other = list_.other.data();
-    const std::int32_t* fwd = list_.fwd_offset.data();
-    const std::int32_t* rev = list_.rev_offset.data();
-    const std::int32_t* rev_slot = list_.rev_slot.data();
-    const std::int32_t* active = list_.active.data();
-    const std::uint8_t* ground = list_.ground.data();
-    OtherLoads* other_loads = other_loads_.data();
-    OtherLoads* rev_acc = rev_acc_.data();
-    const std::uint8_t* shared = shared_receiver_.data();
-    Vec3* node_fd = node_fd_.data();
-    Vec3* node_t = node_t_.data();
-    // Pass 1, over the spheres in order: each sphere's pairs as owner, two at a time
-    // (SpherePairBatch). The owner's side is added to its loads here (each thread has its own
-    // range of owners); the other side is scattered to the receiver's accumulator, or, for a
-    // receiver shared between ranges, written to the pair's slot in its reverse range.
-    // Pass 2, per sphere: the accumulator or the slots (the same sum, bit for bit), then the
-    // ground.
-    double power = 0.0, touching = 0.0, on_ground = 0.0;
-    // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
-    const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
-                             const PairLoads& pl, double pair_power) {
-      if (!hit) {
-        if (shared[b]) other_loads[rev_slot[k]] = OtherLoads{};
-        return;
-      }
-      out.f[a] -= pl.f;  // no other thread writes a in this pass
-      out.t[a] += pl.ta;
-      node_fd[a] -= pl.fd;
-      node_t[a] += pl.ta;
-      OtherLoads& ob = shared[b] ? other_loads[rev_slot[k]] : rev_acc[b];
-      if (shared[b]) {
-        ob.f = pl.f;
-        ob.fd = pl.fd;
-        ob.t = pl.tb;
-      } else {  // only this thread writes b's accumulator, in pair order
-        ob.f += pl.f;
-        ob.fd += pl.fd;
-        ob.t += pl.tb;
-      }
-      touching += 1.0;
-      power += pair_power;
-    };
-    std::int32_t lane_k[2] = {0, 0}, lane_a[2] = {0, 0}, lane_b[2] = {0, 0};
-    int lanes = 0;
-    const auto flush = [&](int count) {
-      if (count == 1) {  // a lone pair: its copy fills the second lane
-        lane_k[1] = lane_k[0];
-        lane_a[1] = lane_a[0];
-        lane_b[1] = lane_b[0];
-      }
-      PairBatch r;
-      SpherePairBatch(cs, x, v, w, radius, lane_a, lane_b, r);
-      for (int l = 0; l < count; ++l) {
-        const std::int32_t a = lane_a[l], b = lane_b[l];
-        if (r.fallback[l]) {
-          r.hit[l] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a], radius[b],
-                                       r.loads[l], r.power[l]);
-        }
-        deliver(lane_k[l], a, b, r.hit[l], r.loads[l], r.power[l]);
-      }
-    };
-    Vec3* pair_xi = springs ? pair_xi_.data() : nullptr;
-    const std::int64_t m_end = OwnerRangeEnd(nactive, team, tid);
-    for (std::int64_t m = OwnerRangeEnd(nactive, team, tid - 1); m < m_end; ++m) {
-      const std::int32_t a = active[m];
-      node_fd[a].setZero();
-      node_t[a].setZero();
-      for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
-        if (springs) {  // one pair at a time, with its spring (no SIMD lanes)
-          const std::int32_t b = other[k];
-          Vec3 xi = pair_xi[k];
-          const TangentialSpring spring{&xi, spring_dt, kappa};
-          PairLoads pl;
-          double pair_power = 0.0;
-          const bool hit = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
-                                             radius[b], pl, pair_power, &spring);
-          if (commit) pair_xi[k] = hit ? xi : Vec3::Zero();
-          deliver(k, a, b, hit, pl, pair_power);
-          continue;
-        }
-        lane_k[lanes] = k;
-        lane_a[lanes] = a;
-        lane_b[lanes] = other[k];
-        if (++lanes == 2) {
-          flush(2);
-          lanes = 0;
-        }
-      }
-    }
-    if (lanes > 0) flush(lanes);
-#pragma omp barrier
-#pragma omp for schedule(static)
-    for (std::int64_t m = 0; m < nactive; ++m) {
-      const std::int32_t i = active[m];
-      Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
-      if (shared[i]) {
-        for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
-          f += other_loads[r].f;
-          fd += other_loads[r].fd;
-          t += other_loads[r].t;
-        }
-      } else {
-        f = rev_acc[i].f;
-        fd = rev_acc[i].fd;
-        t = rev_acc[i].t;
-        rev_acc[i] = OtherLoads{};  // zero for the next evaluation
-      }
-      if (ground[i]) {
-        double p = 0.0;
-        Vec3 xi = springs ? ground_xi_[i] : Vec3::Zero();
-        const TangentialSpring spring{&xi, spring_dt, kappa};
-        const bool hit = GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p,
-                                       springs ? &spring : nullptr);
-        if (springs && commit) ground_xi_[i] = hit ? xi : Vec3::Zero();
-        if (hit) {
-          power += p;
-          on_ground += 1.0;
-        }
-      }
-      out.f[i] += f;
-      out.t[i] += t;
-      node_fd[i] += fd;
-      node_t[i] += t;
-    }
-    double* mine = partials + omp_get_thread_num() * 8;
-    mine[0] = power;
-    mine[2] = touching;
-    mine[3] = on_ground;
   }
-  dirty_ = false;
-  double total = 0.0, touching = 0.0, on_ground = 0.0;
-  for (int t = 0; t < nt; ++t) {
-    total += partials[t * 8];
-    touching += partials[t * 8 + 2];
-    on_ground += partials[t * 8 + 3];
+  if (lanes > 0) flush(lanes);
+  sums.power = power;
+  sums.touching = touching;
+}
+
+// Pass 2 (a step of the parallel region, a worksharing loop), per active sphere: the loads of
+// the pairs it receives, from its accumulator or its slots (the same sum, bit for bit), then
+// its ground contact.
+void ContactModel::GatherAndGround(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                                   ThreadSums& sums) {
+  const ContactCoefficients cg = options_.sphere_ground;
+  const Vec3* x = s.x.data();
+  const Vec3* v = s.v.data();
+  const Vec3* w = s.w.data();
+  const double* radius = s.radius.data();
+  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  const std::int32_t* rev = list_.rev_offset.data();
+  const std::int32_t* active = list_.active.data();
+  const std::uint8_t* ground = list_.ground.data();
+  const OtherLoads* other_loads = other_loads_.data();
+  OtherLoads* rev_acc = rev_acc_.data();
+  const std::uint8_t* shared = shared_receiver_.data();
+  Vec3* node_fd = node_fd_.data();
+  Vec3* node_t = node_t_.data();
+  const bool springs = spring.on;
+  double power = sums.power, on_ground = sums.on_ground;
+#pragma omp for schedule(static)
+  for (std::int64_t m = 0; m < nactive; ++m) {
+    const std::int32_t i = active[m];
+    Vec3 f = Vec3::Zero(), fd = Vec3::Zero(), t = Vec3::Zero();
+    if (shared[i]) {
+      for (std::int32_t r = rev[i]; r < rev[i + 1]; ++r) {
+        f += other_loads[r].f;
+        fd += other_loads[r].fd;
+        t += other_loads[r].t;
+      }
+    } else {
+      f = rev_acc[i].f;
+      fd = rev_acc[i].fd;
+      t = rev_acc[i].t;
+      rev_acc[i] = OtherLoads{};  // zero for the next evaluation
+    }
+    if (ground[i]) {
+      double p = 0.0;
+      Vec3 xi = springs ? ground_xi_[i] : Vec3::Zero();
+      const TangentialSpring ts{&xi, spring.dt, spring.kappa};
+      const bool hit =
+          GroundContact(cg, x[i], v[i], w[i], radius[i], f, t, fd, p, springs ? &ts : nullptr);
+      if (springs && spring.commit) ground_xi_[i] = hit ? xi : Vec3::Zero();
+      if (hit) {
+        power += p;
+        on_ground += 1.0;
+      }
+    }
+    out.f[i] += f;
+    out.t[i] += t;
+    node_fd[i] += fd;
+    node_t[i] += t;
   }
-  // Pairs freed by element removals since the build (few; serial, in removal order).
+  sums.power = power;
+  sums.on_ground = on_ground;
+}
+
+// The pairs freed by element removals since the build (few; serial, in removal order), into
+// the loads and `sums`.
+void ContactModel::AddExtraPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                                 ThreadSums& sums) {
+  const ContactCoefficients cs = options_.sphere_sphere;
+  const bool springs = spring.on;
   GrowTo(extra_loads_, extra_pairs_.size());
   GrowTo(extra_touch_, extra_pairs_.size());
   if (springs) GrowTo(extra_xi_, extra_pairs_.size());
@@ -720,25 +777,18 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     PairLoads& pl = extra_loads_[k];
     double p = 0.0;
     Vec3 xi = springs ? extra_xi_[k] : Vec3::Zero();
-    const TangentialSpring spring{&xi, spring_dt, kappa};
-    extra_touch_[k] = SpherePairContact(cs, x[a], x[b], v[a], v[b], w[a], w[b], radius[a],
-                                        radius[b], pl, p, springs ? &spring : nullptr);
-    if (springs && commit) extra_xi_[k] = extra_touch_[k] ? xi : Vec3::Zero();
+    const TangentialSpring ts{&xi, spring.dt, spring.kappa};
+    extra_touch_[k] = SpherePairContact(cs, s.x[a], s.x[b], s.v[a], s.v[b], s.w[a], s.w[b],
+                                        s.radius[a], s.radius[b], pl, p, springs ? &ts : nullptr);
+    if (springs && spring.commit) extra_xi_[k] = extra_touch_[k] ? xi : Vec3::Zero();
     if (!extra_touch_[k]) continue;
     out.f[a] -= pl.f;
     out.t[a] += pl.ta;
     out.f[b] += pl.f;
     out.t[b] += pl.tb;
-    total += p;
-    touching += 1.0;
+    sums.power += p;
+    sums.touching += 1.0;
   }
-  stats_.touching = static_cast<std::int64_t>(touching);
-  stats_.touching_ground = static_cast<std::int64_t>(on_ground);
-  if (commit) {
-    spring_time_ = time;
-    spring_time_set_ = true;
-  }
-  return total;
 }
 
 double ContactModel::DissipatedPower(const NodeState& s, int threads) const {

@@ -451,6 +451,25 @@ class ContactModel {
   int partition_threads_ = 0;                  // team size shared_receiver_ was computed for
   static std::int64_t OwnerRangeEnd(std::int64_t nactive, int team, int t);
   void MarkSharedReceivers(int team);
+  // AddForces' steps, in its order (contact.cpp). All but AddExtraPairs run inside its one
+  // parallel region, called by every thread.
+  struct SpringStep {  // the spring law's part of an evaluation
+    bool on = false;   // friction = "spring"
+    double dt = 0, kappa = 1;
+    bool commit = true;
+  };
+  struct ThreadSums {  // dissipated power, touching pairs, spheres on the ground
+    double power = 0, touching = 0, on_ground = 0;
+  };
+  void SkinCheck(const NodeState& s, const NeighbourList& list, double& worst) const;
+  void Rebuild(const NodeState& s, const std::uint8_t* intact, bool springs);
+  void PartitionOwners();
+  void SumOwnerPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                     ThreadSums& sums);
+  void GatherAndGround(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                       ThreadSums& sums);
+  void AddExtraPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                     ThreadSums& sums);
   // Per-sphere dissipative contact force and contact torque of the last AddForces (zero
   // outside the active set).
   std::vector<Vec3> node_fd_, node_t_;
