@@ -286,7 +286,72 @@ class RestDetector {
   bool exceeded_ = false;
 };
 
+// ---- The protocol's phases (docs/model.md, "Protocol") ----------------------------------------
+//
+//   equilibrate --equilibrium--> wait --removal--> collapse --rest, failure--> end
+//        \--service failure--> end
+//
+// An equilibrium ends the run with stop_at_equilibrium, a rest with stop_at_rest, a failure
+// with stop_at_failure. Without equilibrate the run starts waiting; kRun is a run without a
+// [protocol] (no phases). t_end, a blow-up, an interruption or a write error end a run in any
+// phase. The values are the checkpoint's codes (run/counters).
 enum class Phase { kRun, kEquilibrate, kWaitRemoval, kCollapse };
+
+// What ends a phase.
+enum class PhaseEvent {
+  kNone,
+  kEquilibrium,     // equilibrate: at rest, or relax_t_max reached (or the static solve)
+  kServiceFailure,  // equilibrate: an element failed under the service load
+  kRemoval,         // wait: removal_delay after the equilibrium
+  kFailure,         // collapse: an element failed after the removal (stop_at_failure)
+  kRest,            // collapse: at rest (stop_at_rest)
+};
+
+// The protocol's own state between checks.
+struct ProtocolState {
+  Phase phase = Phase::kRun;
+  double removal_at = 0;              // [s] when the columns go (wait phase)
+  std::size_t events_at_removal = 0;  // failure events (removals included) after the removal
+};
+
+// What a check between batches of steps sees.
+struct PhaseCheck {
+  double t = 0;
+  bool at_rest = false;      // by the current phase's rest detector
+  std::size_t failures = 0;  // failure events so far (removals included)
+};
+
+struct Transition {
+  PhaseEvent event = PhaseEvent::kNone;
+  Phase next = Phase::kRun;
+  bool ends_run = false;
+};
+
+// The one transition function: the event that ends the current phase at this check (kNone
+// when it goes on), the phase after it and whether the run ends there.
+Transition NextPhase(const ProtocolState& st, const ProtocolOptions& proto, const PhaseCheck& c,
+                     double dt) {
+  switch (st.phase) {
+    case Phase::kRun:
+      break;
+    case Phase::kEquilibrate:
+      if (c.failures > 0) return {PhaseEvent::kServiceFailure, st.phase, true};
+      if (c.at_rest || c.t >= proto.relax_t_max) {
+        return {PhaseEvent::kEquilibrium, Phase::kWaitRemoval, proto.stop_at_equilibrium};
+      }
+      break;
+    case Phase::kWaitRemoval:
+      if (c.t >= st.removal_at - 0.5 * dt) return {PhaseEvent::kRemoval, Phase::kCollapse, false};
+      break;
+    case Phase::kCollapse:
+      if (proto.stop_at_failure && c.failures > st.events_at_removal) {
+        return {PhaseEvent::kFailure, st.phase, true};
+      }
+      if (proto.stop_at_rest && c.at_rest) return {PhaseEvent::kRest, st.phase, true};
+      break;
+  }
+  return {PhaseEvent::kNone, st.phase, false};
+}
 
 // The step plan of a run: steps to t_end and steps per frame.
 struct StepPlan {
@@ -364,381 +429,505 @@ void CheckRunCheckpoint(const Checkpoint& cp, const Simulation& sim, const RunCo
   }
 }
 
-RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control) {
+namespace {
+
+// The run of RunSimulation: its state, and its steps as member functions in the order of a
+// run (Run). Output, checks and progress happen between chunks of steps, never inside them
+// (Simulation::Advance allocates nothing and does no I/O).
+class RunLoop {
+ public:
+  RunLoop(Simulation& sim, RunWriter* writer, const RunControl& control);
+  RunResult Run();
+
+ private:
   using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  const auto wall = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  RunResult result;
-  Frame frame;
-  Model& model = sim.model();
-  const ProtocolOptions& proto = sim.protocol();
-  const double dt = sim.dt();
-  const StepPlan plan = PlanSteps(control, dt);
-  const std::int64_t total_steps = plan.total_steps;
-  const std::int64_t steps_per_frame = plan.steps_per_frame;
+  double Wall() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // The start: a resumed run's state, or the protocol's first phase (with a static solve).
+  void Resume();
+  void StartProtocol();
+  void SolveStaticEquilibrium();
+  // The protocol at a check: the current phase's rest detector, then its transitions.
+  void CheckProtocol(bool& frame_now);
+  void Apply(const Transition& tr, double t, bool at_rest, bool& frame_now);
+  void AtEquilibrium(double t, bool converged);
+  void RemoveColumns(double t);
+  void ServiceFailure(double t);
+  // The energy budget watch (blow-up by slow growth).
+  void EnergyBaseline();
+  bool EnergyGrew(const Energies& e);
+  bool FrameIsSane();
+  // Output: frames, root attributes, checkpoints, progress.
+  void WriteFrame();
+  void WriteFailed(const WriteError& err);
+  template <class T>
+  void SetAttribute(const char* name, T value);
+  void RecordProtocol();
+  LoopState SaveLoop(std::int64_t frames) const;
+  void RestoreLoop(const LoopState& l);
+  void WriteCheckpoint(std::int64_t frames);
+  bool CheckpointDue() const;
+  void Progress(double wall) const;
+  // The end: a run interrupted (control.stop), and the result's last fields.
+  bool Interrupted(bool frame_now);
+  RunResult Finish();
+
+  Simulation& sim_;
+  Model& model_;
+  RunWriter* writer_;
+  const RunControl& control_;
+  const ProtocolOptions& proto_;
+  const Clock::time_point start_ = Clock::now();
+  const double dt_;
+  const StepPlan plan_;
   // Checks and progress between chunks of at most this many steps. Chunks start at frames, so
   // a run resumed at a frame or at the end of a chunk (an interruption) checks at the same
   // steps as one that was not stopped.
-  const std::int64_t chunk = std::min<std::int64_t>(steps_per_frame, 200);
-  std::int64_t first_step = sim.steps();        // a resumed run: the original run's first step
-  const std::int64_t start_step = sim.steps();  // the step this call starts at
-  // Energy budget watch (blow-up by slow growth): the budget's total may drift by integrator
-  // error, never grow by more than energy_tolerance of the energy moved so far.
-  const double energy_tolerance = sim.options().energy_tolerance;
-  // The baseline is the first frame's state (after a static equilibrium, if any).
-  Energies energy_start;
-  double total_start = 0, energy_noise = 0;
-  auto energy_baseline = [&] {
-    energy_start = model.ComputeEnergies();
-    total_start = energy_start.Total();
-    // Round-off of the budget's terms (gravitational energies of ~1e8 J carry ~1e-8 J).
-    energy_noise = 1e-9 * (std::abs(energy_start.gravitational) + std::abs(total_start)) + 1e-12;
-  };
-  double energy_scale = 0;
-  std::string energy_why;
-  auto energy_grew = [&](const Energies& e) {
-    energy_scale = std::max(energy_scale, e.MovedSince(energy_start));
-    const double growth = e.Total() - total_start;
-    if (energy_tolerance <= 0 || growth <= energy_noise ||
-        growth <= energy_tolerance * energy_scale) {
-      return false;
-    }
-    std::ostringstream os;
-    os << "the total energy grew by " << growth << " J, " << 100 * growth / energy_scale
-       << " % of the energy moved (" << energy_scale << " J; tolerance " << 100 * energy_tolerance
-       << " %) by t = " << sim.time() << " s (dt = " << dt << " s, stability estimate "
-       << sim.dt_estimate() << " s from the " << ToString(sim.stability().mode) << " mode of "
-       << model.DescribeElement(sim.stability().element) << ")";
-    energy_why = os.str();
-    return true;
-  };
-  bool frame_filled = false;  // `frame` already holds the current state (and its energies)
-  bool stop = false;
+  const std::int64_t chunk_;
+  std::int64_t first_step_;        // a resumed run: the original run's first step
+  const std::int64_t start_step_;  // the step this call starts at
+  std::int64_t next_frame_;
+  RunResult result_;
+  Frame frame_;
+  bool frame_filled_ = false;  // `frame_` already holds the current state (and its energies)
+  bool stop_ = false;
   // A failed write (disk full, file size limit) ends the run; the writer has closed or
   // abandoned the file (run_file.hpp) and is not used again.
-  std::string write_error;
-  auto write_failed = [&](const WriteError& err) {
-    write_error = err.what();
-    writer = nullptr;
-    stop = true;
-  };
-  auto write_frame = [&] {
-    if (!write_error.empty()) return;
-    if (writer) {
-      if (!frame_filled) sim.FillFrame(frame);
-      try {
-        writer->Append(frame);
-      } catch (const WriteError& err) {
-        write_failed(err);
-        frame_filled = false;
-        return;
-      }
-    }
-    frame_filled = false;
-    ++result.frames;
-  };
-  // The state of a frame about to be written passes the energy watch first (a blown-up
-  // state is not written); with a writer the frame's own energies are used, not computed twice.
-  auto frame_is_sane = [&] {
-    if (energy_tolerance <= 0) return true;
-    if (!writer) return !energy_grew(model.ComputeEnergies());
-    sim.FillFrame(frame);
-    frame_filled = true;
-    return !energy_grew(frame.energies);
-  };
-  auto set_attribute = [&](const char* name, auto value) {
-    if (!writer) return;
-    try {
-      writer->SetAttribute(name, value);
-    } catch (const WriteError& err) {
-      write_failed(err);
-    }
-  };
-  // The protocol's record as known so far. Written when a phase ends, not only at the end, so
-  // that a run killed later (SIGKILL, a machine shut down) still says how its intact structure
-  // carried the service load and when the columns went.
-  auto record_protocol = [&] {
-    set_attribute("service_status", ToString(result.service_status));
-    set_attribute("equilibrium_converged", result.equilibrium_converged ? 1.0 : 0.0);
-    set_attribute("equilibrium_time", result.equilibrium_time);
-    set_attribute("removal_time", result.removal_time);
-    set_attribute("plasticised_elements", static_cast<double>(model.NumPlasticised()));
-  };
+  std::string write_error_;
+  // Energy budget watch: the budget's total may drift by integrator error, never grow by more
+  // than energy_tolerance of the energy moved so far. The baseline is the first frame's state
+  // (after a static equilibrium, if any).
+  const double energy_tolerance_;
+  Energies energy_start_;
+  double total_start_ = 0, energy_noise_ = 0, energy_scale_ = 0;
+  std::string energy_why_;
+  // The protocol. The relative rest threshold applies to the collapse only: equilibration
+  // starts from rest.
+  ProtocolState protocol_;
+  RestDetector rest_, collapse_rest_;
+  const double collapse_damping_;
+  // Checkpoints (their buffers reused from one to the next) and progress.
+  Checkpoint checkpoint_;
+  double last_checkpoint_wall_ = 0;
+  std::int64_t checkpoint_step_ = -1;
+  double last_progress_ = -1e30;
+};
 
-  Phase phase = Phase::kRun;
-  // The relative threshold applies to the collapse only: equilibration starts from rest.
-  RestDetector rest(proto.rest_kinetic_energy, proto.rest_duration);
-  RestDetector collapse_rest(proto.rest_kinetic_energy, proto.rest_duration, proto.rest_relative);
-  rest.Reset(sim.time());
-  double removal_at = 0;
-  result.status = "completed";
-  result.end_phase = EndPhase::kTEnd;
-  std::size_t events_at_removal = 0;  // failure events (removals included) after the removal
-  auto remove_columns = [&](double t) {
-    sim.RemoveColumns();
-    events_at_removal = model.failures().size();
-    result.removal_time = t;
-    phase = Phase::kCollapse;
-    collapse_rest.Reset(t);
-    set_attribute("phase", "collapse");
-    record_protocol();
-  };
-  // The equilibrium reached at time t (either method): the service state and the wait for the
-  // removal begin.
-  auto at_equilibrium = [&](double t, bool converged) {
-    result.equilibrium_converged = converged;
-    result.equilibrium_time = t;
-    result.service_status =
-        model.NumPlasticised() > 0 ? ServiceStatus::kPlasticised : ServiceStatus::kIntact;
-    record_protocol();
-    model.RecordServiceMoments();
-    phase = Phase::kWaitRemoval;
-    removal_at = t + proto.removal_delay;
-    if (proto.stop_at_equilibrium) {
-      result.end_phase = EndPhase::kEquilibrium;
-      stop = true;
-    }
-  };
-  auto service_failure = [&](double t) {
-    result.service_status = ServiceStatus::kFailed;
-    result.end_phase = EndPhase::kServiceFailure;
-    result.equilibrium_time = t;
-    stop = true;
-  };
-  std::int64_t next_frame = first_step + steps_per_frame;
-  // The loop's state in a checkpoint, and back (a resumed run). `frames`: the frames kept.
-  auto loop_state = [&](std::int64_t frames) {
-    LoopState l;
-    l.counters = {static_cast<std::int64_t>(phase),
-                  first_step,
-                  next_frame,
-                  frames,
-                  static_cast<std::int64_t>(events_at_removal),
-                  total_steps,
-                  steps_per_frame,
-                  static_cast<std::int64_t>(result.service_status)};
-    l.values = {control.t_end,
-                removal_at,
-                result.equilibrium_converged ? 1.0 : 0.0,
-                result.equilibrium_time,
-                result.removal_time,
-                total_start,
-                energy_noise,
-                energy_scale};
-    rest.Save(&l.rest[0]);
-    collapse_rest.Save(&l.rest[4]);
-    for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
-      l.energy_start[i] = energy_start.*kEnergyFields[i].member;
-    }
-    return l;
-  };
-  auto restore_loop_state = [&](const LoopState& l) {
-    phase = static_cast<Phase>(l.counters[0]);
-    first_step = l.counters[1];
-    next_frame = l.counters[2];
-    result.frames = l.counters[3];
-    events_at_removal = static_cast<std::size_t>(l.counters[4]);
-    result.service_status = static_cast<ServiceStatus>(l.counters[7]);
-    removal_at = l.values[1];
-    result.equilibrium_converged = l.values[2] != 0.0;
-    result.equilibrium_time = l.values[3];
-    result.removal_time = l.values[4];
-    total_start = l.values[5];
-    energy_noise = l.values[6];
-    energy_scale = l.values[7];
-    rest.Restore(&l.rest[0]);
-    collapse_rest.Restore(&l.rest[4]);
-    for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
-      energy_start.*kEnergyFields[i].member = l.energy_start[i];
-    }
-  };
-  Checkpoint checkpoint;  // its buffers are reused from one checkpoint to the next
-  double last_checkpoint_wall = 0;
-  std::int64_t checkpoint_step = -1;
-  auto write_checkpoint = [&](std::int64_t frames) {
-    if (!writer || control.checkpoint_interval_s < 0 || checkpoint_step == sim.steps()) return;
-    const double w0 = wall();
-    sim.SaveState(checkpoint);
-    checkpoint.frames = frames;
-    PutLoopState(checkpoint, loop_state(frames));
-    try {
-      writer->WriteCheckpoint(checkpoint);
-      ++result.checkpoints;
-      checkpoint_step = sim.steps();
-    } catch (const WriteError& err) {
-      write_failed(err);
-    }
-    last_checkpoint_wall = wall();
-    result.checkpoint_wall_s += last_checkpoint_wall - w0;
-  };
-  // Read the wall clock only here, after a frame.
-  auto checkpoint_due = [&] {
-    return control.checkpoint_interval_s == 0 ||
-           (control.checkpoint_interval_s > 0 &&
-            wall() - last_checkpoint_wall >= control.checkpoint_interval_s);
-  };
-  const double collapse_damping = sim.options().global_damping;
+RunLoop::RunLoop(Simulation& sim, RunWriter* writer, const RunControl& control)
+    : sim_(sim),
+      model_(sim.model()),
+      writer_(writer),
+      control_(control),
+      proto_(sim.protocol()),
+      dt_(sim.dt()),
+      plan_(PlanSteps(control, sim.dt())),
+      chunk_(std::min<std::int64_t>(plan_.steps_per_frame, 200)),
+      first_step_(sim.steps()),
+      start_step_(sim.steps()),
+      next_frame_(first_step_ + plan_.steps_per_frame),
+      energy_tolerance_(sim.options().energy_tolerance),
+      rest_(proto_.rest_kinetic_energy, proto_.rest_duration),
+      collapse_rest_(proto_.rest_kinetic_energy, proto_.rest_duration, proto_.rest_relative),
+      collapse_damping_(sim.options().global_damping) {
+  rest_.Reset(sim.time());
+  result_.status = "completed";
+  result_.end_phase = EndPhase::kTEnd;
+}
 
-  if (control.resume) {
-    CheckRunCheckpoint(*control.resume, sim, control);
-    restore_loop_state(GetLoopState(*control.resume));
-    checkpoint_step = sim.steps();  // that checkpoint is in the file
-    result.resumed_at_step = sim.steps();
-  } else if (proto.enabled) {
-    if (proto.equilibrate) {
-      phase = Phase::kEquilibrate;
-      set_attribute("phase", "equilibrate");
-      set_attribute("equilibrium_method", ToString(proto.equilibrium));
-      if (proto.equilibrium == EquilibriumMethod::kDynamic) {
-        model.set_global_damping(proto.relax_damping);
-      } else {
-        // Static: solved now; the first frame is the equilibrium (with v = w = 0).
-        const double t = sim.time();
-        model.set_time(t);  // a failure in the solve is stamped now
-        StaticSolver solver;
-        const StaticResult& st = result.static_equilibrium.emplace(solver.Solve(model));
-        set_attribute("equilibrium_residual", st.residual);
-        if (st.element_failed) {
-          service_failure(t);
-        } else if (!st.converged) {
-          // Newton on the non-smooth plastic return does not always reach the full load (the
-          // paper's frame at alpha = 0.6: docs/model.md). The state of the last converged load
-          // step is still the best start: damped dynamic relaxation under the full load takes
-          // it from there (`static_fallback`, the default), or the run stops.
-          if (proto.static_fallback) {
-            set_attribute("equilibrium_method", "static, then dynamic");
-            sim.integrator().Restart(model);
-            model.set_global_damping(proto.relax_damping);
-          } else {
-            result.service_status = ServiceStatus::kNotConverged;
-            result.status = "failed: no static equilibrium: " + st.message;
-            result.end_phase = EndPhase::kNoEquilibrium;
-            result.exit_code = 1;
-            stop = true;
-          }
-        } else {
-          sim.integrator().Restart(model);  // the history from the equilibrium
-          at_equilibrium(t, true);
-          if (!stop && t >= removal_at - 0.5 * dt) remove_columns(t);
-        }
-      }
-    } else {
-      phase = Phase::kWaitRemoval;
-      removal_at = sim.time() + proto.removal_delay;
-      result.service_status = ServiceStatus::kNotChecked;
-    }
+RunResult RunLoop::Run() {
+  if (control_.resume) {
+    Resume();
+  } else {
+    if (proto_.enabled) StartProtocol();
+    EnergyBaseline();
+    WriteFrame();
   }
-  if (!control.resume) {
-    energy_baseline();
-    write_frame();
-  }
-  double last_progress = -1e30;
-  while (!stop && sim.steps() - first_step < total_steps) {
-    const std::int64_t remaining = first_step + total_steps - sim.steps();
-    const std::int64_t n = std::min({chunk, remaining, next_frame - sim.steps()});
-    sim.Advance(n);
+  while (!stop_ && sim_.steps() - first_step_ < plan_.total_steps) {
+    const std::int64_t remaining = first_step_ + plan_.total_steps - sim_.steps();
+    sim_.Advance(std::min({chunk_, remaining, next_frame_ - sim_.steps()}));
     std::string why;
-    if (!sim.StateIsSane(control.max_speed, &why)) {
-      result.status = "failed: integration blew up: " + why;
-      result.end_phase = EndPhase::kBlowUp;
-      result.exit_code = 1;  // the blown-up state is not written; earlier frames are kept
+    if (!sim_.StateIsSane(control_.max_speed, &why)) {
+      result_.status = "failed: integration blew up: " + why;
+      result_.end_phase = EndPhase::kBlowUp;
+      result_.exit_code = 1;  // the blown-up state is not written; earlier frames are kept
       break;
     }
-    bool frame_now = sim.steps() == next_frame || sim.steps() - first_step == total_steps;
-    if (phase != Phase::kRun) {
-      const double t = sim.time();
-      const bool at_rest = phase == Phase::kCollapse
-                               ? collapse_rest.Update(t, model.KineticEnergy())
-                               : rest.Update(t, model.KineticEnergy());
-      if (phase == Phase::kEquilibrate) {
-        if (!model.failures().empty()) {
-          service_failure(t);
-          frame_now = true;
-        } else if (at_rest || t >= proto.relax_t_max) {
-          model.set_global_damping(collapse_damping);
-          at_equilibrium(t, at_rest);
-          frame_now = true;
-        }
-      }
-      if (stop) {
-        // ended by the equilibrium (stop_at_equilibrium) or a service failure
-      } else if (phase == Phase::kWaitRemoval && t >= removal_at - 0.5 * dt) {
-        if (!frame_now) write_frame();  // the state just before the removal
-        remove_columns(t);
-        frame_now = true;
-      } else if (phase == Phase::kCollapse && proto.stop_at_failure &&
-                 model.failures().size() > events_at_removal) {
-        result.end_phase = EndPhase::kFailure;
-        frame_now = stop = true;
-      } else if (phase == Phase::kCollapse && proto.stop_at_rest && at_rest) {
-        result.end_phase = EndPhase::kRest;
-        frame_now = stop = true;
-      }
-    }
-    if (frame_now && !frame_is_sane()) {
-      result.status = "failed: integration blew up: " + energy_why;
-      result.end_phase = EndPhase::kBlowUp;
-      result.exit_code = 1;
+    bool frame_now = sim_.steps() == next_frame_ || sim_.steps() - first_step_ == plan_.total_steps;
+    CheckProtocol(frame_now);
+    if (frame_now && !FrameIsSane()) {
+      result_.status = "failed: integration blew up: " + energy_why_;
+      result_.end_phase = EndPhase::kBlowUp;
+      result_.exit_code = 1;
       break;
     }
     if (frame_now) {
-      write_frame();
-      next_frame = sim.steps() + steps_per_frame;
+      WriteFrame();
+      next_frame_ = sim_.steps() + plan_.steps_per_frame;
       // A checkpoint right after the frame, unless the run ends here.
-      if (!stop && sim.steps() - first_step < total_steps && checkpoint_due()) {
-        write_checkpoint(result.frames);
+      if (!stop_ && sim_.steps() - first_step_ < plan_.total_steps && CheckpointDue()) {
+        WriteCheckpoint(result_.frames);
       }
     }
-    const double w = wall();
-    if (control.progress && w - last_progress >= control.progress_interval_s) {
-      last_progress = w;
-      RunProgress p{
-          sim.time(),   control.t_end, sim.steps(), w, w > 0 ? (sim.steps() - start_step) / w : 0.0,
-          result.frames};
-      control.progress(p);
+    const double w = Wall();
+    if (control_.progress && w - last_progress_ >= control_.progress_interval_s) {
+      last_progress_ = w;
+      Progress(w);
     }
-    // (A run that ended here anyway, at rest or at the equilibrium, is not interrupted.)
-    if (!stop && control.stop && control.stop->load()) {
-      result.status = "interrupted";
-      result.end_phase = EndPhase::kInterrupted;
-      result.exit_code = 1;
-      // The state at the interruption as a last frame, unless this step's frame was just
-      // written. The checkpoint keeps only the regular frames: a resumed run drops that extra
-      // one and continues the series as if never stopped.
-      const std::int64_t regular_frames = result.frames;
-      if (!frame_now) write_frame();
-      write_checkpoint(regular_frames);
+    if (Interrupted(frame_now)) break;
+  }
+  return Finish();
+}
+
+// ---- The start ---------------------------------------------------------------------------------
+
+void RunLoop::Resume() {
+  CheckRunCheckpoint(*control_.resume, sim_, control_);
+  RestoreLoop(GetLoopState(*control_.resume));
+  checkpoint_step_ = sim_.steps();  // that checkpoint is in the file
+  result_.resumed_at_step = sim_.steps();
+}
+
+void RunLoop::StartProtocol() {
+  if (!proto_.equilibrate) {
+    protocol_.phase = Phase::kWaitRemoval;
+    protocol_.removal_at = sim_.time() + proto_.removal_delay;
+    result_.service_status = ServiceStatus::kNotChecked;
+    return;
+  }
+  protocol_.phase = Phase::kEquilibrate;
+  SetAttribute("phase", "equilibrate");
+  SetAttribute("equilibrium_method", ToString(proto_.equilibrium));
+  if (proto_.equilibrium == EquilibriumMethod::kDynamic) {
+    model_.set_global_damping(proto_.relax_damping);
+  } else {
+    SolveStaticEquilibrium();
+  }
+}
+
+// Static: solved now; the first frame is the equilibrium (with v = w = 0).
+void RunLoop::SolveStaticEquilibrium() {
+  const double t = sim_.time();
+  model_.set_time(t);  // a failure in the solve is stamped now
+  StaticSolver solver;
+  const StaticResult& st = result_.static_equilibrium.emplace(solver.Solve(model_));
+  SetAttribute("equilibrium_residual", st.residual);
+  bool frame_now = true;  // the first frame follows
+  if (st.element_failed) {
+    ServiceFailure(t);
+  } else if (!st.converged) {
+    // Newton on the non-smooth plastic return does not always reach the full load (the
+    // paper's frame at alpha = 0.6: docs/model.md). The state of the last converged load
+    // step is still the best start: damped dynamic relaxation under the full load takes it
+    // from there (`static_fallback`, the default), or the run stops.
+    if (proto_.static_fallback) {
+      SetAttribute("equilibrium_method", "static, then dynamic");
+      sim_.integrator().Restart(model_);
+      model_.set_global_damping(proto_.relax_damping);
+    } else {
+      result_.service_status = ServiceStatus::kNotConverged;
+      result_.status = "failed: no static equilibrium: " + st.message;
+      result_.end_phase = EndPhase::kNoEquilibrium;
+      result_.exit_code = 1;
+      stop_ = true;
+    }
+  } else {
+    sim_.integrator().Restart(model_);  // the history from the equilibrium
+    Apply(Transition{PhaseEvent::kEquilibrium, Phase::kWaitRemoval, proto_.stop_at_equilibrium}, t,
+          true, frame_now);
+    // The removal too, when due at once; nothing else can end a phase yet.
+    if (!stop_) {
+      const Transition tr = NextPhase(protocol_, proto_, PhaseCheck{t, false, 0}, dt_);
+      if (tr.event == PhaseEvent::kRemoval) Apply(tr, t, false, frame_now);
+    }
+  }
+}
+
+// ---- The protocol at a check -------------------------------------------------------------------
+
+void RunLoop::CheckProtocol(bool& frame_now) {
+  if (protocol_.phase == Phase::kRun) return;
+  const double t = sim_.time();
+  bool at_rest = protocol_.phase == Phase::kCollapse
+                     ? collapse_rest_.Update(t, model_.KineticEnergy())
+                     : rest_.Update(t, model_.KineticEnergy());
+  // A phase's events until none fires: an equilibrium may be followed by the removal at the
+  // same check (removal_delay = 0). A phase just begun has seen no state yet (not at rest).
+  for (;;) {
+    const Transition tr =
+        NextPhase(protocol_, proto_, PhaseCheck{t, at_rest, model_.failures().size()}, dt_);
+    if (tr.event == PhaseEvent::kNone) return;
+    Apply(tr, t, at_rest, frame_now);
+    if (stop_) return;
+    at_rest = false;
+  }
+}
+
+// What a transition does at time t: the phase's records, attributes and the model's changes;
+// every transition writes a frame at this check.
+void RunLoop::Apply(const Transition& tr, double t, bool at_rest, bool& frame_now) {
+  switch (tr.event) {
+    case PhaseEvent::kNone:
+      return;
+    case PhaseEvent::kEquilibrium:
+      model_.set_global_damping(collapse_damping_);  // the relaxation's damping off
+      AtEquilibrium(t, at_rest);
       break;
+    case PhaseEvent::kServiceFailure:
+      ServiceFailure(t);
+      break;
+    case PhaseEvent::kRemoval:
+      if (!frame_now) WriteFrame();  // the state just before the removal
+      RemoveColumns(t);
+      break;
+    case PhaseEvent::kFailure:
+      result_.end_phase = EndPhase::kFailure;
+      break;
+    case PhaseEvent::kRest:
+      result_.end_phase = EndPhase::kRest;
+      break;
+  }
+  protocol_.phase = tr.next;
+  if (tr.ends_run) stop_ = true;
+  frame_now = true;
+}
+
+// The equilibrium reached at time t (either method): the service state and the wait for the
+// removal begin.
+void RunLoop::AtEquilibrium(double t, bool converged) {
+  result_.equilibrium_converged = converged;
+  result_.equilibrium_time = t;
+  result_.service_status =
+      model_.NumPlasticised() > 0 ? ServiceStatus::kPlasticised : ServiceStatus::kIntact;
+  RecordProtocol();
+  model_.RecordServiceMoments();
+  protocol_.removal_at = t + proto_.removal_delay;
+  if (proto_.stop_at_equilibrium) result_.end_phase = EndPhase::kEquilibrium;
+}
+
+void RunLoop::RemoveColumns(double t) {
+  sim_.RemoveColumns();
+  protocol_.events_at_removal = model_.failures().size();
+  result_.removal_time = t;
+  collapse_rest_.Reset(t);
+  SetAttribute("phase", "collapse");
+  RecordProtocol();
+}
+
+void RunLoop::ServiceFailure(double t) {
+  result_.service_status = ServiceStatus::kFailed;
+  result_.end_phase = EndPhase::kServiceFailure;
+  result_.equilibrium_time = t;
+  stop_ = true;
+}
+
+// ---- The energy watch --------------------------------------------------------------------------
+
+void RunLoop::EnergyBaseline() {
+  energy_start_ = model_.ComputeEnergies();
+  total_start_ = energy_start_.Total();
+  // Round-off of the budget's terms (gravitational energies of ~1e8 J carry ~1e-8 J).
+  energy_noise_ = 1e-9 * (std::abs(energy_start_.gravitational) + std::abs(total_start_)) + 1e-12;
+}
+
+bool RunLoop::EnergyGrew(const Energies& e) {
+  energy_scale_ = std::max(energy_scale_, e.MovedSince(energy_start_));
+  const double growth = e.Total() - total_start_;
+  if (energy_tolerance_ <= 0 || growth <= energy_noise_ ||
+      growth <= energy_tolerance_ * energy_scale_) {
+    return false;
+  }
+  std::ostringstream os;
+  os << "the total energy grew by " << growth << " J, " << 100 * growth / energy_scale_
+     << " % of the energy moved (" << energy_scale_ << " J; tolerance " << 100 * energy_tolerance_
+     << " %) by t = " << sim_.time() << " s (dt = " << dt_ << " s, stability estimate "
+     << sim_.dt_estimate() << " s from the " << ToString(sim_.stability().mode) << " mode of "
+     << model_.DescribeElement(sim_.stability().element) << ")";
+  energy_why_ = os.str();
+  return true;
+}
+
+// The state of a frame about to be written passes the energy watch first (a blown-up state
+// is not written); with a writer the frame's own energies are used, not computed twice.
+bool RunLoop::FrameIsSane() {
+  if (energy_tolerance_ <= 0) return true;
+  if (!writer_) return !EnergyGrew(model_.ComputeEnergies());
+  sim_.FillFrame(frame_);
+  frame_filled_ = true;
+  return !EnergyGrew(frame_.energies);
+}
+
+// ---- Output ------------------------------------------------------------------------------------
+
+void RunLoop::WriteFrame() {
+  if (!write_error_.empty()) return;
+  if (writer_) {
+    if (!frame_filled_) sim_.FillFrame(frame_);
+    try {
+      writer_->Append(frame_);
+    } catch (const WriteError& err) {
+      WriteFailed(err);
+      frame_filled_ = false;
+      return;
     }
   }
-  if (!write_error.empty()) {
-    result.status = "failed: write error: " + write_error;
-    result.end_phase = EndPhase::kWriteError;
-    result.exit_code = 1;
+  frame_filled_ = false;
+  ++result_.frames;
+}
+
+void RunLoop::WriteFailed(const WriteError& err) {
+  write_error_ = err.what();
+  writer_ = nullptr;
+  stop_ = true;
+}
+
+template <class T>
+void RunLoop::SetAttribute(const char* name, T value) {
+  if (!writer_) return;
+  try {
+    writer_->SetAttribute(name, value);
+  } catch (const WriteError& err) {
+    WriteFailed(err);
   }
-  result.peak_kinetic_energy = collapse_rest.peak();
-  result.steps = sim.steps() - first_step;  // the whole run's, also when resumed
-  result.wall_s = wall();
-  result.time = sim.time();
-  for (const FailureEvent& f : model.failures()) {
-    if (f.cause != FailureCause::kRemoved) ++result.failed_elements;
+}
+
+// The protocol's record as known so far. Written when a phase ends, not only at the end, so
+// that a run killed later (SIGKILL, a machine shut down) still says how its intact structure
+// carried the service load and when the columns went.
+void RunLoop::RecordProtocol() {
+  SetAttribute("service_status", ToString(result_.service_status));
+  SetAttribute("equilibrium_converged", result_.equilibrium_converged ? 1.0 : 0.0);
+  SetAttribute("equilibrium_time", result_.equilibrium_time);
+  SetAttribute("removal_time", result_.removal_time);
+  SetAttribute("plasticised_elements", static_cast<double>(model_.NumPlasticised()));
+}
+
+// The loop's state in a checkpoint, and back (a resumed run). `frames`: the frames kept.
+LoopState RunLoop::SaveLoop(std::int64_t frames) const {
+  LoopState l;
+  l.counters = {static_cast<std::int64_t>(protocol_.phase),
+                first_step_,
+                next_frame_,
+                frames,
+                static_cast<std::int64_t>(protocol_.events_at_removal),
+                plan_.total_steps,
+                plan_.steps_per_frame,
+                static_cast<std::int64_t>(result_.service_status)};
+  l.values = {control_.t_end,
+              protocol_.removal_at,
+              result_.equilibrium_converged ? 1.0 : 0.0,
+              result_.equilibrium_time,
+              result_.removal_time,
+              total_start_,
+              energy_noise_,
+              energy_scale_};
+  rest_.Save(&l.rest[0]);
+  collapse_rest_.Save(&l.rest[4]);
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    l.energy_start[i] = energy_start_.*kEnergyFields[i].member;
   }
-  if (proto.enabled && result.service_status == ServiceStatus::kNone) {
-    result.service_status = ServiceStatus::kUndetermined;
+  return l;
+}
+
+void RunLoop::RestoreLoop(const LoopState& l) {
+  protocol_.phase = static_cast<Phase>(l.counters[0]);
+  first_step_ = l.counters[1];
+  next_frame_ = l.counters[2];
+  result_.frames = l.counters[3];
+  protocol_.events_at_removal = static_cast<std::size_t>(l.counters[4]);
+  result_.service_status = static_cast<ServiceStatus>(l.counters[7]);
+  protocol_.removal_at = l.values[1];
+  result_.equilibrium_converged = l.values[2] != 0.0;
+  result_.equilibrium_time = l.values[3];
+  result_.removal_time = l.values[4];
+  total_start_ = l.values[5];
+  energy_noise_ = l.values[6];
+  energy_scale_ = l.values[7];
+  rest_.Restore(&l.rest[0]);
+  collapse_rest_.Restore(&l.rest[4]);
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    energy_start_.*kEnergyFields[i].member = l.energy_start[i];
   }
-  set_attribute("end_phase", ToString(result.end_phase));
-  if (proto.enabled) record_protocol();
-  set_attribute("failed_elements", static_cast<double>(result.failed_elements));
-  if (control.progress) {
-    RunProgress p{sim.time(),
-                  control.t_end,
-                  sim.steps(),
-                  result.wall_s,
-                  result.wall_s > 0 ? (sim.steps() - start_step) / result.wall_s : 0.0,
-                  result.frames};
-    control.progress(p);
+}
+
+void RunLoop::WriteCheckpoint(std::int64_t frames) {
+  if (!writer_ || control_.checkpoint_interval_s < 0 || checkpoint_step_ == sim_.steps()) return;
+  const double w0 = Wall();
+  sim_.SaveState(checkpoint_);
+  checkpoint_.frames = frames;
+  PutLoopState(checkpoint_, SaveLoop(frames));
+  try {
+    writer_->WriteCheckpoint(checkpoint_);
+    ++result_.checkpoints;
+    checkpoint_step_ = sim_.steps();
+  } catch (const WriteError& err) {
+    WriteFailed(err);
   }
-  return result;
+  last_checkpoint_wall_ = Wall();
+  result_.checkpoint_wall_s += last_checkpoint_wall_ - w0;
+}
+
+// Read the wall clock only here, after a frame.
+bool RunLoop::CheckpointDue() const {
+  return control_.checkpoint_interval_s == 0 ||
+         (control_.checkpoint_interval_s > 0 &&
+          Wall() - last_checkpoint_wall_ >= control_.checkpoint_interval_s);
+}
+
+void RunLoop::Progress(double wall) const {
+  const RunProgress p{sim_.time(),
+                      control_.t_end,
+                      sim_.steps(),
+                      wall,
+                      wall > 0 ? (sim_.steps() - start_step_) / wall : 0.0,
+                      result_.frames};
+  control_.progress(p);
+}
+
+// ---- The end -----------------------------------------------------------------------------------
+
+// (A run that ended here anyway, at rest or at the equilibrium, is not interrupted.)
+bool RunLoop::Interrupted(bool frame_now) {
+  if (stop_ || !control_.stop || !control_.stop->load()) return false;
+  result_.status = "interrupted";
+  result_.end_phase = EndPhase::kInterrupted;
+  result_.exit_code = 1;
+  // The state at the interruption as a last frame, unless this step's frame was just
+  // written. The checkpoint keeps only the regular frames: a resumed run drops that extra
+  // one and continues the series as if never stopped.
+  const std::int64_t regular_frames = result_.frames;
+  if (!frame_now) WriteFrame();
+  WriteCheckpoint(regular_frames);
+  return true;
+}
+
+RunResult RunLoop::Finish() {
+  if (!write_error_.empty()) {
+    result_.status = "failed: write error: " + write_error_;
+    result_.end_phase = EndPhase::kWriteError;
+    result_.exit_code = 1;
+  }
+  result_.peak_kinetic_energy = collapse_rest_.peak();
+  result_.steps = sim_.steps() - first_step_;  // the whole run's, also when resumed
+  result_.wall_s = Wall();
+  result_.time = sim_.time();
+  for (const FailureEvent& f : model_.failures()) {
+    if (f.cause != FailureCause::kRemoved) ++result_.failed_elements;
+  }
+  if (proto_.enabled && result_.service_status == ServiceStatus::kNone) {
+    result_.service_status = ServiceStatus::kUndetermined;
+  }
+  SetAttribute("end_phase", ToString(result_.end_phase));
+  if (proto_.enabled) RecordProtocol();
+  SetAttribute("failed_elements", static_cast<double>(result_.failed_elements));
+  if (control_.progress) Progress(result_.wall_s);
+  return result_;
+}
+
+}  // namespace
+
+RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control) {
+  RunLoop loop(sim, writer, control);
+  return loop.Run();
 }
 
 }  // namespace rubble
