@@ -447,6 +447,12 @@ class RunLoop {
   void Resume();
   void StartProtocol();
   void SolveStaticEquilibrium();
+  // A chunk of steps and what follows it.
+  std::int64_t StepsDone() const { return sim_.steps() - first_step_; }
+  void AdvanceChunk();
+  bool BlewUp();
+  bool OutputFrame();
+  void ReportProgress();
   // The protocol at a check: the current phase's rest detector, then its transitions.
   void CheckProtocol(bool& frame_now);
   void Apply(const Transition& tr, double t, bool at_rest, bool& frame_now);
@@ -542,40 +548,59 @@ RunResult RunLoop::Run() {
     EnergyBaseline();
     WriteFrame();
   }
-  while (!stop_ && sim_.steps() - first_step_ < plan_.total_steps) {
-    const std::int64_t remaining = first_step_ + plan_.total_steps - sim_.steps();
-    sim_.Advance(std::min({chunk_, remaining, next_frame_ - sim_.steps()}));
-    std::string why;
-    if (!sim_.StateIsSane(control_.max_speed, &why)) {
-      result_.status = "failed: integration blew up: " + why;
-      result_.end_phase = EndPhase::kBlowUp;
-      result_.exit_code = 1;  // the blown-up state is not written; earlier frames are kept
-      break;
-    }
-    bool frame_now = sim_.steps() == next_frame_ || sim_.steps() - first_step_ == plan_.total_steps;
+  while (!stop_ && StepsDone() < plan_.total_steps) {
+    AdvanceChunk();
+    if (BlewUp()) break;
+    bool frame_now = sim_.steps() == next_frame_ || StepsDone() == plan_.total_steps;
     CheckProtocol(frame_now);
-    if (frame_now && !FrameIsSane()) {
-      result_.status = "failed: integration blew up: " + energy_why_;
-      result_.end_phase = EndPhase::kBlowUp;
-      result_.exit_code = 1;
-      break;
-    }
-    if (frame_now) {
-      WriteFrame();
-      next_frame_ = sim_.steps() + plan_.steps_per_frame;
-      // A checkpoint right after the frame, unless the run ends here.
-      if (!stop_ && sim_.steps() - first_step_ < plan_.total_steps && CheckpointDue()) {
-        WriteCheckpoint(result_.frames);
-      }
-    }
-    const double w = Wall();
-    if (control_.progress && w - last_progress_ >= control_.progress_interval_s) {
-      last_progress_ = w;
-      Progress(w);
-    }
+    if (frame_now && !OutputFrame()) break;
+    ReportProgress();
     if (Interrupted(frame_now)) break;
   }
   return Finish();
+}
+
+// ---- The steps of a chunk -----------------------------------------------------------------------
+
+// Steps up to the next frame, at most a chunk, at most to t_end.
+void RunLoop::AdvanceChunk() {
+  const std::int64_t remaining = first_step_ + plan_.total_steps - sim_.steps();
+  sim_.Advance(std::min({chunk_, remaining, next_frame_ - sim_.steps()}));
+}
+
+// A non-finite or too fast state ends the run; it is not written, earlier frames are kept.
+bool RunLoop::BlewUp() {
+  std::string why;
+  if (sim_.StateIsSane(control_.max_speed, &why)) return false;
+  result_.status = "failed: integration blew up: " + why;
+  result_.end_phase = EndPhase::kBlowUp;
+  result_.exit_code = 1;
+  return true;
+}
+
+// The frame of this check after the energy watch (false: the run blew up, nothing written),
+// then a checkpoint right after it, unless the run ends here.
+bool RunLoop::OutputFrame() {
+  if (!FrameIsSane()) {
+    result_.status = "failed: integration blew up: " + energy_why_;
+    result_.end_phase = EndPhase::kBlowUp;
+    result_.exit_code = 1;
+    return false;
+  }
+  WriteFrame();
+  next_frame_ = sim_.steps() + plan_.steps_per_frame;
+  if (!stop_ && StepsDone() < plan_.total_steps && CheckpointDue()) {
+    WriteCheckpoint(result_.frames);
+  }
+  return true;
+}
+
+void RunLoop::ReportProgress() {
+  const double w = Wall();
+  if (control_.progress && w - last_progress_ >= control_.progress_interval_s) {
+    last_progress_ = w;
+    Progress(w);
+  }
 }
 
 // ---- The start ---------------------------------------------------------------------------------
