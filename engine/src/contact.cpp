@@ -536,16 +536,22 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
 }
 
 // The skin check (a step of a parallel region): the largest squared displacement since the
-// build of `list` into `worst`, shared by the team (a max reduction).
+// build of `list` into `worst`, shared by the team. A max over the threads' own maxima: an
+// orphaned `omp for reduction` on a reference is refused by clang (the reduction variable
+// must be shared, which it cannot see here); one barrier, as the reduction's.
 void ContactModel::SkinCheck(const NodeState& s, const NeighbourList& list, double& worst) const {
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const Vec3* x = s.x.data();
   const Vec3* x0 = list.x_build.data();
-#pragma omp for schedule(static) reduction(max : worst)
+  double mine = 0.0;
+#pragma omp for schedule(static) nowait
   for (std::int64_t i = 0; i < n; ++i) {
     const double d2 = (x[i] - x0[i]).squaredNorm();
-    worst = d2 > worst ? d2 : worst;
+    mine = d2 > mine ? d2 : mine;
   }
+#pragma omp critical(rubble_skin_check)
+  worst = mine > worst ? mine : worst;
+#pragma omp barrier
 }
 
 // The rebuild (a step of the parallel region): the new list, its scratch and statistics, and
