@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -254,15 +255,24 @@ TEST(AnalyzeCli, BadFilesGiveOneLineAndExitCode2) {
 }
 
 // With the renderer the same command writes the plots (then the test has nothing to check).
-TEST(AnalyzeCli, PlotsWithoutRendererIsAnError) {
+// `--plots` writes PNG charts with the renderer, and without it (RUBBLE_WITH_RENDER=OFF) is a
+// one-line error naming the option with exit 2: either way it is checked, never skipped.
+TEST(AnalyzeCli, PlotsNeedTheRenderer) {
   TempDir dir("cli_plots");
   const SceneB scene;
   const std::string good = dir.File("good.h5");
   scene.Write(good);
   std::string out, err;
-  const int code =
-      RunAnalyze(dir, "'" + good + "' --plots '" + dir.File("plots") + "'", &out, &err);
-  if (code == 0) GTEST_SKIP() << "this rubble has the renderer";
+  const std::string plots = dir.File("plots");
+  const int code = RunAnalyze(dir, "'" + good + "' --plots '" + plots + "'", &out, &err);
+  if (code == 0) {  // this rubble has the renderer: the charts are there
+    int pngs = 0;
+    for (const auto& f : std::filesystem::directory_iterator(plots)) {
+      if (f.path().extension() == ".png" && f.file_size() > 0) ++pngs;
+    }
+    EXPECT_GE(pngs, 1) << "no PNG written to " << plots;
+    return;
+  }
   EXPECT_EQ(code, 2);
   EXPECT_EQ(CountLines(err), 1) << err;
   EXPECT_NE(err.find("--plots"), std::string::npos) << err;
