@@ -684,9 +684,22 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
     const std::int32_t a = active[m];
     node_fd[a].setZero();
     node_t[a].setZero();
+    const Vec3 xa = x[a];
+    const double ra = radius[a];
     for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
+      // Pairs that do not touch (in a loose or moving heap, much of the list) stop at the
+      // law's own test (SpherePairContact's, d^2 < (ra + rb)^2, which the lanes repeat bit
+      // for bit): a miss, as in a lane, and only pairs that touch take the lanes.
+      const std::int32_t b = other[k];
+      const Vec3 dx = x[b] - xa;
+      const double rs = ra + radius[b];
+      const double d2 = dx.squaredNorm();
+      if (!(d2 < rs * rs)) {
+        if (shared[b]) other_loads[rev_slot[k]] = OtherLoads{};
+        if (springs && spring.commit) pair_xi[k] = Vec3::Zero();
+        continue;
+      }
       if (springs) {  // one pair at a time, with its spring (no SIMD lanes)
-        const std::int32_t b = other[k];
         Vec3 xi = pair_xi[k];
         const TangentialSpring ts{&xi, spring.dt, spring.kappa};
         PairLoads pl;
@@ -699,7 +712,7 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
       }
       lane_k[lanes] = k;
       lane_a[lanes] = a;
-      lane_b[lanes] = other[k];
+      lane_b[lanes] = b;
       if (++lanes == 2) {
         flush(2);
         lanes = 0;
