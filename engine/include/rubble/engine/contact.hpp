@@ -152,15 +152,17 @@ template <class L>
 
 // The viscous tangential law F_t = -min(mu F_n, gamma_t |v_t|) v_t / |v_t| at slip vt
 // (|vt|^2 = vt2), and its power -F_t . v_t. The minimum is compared squared: the viscous
-// branch (always, with the paper's mu) needs neither |v_t| nor a division.
+// branch (always, with the paper's mu) needs neither |v_t| nor a division, and the Coulomb
+// branch's square root and division are computed only when a lane takes it.
 template <class L, class V>
 [[gnu::always_inline]] inline V ViscousTangentialForce(const ContactCoefficients& c, L fn,
                                                        const V& vt, L vt2, L& power) {
   using simd::Splat;
   const L coulomb = Splat<L>(c.mu) * fn;
   const L gt = Splat<L>(c.gamma_t);
-  const L scale =
-      coulomb * coulomb < gt * gt * vt2 ? coulomb / simd::Sqrt(vt2) : gt;  // |F_t|/|v_t|
+  const auto coulomb_binds = coulomb * coulomb < gt * gt * vt2;
+  L scale = gt;  // |F_t|/|v_t|
+  if (simd::Any(coulomb_binds)) scale = coulomb_binds ? coulomb / simd::Sqrt(vt2) : gt;
   power = scale * vt2;
   return (-scale) * vt;
 }
