@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -542,6 +543,26 @@ std::vector<std::string> Point::Overrides(const SweepSpec& spec) const {
   return out;
 }
 
+// FNV-1a, 64 bit, of a file's bytes as 16 hex digits; empty when it cannot be read. A change
+// detector for the manifest (not a cryptographic hash).
+std::string FileDigest(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "";
+  std::uint64_t h = 14695981039346656037ull;
+  char buf[1 << 14];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= static_cast<unsigned char>(buf[i]);
+      h *= 1099511628211ull;
+    }
+    if (!in) break;
+  }
+  if (in.bad()) return "";
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  return hex;
+}
+
 SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option) {
   SweepSpec spec;
   spec.path = path;
@@ -557,6 +578,8 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
   if (bp.is_relative()) bp = fs::path(path).parent_path() / bp;
   spec.base = bp.lexically_normal().string();
   if (!fs::is_regular_file(spec.base)) Fail(path, "base", *base, "no such file: " + spec.base);
+  spec.base_digest = FileDigest(spec.base);
+  if (spec.base_digest.empty()) Fail(path, "base", *base, "cannot read " + spec.base);
   if (const toml::node* t = root.get("threads")) {
     const auto n = t->value<std::int64_t>();
     if (!n || *n < 1 || *n > 4096) Fail(path, "threads", TomlText(*t), "expected an integer >= 1");
@@ -712,6 +735,7 @@ std::vector<std::string> DescribePoints(const SweepSpec& spec) {
 Json Manifest(const SweepSpec& spec) {
   Json m;
   m["base"] = fs::absolute(spec.base).lexically_normal().string();
+  m["base_digest"] = spec.base_digest;
   m["threads"] = spec.threads;
   Json grid = Json::object();
   for (const auto& [k, v] : spec.grid) grid[k] = v;
@@ -1026,11 +1050,24 @@ void CheckManifest(const SweepSpec& spec, const std::string& dir) {
     } catch (const Json::exception&) {
       throw InputError(path.string() + ": not a sweep manifest: use a new -o directory");
     }
-    if (have != want) {
+    const bool legacy = have.is_object() && !have.contains("base_digest");  // before digests
+    Json have_rest = have, want_rest = want;
+    if (have_rest.is_object()) have_rest.erase("base_digest");
+    want_rest.erase("base_digest");
+    if (have_rest != want_rest) {
       throw InputError("-o: value '" + dir + "': holds another sweep (" + path.string() +
                        " differs from " + spec.path + "): use a new -o directory");
     }
-    return;
+    if (!legacy && have["base_digest"] != want["base_digest"]) {
+      throw InputError("-o: value '" + dir + "': its sweep ran another version of the base scene " +
+                       spec.base + " (content changed since " + path.string() +
+                       " was written): use a new -o directory, or restore the scene");
+    }
+    if (!legacy) return;
+    std::fprintf(stderr,
+                 "sweep: warning: %s predates base-scene digests: the points already run are "
+                 "assumed to have run %s as it is now; its digest is recorded from here on\n",
+                 path.string().c_str(), spec.base.c_str());
   }
   std::ofstream out(path);
   out << want.dump(1) << '\n';

@@ -61,7 +61,10 @@ struct BoundarySpec {
 struct SweepSpec {
   std::string path;  // the sweep file
   std::string base;  // the base scene, resolved against the sweep file's directory
-  int threads = 1;   // per run
+  // FNV-1a (64 bit, hex) of the base scene's bytes when the sweep was loaded: the manifest
+  // records it, so a sweep resumed after its base scene changed is refused, not mixed.
+  std::string base_digest;
+  int threads = 1;                                                     // per run
   std::vector<std::pair<std::string, std::vector<std::string>>> grid;  // key -> TOML values
   std::vector<Setting> set;
   std::optional<BoundarySpec> boundary;

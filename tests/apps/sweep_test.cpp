@@ -196,6 +196,46 @@ TEST_F(Sweep, DirectoryOfAnotherSweepIsRefused) {
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
 }
 
+// A resumed sweep whose base scene changed would mix points of two scenes in one table: the
+// manifest's digest of the base refuses it; a manifest written before digests is taken as is,
+// with a warning, and gets the digest.
+TEST_F(Sweep, ResumeAfterTheBaseSceneChangedIsRefused) {
+  const fs::path base = dir_ / "base.toml";
+  fs::copy_file(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-column-removal.toml", base);
+  const fs::path sweep = dir_ / "own_base.toml";
+  {
+    std::ofstream out(sweep);
+    out << "base = \"base.toml\"\n[grid]\n\"frame.alpha\" = [1.2]\n[set]\n" << SmallFrame(0.05);
+  }
+  const fs::path out = dir_ / "out";
+  const std::string args = "'" + sweep.string() + "' -o '" + out.string() + "' --no-plots";
+  std::string err;
+  ASSERT_EQ(Run(args, &err), 0) << err;
+  const std::string manifest = ReadText(out / "sweep.json");
+  ASSERT_NE(manifest.find("\"base_digest\""), std::string::npos) << manifest;
+  EXPECT_EQ(Run(args, &err), 0) << err;  // the same scene: resumes (nothing left to run)
+  {
+    std::ofstream app(base, std::ios::app);
+    app << "# edited after the sweep started\n";
+  }
+  EXPECT_EQ(Run(args, &err), 2);
+  EXPECT_NE(err.find("another version of the base scene"), std::string::npos) << err;
+  EXPECT_NE(err.find("base.toml"), std::string::npos) << err;
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+  // A manifest without the digest (an older rubble): accepted, with a warning, and updated.
+  nlohmann::ordered_json m = nlohmann::ordered_json::parse(manifest);  // the key order kept
+  m.erase("base_digest");
+  {
+    std::ofstream o(out / "sweep.json");
+    o << m.dump(1) << "\n";
+  }
+  EXPECT_EQ(Run(args, &err), 0) << err;
+  EXPECT_NE(err.find("predates base-scene digests"), std::string::npos) << err;
+  EXPECT_NE(ReadText(out / "sweep.json").find("\"base_digest\""), std::string::npos);
+  EXPECT_EQ(Run(args, &err), 0) << err;
+  EXPECT_EQ(err.find("predates"), std::string::npos) << err;
+}
+
 TEST_F(Sweep, TwoMpiRanksGiveTheLocalTable) {
   if (std::system("command -v mpirun >/dev/null 2>&1") != 0) {
     GTEST_FAIL() << "mpirun not found: scripts/install-deps.sh installs openmpi-bin";
