@@ -172,11 +172,10 @@ int RunScene(const RunArgs& a, Scene& scene) {
   std::fprintf(stderr,
                "rubble: %zu nodes, %zu elements, %s, %d thread(s)\n"
                "rubble: dt = %.4g s (%s); stability estimate %.4g s (omega_max = %.4g rad/s, "
-               "%s mode of %s)\n",
+               "%s)\n",
                model.NumNodes(), model.NumElements(), sim.integrator().Name(), threads, sim.dt(),
                opt.dt ? "from the scene" : "derived", sim.dt_estimate(), sim.stability().omega_max,
-               ToString(sim.stability().mode),
-               model.DescribeElement(sim.stability().element).c_str());
+               model.DescribeStability(sim.stability()).c_str());
   if (scene.simulation.inertia_scale_auto || model.inertia_scale() != 1.0) {
     std::fprintf(stderr, "rubble: rotational inertia x %.4g (%s)\n", model.inertia_scale(),
                  scene.simulation.inertia_scale_auto ? "inertia_scale = \"auto\"" : "the scene's");

@@ -665,6 +665,12 @@ std::string Model::DescribeElement(std::int32_t e) const {
   return os.str();
 }
 
+std::string Model::DescribeStability(const StabilityEstimate& s) const {
+  std::string text = std::string(ToString(s.mode)) + " mode";
+  if (s.element >= 0) text += " of " + DescribeElement(s.element);
+  return text;
+}
+
 void Model::FillRunStatic(RunStatic& run) const {
   const NodeState& s = nodes_;
   const std::size_t n = s.size(), m = elements_.size();

@@ -194,8 +194,7 @@ bool Simulation::StateIsSane(double max_speed, std::string* why) const {
         else
           os << "speed " << std::sqrt(v2) << " m/s > " << max_speed << " m/s";
         os << " (dt = " << dt_ << " s, stability estimate " << dt_estimate_ << " s from the "
-           << ToString(stability_.mode) << " mode of "
-           << model_->DescribeElement(stability_.element) << ")";
+           << model_->DescribeStability(stability_) << ")";
         *why = os.str();
       }
       return false;
@@ -765,8 +764,7 @@ bool RunLoop::EnergyGrew(const Energies& e) {
   os << "the total energy grew by " << growth << " J, " << 100 * growth / energy_scale_
      << " % of the energy moved (" << energy_scale_ << " J; tolerance " << 100 * energy_tolerance_
      << " %) by t = " << sim_.time() << " s (dt = " << dt_ << " s, stability estimate "
-     << sim_.dt_estimate() << " s from the " << ToString(sim_.stability().mode) << " mode of "
-     << model_.DescribeElement(sim_.stability().element) << ")";
+     << sim_.dt_estimate() << " s from the " << model_.DescribeStability(sim_.stability()) << ")";
   energy_why_ = os.str();
   return true;
 }

@@ -123,6 +123,9 @@ class Model {
   static constexpr double kAutoInertiaScaleMax = 10.0;
   // One-line description of element e for messages.
   std::string DescribeElement(std::int32_t e) const;
+  // Where a stability estimate came from, for messages: "translational mode of element 12
+  // (...)", or the mode alone where no element gave it ("contact damping mode").
+  std::string DescribeStability(const StabilityEstimate& s) const;
 
   const std::vector<LoadRecord>& loads() const { return loads_; }
   const Vec3& gravity() const { return gravity_; }
