@@ -79,6 +79,13 @@ add_test(NAME xdmf_meshio_reads_back
           --rubble $<TARGET_FILE:rubble> --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(xdmf_meshio_reads_back PROPERTIES TIMEOUT 300)
 
+# The LAMMPS comparison's lattice pile (bench/make_lattice_pile.py): both files hold the same
+# spheres and rubble runs the scene as bench/run_contact_comparison.sh does.
+add_test(NAME bench_lattice_pile_files_agree
+  COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bench/test_lattice_pile.py
+          --rubble $<TARGET_FILE:rubble> --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(bench_lattice_pile_files_agree PROPERTIES TIMEOUT 120)
+
 # The hostile-input corpus (tests/hostile/, docs/RELIABILITY.md "Hostile inputs"): malformed,
 # absurd and damaged scenes, run files, sweep and study files against every subcommand, each
 # checked for exit 2 and one line naming the file, no crash, no hang and no output written on

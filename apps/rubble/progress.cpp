@@ -23,8 +23,9 @@ void ProgressPrinter::operator()(const RunProgress& p) {
                  p.t_end, p.steps_per_s, eta);
     std::fflush(stderr);
     open_line_ = true;
-  } else if (p.wall_s - last_line_wall_ >= 10.0 || frac >= 1.0) {
+  } else if (!done_line_ && (p.wall_s - last_line_wall_ >= 10.0 || frac >= 1.0)) {
     last_line_wall_ = p.wall_s;
+    done_line_ = frac >= 1.0;  // the last frame and the end both report t_end: one line
     std::fprintf(stderr,
                  "progress: t = %.4g / %.4g s (%.0f%%), %lld steps, %.0f steps/s, ETA %.0f s\n",
                  p.time, p.t_end, 100 * frac, static_cast<long long>(p.steps), p.steps_per_s, eta);

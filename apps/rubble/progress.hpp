@@ -12,7 +12,7 @@ class ProgressPrinter {
   void Finish();
 
  private:
-  bool tty_ = false, quiet_ = false, open_line_ = false;
+  bool tty_ = false, quiet_ = false, open_line_ = false, done_line_ = false;
   double last_line_wall_ = -1e30;
 };
 

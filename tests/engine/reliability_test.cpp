@@ -203,6 +203,24 @@ TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
 // ---------------------------------------------------------------------------------------------
 // 2. One writer per file
 
+// Progress to a file (not a terminal): lines at most every 10 s and one at the end; the last
+// frame and the end of the run both report t = t_end, which gives one line, not two.
+TEST(Progress, ToAFileEndsWithOneLineAtTheEnd) {
+  const ScopedDir scoped;
+  const Result r =
+      Rubble({"run", Cantilever(), "-o", (scoped.path / "c.h5").string(), "--t-end", "0.01",
+              "--set", "simulation.output_interval=0.01"},  // the last frame at the end
+             scoped.path);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::size_t at_end = 0, pos = 0;
+  while ((pos = r.err.find("(100%)", pos)) != std::string::npos) {
+    ++at_end;
+    ++pos;
+  }
+  EXPECT_EQ(at_end, 1u) << r.err;
+  EXPECT_NE(r.err.find(" / 0.01 s (100%)"), std::string::npos) << r.err;
+}
+
 TEST(OneWriter, ExistingOutputNeedsForce) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
