@@ -44,9 +44,12 @@ def sanitizer_env():
     return env
 
 
+# The sanitizers' own frames and their interceptors of libc's allocation, string and memory
+# functions (an HDF5 fault often surfaces in the strcmp or memcpy it called: frame #0 is then
+# the interceptor inside the fuzzer binary, frame #1 libhdf5).
 SANITIZER_FRAME = re.compile(r"^(__interceptor_|__asan|__sanitizer|__ubsan|__lsan|malloc$|calloc$|"
-                             r"realloc$|free$|operator new|operator delete|memcpy$|memmove$|"
-                             r"memset$|strlen$|__libc|raise$|abort$|fuzzer::)")
+                             r"realloc$|free$|operator new|operator delete|(?:str|mem|wcs)[a-z]*$|"
+                             r"bcmp$|__libc|raise$|abort$|fuzzer::)")
 
 
 def classify(fuzzer, artifact):
