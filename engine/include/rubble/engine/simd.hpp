@@ -37,7 +37,6 @@ inline double Dot(const Vec3& a, const Vec3& b) { return a.dot(b); }
 inline double SquaredNorm(const Vec3& a) { return a.squaredNorm(); }
 inline Vec3 Cross(const Vec3& a, const Vec3& b) { return a.cross(b); }
 // A one-lane mask is a bool.
-inline bool All(bool m) { return m; }
 inline bool Any(bool m) { return m; }
 
 #if RUBBLE_SIMD
