@@ -96,6 +96,15 @@ class Study : public ::testing::Test {
   fs::path dir_;
 };
 
+// The portal problem's small frame, its ensemble and its reference method (several tests).
+const std::string kSmallPortal =
+    "[problem.set]\n\"frame.cells\" = [2, 1, 1]\n\"frame.alpha\" = 1.2\n"
+    "\"frame.beta\" = 0.0\n\"protocol.remove\" = [[1, 0, 1]]\n"
+    "\"protocol.relax_t_max\" = 0.05\n\"protocol.perturbation\" = 1e-4\n"
+    "\"simulation.t_end\" = 0.3\n"
+    "[problem.reference]\n\"simulation.integrator\" = \"gear5\"\n"
+    "\"simulation.dt_safety\" = 0.25\n\"simulation.inertia_scale\" = 1\n";
+
 // The head of a [[problem]] on a shipped example scene.
 std::string ProblemHead(const std::string& name, const std::string& example) {
   return "[[problem]]\nname = \"" + name + "\"\nbase = \"" + RUBBLE_SOURCE_DIR + "/examples/" +
@@ -111,15 +120,9 @@ TEST_F(Study, ClosedFormAndEnsembleErrorsWithDefaultAndParetoFront) {
                          "\"simulation.dt_safety\" = [0.25, 1.9]\n"
                          "[[problem.measure]]\nname = \"tip\"\nnode = 8\ncomponent = \"z\"\n"
                          "exact = -0.0105351\n"
-                      << ProblemHead("portal", "frame-column-removal.toml")
-                      << "seeds = [1, 2]\n"
-                         "[problem.set]\n\"frame.cells\" = [2, 1, 1]\n\"frame.alpha\" = 1.2\n"
-                         "\"frame.beta\" = 0.0\n\"protocol.remove\" = [[1, 0, 1]]\n"
-                         "\"protocol.relax_t_max\" = 0.05\n\"protocol.perturbation\" = 1e-4\n"
-                         "\"simulation.t_end\" = 0.3\n"
-                         "[problem.reference]\n\"simulation.integrator\" = \"gear5\"\n"
-                         "\"simulation.dt_safety\" = 0.25\n\"simulation.inertia_scale\" = 1\n"
-                         "[problem.choices]\n\"simulation.dt_safety\" = [1.6]\n"
+                      << ProblemHead("portal", "frame-column-removal.toml") << "seeds = [1, 2]\n"
+                      << kSmallPortal
+                      << "[problem.choices]\n\"simulation.dt_safety\" = [1.6]\n"
                          "[[problem.measure]]\nname = \"failed\"\ncolumn = \"failed\"\n";
   std::string err;
   ASSERT_EQ(RunOn(file, " --jobs 2", &err), 0) << err;
@@ -172,13 +175,8 @@ TEST_F(Study, ChoiceEnsembleIsTheMembersMean) {
   std::ofstream(file) << ProblemHead("portal", "frame-column-removal.toml")
                       << "seeds = [1, 2]\nchoice_seeds = [3, 4]\n"
                          "default = { \"simulation.inertia_scale\" = \"auto\" }\n"
-                         "[problem.set]\n\"frame.cells\" = [2, 1, 1]\n\"frame.alpha\" = 1.2\n"
-                         "\"frame.beta\" = 0.0\n\"protocol.remove\" = [[1, 0, 1]]\n"
-                         "\"protocol.relax_t_max\" = 0.05\n\"protocol.perturbation\" = 1e-4\n"
-                         "\"simulation.t_end\" = 0.3\n"
-                         "[problem.reference]\n\"simulation.integrator\" = \"gear5\"\n"
-                         "\"simulation.dt_safety\" = 0.25\n\"simulation.inertia_scale\" = 1\n"
-                         "[problem.choices]\n\"simulation.inertia_scale\" = [1, \"auto\"]\n"
+                      << kSmallPortal
+                      << "[problem.choices]\n\"simulation.inertia_scale\" = [1, \"auto\"]\n"
                          "[[problem.measure]]\nname = \"failed\"\ncolumn = \"failed\"\n";
   std::string err;
   ASSERT_EQ(RunOn(file, " --jobs 2", &err), 0) << err;
