@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include "hdf5_util.hpp"
@@ -238,6 +239,18 @@ struct RunReader::Impl {
     return a->number;
   }
 
+  // A number attribute that must be an integer of int's range (a count, an index).
+  int IntAttr(hid_t obj, const std::string& where, const std::string& name) const {
+    const double v = NumberAttr(obj, where, name);
+    if (!(v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max()) ||
+        v != std::floor(v)) {
+      std::ostringstream os;
+      os << "attribute '" << where << name << "': value " << v << " is not an integer";
+      Error(os.str());
+    }
+    return static_cast<int>(v);
+  }
+
   // Reads row k of a [F, rest...] series (rest = row dims) into `out`.
   bool ReadRow(const Id& dset, Kind kind, hsize_t k, const std::vector<hsize_t>& rest,
                void* out) const {
@@ -406,7 +419,7 @@ void RunReader::Impl::Open() {
     Id frame = h5::Group(H5Gopen2(root, "frame", H5P_DEFAULT));
     if (!frame) Error("group '/frame': cannot open: " + h5::ErrorText());
     for (const auto& f : kFrameIntFields) {
-      run.frame.*f.member = static_cast<int>(NumberAttr(frame.get(), "/frame/", f.name));
+      run.frame.*f.member = IntAttr(frame.get(), "/frame/", f.name);
     }
     for (const auto& f : kFrameDoubleFields) {
       run.frame.*f.member = NumberAttr(frame.get(), "/frame/", f.name);
