@@ -128,10 +128,24 @@ Model::Model(const Scene& scene) {
   adj_ = std::move(adjacency.entry);
 
   loads_ = scene.loads;
+  load_offset_.assign(n + 1, 0);
+  for (const LoadRecord& l : loads_) ++load_offset_[l.node + 1];
+  for (std::size_t i = 0; i < n; ++i) load_offset_[i + 1] += load_offset_[i];
+  load_index_.assign(loads_.size(), 0);
+  {
+    std::vector<std::int32_t> next(load_offset_.begin(), load_offset_.end() - 1);
+    for (std::size_t r = 0; r < loads_.size(); ++r) {
+      load_index_[next[loads_[r].node]++] = static_cast<std::int32_t>(r);
+    }
+  }
+  for (std::size_t r = 0; r < loads_.size(); ++r) {
+    if (loads_[r].moment.squaredNorm() > 0) moment_loads_.push_back(static_cast<std::int32_t>(r));
+  }
   gravity_ = scene.simulation.gravity;
   global_damping_ = scene.simulation.global_damping;
   has_frame_ = scene.frame.has_value();
   if (has_frame_) frame_ = *scene.frame;
+  beam_batch_ = BeamBatchKernel();
   thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
   contacts_.Initialize(scene.contact, nodes_, elements_, scene.source_path);
   inertia_scale_ = scene.simulation.inertia_scale;
@@ -290,7 +304,9 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     live_dirty_ = false;
   }
   const std::int64_t m = static_cast<std::int64_t>(live_.size());
-  const std::int64_t batches = (m + kBeamBatch - 1) / kBeamBatch;
+  const BeamBatchFn kinematics = beam_batch_.fn;
+  const int width = beam_batch_.width;
+  const std::int64_t batches = (m + width - 1) / width;
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
   const Vec3 g = load_factor_ * gravity_;
@@ -302,7 +318,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   {
     const int tid = omp_get_thread_num();
     double power = 0.0, plastic_work = 0.0, failed = 0.0;
-    // The intact elements in batches of kBeamBatch (in element order; a short last batch
+    // The intact elements in batches of `width` (in element order; a short last batch
     // repeats its last element): the kinematics of a batch in SIMD lanes (beam_batch.hpp), the
     // laws per element. Failed elements are left out, so they neither cost a lane nor, with
     // their arbitrary rotations, send a batch down the scalar path. Batches, not elements, are
@@ -310,14 +326,14 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     // depend on the thread count.
 #pragma omp for schedule(static)
     for (std::int64_t bi = 0; bi < batches; ++bi) {
-      const std::int64_t k0 = bi * kBeamBatch;
-      const int count = static_cast<int>(std::min<std::int64_t>(kBeamBatch, m - k0));
-      const BeamParams* lanes[kBeamBatch];
-      for (int j = 0; j < kBeamBatch; ++j) {
+      const std::int64_t k0 = bi * width;
+      const int count = static_cast<int>(std::min<std::int64_t>(width, m - k0));
+      const BeamParams* lanes[kMaxBeamBatch];
+      for (int j = 0; j < width; ++j) {
         lanes[j] = &elements_[live[k0 + std::min(j, count - 1)]];
       }
-      BeamKinematics kin[kBeamBatch];
-      BeamComputeKinematicsBatch(lanes, s.x.data(), s.q.data(), s.v.data(), s.w.data(), kin);
+      BeamKinematics kin[kMaxBeamBatch];
+      kinematics(lanes, s.x.data(), s.q.data(), s.v.data(), s.w.data(), kin);
       for (int j = 0; j < count; ++j) {
         const std::int64_t e = live[k0 + j];
         const BeamParams& p = elements_[e];
@@ -373,16 +389,17 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
         t -= (c * s.inertia[i]) * s.w[i];
         power += c * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
       }
+      for (std::int32_t r = load_offset_[i]; r < load_offset_[i + 1]; ++r) {
+        const LoadRecord& l = loads_[load_index_[r]];
+        f += load_factor_ * l.force;
+        t += load_factor_ * l.moment;
+      }
       out.f[i] = f;
       out.t[i] = t;
     }
     partials[tid * 8] = power;  // one cache line per thread
     partials[tid * 8 + 1] = plastic_work;
     partials[tid * 8 + 2] = failed;
-  }
-  for (const LoadRecord& l : loads_) {
-    out.f[l.node] += load_factor_ * l.force;
-    out.t[l.node] += load_factor_ * l.moment;
   }
   contacts_.AddForces(nodes_, intact_.data(), out, nt, time_, commit);
   double total = 0.0, any_failed = 0.0;
@@ -404,8 +421,9 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
 }
 
 void Model::AccumulateExternalWork(double dt) {
-  for (const LoadRecord& l : loads_) {
-    if (l.moment.squaredNorm() > 0) moment_work_ += dt * l.moment.dot(nodes_.w[l.node]);
+  for (const std::int32_t r : moment_loads_) {
+    const LoadRecord& l = loads_[r];
+    moment_work_ += dt * l.moment.dot(nodes_.w[l.node]);
   }
   contact_dissipated_ += dt * contacts_.DissipatedPower(nodes_, threads_);
 }

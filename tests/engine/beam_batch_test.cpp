@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -22,15 +23,18 @@ struct Batch {
   std::vector<BeamParams> elements;
 };
 
-Batch MakeBatch(std::mt19937& rng, int n, double scale) {
+// aligned: chords near world x and body frames near the world's, as in a frame's beams, so that
+// every lane takes the common path at small `scale`.
+Batch MakeBatch(std::mt19937& rng, int n, double scale, bool aligned = false) {
   std::uniform_real_distribution<double> u(-1, 1);
   auto random_vec = [&] { return Vec3(u(rng), u(rng), u(rng)); };
   Batch b;
   for (int e = 0; e < n; ++e) {
     const Vec3 x0 = 10.0 * random_vec();
-    const Vec3 chord = (0.2 + 0.3 * std::abs(u(rng))) * random_vec().normalized();
-    const Quat q0 = QuatFromRotationVector(2.0 * random_vec());
-    const Quat q1 = QuatFromRotationVector(2.0 * random_vec());
+    const Vec3 dir = aligned ? Vec3(Vec3::UnitX() + 0.1 * random_vec()) : random_vec();
+    const Vec3 chord = (0.2 + 0.3 * std::abs(u(rng))) * dir.normalized();
+    const Quat q0 = QuatFromRotationVector((aligned ? 0.1 : 2.0) * random_vec());
+    const Quat q1 = QuatFromRotationVector((aligned ? 0.1 : 2.0) * random_vec());
     // Rest frame: e1 along the chord, e3 from world z (as the Model builds it).
     Mat3 rest;
     rest.col(0) = chord.normalized();
@@ -100,7 +104,8 @@ TEST(BeamBatch, SmallRotationsMatchScalarKernel) {
     BeamKinematics k[kBeamBatch];
     const BeamParams* lanes[kBeamBatch];
     for (int i = 0; i < kBeamBatch; ++i) lanes[i] = &b.elements[e0 + i];
-    simd += beam_simd::Kinematics(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), k);
+    simd +=
+        beam_simd::Kinematics<kBeamBatch>(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), k);
   }
   EXPECT_GT(simd, 0);
 #endif
@@ -134,6 +139,69 @@ TEST(BeamBatch, GatheredAndRepeatedLanesMatchScalarKernel) {
       BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
                             b.w[p.n0], b.w[p.n1], one);
       ExpectSame(batch[i], one, static_cast<int>(lanes[i] - b.elements.data()));
+    }
+  }
+}
+
+// The run-time kernels (beam_batch.cpp: 4 lanes where the CPU has AVX, the build's own width)
+// give every lane the scalar kernel's result bit for bit, on the common path and off it: the
+// choice of width never changes a trajectory.
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool SameBits(const Vec3& a, const Vec3& b) {
+  return SameBits(a.x(), b.x()) && SameBits(a.y(), b.y()) && SameBits(a.z(), b.z());
+}
+void ExpectBitwiseSame(const BeamKinematics& a, const BeamKinematics& b, int e, int width) {
+  EXPECT_TRUE(SameBits(a.e1, b.e1) && SameBits(a.e2, b.e2) && SameBits(a.e3, b.e3) &&
+              SameBits(a.theta0, b.theta0) && SameBits(a.theta1, b.theta1) && SameBits(a.L, b.L) &&
+              SameBits(a.strain, b.strain) && SameBits(a.strain_rate, b.strain_rate) &&
+              SameBits(a.twist_rate, b.twist_rate) && SameBits(a.bend_rate[0], b.bend_rate[0]) &&
+              SameBits(a.bend_rate[1], b.bend_rate[1]) &&
+              SameBits(a.bend_rate[2], b.bend_rate[2]) && SameBits(a.bend_rate[3], b.bend_rate[3]))
+      << "element " << e << ", width " << width;
+}
+
+TEST(BeamBatch, RunTimeKernelsMatchScalarKernelBitForBit) {
+  std::vector<BeamBatchChoice> kernels;
+  for (int width : {2, 4}) {
+    const BeamBatchChoice k = BeamBatchKernelOfWidth(width);
+    if (k.fn != nullptr) kernels.push_back(k);
+  }
+  ASSERT_FALSE(kernels.empty());
+  EXPECT_EQ(kernels.front().width, kBeamBatch);  // the build's own width is always there
+  const BeamBatchChoice chosen = BeamBatchKernel();
+  EXPECT_TRUE(chosen.width == kBeamBatch || chosen.width == 4);
+  std::mt19937 rng(9);
+  for (double scale : {1e-3, 0.5}) {  // common path; lanes leaving it
+    const Batch b = MakeBatch(rng, 64 * kMaxBeamBatch, scale, /*aligned=*/scale < 0.01);
+    for (const BeamBatchChoice& kernel : kernels) {
+      int simd_batches = 0;
+      for (std::size_t e0 = 0; e0 + kernel.width <= b.elements.size(); e0 += kernel.width) {
+        const BeamParams* lanes[kMaxBeamBatch];
+        for (int i = 0; i < kernel.width; ++i) lanes[i] = &b.elements[e0 + i];
+        BeamKinematics batch[kMaxBeamBatch];
+        kernel.fn(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), batch);
+#if RUBBLE_SIMD
+        BeamKinematics probe[kMaxBeamBatch];
+        simd_batches += kernel.width == 4
+                            ? 0  // only callable from the AVX kernel itself
+                            : beam_simd::Kinematics<kBeamBatch>(lanes, b.x.data(), b.q.data(),
+                                                                b.v.data(), b.w.data(), probe);
+#endif
+        for (int i = 0; i < kernel.width; ++i) {
+          const BeamParams& p = *lanes[i];
+          BeamKinematics one;
+          BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
+                                b.w[p.n0], b.w[p.n1], one);
+          ExpectBitwiseSame(batch[i], one, static_cast<int>(e0) + i, kernel.width);
+        }
+      }
+#if RUBBLE_SIMD
+      // Aligned small deformations: every batch on the lanes' path (so the 4-lane kernel's
+      // lanes are what the comparison above checked).
+      if (scale < 0.01 && kernel.width == kBeamBatch) {
+        EXPECT_EQ(simd_batches, static_cast<int>(b.elements.size()) / kernel.width);
+      }
+#endif
     }
   }
 }

@@ -22,6 +22,8 @@ namespace rubble {
 
 // Elements per BeamComputeKinematicsBatch call: 4 with AVX (one 256-bit register per
 // quantity), 2 with SSE2, 1 without GCC vector extensions. Wider batches run out of registers.
+// A build without AVX (the default x86-64 target) still runs batches of 4 on a CPU that has
+// it: BeamBatchKernel() chooses at run time (beam_batch.cpp); kMaxBeamBatch bounds both.
 #if RUBBLE_SIMD && defined(__AVX__)
 inline constexpr int kBeamBatch = 4;
 #elif RUBBLE_SIMD
@@ -29,15 +31,12 @@ inline constexpr int kBeamBatch = 2;
 #else
 inline constexpr int kBeamBatch = 1;
 #endif
+inline constexpr int kMaxBeamBatch = RUBBLE_SIMD ? 4 : 1;
 
 #if RUBBLE_SIMD
 namespace beam_simd {
 
-// The lane arithmetic is simd.hpp's.
-using Lanes = simd::Pack<kBeamBatch>;
-using Mask = simd::Mask<kBeamBatch>;
-using V3 = simd::V3<Lanes>;
-using Q4 = simd::Q4<Lanes>;
+// The lane arithmetic is simd.hpp's; W lanes of doubles.
 using simd::All;
 using simd::AxisY;
 using simd::ConjMul;
@@ -47,42 +46,41 @@ using simd::Lane;
 using simd::Mul;
 using simd::NegateWhere;
 using simd::Sqrt;
-template <class Get>
-inline V3 Gather3(Get get) {
-  return simd::Gather3<Lanes>(get);
-}
-template <class Get>
-inline Q4 GatherQ(Get get) {
-  return simd::GatherQ<Lanes>(get);
-}
 
 // RotationVectorFromScaledQuat's series branch; false when a lane needs the other branch.
-inline bool RotationVector(const Q4& q, Lanes inv_n2, V3& out) {
-  const Lanes v2 = (q.x * q.x + q.y * q.y) + q.z * q.z;
-  const Lanes s2 = v2 * inv_n2;
+template <class L>
+inline bool RotationVector(const simd::Q4<L>& q, L inv_n2, simd::V3<L>& out) {
+  const L v2 = (q.x * q.x + q.y * q.y) + q.z * q.z;
+  const L s2 = v2 * inv_n2;
   if (!All(s2 < 2.5e-3)) return false;
-  const Lanes s4 = s2 * s2;
-  const Lanes lo = 2.0 + s2 * (1.0 / 3.0);
-  const Lanes hi = 3.0 / 20.0 + s2 * (5.0 / 56.0);
-  const Lanes f = NegateWhere(q.w < 0.0, (lo + s4 * (hi + s4 * (35.0 / 576.0))) * Sqrt(inv_n2));
+  const L s4 = s2 * s2;
+  const L lo = 2.0 + s2 * (1.0 / 3.0);
+  const L hi = 3.0 / 20.0 + s2 * (5.0 / 56.0);
+  const L f = NegateWhere(q.w < 0.0, (lo + s4 * (hi + s4 * (35.0 / 576.0))) * Sqrt(inv_n2));
   out = {f * q.x, f * q.y, f * q.z};
   return true;
 }
 
-// BeamComputeKinematics for *p[0 .. kBeamBatch), lane-wise; false (k untouched) when a lane
-// leaves the common path. The elements need not be consecutive, and a lane may repeat another.
+// BeamComputeKinematics for *p[0 .. W), lane-wise; false (k untouched) when a lane leaves the
+// common path. The elements need not be consecutive, and a lane may repeat another.
+template <int W>
 inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q, const Vec3* v,
                        const Vec3* w, BeamKinematics* k) {
+  using Lanes = simd::Pack<W>;
+  using V3 = simd::V3<Lanes>;
+  using Q4 = simd::Q4<Lanes>;
   struct Ref {  // p[i] reads as before: the element of lane i
     const BeamParams* const* pp;
     const BeamParams& operator[](int i) const { return *pp[i]; }
   } p{pp};
-  const V3 x0 = Gather3([&](int i) -> const Vec3& { return x[p[i].n0]; });
-  const V3 x1 = Gather3([&](int i) -> const Vec3& { return x[p[i].n1]; });
-  const Q4 q0 = GatherQ([&](int i) -> const Quat& { return q[p[i].n0]; });
-  const Q4 q1 = GatherQ([&](int i) -> const Quat& { return q[p[i].n1]; });
-  const Q4 b0 = GatherQ([&](int i) -> const Quat& { return p[i].b0; });
-  const Q4 b1 = GatherQ([&](int i) -> const Quat& { return p[i].b1; });
+  auto gather3 = [](auto get) { return simd::Gather3<Lanes>(get); };
+  auto gather_q = [](auto get) { return simd::GatherQ<Lanes>(get); };
+  const V3 x0 = gather3([&](int i) -> const Vec3& { return x[p[i].n0]; });
+  const V3 x1 = gather3([&](int i) -> const Vec3& { return x[p[i].n1]; });
+  const Q4 q0 = gather_q([&](int i) -> const Quat& { return q[p[i].n0]; });
+  const Q4 q1 = gather_q([&](int i) -> const Quat& { return q[p[i].n1]; });
+  const Q4 b0 = gather_q([&](int i) -> const Quat& { return p[i].b0; });
+  const Q4 b1 = gather_q([&](int i) -> const Quat& { return p[i].b1; });
   const V3 d = x1 - x0;
   const Lanes l2 = Dot(d, d);
   const Lanes length = Sqrt(l2);
@@ -109,20 +107,20 @@ inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q
   const Lanes inv_nu = 1.0 / nu;
   const V3 e2 = inv_nu * u, e3 = inv_nu * g;
   Lanes l0;
-  for (int i = 0; i < kBeamBatch; ++i) l0[i] = p[i].L0;
+  for (int i = 0; i < W; ++i) l0[i] = p[i].L0;
   const Lanes inv_l0 = 1.0 / l0;
   const Lanes strain = (length - l0) * inv_l0;
-  const V3 v0 = Gather3([&](int i) -> const Vec3& { return v[p[i].n0]; });
-  const V3 v1 = Gather3([&](int i) -> const Vec3& { return v[p[i].n1]; });
-  const V3 w0 = Gather3([&](int i) -> const Vec3& { return w[p[i].n0]; });
-  const V3 w1 = Gather3([&](int i) -> const Vec3& { return w[p[i].n1]; });
+  const V3 v0 = gather3([&](int i) -> const Vec3& { return v[p[i].n0]; });
+  const V3 v1 = gather3([&](int i) -> const Vec3& { return v[p[i].n1]; });
+  const V3 w0 = gather3([&](int i) -> const Vec3& { return w[p[i].n0]; });
+  const V3 w1 = gather3([&](int i) -> const Vec3& { return w[p[i].n1]; });
   const V3 dv = v1 - v0;
   const Lanes strain_rate = Dot(dv, e1) * inv_l0;
   const Lanes chord2 = Dot(dv, e3) * inv_l, chord3 = Dot(dv, e2) * inv_l;
   const Lanes twist_rate = Dot(w1 - w0, e1);
   const Lanes bend0 = Dot(w0, e2) + chord2, bend1 = Dot(w0, e3) - chord3;
   const Lanes bend2 = Dot(w1, e2) + chord2, bend3 = Dot(w1, e3) - chord3;
-  for (int i = 0; i < kBeamBatch; ++i) {
+  for (int i = 0; i < W; ++i) {
     BeamKinematics& o = k[i];
     o.e1 = Lane(e1, i);
     o.e2 = Lane(e2, i);
@@ -144,19 +142,43 @@ inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q
 }  // namespace beam_simd
 #endif  // RUBBLE_SIMD
 
+// BeamComputeKinematics of the W elements *p[0 .. W) into k[0 .. W), in W SIMD lanes where the
+// common path allows, else element by element; W = 2 or 4 (4 only where the code runs on AVX:
+// from BeamBatchKernel() or in an AVX build).
+template <int W>
+inline void BeamComputeKinematicsLanes(const BeamParams* const* p, const Vec3* x, const Quat* q,
+                                       const Vec3* v, const Vec3* w, BeamKinematics* k) {
+#if RUBBLE_SIMD
+  if (beam_simd::Kinematics<W>(p, x, q, v, w, k)) return;
+#endif
+  for (int i = 0; i < W; ++i) {
+    const std::int32_t a = p[i]->n0, b = p[i]->n1;
+    BeamComputeKinematics(*p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
+  }
+}
+
+// The batch kernel the element loop calls, chosen once at run time (beam_batch.cpp): `width`
+// elements per call, 4 where the CPU has AVX (also in a default x86-64 build), else kBeamBatch.
+// Every lane gives BeamComputeKinematics' result bit for bit at either width (no FMA in
+// either), so the choice changes the speed, never the trajectory. RUBBLE_BEAM_BATCH=2 in the
+// environment forces the narrow kernel (A/B benchmarks, tests).
+using BeamBatchFn = void (*)(const BeamParams* const* p, const Vec3* x, const Quat* q,
+                             const Vec3* v, const Vec3* w, BeamKinematics* k);
+struct BeamBatchChoice {
+  int width = kBeamBatch;
+  BeamBatchFn fn = nullptr;
+};
+BeamBatchChoice BeamBatchKernel();
+// Both widths this CPU can run (the default build's kBeamBatch first), for tests.
+BeamBatchChoice BeamBatchKernelOfWidth(int width);
+
 // BeamComputeKinematics of the kBeamBatch elements *p[0 .. kBeamBatch) into k[0 .. kBeamBatch),
 // with the node arrays x, q, v, w indexed by the elements' n0 and n1. A lane may repeat
 // another (a short batch); a degenerate lane sends the whole batch down the scalar path, so
 // callers leave failed elements out (Model::ComputeForces batches the intact ones).
 inline void BeamComputeKinematicsBatch(const BeamParams* const* p, const Vec3* x, const Quat* q,
                                        const Vec3* v, const Vec3* w, BeamKinematics* k) {
-#if RUBBLE_SIMD
-  if (beam_simd::Kinematics(p, x, q, v, w, k)) return;
-#endif
-  for (int i = 0; i < kBeamBatch; ++i) {
-    const std::int32_t a = p[i]->n0, b = p[i]->n1;
-    BeamComputeKinematics(*p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
-  }
+  BeamComputeKinematicsLanes<kBeamBatch>(p, x, q, v, w, k);
 }
 // The same for the kBeamBatch consecutive elements p[0 .. kBeamBatch).
 inline void BeamComputeKinematicsBatch(const BeamParams* p, const Vec3* x, const Quat* q,

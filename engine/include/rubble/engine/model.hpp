@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "rubble/engine/beam.hpp"
+#include "rubble/engine/beam_batch.hpp"
 #include "rubble/engine/contact.hpp"
 #include "rubble/engine/plastic.hpp"
 #include "rubble/engine/run_file.hpp"
@@ -165,10 +166,16 @@ class Model {
   std::vector<double> failure_time_;
   std::vector<MemberKind> element_kind_;
   std::vector<std::int32_t> element_storey_;
+  BeamBatchChoice beam_batch_;            // the element loop's kinematics kernel and width
   std::vector<BeamLoads> element_loads_;  // per-element scratch, gathered per node
   std::vector<std::int32_t> adj_offset_;  // CSR node -> (element << 1 | end)
   std::vector<std::int32_t> adj_;
   std::vector<LoadRecord> loads_;
+  // CSR node -> indices into loads_, in record order: the node loop adds a node's external loads
+  // (in parallel, in the order the records list them).
+  std::vector<std::int32_t> load_offset_;
+  std::vector<std::int32_t> load_index_;
+  std::vector<std::int32_t> moment_loads_;  // the records with a moment, for its work per step
   std::vector<Vec3> x_initial_;
   std::vector<double> thread_partials_;
   // Plastic law (empty when the scene has no [plasticity])

@@ -51,7 +51,9 @@ struct PackOf<2> {
   using type = D2;
   using mask = M2;
 };
-#if defined(__AVX__)
+// Four lanes: one 256-bit register with AVX. Without AVX at compile time they are still
+// defined, for code that runs only in functions compiled for AVX (target("avx"), chosen at run
+// time: beam_batch.cpp); elsewhere GCC would split them into pairs of SSE2 registers.
 using D4 = double __attribute__((vector_size(32)));
 using M4 = long long __attribute__((vector_size(32)));
 template <>
@@ -59,7 +61,6 @@ struct PackOf<4> {
   using type = D4;
   using mask = M4;
 };
-#endif
 template <int W>
 using Pack = typename PackOf<W>::type;
 template <int W>
@@ -72,13 +73,17 @@ inline D2 Splat<D2>(double a) {
   return D2{a, a};
 }
 inline D2 Sqrt(D2 a) { return _mm_sqrt_pd(a); }
+// Functions that take or return a D4 by value are compiled for AVX: the lanes' ABI.
 #if defined(__AVX__)
+#define RUBBLE_SIMD_D4_TARGET
+#else
+#define RUBBLE_SIMD_D4_TARGET __attribute__((target("avx")))
+#endif
 template <>
-inline D4 Splat<D4>(double a) {
+RUBBLE_SIMD_D4_TARGET inline D4 Splat<D4>(double a) {
   return D4{a, a, a, a};
 }
-inline D4 Sqrt(D4 a) { return _mm256_sqrt_pd(a); }
-#endif
+RUBBLE_SIMD_D4_TARGET inline D4 Sqrt(D4 a) { return _mm256_sqrt_pd(a); }
 
 template <class M>
 inline bool All(M m) {

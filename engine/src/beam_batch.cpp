@@ -1,0 +1,76 @@
+// The element loop's batch kernel, chosen at run time: four elements per call in one AVX
+// register per quantity where the CPU has AVX, even in a build for the default x86-64 target
+// (SSE2, two per call). The wide kernel is one function compiled for AVX (target attribute),
+// with the lane code inlined into it (flatten), so nothing else in the binary needs AVX and
+// the engine's types keep their layout; without FMA either width gives every lane
+// BeamComputeKinematics' result bit for bit (tests/engine/beam_batch_test.cpp).
+// GCC notes that the lane helpers it instantiates here for four lanes would pass them in
+// memory if called from code without AVX: they are not (flatten inlines every one of them
+// into AvxWidth; its disassembly calls only libm's sqrt and atan2).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+
+#include "rubble/engine/beam_batch.hpp"
+
+#include <cstdlib>
+#include <string>
+
+#include "rubble/engine/scene.hpp"
+
+namespace rubble {
+namespace {
+
+void DefaultWidth(const BeamParams* const* p, const Vec3* x, const Quat* q, const Vec3* v,
+                  const Vec3* w, BeamKinematics* k) {
+  BeamComputeKinematicsLanes<kBeamBatch>(p, x, q, v, w, k);
+}
+
+// GCC only: clang refuses the lane helpers' AVX arguments in functions not compiled for AVX,
+// even where they are inlined (its instrumented builds, docs/RELIABILITY.md, run the build's
+// own width).
+#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
+#define RUBBLE_BEAM_AVX_DISPATCH 1
+__attribute__((target("avx"), flatten)) void AvxWidth(const BeamParams* const* p, const Vec3* x,
+                                                      const Quat* q, const Vec3* v, const Vec3* w,
+                                                      BeamKinematics* k) {
+  BeamComputeKinematicsLanes<4>(p, x, q, v, w, k);
+}
+bool CpuHasAvx() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx");
+}
+#else
+#define RUBBLE_BEAM_AVX_DISPATCH 0
+#endif
+
+}  // namespace
+
+BeamBatchChoice BeamBatchKernelOfWidth(int width) {
+#if RUBBLE_BEAM_AVX_DISPATCH
+  if (width == 4 && CpuHasAvx()) return {4, AvxWidth};
+#endif
+  if (width == kBeamBatch) return {kBeamBatch, DefaultWidth};
+  return {0, nullptr};  // this build or CPU has no kernel of that width
+}
+
+BeamBatchChoice BeamBatchKernel() {
+  static const BeamBatchChoice choice = [] {
+    const char* env = std::getenv("RUBBLE_BEAM_BATCH");
+    if (env != nullptr && *env != '\0') {
+      const std::string value = env;
+      if (value != "2" && value != "4") {
+        throw InputError("environment variable RUBBLE_BEAM_BATCH: '" + value +
+                         "' is not 2 or 4 (elements per batch of the element kernel)");
+      }
+      const BeamBatchChoice forced = BeamBatchKernelOfWidth(std::stoi(value));
+      if (forced.fn != nullptr) return forced;
+      return BeamBatchKernelOfWidth(kBeamBatch);  // 4 asked for, no AVX: the default width
+    }
+    const BeamBatchChoice wide = BeamBatchKernelOfWidth(4);
+    return wide.fn != nullptr ? wide : BeamBatchKernelOfWidth(kBeamBatch);
+  }();
+  return choice;
+}
+
+}  // namespace rubble
