@@ -170,11 +170,17 @@ TEST_F(Sweep, ExampleSweepFilesAreValid) {
       Run("'" + ex + "sweep-alpha-beta.toml' -o '" + (dir_ / "g").string() + "' --dry-run", &err),
       0)
       << err;
-  for (const char* f : {"sweep-alpha-beta0.toml", "sweep-gear-check.toml", "sweep-stability.toml",
-                        "sweep-stability-portal.toml"}) {
-    EXPECT_EQ(Run("'" + ex + f + "' -o '" + (dir_ / "s").string() + "' --dry-run", &err), 0)
+  int checked = 0;  // every other sweep file of examples/
+  for (const auto& entry : fs::directory_iterator(ex)) {
+    const std::string f = entry.path().filename().string();
+    if (f.rfind("sweep-", 0) != 0 || entry.path().extension() != ".toml") continue;
+    EXPECT_EQ(
+        Run("'" + entry.path().string() + "' -o '" + (dir_ / "s").string() + "' --dry-run", &err),
+        0)
         << f << ": " << err;
+    ++checked;
   }
+  EXPECT_GE(checked, 9);
   EXPECT_FALSE(fs::exists(dir_ / "b"));  // a dry run writes nothing
 }
 
