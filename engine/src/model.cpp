@@ -128,16 +128,10 @@ Model::Model(const Scene& scene) {
   adj_ = std::move(adjacency.entry);
 
   loads_ = scene.loads;
-  load_offset_.assign(n + 1, 0);
-  for (const LoadRecord& l : loads_) ++load_offset_[l.node + 1];
-  for (std::size_t i = 0; i < n; ++i) load_offset_[i + 1] += load_offset_[i];
-  load_index_.assign(loads_.size(), 0);
-  {
-    std::vector<std::int32_t> next(load_offset_.begin(), load_offset_.end() - 1);
-    for (std::size_t r = 0; r < loads_.size(); ++r) {
-      load_index_[next[loads_[r].node]++] = static_cast<std::int32_t>(r);
-    }
-  }
+  NodeItems loads_at =
+      BuildNodeItems(n, loads_.size(), [&](std::size_t r) { return loads_[r].node; });
+  load_offset_ = std::move(loads_at.offset);
+  load_index_ = std::move(loads_at.entry);
   for (std::size_t r = 0; r < loads_.size(); ++r) {
     if (loads_[r].moment.squaredNorm() > 0) moment_loads_.push_back(static_cast<std::int32_t>(r));
   }

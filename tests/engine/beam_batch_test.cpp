@@ -181,11 +181,11 @@ TEST(BeamBatch, RunTimeKernelsMatchScalarKernelBitForBit) {
         BeamKinematics batch[kMaxBeamBatch];
         kernel.fn(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), batch);
 #if RUBBLE_SIMD
-        BeamKinematics probe[kMaxBeamBatch];
-        simd_batches += kernel.width == 4
-                            ? 0  // only callable from the AVX kernel itself
-                            : beam_simd::Kinematics<kBeamBatch>(lanes, b.x.data(), b.q.data(),
-                                                                b.v.data(), b.w.data(), probe);
+        if (kernel.width == kBeamBatch) {  // 4 lanes run only inside the AVX kernel itself
+          BeamKinematics probe[kMaxBeamBatch];
+          simd_batches += beam_simd::Kinematics<kBeamBatch>(lanes, b.x.data(), b.q.data(),
+                                                            b.v.data(), b.w.data(), probe);
+        }
 #endif
         for (int i = 0; i < kernel.width; ++i) {
           const BeamParams& p = *lanes[i];

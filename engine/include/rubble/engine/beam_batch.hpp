@@ -169,7 +169,8 @@ struct BeamBatchChoice {
   BeamBatchFn fn = nullptr;
 };
 BeamBatchChoice BeamBatchKernel();
-// Both widths this CPU can run (the default build's kBeamBatch first), for tests.
+// The kernel of `width` elements per call, or {0, nullptr} where this build or CPU has none
+// (kBeamBatch always exists; 4 also in a default x86-64 GCC build on an AVX CPU).
 BeamBatchChoice BeamBatchKernelOfWidth(int width);
 
 // BeamComputeKinematics of the kBeamBatch elements *p[0 .. kBeamBatch) into k[0 .. kBeamBatch),
