@@ -192,6 +192,7 @@ void Model::BuildPlasticity(const Scene& scene) {
     p.eps_thc = mat.eps_uc;
     p.phi_th = 2.0 * mat.eps_us * b.L0 / sec.h;
     p.failure = opt.failure;
+    p.rotation_resultant = opt.rotation_resultant;  // the same for every element: not a key
     const std::array<double, 12> key = {
         p.eps_y, p.eps_yc, p.phi_y[0], p.phi_y[1], p.comp_coef[0], p.comp_coef[1],
         p.psi,   p.beta,   p.eps_th,   p.eps_thc,  p.phi_th,       p.failure ? 1.0 : 0.0};

@@ -442,7 +442,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
 PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
                                  const std::optional<FrameParams>& frame) {
   const std::string path = "plasticity";
-  r.CheckKeys(t, path, {"beta", "psi", "failure"});
+  r.CheckKeys(t, path, {"beta", "psi", "failure", "failure_rotation"});
   PlasticityOptions p;
   p.enabled = true;
   if (frame) p.beta = frame->beta;
@@ -455,6 +455,13 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
   }
   r.ReadNumber(t, path, "psi", Range::kUnit, p.psi);
   if (const auto f = r.Bool(t, path, "failure")) p.failure = *f;
+  if (const auto name = r.String(t, path, "failure_rotation")) {
+    if (*name != "max" && *name != "resultant") {
+      r.Fail(Join(path, "failure_rotation"), *t.get("failure_rotation"),
+             "expected \"max\" or \"resultant\"");
+    }
+    p.rotation_resultant = *name == "resultant";
+  }
   return p;
 }
 

@@ -1,11 +1,12 @@
 // The plastic law and failure rule against hand-computed values (paper, Table "tabY-th-damp"),
 // the energy budget of a plastic run, and a portal frame losing its middle column.
+#include "rubble/engine/plastic.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "rubble/engine/math.hpp"
-#include "rubble/engine/plastic.hpp"
 #include "rubble/engine/simulation.hpp"
 #include "test_scenes.hpp"
 
@@ -52,7 +53,7 @@ TEST(PlasticLaw, AxialYieldAtNyInTensionAndNycInCompression) {
   Element el(0.5);
   PlasticState h;
   const double ny = el.sec.rho_s * el.sec.A * el.mat.f_y;  // N^y = rho_s A f_y
-  const double nyc = el.sec.A * el.mat.f_c;                 // N^y_c = A f_c
+  const double nyc = el.sec.A * el.mat.f_c;                // N^y_c = A f_c
   double eps = 0;
   for (int k = 0; k < 400; ++k) {  // tension ramp to 4 eps_y
     eps += 0.01 * el.p.eps_y;
@@ -91,23 +92,22 @@ TEST(PlasticLaw, BendingPlateauAtByAndElasticUnloading) {
   const double phi_y1 = el.p.phi_y[0] / 4;
   for (int k = 1; k <= 300; ++k) {
     phi = 0.01 * k * phi_y1;
-    const PlasticUpdate u =
-        PlasticReturn(el.b, el.p, h, 0.0, Vec3::Zero(), Vec3(0, phi, 0), true);
+    const PlasticUpdate u = PlasticReturn(el.b, el.p, h, 0.0, Vec3::Zero(), Vec3(0, phi, 0), true);
     m_end1 = el.ei / el.b.L0 * (2 * u.theta0_el.y() + 4 * u.theta1_el.y());
     if (phi <= phi_y1) {
       EXPECT_NEAR(m_end1, el.ei / el.b.L0 * 4 * phi, kLawTol * by);
     }
   }
-  EXPECT_NEAR(m_end1, by, kLawTol * by);                       // plateau
-  EXPECT_NEAR(h.rot_pl[2], phi - phi_y1, 1e-9 * phi);          // accumulated at end 1
-  EXPECT_EQ(h.rot_pl[0], 0.0);                                 // end 0 still elastic
+  EXPECT_NEAR(m_end1, by, kLawTol * by);               // plateau
+  EXPECT_NEAR(h.rot_pl[2], phi - phi_y1, 1e-9 * phi);  // accumulated at end 1
+  EXPECT_EQ(h.rot_pl[0], 0.0);                         // end 0 still elastic
   // Unload by d phi: the moment drops with the initial stiffness 4 EI / L.
   const double dphi = 0.3 * phi_y1;
   const PlasticUpdate u =
       PlasticReturn(el.b, el.p, h, 0.0, Vec3::Zero(), Vec3(0, phi - dphi, 0), true);
   const double m = el.ei / el.b.L0 * (2 * u.theta0_el.y() + 4 * u.theta1_el.y());
   EXPECT_NEAR(by - m, 4 * el.ei / el.b.L0 * dphi, kLawTol * by);
-  EXPECT_NEAR(h.rot_pl[2], phi - phi_y1, 1e-9 * phi);          // unchanged while unloading
+  EXPECT_NEAR(h.rot_pl[2], phi - phi_y1, 1e-9 * phi);  // unchanged while unloading
 }
 
 TEST(PlasticLaw, BothEndsYieldSolveTheTwoByTwoSystem) {
@@ -115,8 +115,7 @@ TEST(PlasticLaw, BothEndsYieldSolveTheTwoByTwoSystem) {
   PlasticState h;
   // Antisymmetric bending (theta0 = theta1 = phi): both ends yield together at 6 phi = phi_y.
   const double phi = 3 * el.p.phi_y[0] / 6;
-  const PlasticUpdate u =
-      PlasticReturn(el.b, el.p, h, 0.0, Vec3(0, phi, 0), Vec3(0, phi, 0), true);
+  const PlasticUpdate u = PlasticReturn(el.b, el.p, h, 0.0, Vec3(0, phi, 0), Vec3(0, phi, 0), true);
   const double by = el.ByieldMoment();
   EXPECT_NEAR(el.Moment0(u), by, kLawTol * by);
   EXPECT_NEAR(el.ei / el.b.L0 * (2 * u.theta0_el.y() + 4 * u.theta1_el.y()), by, kLawTol * by);
@@ -131,8 +130,8 @@ TEST(PlasticLaw, CompressionRaisesYieldMomentAsEqDMy) {
   PlasticState h;
   const double eps = -0.5 * el.p.eps_yc;  // elastic compression
   const double n = el.b.EA * eps;
-  const double dmy = -n / (el.sec.A * el.mat.E) * el.sec.t_s * el.sec.rho_s * el.sec.A *
-                     el.sec.h * el.mat.E_s;
+  const double dmy =
+      -n / (el.sec.A * el.mat.E) * el.sec.t_s * el.sec.rho_s * el.sec.A * el.sec.h * el.mat.E_s;
   const double phi = 3 * el.p.phi_y[0];  // far past yield, antisymmetric
   const PlasticUpdate u = PlasticReturn(el.b, el.p, h, eps, Vec3(0, phi, 0), Vec3(0, phi, 0), true);
   const double by = el.ByieldMoment();
@@ -146,7 +145,8 @@ TEST(PlasticLaw, PsiLowersTheYieldMomentOfTheReversedSign) {
   PlasticState h;
   h.service_sign[0] = h.service_sign[1] = +1;  // service moment positive at both ends
   const double phi = 3 * el.p.phi_y[0];
-  const PlasticUpdate pos = PlasticReturn(el.b, el.p, h, 0, Vec3(0, phi, 0), Vec3(0, phi, 0), false);
+  const PlasticUpdate pos =
+      PlasticReturn(el.b, el.p, h, 0, Vec3(0, phi, 0), Vec3(0, phi, 0), false);
   const PlasticUpdate neg =
       PlasticReturn(el.b, el.p, h, 0, Vec3(0, -phi, 0), Vec3(0, -phi, 0), false);
   const double by = el.ByieldMoment();
@@ -190,6 +190,40 @@ TEST(FailureRule, BetaHalfPlasticThresholds) {
   r.rot_pl[2] = 0.0501;
   EXPECT_GT(FailureIndex(el.p, r, 0, Vec3::Zero(), Vec3::Zero(), &cause), 1.0);
   EXPECT_EQ(cause, FailureCause::kRotation);
+}
+
+// plasticity.failure_rotation = "resultant": per end, the root-sum-square of the two bending
+// axes' utilisations instead of the max over ends and axes. Utilisations 0.8 (y) and 0.7 (z)
+// at one end: the max rule gives 0.8 (holds), the resultant hypot(0.8, 0.7) = 1.063 (fails);
+// one axis alone gives the same index under both readings, at beta = 0 and beta > 0.
+TEST(FailureRule, ResultantRotationCombinesTheBendingAxesPerEnd) {
+  for (const double beta : {0.0, 0.5}) {
+    Element el(beta);
+    PlasticState h;
+    Vec3 th0 = Vec3::Zero(), th1 = Vec3::Zero();
+    if (beta == 0.0) {
+      // f1 = 4 theta1 (theta0 = 0) per axis: theta1 = u phi_y / 4.
+      th1 = Vec3(0, 0.8 * el.p.phi_y[0] / 4, 0.7 * el.p.phi_y[1] / 4);
+    } else {
+      h.rot_pl[2] = 0.8 * beta * el.p.phi_th;   // end 1, y
+      h.rot_pl[3] = -0.7 * beta * el.p.phi_th;  // end 1, z (the sign does not matter)
+      h.rot_pl[0] = 0.75 * beta * el.p.phi_th;  // end 0, y: the ends are not combined
+    }
+    FailureCause cause;
+    EXPECT_NEAR(FailureIndex(el.p, h, 0, th0, th1, &cause), 0.8, kLawTol) << beta;
+    el.p.rotation_resultant = true;
+    EXPECT_NEAR(FailureIndex(el.p, h, 0, th0, th1, &cause), std::hypot(0.8, 0.7), kLawTol) << beta;
+    EXPECT_EQ(cause, FailureCause::kRotation);
+    // One axis alone: the same under both readings.
+    if (beta == 0.0) {
+      th1.z() = 0;
+    } else {
+      h.rot_pl[3] = 0;
+    }
+    const double resultant = FailureIndex(el.p, h, 0, th0, th1, &cause);
+    el.p.rotation_resultant = false;
+    EXPECT_EQ(resultant, FailureIndex(el.p, h, 0, th0, th1, &cause)) << beta;
+  }
 }
 
 // ---------------------------------------------------------------- whole engine
@@ -294,8 +328,8 @@ Portal MakePortal(double beam_rho) {
   for (int bay = 0; bay < 2; ++bay) {
     int prev = p.joints[bay];
     for (int k = 1; k <= nb; ++k) {
-      const int node = k == nb ? p.joints[bay + 1]
-                               : add_node(Vec3(bay * L + L * k / nb, 0, H), Support::kFree);
+      const int node =
+          k == nb ? p.joints[bay + 1] : add_node(Vec3(bay * L + L * k / nb, 0, H), Support::kFree);
       add_element(prev, node, 1, MemberKind::kBeam);
       prev = node;
     }
@@ -318,8 +352,8 @@ TEST(PortalFrame, StandsWithStrongBeamsAndFailsAtBeamEndsWithWeakOnes) {
     std::vector<FailureEvent> failed;
     for (const FailureEvent& f : sim.model().failures())
       if (f.cause != FailureCause::kRemoved) failed.push_back(f);
-    const double sag = portal.scene.nodes[portal.joints[1]].x.z() -
-                       sim.model().nodes().x[portal.joints[1]].z();
+    const double sag =
+        portal.scene.nodes[portal.joints[1]].x.z() - sim.model().nodes().x[portal.joints[1]].z();
     for (const FailureEvent& f : failed) {
       const ElementRecord& er = portal.scene.elements[f.element];
       std::printf("rho %.3f: t %.4f element %d kind %s nodes %d-%d cause %s\n", rho, f.time,
@@ -334,10 +368,9 @@ TEST(PortalFrame, StandsWithStrongBeamsAndFailsAtBeamEndsWithWeakOnes) {
       const FailureEvent& first = failed.front();
       const ElementRecord& er = portal.scene.elements[first.element];
       EXPECT_EQ(er.kind, MemberKind::kBeam);
-      const bool at_joint = std::find(portal.joints.begin(), portal.joints.end(), er.n0) !=
-                                portal.joints.end() ||
-                            std::find(portal.joints.begin(), portal.joints.end(), er.n1) !=
-                                portal.joints.end();
+      const bool at_joint =
+          std::find(portal.joints.begin(), portal.joints.end(), er.n0) != portal.joints.end() ||
+          std::find(portal.joints.begin(), portal.joints.end(), er.n1) != portal.joints.end();
       EXPECT_TRUE(at_joint) << "first failure at element " << first.element;
       EXPECT_EQ(first.cause, FailureCause::kRotation);
     }

@@ -309,6 +309,25 @@ force = [1, 0, 0]
   EXPECT_EQ(s.loads.back().force, Vec3(1, 0, 0));
 }
 
+TEST(ParseScene, ReadsThePlasticityTable) {
+  const std::string frame = "[simulation]\nt_end = 0.01\n[frame]\nbeta = 0.4\n";
+  const Scene d = ParseScene(frame + "[plasticity]\n", "p.toml");
+  EXPECT_TRUE(d.plasticity.enabled);
+  EXPECT_EQ(d.plasticity.beta, 0.4);  // from [frame]
+  EXPECT_EQ(d.plasticity.psi, 1.0);
+  EXPECT_TRUE(d.plasticity.failure);
+  EXPECT_FALSE(d.plasticity.rotation_resultant);  // the paper's max over ends and axes
+  const Scene s = ParseScene(frame +
+                                 "[plasticity]\npsi = 0.5\nfailure = false\n"
+                                 "failure_rotation = \"resultant\"\n",
+                             "p.toml");
+  EXPECT_EQ(s.plasticity.psi, 0.5);
+  EXPECT_FALSE(s.plasticity.failure);
+  EXPECT_TRUE(s.plasticity.rotation_resultant);
+  EXPECT_FALSE(ParseScene(frame + "[plasticity]\nfailure_rotation = \"max\"\n", "p.toml")
+                   .plasticity.rotation_resultant);
+}
+
 TEST(ParseScene, FrameDefaultsAreThePapers) {
   const Scene s = ParseScene("[simulation]\nt_end = 1\n[frame]\n", "f.toml");
   ASSERT_TRUE(s.frame.has_value());
@@ -440,6 +459,10 @@ std::vector<BadCase> BadCases() {
       {"negative n_beam", kSim + "[frame]\nn_beam = -1\n", "frame.n_beam", "-1", ">= 1"},
       {"nan frame size", kSim + "[frame]\nL = nan\n", "frame.L", "nan", "finite"},
       {"reinforcement ratio one", kSim + "[frame]\nrho_c = 1\n", "frame.rho_c", "1", "[0, 1)"},
+      {"unknown failure rotation", kSim + "[frame]\n[plasticity]\nfailure_rotation = \"sum\"\n",
+       "plasticity.failure_rotation", "\"sum\"", "expected \"max\" or \"resultant\""},
+      {"failure rotation not a string", kSim + "[frame]\n[plasticity]\nfailure_rotation = 1\n",
+       "plasticity.failure_rotation", "1", "expected a string"},
   };
 }
 

@@ -29,6 +29,10 @@ struct PlasticParams {
   double eps_thc = 0;        // ultimate shortening (eps_u,c, positive)
   double phi_th = 0;         // ultimate rotation 2 eps_u,s L / h
   bool failure = true;       // check the failure rule
+  // Failure rule's rotation term: false (the paper's max over the ends i and both bending
+  // axes j of |phi_ij| / threshold); true: per end, the root-sum-square of the two axes'
+  // terms (a circular biaxial-bending interaction), then the max over the ends.
+  bool rotation_resultant = false;
 };
 
 // History of one element.
@@ -119,6 +123,19 @@ inline PlasticUpdate PlasticReturn(const BeamParams& b, const PlasticParams& p, 
   return u;
 }
 
+// The failure rule's rotation term from the utilisations u[end][axis] (PlasticParams::
+// rotation_resultant).
+inline double RotationTerm(const PlasticParams& p, const double (&u)[2][2]) {
+  if (p.rotation_resultant) {
+    return std::max(std::hypot(u[0][0], u[0][1]), std::hypot(u[1][0], u[1][1]));
+  }
+  double rot = 0;
+  for (int axis = 0; axis < 2; ++axis) {
+    for (int end = 0; end < 2; ++end) rot = std::max(rot, u[end][axis]);
+  }
+  return rot;
+}
+
 // Failure rule. beta = 0 (Eqs. Tbreak_b0, Cbreak_b0): elastic utilisations; beta > 0 (Eqs.
 // Tbreak, Cbreak): plastic utilisations. Returns the left-hand side (>= 1: failed) and the
 // cause of the dominating term.
@@ -126,15 +143,17 @@ inline double FailureIndex(const PlasticParams& p, const PlasticState& h, double
                            const Vec3& theta0_el, const Vec3& theta1_el, FailureCause* cause) {
   double axial, rot = 0;
   if (p.beta <= 0) {
+    double u[2][2];  // [end][axis] utilisation |phi^eff| / phi^{eff,y}
     for (int axis = 0; axis < 2; ++axis) {
       const int c = axis + 1;
       const double f0 = 4 * theta0_el[c] + 2 * theta1_el[c];
       const double f1 = 2 * theta0_el[c] + 4 * theta1_el[c];
       const double s0 = f0 >= 0 ? 1.0 : -1.0, s1 = f1 >= 0 ? 1.0 : -1.0;
       // Uncoupled thresholds: no compression bonus.
-      rot = std::max(rot, std::abs(f0) / YieldRotation(p, h, 0, axis, s0, 0.0));
-      rot = std::max(rot, std::abs(f1) / YieldRotation(p, h, 1, axis, s1, 0.0));
+      u[0][axis] = std::abs(f0) / YieldRotation(p, h, 0, axis, s0, 0.0);
+      u[1][axis] = std::abs(f1) / YieldRotation(p, h, 1, axis, s1, 0.0);
     }
+    rot = RotationTerm(p, u);
     axial = strain_el >= 0 ? strain_el / p.eps_y : -strain_el / p.eps_yc;
     if (cause) {
       *cause = rot >= axial
@@ -142,8 +161,9 @@ inline double FailureIndex(const PlasticParams& p, const PlasticState& h, double
                    : (strain_el >= 0 ? FailureCause::kTension : FailureCause::kCompression);
     }
   } else {
-    for (double r : h.rot_pl) rot = std::max(rot, std::abs(r));
-    rot /= p.beta * p.phi_th;
+    const double u[2][2] = {{std::abs(h.rot_pl[0]), std::abs(h.rot_pl[1])},
+                            {std::abs(h.rot_pl[2]), std::abs(h.rot_pl[3])}};
+    rot = RotationTerm(p, u) / (p.beta * p.phi_th);
     axial = h.eps_pl >= 0 ? h.eps_pl / (p.beta * (p.eps_th - p.eps_y))
                           : -h.eps_pl / (p.beta * std::abs(p.eps_thc - p.eps_yc));
     if (cause) {

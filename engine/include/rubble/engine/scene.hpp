@@ -144,6 +144,9 @@ struct PlasticityOptions {
   double psi = 1.0;      // asymmetric reinforcement: psi A_s on the side not in tension
                          // under service load (beams and slabs, vertical bending)
   bool failure = true;   // remove elements that meet the failure rule
+  // The rule's rotation term (failure_rotation): false = "max" (the paper's max over the ends
+  // and both bending axes), true = "resultant" (per end, the root-sum-square of the two axes)
+  bool rotation_resultant = false;
 };
 
 // A column segment by grid index (x = i L, y = j L) and storey (1 = ground storey).
