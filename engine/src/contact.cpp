@@ -426,22 +426,37 @@ void ContactModel::FinishBuild(const NodeState& s, NeighbourList& list, int nt) 
 
 // ---------------------------------------------------------------- forces
 
-// End of thread t's range of owners (active spheres) in pass 1; t = -1 gives 0.
-std::int64_t ContactModel::OwnerRangeEnd(std::int64_t nactive, int team, int t) {
-  return nactive * (t + 1) / team;
-}
-
+// The threads' owner ranges, contiguous in list_.active, each with about the same work of
+// pass 1: a sphere weighs its forward pairs plus one (its own loads). A split by spheres left
+// one thread with most of the pairs wherever the list's dense part (a heap) lies in one half
+// of the node order. Which receivers are shared follows from the split. Any split gives the
+// same loads bit for bit (a receiver's pairs arrive in pair order either way); the threads'
+// partial sums of the dissipated power are what moves with it.
 void ContactModel::MarkSharedReceivers(int team) {
   const std::size_t n = list_.fwd_offset.size() - 1;
   const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  const std::int32_t* fwd = list_.fwd_offset.data();
+  const std::int32_t* active = list_.active.data();
+  std::int64_t total = 0;
+  for (std::int64_t m = 0; m < nactive; ++m) total += fwd[active[m] + 1] - fwd[active[m]] + 1;
+  owner_end_.assign(static_cast<std::size_t>(team) + 1, nactive);
+  owner_end_[0] = 0;
+  std::int64_t m = 0, sum = 0;
+  for (int t = 0; t + 1 < team; ++t) {
+    const std::int64_t target = total * (t + 1) / team;
+    while (m < nactive && sum < target) {
+      sum += fwd[active[m] + 1] - fwd[active[m]] + 1;
+      ++m;
+    }
+    owner_end_[static_cast<std::size_t>(t) + 1] = m;
+  }
   shared_receiver_.assign(n, 0);
   GrowTo(cell_fill_, n);  // scratch: first owner range seen per receiver
   std::fill(cell_fill_.begin(), cell_fill_.begin() + static_cast<std::ptrdiff_t>(n), -1);
   for (int t = 0; t < team; ++t) {
-    for (std::int64_t m = OwnerRangeEnd(nactive, team, t - 1); m < OwnerRangeEnd(nactive, team, t);
-         ++m) {
-      const std::int32_t a = list_.active[m];
-      for (std::int32_t k = list_.fwd_offset[a]; k < list_.fwd_offset[a + 1]; ++k) {
+    for (std::int64_t k_m = OwnerRangeEnd(t - 1); k_m < OwnerRangeEnd(t); ++k_m) {
+      const std::int32_t a = active[k_m];
+      for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
         const std::int32_t b = list_.other[k];
         if (cell_fill_[b] < 0) {
           cell_fill_[b] = t;
@@ -451,6 +466,20 @@ void ContactModel::MarkSharedReceivers(int team) {
       }
     }
   }
+}
+
+std::vector<ContactModel::OwnerRange> ContactModel::OwnerRanges() const {
+  std::vector<OwnerRange> ranges;
+  for (std::size_t t = 0; t + 1 < owner_end_.size(); ++t) {
+    OwnerRange r;
+    r.spheres = owner_end_[t + 1] - owner_end_[t];
+    for (std::int64_t m = owner_end_[t]; m < owner_end_[t + 1]; ++m) {
+      const std::int32_t a = list_.active[static_cast<std::size_t>(m)];
+      r.pairs += list_.fwd_offset[a + 1] - list_.fwd_offset[a];
+    }
+    ranges.push_back(r);
+  }
+  return ranges;
 }
 
 void ContactModel::CollectSprings() {
@@ -622,8 +651,7 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
   const Vec3* v = s.v.data();
   const Vec3* w = s.w.data();
   const double* radius = s.radius.data();
-  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
-  const int team = omp_get_num_threads(), tid = omp_get_thread_num();
+  const int tid = omp_get_thread_num();
   const std::int32_t* other = list_.other.data();
   const std::int32_t* fwd = list_.fwd_offset.data();
   const std::int32_t* rev_slot = list_.rev_slot.data();
@@ -679,8 +707,8 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
     }
   };
   Vec3* pair_xi = springs ? pair_xi_.data() : nullptr;
-  const std::int64_t m_end = OwnerRangeEnd(nactive, team, tid);
-  for (std::int64_t m = OwnerRangeEnd(nactive, team, tid - 1); m < m_end; ++m) {
+  const std::int64_t m_end = OwnerRangeEnd(tid);
+  for (std::int64_t m = OwnerRangeEnd(tid - 1); m < m_end; ++m) {
     const std::int32_t a = active[m];
     node_fd[a].setZero();
     node_t[a].setZero();

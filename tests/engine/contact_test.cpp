@@ -661,6 +661,64 @@ TEST(ContactSearch, ForcesDoNotDependOnThreadCount) {
   }
 }
 
+// A heap first in the node order, then loose debris (a collapse: what has landed, and what
+// still falls in small pieces): the threads' owner ranges split pass 1's work (a sphere plus
+// its listed pairs) evenly, so the range of the heap holds fewer spheres than the other, where
+// a split by spheres gave its thread most of the pairs. The loads are those of one thread,
+// bit for bit, at 2 and 3 threads.
+TEST(ContactSearch, OwnerRangesSplitTheWorkNotTheSpheres) {
+  std::vector<Vec3> x;
+  for (int i = 0; i < 18; ++i) {  // a touching lattice block, 18 x 18 x 9 = 2916 spheres
+    for (int j = 0; j < 18; ++j) {
+      for (int k = 0; k < 9; ++k) x.emplace_back(2 * kR * i, 2 * kR * j, kR + 2 * kR * k);
+    }
+  }
+  for (int i = 0; i < 27; ++i) {  // touching pairs far apart and above it: 2916 spheres
+    for (int j = 0; j < 54; ++j) {
+      x.emplace_back(8 * kR * i, 8 * kR * j, 50.0);
+      x.emplace_back(8 * kR * i + 2 * kR, 8 * kR * j, 50.0);
+    }
+  }
+  const Scene sc = LooseScene(x, std::vector<Vec3>(x.size(), Vec3(0, 0, -1)));
+  ASSERT_GE(x.size(), 4096u);  // the contact loops run in parallel
+  Model m1(sc), m2(sc), m3(sc);
+  m1.SetThreads(1);
+  m2.SetThreads(2);
+  m3.SetThreads(3);
+  NodeLoads a, b, c;
+  a.Resize(m1.NumNodes());
+  b.Resize(m2.NumNodes());
+  c.Resize(m3.NumNodes());
+  m1.ComputeForces(a);
+  m2.ComputeForces(b);
+  m3.ComputeForces(c);
+  for (std::size_t i = 0; i < m1.NumNodes(); ++i) {
+    ASSERT_EQ(a.f[i], b.f[i]) << i;
+    ASSERT_EQ(a.t[i], b.t[i]) << i;
+    ASSERT_EQ(a.f[i], c.f[i]) << i;
+    ASSERT_EQ(a.t[i], c.t[i]) << i;
+  }
+  for (const Model* m : {&m2, &m3}) {
+    const auto ranges = m->contacts().OwnerRanges();
+    ASSERT_EQ(ranges.size(), m == &m2 ? 2u : 3u);
+    std::int64_t work = 0, most = 0, spheres = 0, pairs = 0;
+    for (const auto& r : ranges) {
+      work += r.spheres + r.pairs;
+      most = std::max(most, r.spheres + r.pairs);
+      spheres += r.spheres;
+      pairs += r.pairs;
+    }
+    EXPECT_EQ(spheres, static_cast<std::int64_t>(x.size()));  // every sphere is active here
+    EXPECT_GT(pairs,
+              3 * 2916 * 9 / 10);  // the block's 3 forward pairs per sphere (fewer at its faces)
+    // Even to one sphere's work (at most 3 forward pairs + 1 here).
+    const std::int64_t n = static_cast<std::int64_t>(ranges.size());
+    EXPECT_LE(most, (work + n - 1) / n + 4) << n;
+    // The heap's range holds clearly fewer spheres than an even split by spheres.
+    EXPECT_LT(ranges[0].spheres, spheres / n * 8 / 10) << n;
+  }
+}
+
 TEST(ContactSearch, RebuildsOnlyAfterMovingHalfTheSkin) {
   Scene sc = RandomCloud(200, 9);
   sc.contact.skin = 0.02;

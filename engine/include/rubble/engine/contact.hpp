@@ -386,6 +386,12 @@ class ContactModel {
   ContactStability EstimateStability(const NodeState& s) const;
 
   const ContactStats& stats() const { return stats_; }
+  // Spheres and listed pairs in each thread's owner range of the last force evaluation
+  // (empty before one): how evenly pass 1's work is split (tests, diagnostics).
+  struct OwnerRange {
+    std::int64_t spheres = 0, pairs = 0;
+  };
+  std::vector<OwnerRange> OwnerRanges() const;
 
   // The search's state for a checkpoint (names "contact/..."): the Verlet list as built (its
   // reference positions decide the next rebuild; its order is the force sum's), the pairs
@@ -451,7 +457,10 @@ class ContactModel {
   std::vector<OtherLoads> rev_acc_;            // [N] scatter accumulators of the other receivers
   std::vector<std::uint8_t> shared_receiver_;  // [N] 1 = pairs from several owner ranges
   int partition_threads_ = 0;                  // team size shared_receiver_ was computed for
-  static std::int64_t OwnerRangeEnd(std::int64_t nactive, int team, int t);
+  // Ends of the threads' owner ranges in list_.active: owner_end_[t + 1] is thread t's end
+  // (owner_end_[0] = 0). Split by pairs, not by spheres (MarkSharedReceivers).
+  std::vector<std::int64_t> owner_end_;
+  std::int64_t OwnerRangeEnd(int t) const { return owner_end_[static_cast<std::size_t>(t + 1)]; }
   void MarkSharedReceivers(int team);
   // AddForces' steps, in its order (contact.cpp). All but AddExtraPairs run inside its one
   // parallel region, called by every thread.
