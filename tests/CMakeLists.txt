@@ -86,6 +86,13 @@ add_test(NAME bench_lattice_pile_files_agree
           --rubble $<TARGET_FILE:rubble> --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(bench_lattice_pile_files_agree PROPERTIES TIMEOUT 120)
 
+# The scene fuzzer's dictionary names every key and enumerated value the scene reader knows
+# (a key added to scene_io.cpp without its dictionary entry fails here, not silently).
+add_test(NAME fuzz_dictionary_covers_scene_keys
+  COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/test_dict_covers_keys.py
+          --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(fuzz_dictionary_covers_scene_keys PROPERTIES TIMEOUT 60)
+
 # The hostile-input corpus (tests/hostile/, docs/RELIABILITY.md "Hostile inputs"): malformed,
 # absurd and damaged scenes, run files, sweep and study files against every subcommand, each
 # checked for exit 2 and one line naming the file, no crash, no hang and no output written on
