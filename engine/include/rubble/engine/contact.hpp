@@ -458,7 +458,7 @@ class ContactModel {
   std::vector<std::uint8_t> shared_receiver_;  // [N] 1 = pairs from several owner ranges
   int partition_threads_ = 0;                  // team size shared_receiver_ was computed for
   // Ends of the threads' owner ranges in list_.active: owner_end_[t + 1] is thread t's end
-  // (owner_end_[0] = 0). Split by pairs, not by spheres (MarkSharedReceivers).
+  // (owner_end_[0] = 0). Split by work, a sphere plus its pairs (MarkSharedReceivers).
   std::vector<std::int64_t> owner_end_;
   std::int64_t OwnerRangeEnd(int t) const { return owner_end_[static_cast<std::size_t>(t + 1)]; }
   void MarkSharedReceivers(int team);
