@@ -437,17 +437,15 @@ void ContactModel::MarkSharedReceivers(int team) {
   const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
   const std::int32_t* fwd = list_.fwd_offset.data();
   const std::int32_t* active = list_.active.data();
+  const auto work = [&](std::int64_t m) { return fwd[active[m] + 1] - fwd[active[m]] + 1; };
   std::int64_t total = 0;
-  for (std::int64_t m = 0; m < nactive; ++m) total += fwd[active[m] + 1] - fwd[active[m]] + 1;
+  for (std::int64_t m = 0; m < nactive; ++m) total += work(m);
   owner_end_.assign(static_cast<std::size_t>(team) + 1, nactive);
   owner_end_[0] = 0;
   std::int64_t m = 0, sum = 0;
   for (int t = 0; t + 1 < team; ++t) {
     const std::int64_t target = total * (t + 1) / team;
-    while (m < nactive && sum < target) {
-      sum += fwd[active[m] + 1] - fwd[active[m]] + 1;
-      ++m;
-    }
+    while (m < nactive && sum < target) sum += work(m++);
     owner_end_[static_cast<std::size_t>(t) + 1] = m;
   }
   shared_receiver_.assign(n, 0);
