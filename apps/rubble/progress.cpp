@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 namespace rubble::app {
@@ -26,9 +27,11 @@ void ProgressPrinter::operator()(const RunProgress& p) {
   } else if (!done_line_ && (p.wall_s - last_line_wall_ >= 10.0 || frac >= 1.0)) {
     last_line_wall_ = p.wall_s;
     done_line_ = frac >= 1.0;  // the last frame and the end both report t_end: one line
+    // Rounded down: a line before the end never reads 100 % (the end's line would repeat it).
+    const double percent = done_line_ ? 100.0 : std::min(99.0, std::floor(100 * frac));
     std::fprintf(stderr,
                  "progress: t = %.4g / %.4g s (%.0f%%), %lld steps, %.0f steps/s, ETA %.0f s\n",
-                 p.time, p.t_end, 100 * frac, static_cast<long long>(p.steps), p.steps_per_s, eta);
+                 p.time, p.t_end, percent, static_cast<long long>(p.steps), p.steps_per_s, eta);
   }
 }
 
