@@ -25,6 +25,11 @@ void DefaultWidth(const BeamParams* const* p, const Vec3* x, const Quat* q, cons
                   const Vec3* w, BeamKinematics* k) {
   BeamComputeKinematicsLanes<kBeamBatch>(p, x, q, v, w, k);
 }
+bool DefaultWidthLoads(const BeamParams* const* p, const BeamLaneLaws* laws, const Vec3* x,
+                       const Quat* q, const Vec3* v, const Vec3* w, BeamKinematics* k,
+                       double* power) {
+  return BeamLoadsLanes<kBeamBatch>(p, laws, x, q, v, w, k, power);
+}
 
 // GCC only: clang refuses the lane helpers' AVX arguments in functions not compiled for AVX,
 // even where they are inlined (its instrumented builds, docs/RELIABILITY.md, run the build's
@@ -35,6 +40,13 @@ __attribute__((target("avx"), flatten)) void AvxWidth(const BeamParams* const* p
                                                       const Quat* q, const Vec3* v, const Vec3* w,
                                                       BeamKinematics* k) {
   BeamComputeKinematicsLanes<4>(p, x, q, v, w, k);
+}
+__attribute__((target("avx"), flatten)) bool AvxWidthLoads(const BeamParams* const* p,
+                                                           const BeamLaneLaws* laws, const Vec3* x,
+                                                           const Quat* q, const Vec3* v,
+                                                           const Vec3* w, BeamKinematics* k,
+                                                           double* power) {
+  return BeamLoadsLanes<4>(p, laws, x, q, v, w, k, power);
 }
 bool CpuHasAvx() {
   __builtin_cpu_init();
@@ -48,9 +60,9 @@ bool CpuHasAvx() {
 
 BeamBatchChoice BeamBatchKernelOfWidth(int width) {
 #if RUBBLE_BEAM_AVX_DISPATCH
-  if (width == 4 && CpuHasAvx()) return {4, AvxWidth};
+  if (width == 4 && CpuHasAvx()) return {4, AvxWidth, AvxWidthLoads};
 #endif
-  if (width == kBeamBatch) return {kBeamBatch, DefaultWidth};
+  if (width == kBeamBatch) return {kBeamBatch, DefaultWidth, DefaultWidthLoads};
   return {0, nullptr};  // this build or CPU has no kernel of that width
 }
 

@@ -299,7 +299,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     live_dirty_ = false;
   }
   const std::int64_t m = static_cast<std::int64_t>(live_.size());
-  const BeamBatchFn kinematics = beam_batch_.fn;
+  const BeamLoadsFn batch_loads = beam_batch_.loads;
   const int width = beam_batch_.width;
   const std::int64_t batches = (m + width - 1) / width;
   const std::int64_t n = static_cast<std::int64_t>(s.size());
@@ -313,22 +313,41 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   {
     const int tid = omp_get_thread_num();
     double power = 0.0, plastic_work = 0.0, failed = 0.0;
+    BeamKinematics kin[kMaxBeamBatch];
+    BeamLaneLaws laws;
+    laws.plastic = plastic_;
+    double lane_power[kMaxBeamBatch];
     // The intact elements in batches of `width` (in element order; a short last batch
-    // repeats its last element): the kinematics of a batch in SIMD lanes (beam_batch.hpp), the
-    // laws per element. Failed elements are left out, so they neither cost a lane nor, with
-    // their arbitrary rotations, send a batch down the scalar path. Batches, not elements, are
-    // split between threads, and each lane gives its element's own result, so results do not
-    // depend on the thread count.
+    // repeats its last element): the kinematics of a batch in SIMD lanes (beam_batch.hpp), and
+    // where every lane stays elastic this step the laws too (the elastic trial of the return
+    // mapping shows it); otherwise the laws per element. Failed elements are left out, so they
+    // neither cost a lane nor, with their arbitrary rotations, send a batch down the scalar
+    // path. Batches, not elements, are split between threads, and each lane gives its
+    // element's own result, so results do not depend on the thread count.
 #pragma omp for schedule(static)
     for (std::int64_t bi = 0; bi < batches; ++bi) {
       const std::int64_t k0 = bi * width;
       const int count = static_cast<int>(std::min<std::int64_t>(width, m - k0));
       const BeamParams* lanes[kMaxBeamBatch];
+      // The laws' lanes take elastic elements and, with plasticity, those whose step needs no
+      // more than the elastic trial: not the beta = 0 failure index, evaluated every step.
+      bool lane_laws = true;
       for (int j = 0; j < width; ++j) {
-        lanes[j] = &elements_[live[k0 + std::min(j, count - 1)]];
+        const std::int32_t e = live[k0 + std::min(j, count - 1)];
+        lanes[j] = &elements_[e];
+        laws.out[j] = &element_loads_[e];
+        if (plastic_) {
+          const PlasticParams& pp = plastic_table_[plastic_index_[e]];
+          laws.params[j] = &pp;
+          laws.state[j] = &plastic_state_[e];
+          lane_laws = lane_laws && !(commit && pp.failure && pp.beta <= 0);
+        }
       }
-      BeamKinematics kin[kMaxBeamBatch];
-      kinematics(lanes, s.x.data(), s.q.data(), s.v.data(), s.w.data(), kin);
+      if (batch_loads(lanes, lane_laws ? &laws : nullptr, s.x.data(), s.q.data(), s.v.data(),
+                      s.w.data(), kin, lane_power)) {
+        for (int j = 0; j < count; ++j) power += lane_power[j];  // in element order
+        continue;
+      }
       for (int j = 0; j < count; ++j) {
         const std::int64_t e = live[k0 + j];
         const BeamParams& p = elements_[e];
@@ -368,16 +387,16 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     for (std::int64_t i = 0; i < n; ++i) {
       Vec3 f = s.mass[i] * g;
       Vec3 t = Vec3::Zero();
+      // Branch-free (which end a node is of an element follows no pattern the predictor
+      // learns): the force f1 on end 1 and -f1 on end 0 (f + (-1 x) is f - x exactly).
       for (std::int32_t a = adj_offset_[i]; a < adj_offset_[i + 1]; ++a) {
         const std::int32_t code = adj_[a];
         const BeamLoads& l = element_loads_[code >> 1];
-        if (code & 1) {
-          f += l.f1;
-          t += l.t1;
-        } else {
-          f -= l.f1;
-          t += l.t0;
-        }
+        const int end = code & 1;
+        const double sign[2] = {-1.0, 1.0};
+        const Vec3* moment[2] = {&l.t0, &l.t1};
+        f += sign[end] * l.f1;
+        t += *moment[end];
       }
       if (c > 0.0) {
         f -= (c * s.mass[i]) * s.v[i];

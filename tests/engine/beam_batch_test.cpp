@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "rubble/engine/math.hpp"
+#include "rubble/engine/plastic.hpp"
 
 namespace rubble {
 namespace {
@@ -201,6 +202,111 @@ TEST(BeamBatch, RunTimeKernelsMatchScalarKernelBitForBit) {
       if (scale < 0.01 && kernel.width == kBeamBatch) {
         EXPECT_EQ(simd_batches, static_cast<int>(b.elements.size()) / kernel.width);
       }
+#endif
+    }
+  }
+}
+
+// The element loop's kernel (BeamBatchChoice::loads, kinematics and laws in lanes) against the
+// element-by-element laws of Model::ComputeForces (PlasticReturn, BeamElasticForces,
+// BeamAddDamping, BeamNodalLoads), bit for bit, elastic and plastic. Plastic data is chosen so
+// that one element in four sits at the edge of yielding (its thresholds 0.6-1.6 x its trial
+// effective rotation, with psi < 1 against the service sign and the compression bonus in play),
+// the rest far from it: the lanes must take exactly the batches where no element yields.
+TEST(BeamBatch, LoadsKernelsMatchTheElementLawsBitForBit) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int n = 1024 * kMaxBeamBatch;
+  Batch b = MakeBatch(rng, n, 1e-3, /*aligned=*/true);
+  std::vector<PlasticParams> params(n);
+  std::vector<PlasticState> state(n);
+  for (int e = 0; e < n; ++e) {
+    BeamParams& p = b.elements[e];
+    p.EA = 1e9 * (1 + 0.1 * u(rng));
+    p.EIy = 1e6 * (1 + 0.1 * u(rng));
+    p.EIz = 2e6 * (1 + 0.1 * u(rng));
+    p.GJ = 5e5 * (1 + 0.1 * u(rng));
+    p.gamma_L = 100;
+    p.gamma_T = 1;
+    p.gamma_B = 10;
+    BeamKinematics k;
+    BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
+                          b.w[p.n0], b.w[p.n1], k);
+    PlasticState& h = state[e];
+    h.eps_pl = (e % 2 ? 1.0 : -1.0) * 2.0 * std::abs(k.strain) * std::abs(u(rng));  // el < 0 too
+    for (double& r : h.rot_pl) r = 1e-4 * u(rng);
+    h.service_sign[0] = static_cast<std::int8_t>(e % 3 - 1);
+    h.service_sign[1] = static_cast<std::int8_t>(1 - e % 3);
+    PlasticParams& pp = params[e];
+    pp.enabled = true;
+    pp.psi = 0.7;
+    pp.beta = 0.2;
+    const bool edge = rng() % 4 == 0;
+    for (int axis = 0; axis < 2; ++axis) {
+      const BendingTrialOf<double> t =
+          BendingTrial(k.theta0[axis + 1], k.theta1[axis + 1], h.rot_pl[axis], h.rot_pl[2 + axis]);
+      const double f = std::max(std::abs(t.f0), std::abs(t.f1));
+      pp.phi_y[axis] = edge ? f * (1.1 + 0.5 * u(rng)) : 1e3 * f + 1.0;
+      pp.comp_coef[axis] = edge ? 0.1 * f / (std::abs(k.strain) + 1e-12) : 0.0;
+    }
+    pp.eps_y = pp.eps_yc = edge && rng() % 4 == 0 ? 0.5 * std::abs(k.strain - h.eps_pl) : 1.0;
+  }
+  for (const bool plastic : {false, true}) {
+    for (int width : {2, 4}) {
+      const BeamBatchChoice kernel = BeamBatchKernelOfWidth(width);
+      if (kernel.loads == nullptr) continue;
+      int lanes_taken = 0, yielding_batches = 0;
+      for (int e0 = 0; e0 + width <= n; e0 += width) {
+        const BeamParams* lanes[kMaxBeamBatch];
+        BeamLaneLaws laws;
+        laws.plastic = plastic;
+        BeamLoads out[kMaxBeamBatch];
+        for (int i = 0; i < width; ++i) {
+          lanes[i] = &b.elements[e0 + i];
+          laws.params[i] = &params[e0 + i];
+          laws.state[i] = &state[e0 + i];
+          laws.out[i] = &out[i];
+        }
+        BeamKinematics batch[kMaxBeamBatch];
+        double power[kMaxBeamBatch];
+        const bool took = kernel.loads(lanes, &laws, b.x.data(), b.q.data(), b.v.data(), b.w.data(),
+                                       batch, power);
+        bool any_yield = false;
+        for (int i = 0; i < width; ++i) {
+          const BeamParams& p = *lanes[i];
+          BeamKinematics k;
+          BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
+                                b.w[p.n0], b.w[p.n1], k);
+          if (!took) ExpectBitwiseSame(batch[i], k, e0 + i, width);
+          BeamForces f;
+          const double twist = k.theta1.x() - k.theta0.x();
+          if (plastic) {
+            PlasticState h = state[e0 + i];
+            const PlasticUpdate r =
+                PlasticReturn(p, params[e0 + i], h, k.strain, k.theta0, k.theta1, false);
+            any_yield = any_yield || r.yielded;
+            BeamElasticForces(p, r.strain_el, r.theta0_el, r.theta1_el, twist, f);
+          } else {
+            BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
+          }
+          const double dissipated = BeamAddDamping(p, k, f);
+          BeamLoads one;
+          BeamNodalLoads(k, f, one);
+          if (took) {
+            EXPECT_TRUE(SameBits(out[i].f1, one.f1) && SameBits(out[i].t0, one.t0) &&
+                        SameBits(out[i].t1, one.t1) && SameBits(power[i], dissipated))
+                << "element " << e0 + i << ", width " << width << ", plastic " << plastic;
+          }
+        }
+        // Aligned small deformations keep the kinematics on the lanes' path, so the lanes
+        // decline a batch exactly when one of its elements yields.
+        EXPECT_EQ(took, !any_yield) << "batch at " << e0 << ", width " << width;
+        lanes_taken += took;
+        yielding_batches += any_yield;
+      }
+#if RUBBLE_SIMD
+      EXPECT_GT(lanes_taken, 0) << "width " << width;
+      if (plastic) EXPECT_GT(yielding_batches, 0) << "width " << width;
 #endif
     }
   }

@@ -20,19 +20,19 @@ struct BeamParams {
   double L0 = 1;                // rest length [m]
   double EA = 0, EIy = 0, EIz = 0, GJ = 0;
   double gamma_L = 0, gamma_T = 0, gamma_B = 0;
-  Quat b0 = Quat::Identity();   // element frame at rest, in node 0's body frame
-  Quat b1 = Quat::Identity();   // same for node 1
+  Quat b0 = Quat::Identity();  // element frame at rest, in node 0's body frame
+  Quat b1 = Quat::Identity();  // same for node 1
 };
 
 // Kinematics of the element at the current state: what the elastic and plastic laws need.
 struct BeamKinematics {
-  Vec3 e1, e2, e3;          // current element frame (e1 along the chord)
-  double L = 0;             // current length
-  double strain = 0;        // (L - L0) / L0
-  Vec3 theta0, theta1;      // end rotations relative to the element frame (x: twist part)
-  double strain_rate = 0;   // d strain / dt
-  double twist_rate = 0;    // d(theta1.x - theta0.x) / dt
-  double bend_rate[4] = {}; // d theta0.y, d theta0.z, d theta1.y, d theta1.z (approximate)
+  Vec3 e1, e2, e3;           // current element frame (e1 along the chord)
+  double L = 0;              // current length
+  double strain = 0;         // (L - L0) / L0
+  Vec3 theta0, theta1;       // end rotations relative to the element frame (x: twist part)
+  double strain_rate = 0;    // d strain / dt
+  double twist_rate = 0;     // d(theta1.x - theta0.x) / dt
+  double bend_rate[4] = {};  // d theta0.y, d theta0.z, d theta1.y, d theta1.z (approximate)
 };
 
 // Generalised internal forces: N (tension positive), bending moments at both ends about local
@@ -98,17 +98,60 @@ inline void BeamComputeKinematics(const BeamParams& p, const Vec3& x0, const Vec
   k.bend_rate[3] = w1.dot(e3) - chord3;
 }
 
+// ---- The element laws: one kernel for one element or several in SIMD lanes ---------------
+//
+// As the contact law (contact.hpp): templates on the lane type L, double with vectors V = Vec3
+// (one element, the functions below them) or a pack of lanes with V = simd::V3<L> (the element
+// loop's batches, beam_batch.hpp). The same operations in the same order in every
+// instantiation, so each lane gives the one-element result bit for bit (simd.hpp). F is any
+// struct with BeamForces' six members (BeamForces, or its lane form).
+
+// Elastic generalised forces (without damping) from the elastic strain, the elastic end
+// rotations about local y (a0y, a1y) and z (a0z, a1z), and the elastic twist.
+template <class L, class F>
+[[gnu::always_inline]] inline void ElasticForcesLaw(L l0, L ea, L ei_y, L ei_z, L gj, L strain_el,
+                                                    L a0y, L a0z, L a1y, L a1z, L twist_el, F& f) {
+  const L inv_l0 = 1.0 / l0;  // one division instead of three
+  f.N = ea * strain_el;
+  const L ky = ei_y * inv_l0, kz = ei_z * inv_l0;
+  f.My0 = ky * (4.0 * a0y + 2.0 * a1y);
+  f.My1 = ky * (2.0 * a0y + 4.0 * a1y);
+  f.Mz0 = kz * (4.0 * a0z + 2.0 * a1z);
+  f.Mz1 = kz * (2.0 * a0z + 4.0 * a1z);
+  f.Mt = (gj * inv_l0) * twist_el;
+}
+
+// Adds the internal damping (rates of BeamKinematics) to `f`; returns the dissipated power [W].
+template <class L, class F>
+[[gnu::always_inline]] inline L DampingLaw(L l0, L gamma_l, L gamma_t, L gamma_b, L strain_rate,
+                                           L twist_rate, L b0, L b1, L b2, L b3, F& f) {
+  const L axial_rate = strain_rate * l0;  // dL/dt
+  f.N += gamma_l * axial_rate;
+  f.Mt += gamma_t * twist_rate;
+  f.My0 += gamma_b * b0;
+  f.Mz0 += gamma_b * b1;
+  f.My1 += gamma_b * b2;
+  f.Mz1 += gamma_b * b3;
+  return gamma_l * axial_rate * axial_rate + gamma_t * twist_rate * twist_rate +
+         gamma_b * (b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3);
+}
+
+// Maps generalised forces to nodal forces and moments in the world frame (element frame e1,
+// e2, e3, current length). Moment balance holds exactly: t0 + t1 + (x1 - x0) x f1 = 0.
+template <class L, class V, class F>
+[[gnu::always_inline]] inline void NodalLoadsLaw(L length, const V& e1, const V& e2, const V& e3,
+                                                 const F& f, V& f1, V& t0, V& t1) {
+  const L inv_l = 1.0 / length;
+  f1 = -f.N * e1 + ((f.Mz0 + f.Mz1) * inv_l) * e2 - ((f.My0 + f.My1) * inv_l) * e3;
+  t0 = -f.My0 * e2 - f.Mz0 * e3 + f.Mt * e1;
+  t1 = -f.My1 * e2 - f.Mz1 * e3 - f.Mt * e1;
+}
+
 // Elastic generalised forces (without damping) from elastic deformations.
 inline void BeamElasticForces(const BeamParams& p, double strain_el, const Vec3& theta0_el,
                               const Vec3& theta1_el, double twist_el, BeamForces& f) {
-  const double inv_l0 = 1.0 / p.L0;  // one division instead of three
-  f.N = p.EA * strain_el;
-  const double ky = p.EIy * inv_l0, kz = p.EIz * inv_l0;
-  f.My0 = ky * (4.0 * theta0_el.y() + 2.0 * theta1_el.y());
-  f.My1 = ky * (2.0 * theta0_el.y() + 4.0 * theta1_el.y());
-  f.Mz0 = kz * (4.0 * theta0_el.z() + 2.0 * theta1_el.z());
-  f.Mz1 = kz * (2.0 * theta0_el.z() + 4.0 * theta1_el.z());
-  f.Mt = (p.GJ * inv_l0) * twist_el;
+  ElasticForcesLaw(p.L0, p.EA, p.EIy, p.EIz, p.GJ, strain_el, theta0_el.y(), theta0_el.z(),
+                   theta1_el.y(), theta1_el.z(), twist_el, f);
 }
 
 // Strain energy of the elastic deformations.
@@ -124,25 +167,13 @@ inline double BeamElasticEnergy(const BeamParams& p, double strain_el, const Vec
 
 // Adds the internal damping to `f` and returns the dissipated power [W].
 inline double BeamAddDamping(const BeamParams& p, const BeamKinematics& k, BeamForces& f) {
-  const double axial_rate = k.strain_rate * p.L0;  // dL/dt
-  f.N += p.gamma_L * axial_rate;
-  f.Mt += p.gamma_T * k.twist_rate;
-  f.My0 += p.gamma_B * k.bend_rate[0];
-  f.Mz0 += p.gamma_B * k.bend_rate[1];
-  f.My1 += p.gamma_B * k.bend_rate[2];
-  f.Mz1 += p.gamma_B * k.bend_rate[3];
-  return p.gamma_L * axial_rate * axial_rate + p.gamma_T * k.twist_rate * k.twist_rate +
-         p.gamma_B * (k.bend_rate[0] * k.bend_rate[0] + k.bend_rate[1] * k.bend_rate[1] +
-                      k.bend_rate[2] * k.bend_rate[2] + k.bend_rate[3] * k.bend_rate[3]);
+  return DampingLaw(p.L0, p.gamma_L, p.gamma_T, p.gamma_B, k.strain_rate, k.twist_rate,
+                    k.bend_rate[0], k.bend_rate[1], k.bend_rate[2], k.bend_rate[3], f);
 }
 
 // Maps generalised forces to nodal forces and moments in the world frame.
-// Moment balance holds exactly: t0 + t1 + (x1 - x0) x f1 = 0.
 inline void BeamNodalLoads(const BeamKinematics& k, const BeamForces& f, BeamLoads& out) {
-  const double inv_l = 1.0 / k.L;
-  out.f1 = -f.N * k.e1 + ((f.Mz0 + f.Mz1) * inv_l) * k.e2 - ((f.My0 + f.My1) * inv_l) * k.e3;
-  out.t0 = -f.My0 * k.e2 - f.Mz0 * k.e3 + f.Mt * k.e1;
-  out.t1 = -f.My1 * k.e2 - f.Mz1 * k.e3 - f.Mt * k.e1;
+  NodalLoadsLaw(k.L, k.e1, k.e2, k.e3, f, out.f1, out.t0, out.t1);
 }
 
 }  // namespace rubble

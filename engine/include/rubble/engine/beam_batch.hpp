@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "rubble/engine/beam.hpp"
+#include "rubble/engine/plastic.hpp"
 #include "rubble/engine/simd.hpp"
 
 namespace rubble {
@@ -32,6 +33,16 @@ inline constexpr int kBeamBatch = 2;
 inline constexpr int kBeamBatch = 1;
 #endif
 inline constexpr int kMaxBeamBatch = RUBBLE_SIMD ? 4 : 1;
+
+// What the element laws of a batch read besides the kinematics: lane i's plastic data (when
+// `plastic`; the caller leaves to its own loop the batches whose laws need more than the
+// elastic trial, e.g. the beta = 0 failure index) and where its loads go.
+struct BeamLaneLaws {
+  bool plastic = false;
+  const PlasticParams* params[kMaxBeamBatch] = {};
+  const PlasticState* state[kMaxBeamBatch] = {};
+  BeamLoads* out[kMaxBeamBatch] = {};
+};
 
 #if RUBBLE_SIMD
 namespace beam_simd {
@@ -61,11 +72,19 @@ inline bool RotationVector(const simd::Q4<L>& q, L inv_n2, simd::V3<L>& out) {
   return true;
 }
 
-// BeamComputeKinematics for *p[0 .. W), lane-wise; false (k untouched) when a lane leaves the
-// common path. The elements need not be consecutive, and a lane may repeat another.
+// BeamKinematics of W elements, one lane each.
+template <class L>
+struct KinematicsOf {
+  simd::V3<L> e1, e2, e3, theta0, theta1;
+  L length, l0, strain, strain_rate, twist_rate, bend0, bend1, bend2, bend3;
+};
+
+// BeamComputeKinematics for *p[0 .. W), lane-wise, into `out`; false (out incomplete) when a
+// lane leaves the common path. The elements need not be consecutive, and a lane may repeat
+// another.
 template <int W>
-inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q, const Vec3* v,
-                       const Vec3* w, BeamKinematics* k) {
+inline bool KinematicsLanes(const BeamParams* const* pp, const Vec3* x, const Quat* q,
+                            const Vec3* v, const Vec3* w, KinematicsOf<simd::Pack<W>>& out) {
   using Lanes = simd::Pack<W>;
   using V3 = simd::V3<Lanes>;
   using Q4 = simd::Q4<Lanes>;
@@ -99,9 +118,8 @@ inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q
   const Lanes t = nu + tr;
   const Q4 qe{t, u.z - g.y, g.x - c0.z, c0.y - u.x};
   const Lanes inv_n2 = 1.0 / (4.0 * nu * t);
-  V3 theta0, theta1;
-  if (!RotationVector(ConjMul(qe, t0), inv_n2, theta0) ||
-      !RotationVector(ConjMul(qe, t1), inv_n2, theta1)) {
+  if (!RotationVector(ConjMul(qe, t0), inv_n2, out.theta0) ||
+      !RotationVector(ConjMul(qe, t1), inv_n2, out.theta1)) {
     return false;
   }
   const Lanes inv_nu = 1.0 / nu;
@@ -109,32 +127,126 @@ inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q
   Lanes l0;
   for (int i = 0; i < W; ++i) l0[i] = p[i].L0;
   const Lanes inv_l0 = 1.0 / l0;
-  const Lanes strain = (length - l0) * inv_l0;
+  out.e1 = e1;
+  out.e2 = e2;
+  out.e3 = e3;
+  out.length = length;
+  out.l0 = l0;
+  out.strain = (length - l0) * inv_l0;
   const V3 v0 = gather3([&](int i) -> const Vec3& { return v[p[i].n0]; });
   const V3 v1 = gather3([&](int i) -> const Vec3& { return v[p[i].n1]; });
   const V3 w0 = gather3([&](int i) -> const Vec3& { return w[p[i].n0]; });
   const V3 w1 = gather3([&](int i) -> const Vec3& { return w[p[i].n1]; });
   const V3 dv = v1 - v0;
-  const Lanes strain_rate = Dot(dv, e1) * inv_l0;
+  out.strain_rate = Dot(dv, e1) * inv_l0;
   const Lanes chord2 = Dot(dv, e3) * inv_l, chord3 = Dot(dv, e2) * inv_l;
-  const Lanes twist_rate = Dot(w1 - w0, e1);
-  const Lanes bend0 = Dot(w0, e2) + chord2, bend1 = Dot(w0, e3) - chord3;
-  const Lanes bend2 = Dot(w1, e2) + chord2, bend3 = Dot(w1, e3) - chord3;
-  for (int i = 0; i < W; ++i) {
+  out.twist_rate = Dot(w1 - w0, e1);
+  out.bend0 = Dot(w0, e2) + chord2;
+  out.bend1 = Dot(w0, e3) - chord3;
+  out.bend2 = Dot(w1, e2) + chord2;
+  out.bend3 = Dot(w1, e3) - chord3;
+  return true;
+}
+
+// The lanes' kinematics into BeamKinematics, one element each.
+template <class L>
+inline void StoreKinematics(const KinematicsOf<L>& in, BeamKinematics* k) {
+  for (int i = 0; i < simd::kWidth<L>; ++i) {
     BeamKinematics& o = k[i];
-    o.e1 = Lane(e1, i);
-    o.e2 = Lane(e2, i);
-    o.e3 = Lane(e3, i);
-    o.L = length[i];
-    o.strain = strain[i];
-    o.theta0 = Lane(theta0, i);
-    o.theta1 = Lane(theta1, i);
-    o.strain_rate = strain_rate[i];
-    o.twist_rate = twist_rate[i];
-    o.bend_rate[0] = bend0[i];
-    o.bend_rate[1] = bend1[i];
-    o.bend_rate[2] = bend2[i];
-    o.bend_rate[3] = bend3[i];
+    o.e1 = Lane(in.e1, i);
+    o.e2 = Lane(in.e2, i);
+    o.e3 = Lane(in.e3, i);
+    o.L = in.length[i];
+    o.strain = in.strain[i];
+    o.theta0 = Lane(in.theta0, i);
+    o.theta1 = Lane(in.theta1, i);
+    o.strain_rate = in.strain_rate[i];
+    o.twist_rate = in.twist_rate[i];
+    o.bend_rate[0] = in.bend0[i];
+    o.bend_rate[1] = in.bend1[i];
+    o.bend_rate[2] = in.bend2[i];
+    o.bend_rate[3] = in.bend3[i];
+  }
+}
+
+// BeamComputeKinematics for *p[0 .. W), lane-wise; false (k untouched) when a lane leaves the
+// common path.
+template <int W>
+inline bool Kinematics(const BeamParams* const* pp, const Vec3* x, const Quat* q, const Vec3* v,
+                       const Vec3* w, BeamKinematics* k) {
+  KinematicsOf<simd::Pack<W>> lanes;
+  if (!KinematicsLanes<W>(pp, x, q, v, w, lanes)) return false;
+  StoreKinematics(lanes, k);
+  return true;
+}
+
+// BeamForces' members, one lane each.
+template <class L>
+struct ForcesOf {
+  L N, My0, Mz0, My1, Mz1, Mt;
+};
+
+// The element laws of the lanes (elastic, or plastic with no lane yielding): their loads into
+// *laws.out[i] and damping power into power[i]; false (nothing written) when a lane yields,
+// which the return mapping of the caller then handles element by element.
+template <int W>
+inline bool LawsLanes(const BeamParams* const* pp, const BeamLaneLaws& laws,
+                      const KinematicsOf<simd::Pack<W>>& k, double* power) {
+  using Lanes = simd::Pack<W>;
+  using V3 = simd::V3<Lanes>;
+  auto gather = [](auto get) { return simd::Gather<Lanes>(get); };
+  Lanes strain_el = k.strain;
+  Lanes a0y = k.theta0.y, a0z = k.theta0.z, a1y = k.theta1.y, a1z = k.theta1.z;
+  if (laws.plastic) {
+    // PlasticReturn's elastic trial (plastic.hpp), lane-wise: the lanes go on only if no
+    // lane yields, axially or about either axis, where the trial is the return's result.
+    const PlasticParams* const* pl = laws.params;
+    const PlasticState* const* h = laws.state;
+    strain_el = k.strain - gather([&](int i) { return h[i]->eps_pl; });
+    auto yields = (strain_el > gather([&](int i) { return pl[i]->eps_y; })) |
+                  (strain_el < -gather([&](int i) { return pl[i]->eps_yc; }));
+    const Lanes psi = gather([&](int i) { return pl[i]->psi; });
+    const Lanes theta0[2] = {k.theta0.y, k.theta0.z}, theta1[2] = {k.theta1.y, k.theta1.z};
+    Lanes a0[2], a1[2];
+    for (int axis = 0; axis < 2; ++axis) {
+      const BendingTrialOf<Lanes> t = BendingTrial(
+          theta0[axis], theta1[axis], gather([&](int i) { return h[i]->rot_pl[axis]; }),
+          gather([&](int i) { return h[i]->rot_pl[2 + axis]; }));
+      const Lanes phi_y = gather([&](int i) { return pl[i]->phi_y[axis]; });
+      const Lanes comp = gather([&](int i) { return pl[i]->comp_coef[axis]; });
+      const Lanes sign0 = axis == 0 ? gather([&](int i) { return double(h[i]->service_sign[0]); })
+                                    : simd::Splat<Lanes>(0.0);
+      const Lanes sign1 = axis == 0 ? gather([&](int i) { return double(h[i]->service_sign[1]); })
+                                    : simd::Splat<Lanes>(0.0);
+      const Lanes y0 = YieldRotationLaw(phi_y, psi, comp, sign0, t.s0, strain_el);
+      const Lanes y1 = YieldRotationLaw(phi_y, psi, comp, sign1, t.s1, strain_el);
+      yields |= (simd::Abs(t.f0) > y0) | (simd::Abs(t.f1) > y1);
+      a0[axis] = t.a0;
+      a1[axis] = t.a1;
+    }
+    if (simd::Any(yields)) return false;
+    a0y = a0[0];
+    a0z = a0[1];
+    a1y = a1[0];
+    a1z = a1[1];
+  }
+  ForcesOf<Lanes> f;
+  ElasticForcesLaw(
+      k.l0, gather([&](int i) { return pp[i]->EA; }), gather([&](int i) { return pp[i]->EIy; }),
+      gather([&](int i) { return pp[i]->EIz; }), gather([&](int i) { return pp[i]->GJ; }),
+      strain_el, a0y, a0z, a1y, a1z, k.theta1.x - k.theta0.x, f);
+  const Lanes dissipated = DampingLaw(k.l0, gather([&](int i) { return pp[i]->gamma_L; }),
+                                      gather([&](int i) { return pp[i]->gamma_T; }),
+                                      gather([&](int i) { return pp[i]->gamma_B; }), k.strain_rate,
+                                      k.twist_rate, k.bend0, k.bend1, k.bend2, k.bend3, f);
+  V3 f1, t0, t1;
+  NodalLoadsLaw(k.length, k.e1, k.e2, k.e3, f, f1, t0, t1);
+  for (int i = 0; i < W; ++i) {
+    BeamLoads& o = *laws.out[i];
+    o.f1 = Lane(f1, i);
+    o.t0 = Lane(t0, i);
+    o.t1 = Lane(t1, i);
+    power[i] = dissipated[i];
   }
   return true;
 }
@@ -157,6 +269,28 @@ inline void BeamComputeKinematicsLanes(const BeamParams* const* p, const Vec3* x
   }
 }
 
+// The loads of the W elements *p[0 .. W) (kinematics and element laws, BeamLoadsFn below):
+// true when the lanes took both; false with k[0 .. W) holding the kinematics for the caller's
+// element-by-element laws.
+template <int W>
+inline bool BeamLoadsLanes(const BeamParams* const* p, const BeamLaneLaws* laws, const Vec3* x,
+                           const Quat* q, const Vec3* v, const Vec3* w, BeamKinematics* k,
+                           double* power) {
+#if RUBBLE_SIMD
+  beam_simd::KinematicsOf<simd::Pack<W>> lanes;
+  if (beam_simd::KinematicsLanes<W>(p, x, q, v, w, lanes)) {
+    if (laws != nullptr && beam_simd::LawsLanes<W>(p, *laws, lanes, power)) return true;
+    beam_simd::StoreKinematics(lanes, k);
+    return false;
+  }
+#endif
+  for (int i = 0; i < W; ++i) {
+    const std::int32_t a = p[i]->n0, b = p[i]->n1;
+    BeamComputeKinematics(*p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
+  }
+  return false;
+}
+
 // The batch kernel the element loop calls, chosen once at run time (beam_batch.cpp): `width`
 // elements per call, 4 where the CPU has AVX (also in a default x86-64 build), else kBeamBatch.
 // Every lane gives BeamComputeKinematics' result bit for bit at either width (no FMA in
@@ -164,9 +298,14 @@ inline void BeamComputeKinematicsLanes(const BeamParams* const* p, const Vec3* x
 // environment forces the narrow kernel (A/B benchmarks, tests).
 using BeamBatchFn = void (*)(const BeamParams* const* p, const Vec3* x, const Quat* q,
                              const Vec3* v, const Vec3* w, BeamKinematics* k);
+// The element loop's kernel: BeamLoadsLanes of that width (laws null: kinematics only).
+using BeamLoadsFn = bool (*)(const BeamParams* const* p, const BeamLaneLaws* laws, const Vec3* x,
+                             const Quat* q, const Vec3* v, const Vec3* w, BeamKinematics* k,
+                             double* power);
 struct BeamBatchChoice {
   int width = kBeamBatch;
   BeamBatchFn fn = nullptr;
+  BeamLoadsFn loads = nullptr;
 };
 BeamBatchChoice BeamBatchKernel();
 // The kernel of `width` elements per call, or {0, nullptr} where this build or CPU has none

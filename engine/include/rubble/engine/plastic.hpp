@@ -11,6 +11,7 @@
 
 #include "rubble/engine/beam.hpp"
 #include "rubble/engine/outcomes.hpp"
+#include "rubble/engine/simd.hpp"
 
 namespace rubble {
 
@@ -52,13 +53,42 @@ struct PlasticUpdate {
   bool yielded = false;
 };
 
+// ---- Lane-generic pieces (as the element laws of beam.hpp: L is double or a simd pack) ------
+
+// Yield threshold of the effective rotation for moment sign s (+1 / -1): phi_y, times psi where
+// s opposes the service-load sign (0: symmetric, and always about local z), plus the
+// compression bonus (Eq. DMy) when the elastic strain is negative.
+template <class L>
+[[gnu::always_inline]] inline L YieldRotationLaw(L phi_y, L psi, L comp_coef, L service_sign, L s,
+                                                 L strain_el) {
+  const L phi = (service_sign != 0.0) & (s * service_sign < 0.0) ? phi_y * psi : phi_y;
+  return strain_el < 0.0 ? phi + -strain_el * comp_coef : phi;
+}
+
+// The elastic trial about one bending axis: the end rotations minus the plastic ones (a0, a1),
+// the effective rotations f0 = 4 a0 + 2 a1, f1 = 2 a0 + 4 a1 and their signs.
+template <class L>
+struct BendingTrialOf {
+  L a0, a1, f0, f1, s0, s1;
+};
+template <class L>
+[[gnu::always_inline]] inline BendingTrialOf<L> BendingTrial(L theta0, L theta1, L rot_pl0,
+                                                             L rot_pl1) {
+  BendingTrialOf<L> t;
+  t.a0 = theta0 - rot_pl0;
+  t.a1 = theta1 - rot_pl1;
+  t.f0 = 4.0 * t.a0 + 2.0 * t.a1;
+  t.f1 = 2.0 * t.a0 + 4.0 * t.a1;
+  t.s0 = t.f0 >= 0.0 ? simd::Splat<L>(1.0) : simd::Splat<L>(-1.0);
+  t.s1 = t.f1 >= 0.0 ? simd::Splat<L>(1.0) : simd::Splat<L>(-1.0);
+  return t;
+}
+
 // Yield threshold of the effective rotation at one end about one axis, for moment sign `s`.
 inline double YieldRotation(const PlasticParams& p, const PlasticState& h, int end, int axis,
                             double s, double strain_el) {
-  double phi = p.phi_y[axis];
-  if (axis == 0 && h.service_sign[end] != 0 && s * h.service_sign[end] < 0) phi *= p.psi;
-  if (strain_el < 0) phi += -strain_el * p.comp_coef[axis];  // compression bonus (Eq. DMy)
-  return phi;
+  const double sign = axis == 0 ? static_cast<double>(h.service_sign[end]) : 0.0;
+  return YieldRotationLaw(p.phi_y[axis], p.psi, p.comp_coef[axis], sign, s, strain_el);
 }
 
 // Return mapping: from total strain and end rotations, the elastic parts; updates `h` when
@@ -89,9 +119,10 @@ inline PlasticUpdate PlasticReturn(const BeamParams& b, const PlasticParams& p, 
   const double ei[2] = {b.EIy, b.EIz};
   for (int axis = 0; axis < 2; ++axis) {
     const int c = axis + 1;  // vector component: y = 1, z = 2
-    double a0 = theta0[c] - h.rot_pl[axis], a1 = theta1[c] - h.rot_pl[2 + axis];
-    double f0 = 4 * a0 + 2 * a1, f1 = 2 * a0 + 4 * a1;
-    const double s0 = f0 >= 0 ? 1.0 : -1.0, s1 = f1 >= 0 ? 1.0 : -1.0;
+    const BendingTrialOf<double> trial =
+        BendingTrial(theta0[c], theta1[c], h.rot_pl[axis], h.rot_pl[2 + axis]);
+    double a0 = trial.a0, a1 = trial.a1;
+    const double f0 = trial.f0, f1 = trial.f1, s0 = trial.s0, s1 = trial.s1;
     const double y0 = YieldRotation(p, h, 0, axis, s0, el);
     const double y1 = YieldRotation(p, h, 1, axis, s1, el);
     bool yield0 = std::abs(f0) > y0, yield1 = std::abs(f1) > y1;

@@ -36,6 +36,7 @@ inline double Sqrt(double a) { return std::sqrt(a); }
 inline double Dot(const Vec3& a, const Vec3& b) { return a.dot(b); }
 inline double SquaredNorm(const Vec3& a) { return a.squaredNorm(); }
 inline Vec3 Cross(const Vec3& a, const Vec3& b) { return a.cross(b); }
+inline double Abs(double a) { return std::abs(a); }
 // A one-lane mask is a bool.
 inline bool Any(bool m) { return m; }
 
@@ -102,6 +103,14 @@ template <class L, class M>
 inline L NegateWhere(M m, L a) {
   constexpr long long kSignBit = std::numeric_limits<long long>::min();
   return std::bit_cast<L>(std::bit_cast<M>(a) ^ (m & kSignBit));
+}
+
+// |a| (exact: clears the sign bit).
+template <class L>
+inline L Abs(L a) {
+  using M = decltype(a < a);
+  constexpr long long kSignBit = std::numeric_limits<long long>::min();
+  return std::bit_cast<L>(std::bit_cast<M>(a) & ~kSignBit);
 }
 
 // ---- Vectors and quaternions of packs ----------------------------------------------------------
