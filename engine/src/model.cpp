@@ -140,6 +140,9 @@ Model::Model(const Scene& scene) {
   has_frame_ = scene.frame.has_value();
   if (has_frame_) frame_ = *scene.frame;
   beam_batch_ = BeamBatchKernel();
+  // Two sums per chunk of the element loop, for every element intact (the step never grows it).
+  const std::size_t batches = (m + beam_batch_.width - 1) / beam_batch_.width;
+  chunk_sums_.assign(2 * ((batches + kChunkBatches - 1) / kChunkBatches), 0.0);
   thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
   contacts_.Initialize(scene.contact, nodes_, elements_, scene.source_path);
   inertia_scale_ = scene.simulation.inertia_scale;
@@ -306,13 +309,15 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
   const Vec3 g = load_factor_ * gravity_;
   const double c = global_damping_;
+  const std::int64_t chunks = (batches + kChunkBatches - 1) / kChunkBatches;
   std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
   double* partials = thread_partials_.data();
+  double* chunk_sums = chunk_sums_.data();  // sized for every element at construction
   const std::int32_t* live = live_.data();
 #pragma omp parallel num_threads(nt)
   {
     const int tid = omp_get_thread_num();
-    double power = 0.0, plastic_work = 0.0, failed = 0.0;
+    double power = 0.0, failed = 0.0;
     BeamKinematics kin[kMaxBeamBatch];
     BeamLaneLaws laws;
     laws.plastic = plastic_;
@@ -323,65 +328,82 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     // mapping shows it); otherwise the laws per element. Failed elements are left out, so they
     // neither cost a lane nor, with their arbitrary rotations, send a batch down the scalar
     // path. Batches, not elements, are split between threads, and each lane gives its
-    // element's own result, so results do not depend on the thread count.
-#pragma omp for schedule(static)
-    for (std::int64_t bi = 0; bi < batches; ++bi) {
-      const std::int64_t k0 = bi * width;
-      const int count = static_cast<int>(std::min<std::int64_t>(width, m - k0));
-      const BeamParams* lanes[kMaxBeamBatch];
-      // The laws' lanes take elastic elements and, with plasticity, those whose step needs no
-      // more than the elastic trial: not the beta = 0 failure index, evaluated every step.
-      bool lane_laws = true;
-      for (int j = 0; j < width; ++j) {
-        const std::int32_t e = live[k0 + std::min(j, count - 1)];
-        lanes[j] = &elements_[e];
-        laws.out[j] = &element_loads_[e];
-        if (plastic_) {
-          const PlasticParams& pp = plastic_table_[plastic_index_[e]];
-          laws.params[j] = &pp;
-          laws.state[j] = &plastic_state_[e];
-          lane_laws = lane_laws && !(commit && pp.failure && pp.beta <= 0);
+    // element's own result, so results do not depend on the thread count. The threads take
+    // chunks of kChunkBatches batches as they get free (the batches that need the per-element
+    // laws, a frame's damaged part, lie in one range of the element order); each chunk's
+    // damping power and plastic work go to its own slot, summed in chunk order after the loop,
+    // so neither sum depends on the thread count or the schedule.
+#pragma omp for schedule(dynamic, 1)
+    for (std::int64_t chunk = 0; chunk < chunks; ++chunk) {
+      double chunk_power = 0.0, plastic_work = 0.0;
+      const std::int64_t chunk_end = std::min(batches, (chunk + 1) * kChunkBatches);
+      for (std::int64_t bi = chunk * kChunkBatches; bi < chunk_end; ++bi) {
+        const std::int64_t k0 = bi * width;
+        const int count = static_cast<int>(std::min<std::int64_t>(width, m - k0));
+        const BeamParams* lanes[kMaxBeamBatch];
+        // The laws' lanes take elastic elements and, with plasticity, those whose step needs no
+        // more than the elastic trial and, where every lane has it this step, the beta = 0
+        // failure index with the max rotation term.
+        bool lane_laws = true;
+        int index_lanes = 0;
+        for (int j = 0; j < width; ++j) {
+          const std::int32_t e = live[k0 + std::min(j, count - 1)];
+          lanes[j] = &elements_[e];
+          laws.out[j] = &element_loads_[e];
+          if (plastic_) {
+            const PlasticParams& pp = plastic_table_[plastic_index_[e]];
+            laws.params[j] = &pp;
+            laws.state[j] = &plastic_state_[e];
+            laws.damage[j] = &damage_[e];
+            const bool index = commit && pp.failure && pp.beta <= 0;
+            index_lanes += index;
+            lane_laws = lane_laws && !(index && pp.rotation_resultant);
+          }
         }
-      }
-      if (batch_loads(lanes, lane_laws ? &laws : nullptr, s.x.data(), s.q.data(), s.v.data(),
-                      s.w.data(), kin, lane_power)) {
-        for (int j = 0; j < count; ++j) power += lane_power[j];  // in element order
-        continue;
-      }
-      for (int j = 0; j < count; ++j) {
-        const std::int64_t e = live[k0 + j];
-        const BeamParams& p = elements_[e];
-        const BeamKinematics& k = kin[j];
-        BeamForces f;
-        const double twist = k.theta1.x() - k.theta0.x();
-        if (plastic_) {
-          PlasticState& h = plastic_state_[e];
-          const PlasticParams& pp = plastic_table_[plastic_index_[e]];
-          const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
-          if (commit) {
-            plastic_work += u.plastic_work;
-            // For beta > 0 the failure index depends on the plastic history alone: it changes
-            // only in a step that yields. For beta = 0 it follows the elastic state every step.
-            if (pp.failure && (pp.beta <= 0 || u.yielded)) {
-              FailureCause cause;
-              const double index =
-                  FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
-              damage_[e] = static_cast<float>(std::min(index, 1.0));
-              if (index >= 1.0) {  // fails now: removed after the loop, no load this step
-                pending_failure_[e] = static_cast<std::int8_t>(cause);
-                element_loads_[e] = BeamLoads{};
-                failed = 1.0;
-                continue;
+        laws.failure_index = index_lanes > 0;
+        lane_laws = lane_laws && (index_lanes == 0 || index_lanes == width);
+        if (batch_loads(lanes, lane_laws ? &laws : nullptr, s.x.data(), s.q.data(), s.v.data(),
+                        s.w.data(), kin, lane_power)) {
+          for (int j = 0; j < count; ++j) chunk_power += lane_power[j];  // in element order
+          continue;
+        }
+        for (int j = 0; j < count; ++j) {
+          const std::int64_t e = live[k0 + j];
+          const BeamParams& p = elements_[e];
+          const BeamKinematics& k = kin[j];
+          BeamForces f;
+          const double twist = k.theta1.x() - k.theta0.x();
+          if (plastic_) {
+            PlasticState& h = plastic_state_[e];
+            const PlasticParams& pp = plastic_table_[plastic_index_[e]];
+            const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
+            if (commit) {
+              plastic_work += u.plastic_work;
+              // For beta > 0 the failure index depends on the plastic history alone: it changes
+              // only in a step that yields. For beta = 0 it follows the elastic state every step.
+              if (pp.failure && (pp.beta <= 0 || u.yielded)) {
+                FailureCause cause;
+                const double index =
+                    FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
+                damage_[e] = static_cast<float>(std::min(index, 1.0));
+                if (index >= 1.0) {  // fails now: removed after the loop, no load this step
+                  pending_failure_[e] = static_cast<std::int8_t>(cause);
+                  element_loads_[e] = BeamLoads{};
+                  failed = 1.0;
+                  continue;
+                }
               }
             }
+            BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
+          } else {
+            BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
           }
-          BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
-        } else {
-          BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
+          chunk_power += BeamAddDamping(p, k, f);
+          BeamNodalLoads(k, f, element_loads_[e]);
         }
-        power += BeamAddDamping(p, k, f);
-        BeamNodalLoads(k, f, element_loads_[e]);
       }
+      chunk_sums[2 * chunk] = chunk_power;
+      chunk_sums[2 * chunk + 1] = plastic_work;
     }
 #pragma omp for schedule(static)
     for (std::int64_t i = 0; i < n; ++i) {
@@ -412,14 +434,16 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
       out.t[i] = t;
     }
     partials[tid * 8] = power;  // one cache line per thread
-    partials[tid * 8 + 1] = plastic_work;
     partials[tid * 8 + 2] = failed;
   }
   contacts_.AddForces(nodes_, intact_.data(), out, nt, time_, commit);
   double total = 0.0, any_failed = 0.0;
+  for (std::int64_t chunk = 0; chunk < chunks; ++chunk) {
+    total += chunk_sums[2 * chunk];
+    plastic_work_ += chunk_sums[2 * chunk + 1];
+  }
   for (int t = 0; t < nt; ++t) {
-    total += partials[t * 8];
-    plastic_work_ += partials[t * 8 + 1];
+    total += partials[t * 8];  // global damping, from the node loop
     any_failed += partials[t * 8 + 2];
   }
   if (any_failed > 0) {

@@ -148,6 +148,7 @@ TEST(BeamBatch, GatheredAndRepeatedLanesMatchScalarKernel) {
 // give every lane the scalar kernel's result bit for bit, on the common path and off it: the
 // choice of width never changes a trajectory.
 bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool SameBits(float a, float b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 bool SameBits(const Vec3& a, const Vec3& b) {
   return SameBits(a.x(), b.x()) && SameBits(a.y(), b.y()) && SameBits(a.z(), b.z());
 }
@@ -251,27 +252,37 @@ TEST(BeamBatch, LoadsKernelsMatchTheElementLawsBitForBit) {
     }
     pp.eps_y = pp.eps_yc = edge && rng() % 4 == 0 ? 0.5 * std::abs(k.strain - h.eps_pl) : 1.0;
   }
-  for (const bool plastic : {false, true}) {
+  // Mode 2: the beta = 0 failure rule, whose index the lanes evaluate every step (damage);
+  // a lane at index >= 1 (by the axial term or the thresholds without the compression bonus,
+  // even where it does not yield) sends its batch to the caller.
+  std::vector<PlasticParams> params_b0 = params;
+  for (PlasticParams& pp : params_b0) pp.beta = 0;
+  for (const int mode : {0, 1, 2}) {
+    const bool plastic = mode > 0;
+    const std::vector<PlasticParams>& pl = mode == 2 ? params_b0 : params;
     for (int width : {2, 4}) {
       const BeamBatchChoice kernel = BeamBatchKernelOfWidth(width);
       if (kernel.loads == nullptr) continue;
-      int lanes_taken = 0, yielding_batches = 0;
+      int lanes_taken = 0, yielding_batches = 0, failing_batches = 0;
+      std::vector<float> damage(n, -1.0f);
       for (int e0 = 0; e0 + width <= n; e0 += width) {
         const BeamParams* lanes[kMaxBeamBatch];
         BeamLaneLaws laws;
         laws.plastic = plastic;
+        laws.failure_index = mode == 2;
         BeamLoads out[kMaxBeamBatch];
         for (int i = 0; i < width; ++i) {
           lanes[i] = &b.elements[e0 + i];
-          laws.params[i] = &params[e0 + i];
+          laws.params[i] = &pl[e0 + i];
           laws.state[i] = &state[e0 + i];
           laws.out[i] = &out[i];
+          laws.damage[i] = &damage[e0 + i];
         }
         BeamKinematics batch[kMaxBeamBatch];
         double power[kMaxBeamBatch];
         const bool took = kernel.loads(lanes, &laws, b.x.data(), b.q.data(), b.v.data(), b.w.data(),
                                        batch, power);
-        bool any_yield = false;
+        bool any_yield = false, any_fail = false;
         for (int i = 0; i < width; ++i) {
           const BeamParams& p = *lanes[i];
           BeamKinematics k;
@@ -283,8 +294,18 @@ TEST(BeamBatch, LoadsKernelsMatchTheElementLawsBitForBit) {
           if (plastic) {
             PlasticState h = state[e0 + i];
             const PlasticUpdate r =
-                PlasticReturn(p, params[e0 + i], h, k.strain, k.theta0, k.theta1, false);
+                PlasticReturn(p, pl[e0 + i], h, k.strain, k.theta0, k.theta1, false);
             any_yield = any_yield || r.yielded;
+            if (mode == 2) {
+              FailureCause cause;
+              const double index =
+                  FailureIndex(pl[e0 + i], h, r.strain_el, r.theta0_el, r.theta1_el, &cause);
+              any_fail = any_fail || index >= 1.0;
+              if (took) {
+                EXPECT_TRUE(SameBits(damage[e0 + i], static_cast<float>(std::min(index, 1.0))))
+                    << "element " << e0 + i << ", width " << width;
+              }
+            }
             BeamElasticForces(p, r.strain_el, r.theta0_el, r.theta1_el, twist, f);
           } else {
             BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
@@ -300,13 +321,16 @@ TEST(BeamBatch, LoadsKernelsMatchTheElementLawsBitForBit) {
         }
         // Aligned small deformations keep the kinematics on the lanes' path, so the lanes
         // decline a batch exactly when one of its elements yields.
-        EXPECT_EQ(took, !any_yield) << "batch at " << e0 << ", width " << width;
+        EXPECT_EQ(took, !any_yield && !any_fail)
+            << "batch at " << e0 << ", width " << width << ", mode " << mode;
         lanes_taken += took;
         yielding_batches += any_yield;
+        failing_batches += any_fail && !any_yield;
       }
 #if RUBBLE_SIMD
       EXPECT_GT(lanes_taken, 0) << "width " << width;
       if (plastic) EXPECT_GT(yielding_batches, 0) << "width " << width;
+      if (mode == 2) EXPECT_GT(failing_batches, 0) << "width " << width;
 #endif
     }
   }

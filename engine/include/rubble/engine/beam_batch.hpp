@@ -39,9 +39,13 @@ inline constexpr int kMaxBeamBatch = RUBBLE_SIMD ? 4 : 1;
 // elastic trial, e.g. the beta = 0 failure index) and where its loads go.
 struct BeamLaneLaws {
   bool plastic = false;
+  // The beta = 0 failure index (FailureIndex with the max rotation term) this step, into
+  // *damage[i]; a lane that fails sends the batch to the caller's loop.
+  bool failure_index = false;
   const PlasticParams* params[kMaxBeamBatch] = {};
   const PlasticState* state[kMaxBeamBatch] = {};
   BeamLoads* out[kMaxBeamBatch] = {};
+  float* damage[kMaxBeamBatch] = {};
 };
 
 #if RUBBLE_SIMD
@@ -208,6 +212,7 @@ inline bool LawsLanes(const BeamParams* const* pp, const BeamLaneLaws& laws,
     const Lanes psi = gather([&](int i) { return pl[i]->psi; });
     const Lanes theta0[2] = {k.theta0.y, k.theta0.z}, theta1[2] = {k.theta1.y, k.theta1.z};
     Lanes a0[2], a1[2];
+    Lanes rot = simd::Splat<Lanes>(0.0);
     for (int axis = 0; axis < 2; ++axis) {
       const BendingTrialOf<Lanes> t = BendingTrial(
           theta0[axis], theta1[axis], gather([&](int i) { return h[i]->rot_pl[axis]; }),
@@ -223,8 +228,23 @@ inline bool LawsLanes(const BeamParams* const* pp, const BeamLaneLaws& laws,
       yields |= (simd::Abs(t.f0) > y0) | (simd::Abs(t.f1) > y1);
       a0[axis] = t.a0;
       a1[axis] = t.a1;
+      if (laws.failure_index) {  // FailureIndex, beta = 0: thresholds without the bonus
+        const Lanes zero = simd::Splat<Lanes>(0.0);
+        const Lanes u0 = simd::Abs(t.f0) / YieldRotationLaw(phi_y, psi, comp, sign0, t.s0, zero);
+        const Lanes u1 = simd::Abs(t.f1) / YieldRotationLaw(phi_y, psi, comp, sign1, t.s1, zero);
+        rot = rot < u0 ? u0 : rot;  // RotationTerm's max: axes outer, ends inner
+        rot = rot < u1 ? u1 : rot;
+      }
     }
     if (simd::Any(yields)) return false;
+    if (laws.failure_index) {
+      const Lanes axial = strain_el >= 0.0
+                              ? strain_el / gather([&](int i) { return pl[i]->eps_y; })
+                              : -strain_el / gather([&](int i) { return pl[i]->eps_yc; });
+      const Lanes index = axial + rot;
+      if (simd::Any(index >= 1.0)) return false;  // fails now: the caller removes it
+      for (int i = 0; i < W; ++i) *laws.damage[i] = static_cast<float>(index[i]);  // < 1
+    }
     a0y = a0[0];
     a0z = a0[1];
     a1y = a1[0];

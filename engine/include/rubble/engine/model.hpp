@@ -178,6 +178,10 @@ class Model {
   std::vector<std::int32_t> moment_loads_;  // the records with a moment, for its work per step
   std::vector<Vec3> x_initial_;
   std::vector<double> thread_partials_;
+  // The element loop's chunks (batches handed to threads as they get free) and each chunk's
+  // damping power and plastic work, summed in chunk order.
+  static constexpr std::int64_t kChunkBatches = 64;
+  std::vector<double> chunk_sums_;
   // Plastic law (empty when the scene has no [plasticity])
   bool plastic_ = false;
   // Yield and failure data are shared by every element of a member kind with the same length,
