@@ -274,21 +274,6 @@ inline bool LawsLanes(const BeamParams* const* pp, const BeamLaneLaws& laws,
 }  // namespace beam_simd
 #endif  // RUBBLE_SIMD
 
-// BeamComputeKinematics of the W elements *p[0 .. W) into k[0 .. W), in W SIMD lanes where the
-// common path allows, else element by element; W = 2 or 4 (4 only where the code runs on AVX:
-// from BeamBatchKernel() or in an AVX build).
-template <int W>
-inline void BeamComputeKinematicsLanes(const BeamParams* const* p, const Vec3* x, const Quat* q,
-                                       const Vec3* v, const Vec3* w, BeamKinematics* k) {
-#if RUBBLE_SIMD
-  if (beam_simd::Kinematics<W>(p, x, q, v, w, k)) return;
-#endif
-  for (int i = 0; i < W; ++i) {
-    const std::int32_t a = p[i]->n0, b = p[i]->n1;
-    BeamComputeKinematics(*p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
-  }
-}
-
 // The loads of the W elements *p[0 .. W) (kinematics and element laws, BeamLoadsFn below):
 // true when the lanes took both; false with k[0 .. W) holding the kinematics for the caller's
 // element-by-element laws.
@@ -309,6 +294,16 @@ inline bool BeamLoadsLanes(const BeamParams* const* p, const BeamLaneLaws* laws,
     BeamComputeKinematics(*p[i], x[a], x[b], q[a], q[b], v[a], v[b], w[a], w[b], k[i]);
   }
   return false;
+}
+
+// BeamComputeKinematics of the W elements *p[0 .. W) into k[0 .. W), in W SIMD lanes where the
+// common path allows, else element by element (BeamLoadsLanes without laws); W = 2 or 4 (4
+// only where the code runs on AVX: from BeamBatchKernel() or in an AVX build).
+template <int W>
+inline void BeamComputeKinematicsLanes(const BeamParams* const* p, const Vec3* x, const Quat* q,
+                                       const Vec3* v, const Vec3* w, BeamKinematics* k) {
+  double unused[W];
+  BeamLoadsLanes<W>(p, nullptr, x, q, v, w, k, unused);
 }
 
 // The batch kernel the element loop calls, chosen once at run time (beam_batch.cpp): `width`
