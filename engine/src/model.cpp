@@ -328,12 +328,16 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     // mapping shows it); otherwise the laws per element. Failed elements are left out, so they
     // neither cost a lane nor, with their arbitrary rotations, send a batch down the scalar
     // path. Batches, not elements, are split between threads, and each lane gives its
-    // element's own result, so results do not depend on the thread count. The threads take
-    // chunks of kChunkBatches batches as they get free (the batches that need the per-element
-    // laws, a frame's damaged part, lie in one range of the element order); each chunk's
-    // damping power and plastic work go to its own slot, summed in chunk order after the loop,
-    // so neither sum depends on the thread count or the schedule.
-#pragma omp for schedule(dynamic, 1)
+    // element's own result, so results do not depend on the thread count. Each thread takes
+    // one contiguous range of chunks of kChunkBatches batches, the same every step: the nodes
+    // its elements read are mostly those its part of the integrator's node loop wrote, and the
+    // node loop below mostly gathers loads it wrote, so little crosses between the cores'
+    // caches. Chunks handed out as threads got free (schedule(dynamic), for the batches that
+    // need the per-element laws, which cluster in one range of the element order) cost
+    // ~1.3x the wall time on 2 threads of a virtual machine (docs/PERFORMANCE.md). Each
+    // chunk's damping power and plastic work go to its own slot, summed in chunk order after
+    // the loop, so neither sum depends on the thread count or the schedule.
+#pragma omp for schedule(static)
     for (std::int64_t chunk = 0; chunk < chunks; ++chunk) {
       double chunk_power = 0.0, plastic_work = 0.0;
       const std::int64_t chunk_end = std::min(batches, (chunk + 1) * kChunkBatches);

@@ -178,8 +178,8 @@ class Model {
   std::vector<std::int32_t> moment_loads_;  // the records with a moment, for its work per step
   std::vector<Vec3> x_initial_;
   std::vector<double> thread_partials_;
-  // The element loop's chunks (batches handed to threads as they get free) and each chunk's
-  // damping power and plastic work, summed in chunk order.
+  // The element loop's chunks (runs of batches, a contiguous range of them per thread) and
+  // each chunk's damping power and plastic work, summed in chunk order.
   static constexpr std::int64_t kChunkBatches = 64;
   std::vector<double> chunk_sums_;
   // Plastic law (empty when the scene has no [plasticity])
