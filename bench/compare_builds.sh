@@ -17,12 +17,9 @@ threads=${THREADS:-1}
 reps=${REPS:-5}
 read -r -a extra <<< "${ARGS:-}"
 [[ $# -ge 2 ]] || { echo "usage: $0 BUILD_OR_BINARY BUILD_OR_BINARY [...]" >&2; exit 2; }
-bins=()
-for b in "$@"; do
-  if [[ -d $b ]]; then b=$b/apps/rubble; fi
-  [[ -x $b ]] || { echo "$0: no rubble binary at $b" >&2; exit 2; }
-  bins+=("$b")
-done
+# shellcheck source=bench/rubble_binaries.sh
+source "$here/bench/rubble_binaries.sh"
+rubble_binaries "$@"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }

@@ -25,12 +25,9 @@ t_end=${T_END:-0.02}
 read -r -a extra <<< "${ARGS:-}"
 [[ $# -ge 1 ]] || { echo "usage: $0 BUILD_OR_BINARY [...]" >&2; exit 2; }
 command -v valgrind > /dev/null || { echo "$0: valgrind not found (Debian: apt-get install valgrind)" >&2; exit 2; }
-bins=()
-for b in "$@"; do
-  if [[ -d $b ]]; then b=$b/apps/rubble; fi
-  [[ -x $b ]] || { echo "$0: no rubble binary at $b" >&2; exit 2; }
-  bins+=("$b")
-done
+# shellcheck source=bench/rubble_binaries.sh
+source "$here/bench/rubble_binaries.sh"
+rubble_binaries "$@"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
