@@ -1,5 +1,12 @@
 // Contacts: overlap-volume law, exclusion rule, Verlet list over a hashed cell grid.
 // Reference: contact.hpp and docs/model.md ("Contacts").
+// GCC notes that the lane helpers it instantiates for four lanes would pass them in memory if
+// called from code without AVX: they are not (SumOwnerPairsAvx inlines every one of them, as
+// beam_batch.cpp's AvxWidth; its disassembly calls no lane helper).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+
 #include "rubble/engine/contact.hpp"
 
 #include <omp.h>
@@ -7,8 +14,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "rubble/engine/adjacency.hpp"
 #include "rubble/engine/beam.hpp"
@@ -32,29 +42,31 @@ constexpr std::int64_t kMinParallel = 4096;
 
 int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
 
-// ---- Two sphere pairs at once, in SIMD lanes -------------------------------------------------
+// ---- Sphere pairs in SIMD lanes ------------------------------------------------------------
 //
 // SpherePairContact is bound by one dependent chain per pair (sqrt, division, the relative
-// velocity, the friction); two pairs in the lanes of one set of registers run two chains for
+// velocity, the friction); W pairs in the lanes of one set of registers run W chains for
 // about the price of one. The law is contact.hpp's kernel (LensContactGeometry, PairLaw,
-// ViscousTangentialForce) on two-lane packs. Every listed pair goes through these lanes (a
-// lone pair with a copy of itself in the second lane), so a pair's result never depends on
-// its partner or on how the list is split among threads. Lanes off the common path
-// (coincident centres, one sphere inside the other) are flagged and redone by
-// SpherePairContact.
+// ViscousTangentialForce) on W-lane packs: two lanes (SSE2) in the default x86-64 build,
+// four (AVX) where the CPU has it (SumOwnerPairs, chosen at run time as the element kernel's
+// width). Every listed pair that touches goes through these lanes (a short batch repeats its
+// last pair in the lanes left), so a pair's result never depends on its partners, on the
+// width or on how the list is split among threads. Lanes off the common path (coincident
+// centres, one sphere inside the other) are flagged and redone by SpherePairContact.
+template <int W>
 struct PairBatch {
-  PairLoads loads[2];
-  double power[2] = {0.0, 0.0};
-  bool hit[2] = {false, false};
-  bool fallback[2] = {false, false};
+  PairLoads loads[W];
+  double power[W] = {};
+  bool hit[W] = {};
+  bool fallback[W] = {};
 };
 
 #if RUBBLE_SIMD
-[[gnu::always_inline]] inline void SpherePairBatch(const ContactCoefficients& c, const Vec3* x,
-                                                   const Vec3* v, const Vec3* w,
-                                                   const double* radius, const std::int32_t a[2],
-                                                   const std::int32_t b[2], PairBatch& out) {
-  using L = simd::Pack<2>;
+template <int W>
+inline void SpherePairBatch(const ContactCoefficients& c, const Vec3* x, const Vec3* v,
+                            const Vec3* w, const double* radius, const std::int32_t* a,
+                            const std::int32_t* b, PairBatch<W>& out) {
+  using L = simd::Pack<W>;
   using V = simd::V3<L>;
   using simd::Splat;
   const V xa = simd::Gather3<L>([&](int l) -> const Vec3& { return x[a[l]]; });
@@ -76,7 +88,7 @@ struct PairBatch {
   const V wb = simd::Gather3<L>([&](int l) -> const Vec3& { return w[b[l]]; });
   V f, fd, ta, tb;
   L p;
-  // Both branches of the friction in both lanes; the Coulomb one is discarded where it is not
+  // Both branches of the friction in all lanes; the Coulomb one is discarded where it is not
   // taken (also where vt2 = 0, which it would divide by).
   PairLaw(
       c, LensContactGeometry(dx, d, ra, rb), va, vb, wa, wb,
@@ -84,7 +96,7 @@ struct PairBatch {
         return ViscousTangentialForce(c, fn, vt, vt2, pt);
       },
       f, fd, ta, tb, p);
-  for (int l = 0; l < 2; ++l) {
+  for (int l = 0; l < W; ++l) {
     if (!touch[l]) continue;
     if (!common[l]) {
       out.fallback[l] = true;
@@ -99,11 +111,32 @@ struct PairBatch {
   }
 }
 #else
-inline void SpherePairBatch(const ContactCoefficients& c, const Vec3* x, const Vec3* v,
-                            const Vec3* w, const double* radius, const std::int32_t a[2],
-                            const std::int32_t b[2], PairBatch& out) {
-  for (int l = 0; l < 2; ++l) out.fallback[l] = true;  // no vector extensions: one at a time
+template <int W>
+inline void SpherePairBatch(const ContactCoefficients&, const Vec3*, const Vec3*, const Vec3*,
+                            const double*, const std::int32_t*, const std::int32_t*,
+                            PairBatch<W>& out) {
+  for (int l = 0; l < W; ++l) out.fallback[l] = true;  // no vector extensions: one at a time
 }
+#endif
+
+// The pair lanes' widths: kPairLanes in this build's own instructions; 4 also in a build
+// without AVX (GCC) on a CPU that has it, through SumOwnerPairsAvx. clang refuses the lanes'
+// AVX arguments in functions not compiled for AVX even where inlined (as beam_batch.cpp).
+#if RUBBLE_SIMD && defined(__AVX__)
+constexpr int kPairLanes = 4;
+#elif RUBBLE_SIMD
+constexpr int kPairLanes = 2;
+#else
+constexpr int kPairLanes = 1;
+#endif
+#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
+#define RUBBLE_PAIR_AVX_DISPATCH 1
+bool CpuHasAvx() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx");
+}
+#else
+#define RUBBLE_PAIR_AVX_DISPATCH 0
 #endif
 
 // Resizes without shrinking the capacity; growth is geometric (amortised).
@@ -638,12 +671,15 @@ void ContactModel::PartitionOwners() {
 }
 
 // Pass 1 (a step of the parallel region, no barrier), over this thread's owners in order:
-// each sphere's pairs as owner, two at a time (SpherePairBatch; one at a time with their
+// each sphere's pairs as owner, W at a time (SpherePairBatch; one at a time with their
 // springs). The owner's side is added to its loads here; the other side is scattered to the
 // receiver's accumulator, or, for a receiver shared between ranges, written to the pair's
 // slot in its reverse range.
-void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
-                                 ThreadSums& sums) {
+template <int W>
+[[gnu::always_inline]] inline void ContactModel::SumOwnerPairsLanes(const NodeState& s,
+                                                                    NodeLoads& out,
+                                                                    const SpringStep& spring,
+                                                                    ThreadSums& sums) {
   const ContactCoefficients cs = options_.sphere_sphere;
   const Vec3* x = s.x.data();
   const Vec3* v = s.v.data();
@@ -663,7 +699,7 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
   double power = sums.power, touching = sums.touching;
   // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
   const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
-                           const PairLoads& pl, double pair_power) {
+                           const PairLoads& pl, double pair_power) [[gnu::always_inline]] {
     if (!hit) {
       if (shared[b]) other_loads[rev_slot[k]] = OtherLoads{};
       return;
@@ -685,16 +721,16 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
     touching += 1.0;
     power += pair_power;
   };
-  std::int32_t lane_k[2] = {0, 0}, lane_a[2] = {0, 0}, lane_b[2] = {0, 0};
+  std::int32_t lane_k[W] = {}, lane_a[W] = {}, lane_b[W] = {};
   int lanes = 0;
-  const auto flush = [&](int count) {
-    if (count == 1) {  // a lone pair: its copy fills the second lane
-      lane_k[1] = lane_k[0];
-      lane_a[1] = lane_a[0];
-      lane_b[1] = lane_b[0];
+  const auto flush = [&](int count) [[gnu::always_inline]] {
+    for (int l = count; l < W; ++l) {  // a short batch: its last pair fills the lanes left
+      lane_k[l] = lane_k[count - 1];
+      lane_a[l] = lane_a[count - 1];
+      lane_b[l] = lane_b[count - 1];
     }
-    PairBatch r;
-    SpherePairBatch(cs, x, v, w, radius, lane_a, lane_b, r);
+    PairBatch<W> r;
+    SpherePairBatch<W>(cs, x, v, w, radius, lane_a, lane_b, r);
     for (int l = 0; l < count; ++l) {
       const std::int32_t a = lane_a[l], b = lane_b[l];
       if (r.fallback[l]) {
@@ -739,8 +775,8 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
       lane_k[lanes] = k;
       lane_a[lanes] = a;
       lane_b[lanes] = b;
-      if (++lanes == 2) {
-        flush(2);
+      if (++lanes == W) {
+        flush(W);
         lanes = 0;
       }
     }
@@ -748,6 +784,67 @@ void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const Sprin
   if (lanes > 0) flush(lanes);
   sums.power = power;
   sums.touching = touching;
+}
+
+// Pass 1 at the width chosen (pair_lanes_): the lanes of this build's own instructions, or
+// four AVX lanes in a function compiled for AVX, with the whole pass inlined into it (flatten),
+// so nothing else in the binary needs AVX.
+#if RUBBLE_PAIR_AVX_DISPATCH
+__attribute__((target("avx"), flatten)) void ContactModel::SumOwnerPairsAvx(
+    const NodeState& s, NodeLoads& out, const SpringStep& spring, ThreadSums& sums) {
+  SumOwnerPairsLanes<4>(s, out, spring, sums);
+}
+#endif
+
+void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                                 ThreadSums& sums) {
+#if RUBBLE_PAIR_AVX_DISPATCH
+  if (pair_lanes_ == 4) {
+    SumOwnerPairsAvx(s, out, spring, sums);
+    return;
+  }
+#endif
+  if (pair_lanes_ == 2 && kPairLanes != 2) {
+    SumOwnerPairsLanes<2>(s, out, spring, sums);  // a build with AVX, asked for 2
+    return;
+  }
+  SumOwnerPairsLanes<kPairLanes>(s, out, spring, sums);
+}
+
+bool ContactModel::PairLanesAvailable(int width) {
+  if (width == kPairLanes) return true;
+#if RUBBLE_SIMD
+  if (width == 2) return true;
+#endif
+#if RUBBLE_PAIR_AVX_DISPATCH
+  if (width == 4) return CpuHasAvx();
+#endif
+  return false;
+}
+
+int ContactModel::DefaultPairLanes() {
+  static const int width = [] {
+    const char* env = std::getenv("RUBBLE_CONTACT_BATCH");
+    if (env != nullptr && *env != '\0') {
+      const std::string value = env;
+      if (value != "2" && value != "4") {
+        throw InputError("environment variable RUBBLE_CONTACT_BATCH: '" + value +
+                         "' is not 2 or 4 (sphere pairs per batch of the contact law)");
+      }
+      const int asked = std::stoi(value);
+      return PairLanesAvailable(asked) ? asked : kPairLanes;  // 4 asked for, no AVX
+    }
+    return PairLanesAvailable(4) ? 4 : kPairLanes;
+  }();
+  return width;
+}
+
+void ContactModel::SetPairLanes(int width) {
+  if (!PairLanesAvailable(width)) {
+    throw std::invalid_argument("ContactModel::SetPairLanes: no lanes of width " +
+                                std::to_string(width) + " in this build or CPU");
+  }
+  pair_lanes_ = width;
 }
 
 // Pass 2 (a step of the parallel region, a worksharing loop), per active sphere: the loads of

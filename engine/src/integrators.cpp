@@ -1,3 +1,10 @@
+// GCC notes that the lane helpers it instantiates for four lanes would pass them in memory if
+// called from code without AVX: they are not (KickDriftRangeAvx inlines every one of them, as
+// beam_batch.cpp's kernel; its disassembly calls only libm).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+
 #include <omp.h>
 
 #include <algorithm>
@@ -5,6 +12,7 @@
 
 #include "rubble/engine/integrator.hpp"
 #include "rubble/engine/math.hpp"
+#include "rubble/engine/simd.hpp"
 
 namespace rubble {
 
@@ -253,17 +261,134 @@ void VelocityVerlet::RestoreState(const Checkpoint& cp, std::size_t nodes) {
   last_power_ = cp.GetScalar<double>("integrator/last_power");
 }
 
+namespace {
+
+// VerletKickDrift for node i alone.
+inline void KickDriftNode(NodeState& s, const NodeLoads& l, std::int64_t i, double dt,
+                          double half) {
+  s.v[i] += (half * s.inv_mass[i]) * l.f[i];
+  s.w[i] += (half * s.inv_inertia[i]) * l.t[i];
+  s.x[i] += dt * s.v[i];
+  s.q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(dt * s.w[i]), s.q[i]));
+}
+
+#if RUBBLE_SIMD
+// KickDriftNode for nodes i .. i + W in W lanes, the same operations in the same order
+// (QuatFromRotationVector's series, QuatMul, QuatRenormalized's Newton step; Eigen's
+// squared norms: (x^2 + y^2) + z^2 for a Vec3, (x^2 + z^2) + (y^2 + w^2) for a Quat's
+// coefficients x, y, z, w); false, with nothing written, when a lane needs the other branch of
+// either.
+template <int W>
+[[gnu::always_inline]] inline bool KickDriftLanes(NodeState& s, const NodeLoads& l, std::int64_t i,
+                                                  double dt, double half) {
+  using L = simd::Pack<W>;
+  using V = simd::V3<L>;
+  using simd::Splat;
+  const auto load3 = [](const Vec3* p) {
+    return simd::Gather3<L>([&](int k) -> const Vec3& { return p[k]; });
+  };
+  const auto load = [](const double* p) { return simd::Gather<L>([&](int k) { return p[k]; }); };
+  const L h = Splat<L>(half), step = Splat<L>(dt);
+  const V v = load3(&s.v[i]) + (h * load(&s.inv_mass[i])) * load3(&l.f[i]);
+  const V w = load3(&s.w[i]) + (h * load(&s.inv_inertia[i])) * load3(&l.t[i]);
+  const V x = load3(&s.x[i]) + step * v;
+  const V phi = step * w;
+  const L a2 = simd::SquaredNorm(phi);
+  if (!simd::All(a2 < Splat<L>(1e-4))) return false;
+  const L c = Splat<L>(1.0) - a2 * (Splat<L>(1.0 / 8.0) - a2 / Splat<L>(384.0));
+  const L sh = Splat<L>(0.5) - a2 * (Splat<L>(1.0 / 48.0) - a2 / Splat<L>(3840.0));
+  const simd::Q4<L> dq{c, sh * phi.x, sh * phi.y, sh * phi.z};
+  const simd::Q4<L> q =
+      simd::Mul(dq, simd::GatherQ<L>([&](int k) -> const Quat& { return s.q[i + k]; }));
+  const L n2 = (q.x * q.x + q.z * q.z) + (q.y * q.y + q.w * q.w);
+  if (!simd::All(simd::Abs(n2 - Splat<L>(1.0)) < Splat<L>(1e-8))) return false;
+  const L r = Splat<L>(1.5) - Splat<L>(0.5) * n2;
+  for (int k = 0; k < W; ++k) {
+    s.v[i + k] = simd::Lane(v, k);
+    s.w[i + k] = simd::Lane(w, k);
+    s.x[i + k] = simd::Lane(x, k);
+    s.q[i + k] = Quat(r[k] * q.w[k], r[k] * q.x[k], r[k] * q.y[k], r[k] * q.z[k]);
+  }
+  return true;
+}
+
+template <int W>
+[[gnu::always_inline]] inline void KickDriftRangeLanes(NodeState& s, const NodeLoads& l,
+                                                       std::int64_t begin, std::int64_t end,
+                                                       double dt) {
+  const double half = 0.5 * dt;
+  std::int64_t i = begin;
+  for (; i + W <= end; i += W) {
+    if (KickDriftLanes<W>(s, l, i, dt, half)) continue;
+    for (int k = 0; k < W; ++k) KickDriftNode(s, l, i + k, dt, half);
+  }
+  for (; i < end; ++i) KickDriftNode(s, l, i, dt, half);
+}
+#endif
+
+void KickDriftRangeOneByOne(NodeState& s, const NodeLoads& l, std::int64_t begin, std::int64_t end,
+                            double dt) {
+  const double half = 0.5 * dt;
+  for (std::int64_t i = begin; i < end; ++i) KickDriftNode(s, l, i, dt, half);
+}
+
+// Four lanes in a build for the default x86-64 target, on a CPU with AVX: one function
+// compiled for AVX with the lanes inlined into it (flatten), as beam_batch.cpp's kernel. GCC
+// only (clang refuses the lanes' AVX arguments outside AVX functions).
+#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
+#define RUBBLE_VERLET_AVX_DISPATCH 1
+__attribute__((target("avx"), flatten)) void KickDriftRangeAvx(NodeState& s, const NodeLoads& l,
+                                                               std::int64_t begin, std::int64_t end,
+                                                               double dt) {
+  KickDriftRangeLanes<4>(s, l, begin, end, dt);
+}
+bool CpuHasAvx() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx");
+}
+#else
+#define RUBBLE_VERLET_AVX_DISPATCH 0
+#endif
+
+}  // namespace
+
+int VerletKickDrift(NodeState& s, const NodeLoads& l, std::int64_t begin, std::int64_t end,
+                    double dt, int width) {
+  if (width == 0 || width >= 4) {
+#if RUBBLE_SIMD && defined(__AVX__)
+    KickDriftRangeLanes<4>(s, l, begin, end, dt);
+    return 4;
+#elif RUBBLE_VERLET_AVX_DISPATCH
+    static const bool avx = CpuHasAvx();
+    if (avx) {
+      KickDriftRangeAvx(s, l, begin, end, dt);
+      return 4;
+    }
+#endif
+  }
+#if RUBBLE_SIMD
+  if (width != 1) {
+    KickDriftRangeLanes<2>(s, l, begin, end, dt);
+    return 2;
+  }
+#endif
+  KickDriftRangeOneByOne(s, l, begin, end, dt);
+  return 1;
+}
+
 void VelocityVerlet::Step(Model& model) {
   NodeState& s = model.nodes();
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const double dt = dt_, half = 0.5 * dt_;
   const int nt = model.threads() > 0 ? model.threads() : omp_get_max_threads();
-#pragma omp parallel for schedule(static) num_threads(nt)
-  for (std::int64_t i = 0; i < n; ++i) {
-    s.v[i] += (half * s.inv_mass[i]) * loads_.f[i];
-    s.w[i] += (half * s.inv_inertia[i]) * loads_.t[i];
-    s.x[i] += dt * s.v[i];
-    s.q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(dt * s.w[i]), s.q[i]));
+  // The first node loop in one contiguous range per thread, as schedule(static) splits it
+  // (the element loop's ranges follow the same node order: docs/PERFORMANCE.md).
+#pragma omp parallel num_threads(nt)
+  {
+    const std::int64_t team = omp_get_num_threads(), t = omp_get_thread_num();
+    const std::int64_t q = n / team, r = n % team;
+    const std::int64_t begin = t * q + std::min(t, r);
+    VerletKickDrift(s, loads_, begin, begin + q + (t < r ? 1 : 0), dt);
   }
   const double power = model.ComputeForces(loads_);
 #pragma omp parallel for schedule(static) num_threads(nt)

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -659,6 +660,58 @@ TEST(ContactSearch, ForcesDoNotDependOnThreadCount) {
     ASSERT_EQ(a.f[i], b.f[i]) << i;
     ASSERT_EQ(a.t[i], b.t[i]) << i;
   }
+}
+
+// The pair law's SIMD lanes: every width this build and CPU have (2, and 4 with AVX) gives the
+// same loads bit for bit, on a cloud where the Coulomb branch binds for some pairs (mu 0.4),
+// with spheres one inside the other and coincident centres (the lanes' fallback), and batches
+// cut short at every owner's end of the list.
+TEST(ContactSearch, PairLanesOfEveryWidthGiveTheSameLoads) {
+  Scene sc = RandomCloud(6000, 11);
+  const NodeRecord base = sc.nodes[0];
+  for (int k = 0; k < 3; ++k) {  // a small sphere inside node 0's, and two on its centre
+    NodeRecord r = base;
+    r.id = static_cast<std::int64_t>(sc.nodes.size());
+    r.radius = 0.3 * *base.radius;
+    if (k == 0) r.x += Vec3(0.2, 0.1, 0.0) * *base.radius;
+    sc.nodes.push_back(r);
+  }
+  std::vector<int> widths;
+  for (int w : {2, 4}) {
+    if (ContactModel::PairLanesAvailable(w)) widths.push_back(w);
+  }
+  ASSERT_FALSE(widths.empty());
+  NodeLoads ref;
+  std::int64_t touching = 0;
+  for (int w : widths) {
+    for (int threads : {1, 2}) {
+      Model m(sc);
+      m.SetThreads(threads);
+      m.SetContactPairLanes(w);
+      EXPECT_EQ(m.contacts().pair_lanes(), w);
+      NodeLoads l;
+      l.Resize(m.NumNodes());
+      m.ComputeForces(l);
+      if (ref.f.empty()) {
+        ref = l;
+        touching = m.contacts().stats().touching;
+        continue;
+      }
+      EXPECT_EQ(m.contacts().stats().touching, touching);
+      for (std::size_t i = 0; i < m.NumNodes(); ++i) {
+        ASSERT_EQ(l.f[i], ref.f[i]) << "width " << w << ", node " << i;
+        ASSERT_EQ(l.t[i], ref.t[i]) << "width " << w << ", node " << i;
+      }
+    }
+  }
+  EXPECT_GT(touching, 1000);
+  if (!ContactModel::PairLanesAvailable(4)) GTEST_SKIP() << "no 4-lane pair law on this CPU";
+}
+
+TEST(ContactSearch, PairLanesOfAnotherWidthAreRefused) {
+  Model m(RandomCloud(50, 1));
+  EXPECT_THROW(m.SetContactPairLanes(3), std::invalid_argument);
+  EXPECT_THROW(m.SetContactPairLanes(8), std::invalid_argument);
 }
 
 // A heap first in the node order, then loose debris (a collapse: what has landed, and what

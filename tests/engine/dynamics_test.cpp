@@ -4,8 +4,11 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdint>
+#include <random>
 #include <vector>
 
+#include "rubble/engine/integrator.hpp"
 #include "rubble/engine/math.hpp"
 #include "rubble/engine/simulation.hpp"
 #include "test_scenes.hpp"
@@ -15,10 +18,10 @@ namespace {
 
 using test::LineScene;
 
-constexpr double kStaticTol = 1e-3;      // relative, damped run to rest vs closed form
-constexpr double kFreqTol = 1e-3;        // relative, measured vs discrete-system eigenvalue
-constexpr double kTableTol = 3e-3;       // absolute on the ratio to exact, vs notes' table
-constexpr double kFreeFallTol = 1e-12;   // relative
+constexpr double kStaticTol = 1e-3;     // relative, damped run to rest vs closed form
+constexpr double kFreqTol = 1e-3;       // relative, measured vs discrete-system eigenvalue
+constexpr double kTableTol = 3e-3;      // absolute on the ratio to exact, vs notes' table
+constexpr double kFreeFallTol = 1e-12;  // relative
 
 constexpr double kLength = 4.0, kSide = 0.3;
 
@@ -122,8 +125,8 @@ TEST_P(CantileverFrequency, FirstModeConvergesToLumpedMassValues) {
   sim.integrator().Restart(sim.model());
   const double omega = MeasureOmega(sim, n, 2, 5 * 2 * kPi / mode.omega);
   EXPECT_NEAR(omega / mode.omega, 1.0, kFreqTol) << n << " elements";
-  const double exact = 1.8751041 * 1.8751041 *
-                       std::sqrt(EI() / (2500 * kSide * kSide * std::pow(kLength, 4)));
+  const double exact =
+      1.8751041 * 1.8751041 * std::sqrt(EI() / (2500 * kSide * kSide * std::pow(kLength, 4)));
   EXPECT_NEAR(omega / exact, table_ratio, kTableTol) << n << " elements";
 }
 
@@ -155,8 +158,7 @@ TEST(BarFrequency, FixedFreeAxialModeMatchesClosedForm) {
     prev = cur;
   }
   ASSERT_GE(crossings.size(), 3u);
-  const double omega =
-      2 * kPi * (crossings.size() - 1) / (crossings.back() - crossings.front());
+  const double omega = 2 * kPi * (crossings.size() - 1) / (crossings.back() - crossings.front());
   EXPECT_NEAR(omega / discrete, 1.0, kFreqTol);
   EXPECT_NEAR(omega / continuum, 1.0, 1e-3);
 }
@@ -179,7 +181,8 @@ double MaxTipSway(double load_factor) {
   for (int i = 1; i <= n; ++i) {
     const double z = L * i / n;
     s.x[i] = Vec3(delta * (1 - std::cos(kPi * z / (2 * L))), 0, z * (1 - P / ea));
-    s.q[i] = QuatFromRotationVector(Vec3(0, delta * kPi / (2 * L) * std::sin(kPi * z / (2 * L)), 0));
+    s.q[i] =
+        QuatFromRotationVector(Vec3(0, delta * kPi / (2 * L) * std::sin(kPi * z / (2 * L)), 0));
   }
   sim.integrator().Restart(sim.model());
   double sway = 0;
@@ -301,6 +304,57 @@ TEST_P(FreeFall, MatchesParabolaExactly) {
 
 INSTANTIATE_TEST_SUITE_P(Integrators, FreeFall,
                          ::testing::Values(IntegratorKind::kGear5, IntegratorKind::kVerlet));
+
+// Velocity Verlet's first node loop in SIMD lanes: widths 2 and 4 (where the CPU has AVX) give
+// every node the one-by-one result bit for bit, over ranges that do not start or end on a
+// group of lanes, with held nodes (zero inverse mass), rotations beyond the per-step series
+// and orientations whose norm drifted (both go one by one).
+TEST(VerletLanes, EveryWidthGivesTheOneByOneResultBitForBit) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const std::int64_t n = 1003;
+  NodeState s;
+  NodeLoads l;
+  l.Resize(n);
+  for (std::int64_t i = 0; i < n; ++i) {
+    s.x.emplace_back(u(rng), u(rng), u(rng));
+    s.v.emplace_back(u(rng), u(rng), u(rng));
+    s.w.push_back(Vec3(u(rng), u(rng), u(rng)) * (i % 97 == 5 ? 5e3 : 50.0));
+    Quat q(u(rng), u(rng), u(rng), u(rng));
+    q.normalize();
+    if (i % 89 == 3) q.coeffs() *= 1.0 + 1e-6;  // drifted: the exact renormalisation
+    s.q.push_back(q);
+    const double m = 1.0 + u(rng) * u(rng);
+    s.mass.push_back(m);
+    s.inertia.push_back(0.01 * m);
+    s.radius.push_back(0.1);
+    s.inv_mass.push_back(i % 50 == 7 ? 0.0 : 1.0 / m);
+    s.inv_inertia.push_back(i % 50 == 7 ? 0.0 : 100.0 / m);
+    s.support.push_back(Support::kFree);
+    l.f[i] = Vec3(u(rng), u(rng), u(rng)) * 1e3;
+    l.t[i] = Vec3(u(rng), u(rng), u(rng)) * 10.0;
+  }
+  const double dt = 2.8e-5;
+  NodeState ref = s;
+  const std::int64_t begin = 3, end = n - 2;  // neither on a group of 2 or 4
+  ASSERT_EQ(VerletKickDrift(ref, l, begin, end, dt, 1), 1);
+  int series_exits = 0;
+  for (std::int64_t i = begin; i < end; ++i) series_exits += (dt * s.w[i]).squaredNorm() >= 1e-4;
+  ASSERT_GT(series_exits, 5);
+  for (int width : {2, 4}) {
+    NodeState lanes = s;
+    const int used = VerletKickDrift(lanes, l, begin, end, dt, width);
+    EXPECT_GE(used, 2);
+    for (std::int64_t i = 0; i < n; ++i) {
+      ASSERT_EQ(lanes.x[i], ref.x[i]) << "width " << used << ", node " << i;
+      ASSERT_EQ(lanes.v[i], ref.v[i]) << "width " << used << ", node " << i;
+      ASSERT_EQ(lanes.w[i], ref.w[i]) << "width " << used << ", node " << i;
+      ASSERT_EQ(lanes.q[i].coeffs(), ref.q[i].coeffs()) << "width " << used << ", node " << i;
+    }
+  }
+  EXPECT_EQ(ref.x[0], s.x[0]);  // outside the range: untouched
+  EXPECT_EQ(ref.x[n - 1], s.x[n - 1]);
+}
 
 }  // namespace
 }  // namespace rubble

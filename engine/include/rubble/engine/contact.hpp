@@ -386,6 +386,17 @@ class ContactModel {
   ContactStability EstimateStability(const NodeState& s) const;
 
   const ContactStats& stats() const { return stats_; }
+
+  // Sphere pairs per batch of the pair law's SIMD lanes (contact.cpp): 2 or 4 where this build
+  // and CPU have them (4 needs AVX; 1 in a build without vector extensions). Every width gives
+  // every pair the scalar law's loads bit for bit, so the choice changes the speed, never the
+  // trajectory. The default is the widest, or RUBBLE_CONTACT_BATCH=2|4 from the environment
+  // (InputError for another value); SetPairLanes throws std::invalid_argument for a width not
+  // available.
+  static bool PairLanesAvailable(int width);
+  static int DefaultPairLanes();
+  int pair_lanes() const { return pair_lanes_; }
+  void SetPairLanes(int width);
   // Spheres and listed pairs in each thread's owner range of the last force evaluation
   // (empty before one): how evenly pass 1's work is split (tests, diagnostics).
   struct OwnerRange {
@@ -477,6 +488,12 @@ class ContactModel {
   void PartitionOwners();
   void SumOwnerPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
                      ThreadSums& sums);
+  template <int W>
+  void SumOwnerPairsLanes(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                          ThreadSums& sums);
+  void SumOwnerPairsAvx(const NodeState& s, NodeLoads& out, const SpringStep& spring,
+                        ThreadSums& sums);  // SumOwnerPairsLanes<4> compiled for AVX
+  int pair_lanes_ = DefaultPairLanes();
   void GatherAndGround(const NodeState& s, NodeLoads& out, const SpringStep& spring,
                        ThreadSums& sums);
   void AddExtraPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,

@@ -3,6 +3,7 @@
 // New schemes implement this interface and register in MakeIntegrator().
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -58,6 +59,16 @@ class Gear5 final : public Integrator {
   std::vector<Quat> q_start_;
   NodeLoads loads_;
 };
+
+// Velocity Verlet's first node loop over nodes [begin, end) of `s`: the half kick by the loads
+// `l` (v += dt/2 f / m, w += dt/2 t / I), the drift (x += dt v) and the rotation (q <- exp(dt w)
+// q, renormalised), `width` nodes at a time in SIMD lanes: 1 (one by one), 2 (SSE2), 4 (AVX,
+// where the build or the CPU has it), 0 = the widest there is. Every width gives every node the
+// one-by-one result bit for bit (a group of nodes off the lanes' path, a rotation beyond the
+// per-step series or a norm drifted from 1, goes one by one). Returns the width used (a width
+// not available runs the widest below it).
+int VerletKickDrift(NodeState& s, const NodeLoads& l, std::int64_t begin, std::int64_t end,
+                    double dt, int width = 0);
 
 // Velocity Verlet (kick-drift-kick); rotations drift by the exact quaternion exponential
 // of w dt. Damping forces use the half-step velocities.

@@ -151,6 +151,9 @@ class Model {
   void RestoreState(const Checkpoint& cp);
   // Contacts between spheres and with the ground (contact.hpp).
   const ContactModel& contacts() const { return contacts_; }
+  // Sphere pairs per batch of the contact law's lanes (ContactModel::SetPairLanes: the speed,
+  // never the result, changes).
+  void SetContactPairLanes(int width) { contacts_.SetPairLanes(width); }
 
  private:
   void BuildPlasticity(const Scene& scene);

@@ -74,17 +74,32 @@ inline D2 Splat<D2>(double a) {
   return D2{a, a};
 }
 inline D2 Sqrt(D2 a) { return _mm_sqrt_pd(a); }
-// Functions that take or return a D4 by value are compiled for AVX: the lanes' ABI.
-#if defined(__AVX__)
-#define RUBBLE_SIMD_D4_TARGET
-#else
-#define RUBBLE_SIMD_D4_TARGET __attribute__((target("avx")))
+// The D4 primitives are always inlined, never called across the ABI (a D4 passed by value
+// between functions is AVX's), and have no target of their own: generic vector code (Splat),
+// two SSE2 square roots where the translation unit is not compiled for AVX (Sqrt). So they
+// inline into the always-inline laws (contact.hpp, beam.hpp) instantiated for four lanes,
+// which are compiled for AVX where a function with target("avx") inlines them (the kernels of
+// beam_batch.cpp, contact.cpp, integrators.cpp); a primitive with target("avx") would stay a
+// call inside those laws, D4 arguments passed in memory.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"  // the D4 return of an always-inline function
 #endif
 template <>
-RUBBLE_SIMD_D4_TARGET inline D4 Splat<D4>(double a) {
+[[gnu::always_inline]] inline D4 Splat<D4>(double a) {
   return D4{a, a, a, a};
 }
-RUBBLE_SIMD_D4_TARGET inline D4 Sqrt(D4 a) { return _mm256_sqrt_pd(a); }
+[[gnu::always_inline]] inline D4 Sqrt(D4 a) {
+#if defined(__AVX__)
+  return _mm256_sqrt_pd(a);
+#else
+  const D2 lo = _mm_sqrt_pd(D2{a[0], a[1]}), hi = _mm_sqrt_pd(D2{a[2], a[3]});
+  return D4{lo[0], lo[1], hi[0], hi[1]};
+#endif
+}
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 template <class M>
 inline bool All(M m) {
