@@ -699,7 +699,7 @@ template <int W>
   double power = sums.power, touching = sums.touching;
   // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
   const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
-                           const PairLoads& pl, double pair_power) [[gnu::always_inline]] {
+                           const PairLoads& pl, double pair_power) {
     if (!hit) {
       if (shared[b]) other_loads[rev_slot[k]] = OtherLoads{};
       return;
@@ -723,7 +723,7 @@ template <int W>
   };
   std::int32_t lane_k[W] = {}, lane_a[W] = {}, lane_b[W] = {};
   int lanes = 0;
-  const auto flush = [&](int count) [[gnu::always_inline]] {
+  const auto flush = [&](int count) {
     for (int l = count; l < W; ++l) {  // a short batch: its last pair fills the lanes left
       lane_k[l] = lane_k[count - 1];
       lane_a[l] = lane_a[count - 1];

@@ -173,10 +173,14 @@ struct RunReader::Impl {
   // file. A damaged or crafted file can give a dataset an extent of 10^9 rows that were never
   // written: reading them would allocate and fill gigabytes with the fill value (`rubble info`
   // ran for minutes on such a file). Chunked: the allocated chunks times the rows per chunk;
-  // contiguous: the stored bytes over the bytes of a row; otherwise the extent.
+  // any other layout (contiguous, compact): the stored bytes over the bytes of a row. Where
+  // the file does not say (its chunk index or creation properties unreadable: a fuzzed file's
+  // damaged B-tree), no row counts as stored, so the reader reports the dataset instead of
+  // allocating its extent.
   static hsize_t StoredRows(const Id& dset, const std::vector<hsize_t>& dims) {
     if (dims.empty()) return 1;
-    hsize_t bound = dims[0];
+    const hsize_t extent = dims[0];
+    hsize_t bound = 0;
     Id dcpl = h5::Plist(H5Dget_create_plist(dset.get()));
     if (dcpl) {
       const H5D_layout_t layout = H5Pget_layout(dcpl.get());
@@ -190,13 +194,14 @@ struct RunReader::Impl {
             H5Pget_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()) ==
                 static_cast<int>(dims.size()) &&
             H5Dget_num_chunks(dset.get(), space.get(), &chunks) >= 0 && chunk[0] > 0) {
-          bound = chunks > bound / chunk[0] ? bound : std::min(bound, chunks * chunk[0]);
+          bound = chunks > extent / chunk[0] ? extent : std::min(extent, chunks * chunk[0]);
         }
-      } else if (layout == H5D_CONTIGUOUS) {
+      } else if (layout >= 0) {
         Id type = h5::Type(H5Dget_type(dset.get()));
         hsize_t row = type ? H5Tget_size(type.get()) : 0;
         for (std::size_t i = 1; i < dims.size(); ++i) row *= dims[i];
-        if (row > 0) bound = std::min(bound, (H5Dget_storage_size(dset.get()) + row - 1) / row);
+        bound = row > 0 ? std::min(extent, (H5Dget_storage_size(dset.get()) + row - 1) / row)
+                        : extent;  // rows of no bytes: nothing to allocate
       }
     }
     H5Eclear2(H5E_DEFAULT);
