@@ -31,11 +31,8 @@ bool DefaultWidthLoads(const BeamParams* const* p, const BeamLaneLaws* laws, con
   return BeamLoadsLanes<kBeamBatch>(p, laws, x, q, v, w, k, power);
 }
 
-// GCC only: clang refuses the lane helpers' AVX arguments in functions not compiled for AVX,
-// even where they are inlined (its instrumented builds, docs/RELIABILITY.md, run the build's
-// own width).
-#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
-#define RUBBLE_BEAM_AVX_DISPATCH 1
+// GCC only (simd.hpp, RUBBLE_SIMD_AVX_DISPATCH).
+#if RUBBLE_SIMD_AVX_DISPATCH
 __attribute__((target("avx"), flatten)) void AvxWidth(const BeamParams* const* p, const Vec3* x,
                                                       const Quat* q, const Vec3* v, const Vec3* w,
                                                       BeamKinematics* k) {
@@ -48,19 +45,13 @@ __attribute__((target("avx"), flatten)) bool AvxWidthLoads(const BeamParams* con
                                                            double* power) {
   return BeamLoadsLanes<4>(p, laws, x, q, v, w, k, power);
 }
-bool CpuHasAvx() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx");
-}
-#else
-#define RUBBLE_BEAM_AVX_DISPATCH 0
 #endif
 
 }  // namespace
 
 BeamBatchChoice BeamBatchKernelOfWidth(int width) {
-#if RUBBLE_BEAM_AVX_DISPATCH
-  if (width == 4 && CpuHasAvx()) return {4, AvxWidth, AvxWidthLoads};
+#if RUBBLE_SIMD_AVX_DISPATCH
+  if (width == 4 && simd::CpuHasAvx()) return {4, AvxWidth, AvxWidthLoads};
 #endif
   if (width == kBeamBatch) return {kBeamBatch, DefaultWidth, DefaultWidthLoads};
   return {0, nullptr};  // this build or CPU has no kernel of that width

@@ -120,23 +120,14 @@ inline void SpherePairBatch(const ContactCoefficients&, const Vec3*, const Vec3*
 #endif
 
 // The pair lanes' widths: kPairLanes in this build's own instructions; 4 also in a build
-// without AVX (GCC) on a CPU that has it, through SumOwnerPairsAvx. clang refuses the lanes'
-// AVX arguments in functions not compiled for AVX even where inlined (as beam_batch.cpp).
+// without AVX (GCC) on a CPU that has it, through SumOwnerPairsAvx (simd.hpp,
+// RUBBLE_SIMD_AVX_DISPATCH).
 #if RUBBLE_SIMD && defined(__AVX__)
 constexpr int kPairLanes = 4;
 #elif RUBBLE_SIMD
 constexpr int kPairLanes = 2;
 #else
 constexpr int kPairLanes = 1;
-#endif
-#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
-#define RUBBLE_PAIR_AVX_DISPATCH 1
-bool CpuHasAvx() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx");
-}
-#else
-#define RUBBLE_PAIR_AVX_DISPATCH 0
 #endif
 
 // Resizes without shrinking the capacity; growth is geometric (amortised).
@@ -789,7 +780,7 @@ template <int W>
 // Pass 1 at the width chosen (pair_lanes_): the lanes of this build's own instructions, or
 // four AVX lanes in a function compiled for AVX, with the whole pass inlined into it (flatten),
 // so nothing else in the binary needs AVX.
-#if RUBBLE_PAIR_AVX_DISPATCH
+#if RUBBLE_SIMD_AVX_DISPATCH
 __attribute__((target("avx"), flatten)) void ContactModel::SumOwnerPairsAvx(
     const NodeState& s, NodeLoads& out, const SpringStep& spring, ThreadSums& sums) {
   SumOwnerPairsLanes<4>(s, out, spring, sums);
@@ -798,7 +789,7 @@ __attribute__((target("avx"), flatten)) void ContactModel::SumOwnerPairsAvx(
 
 void ContactModel::SumOwnerPairs(const NodeState& s, NodeLoads& out, const SpringStep& spring,
                                  ThreadSums& sums) {
-#if RUBBLE_PAIR_AVX_DISPATCH
+#if RUBBLE_SIMD_AVX_DISPATCH
   if (pair_lanes_ == 4) {
     SumOwnerPairsAvx(s, out, spring, sums);
     return;
@@ -816,8 +807,8 @@ bool ContactModel::PairLanesAvailable(int width) {
 #if RUBBLE_SIMD
   if (width == 2) return true;
 #endif
-#if RUBBLE_PAIR_AVX_DISPATCH
-  if (width == 4) return CpuHasAvx();
+#if RUBBLE_SIMD_AVX_DISPATCH
+  if (width == 4) return simd::CpuHasAvx();
 #endif
   return false;
 }

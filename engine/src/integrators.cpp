@@ -333,21 +333,13 @@ void KickDriftRangeOneByOne(NodeState& s, const NodeLoads& l, std::int64_t begin
 }
 
 // Four lanes in a build for the default x86-64 target, on a CPU with AVX: one function
-// compiled for AVX with the lanes inlined into it (flatten), as beam_batch.cpp's kernel. GCC
-// only (clang refuses the lanes' AVX arguments outside AVX functions).
-#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
-#define RUBBLE_VERLET_AVX_DISPATCH 1
+// compiled for AVX with the lanes inlined into it (simd.hpp, RUBBLE_SIMD_AVX_DISPATCH).
+#if RUBBLE_SIMD_AVX_DISPATCH
 __attribute__((target("avx"), flatten)) void KickDriftRangeAvx(NodeState& s, const NodeLoads& l,
                                                                std::int64_t begin, std::int64_t end,
                                                                double dt) {
   KickDriftRangeLanes<4>(s, l, begin, end, dt);
 }
-bool CpuHasAvx() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx");
-}
-#else
-#define RUBBLE_VERLET_AVX_DISPATCH 0
 #endif
 
 }  // namespace
@@ -358,8 +350,8 @@ int VerletKickDrift(NodeState& s, const NodeLoads& l, std::int64_t begin, std::i
 #if RUBBLE_SIMD && defined(__AVX__)
     KickDriftRangeLanes<4>(s, l, begin, end, dt);
     return 4;
-#elif RUBBLE_VERLET_AVX_DISPATCH
-    static const bool avx = CpuHasAvx();
+#elif RUBBLE_SIMD_AVX_DISPATCH
+    static const bool avx = simd::CpuHasAvx();
     if (avx) {
       KickDriftRangeAvx(s, l, begin, end, dt);
       return 4;

@@ -22,7 +22,26 @@
 #define RUBBLE_SIMD 0
 #endif
 
+// Four lanes chosen at run time: in a GCC build for the default x86-64 target (SSE2), a kernel
+// compiles its four-lane instance as one target("avx") function with the lanes inlined into
+// it (flatten) and calls it where CpuHasAvx() (beam_batch.cpp, contact.cpp, integrators.cpp).
+// clang refuses the lanes' AVX arguments in functions not compiled for AVX even where they are
+// inlined, so its builds (the instrumented ones, docs/RELIABILITY.md) run their own width.
+#if RUBBLE_SIMD && !defined(__AVX__) && defined(__x86_64__) && !defined(__clang__)
+#define RUBBLE_SIMD_AVX_DISPATCH 1
+#else
+#define RUBBLE_SIMD_AVX_DISPATCH 0
+#endif
+
 namespace rubble::simd {
+
+#if RUBBLE_SIMD_AVX_DISPATCH
+// Whether this CPU runs AVX instructions (for the run-time choice above).
+inline bool CpuHasAvx() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx");
+}
+#endif
 
 // ---- One lane: the scalar types ----------------------------------------------------------------
 
