@@ -274,7 +274,7 @@ inline void KickDriftNode(NodeState& s, const NodeLoads& l, std::int64_t i, doub
 
 #if RUBBLE_SIMD
 // KickDriftNode for nodes i .. i + W in W lanes, the same operations in the same order
-// (QuatFromRotationVector's series, QuatMul, QuatRenormalized's Newton step; Eigen's
+// (math.hpp's HalfAngleSeries, QuatMul, RenormalizeFactor; Eigen's
 // squared norms: (x^2 + y^2) + z^2 for a Vec3, (x^2 + z^2) + (y^2 + w^2) for a Quat's
 // coefficients x, y, z, w); false, with nothing written, when a lane needs the other branch of
 // either.
@@ -294,15 +294,15 @@ template <int W>
   const V x = load3(&s.x[i]) + step * v;
   const V phi = step * w;
   const L a2 = simd::SquaredNorm(phi);
-  if (!simd::All(a2 < Splat<L>(1e-4))) return false;
-  const L c = Splat<L>(1.0) - a2 * (Splat<L>(1.0 / 8.0) - a2 / Splat<L>(384.0));
-  const L sh = Splat<L>(0.5) - a2 * (Splat<L>(1.0 / 48.0) - a2 / Splat<L>(3840.0));
+  if (!simd::All(a2 < Splat<L>(kHalfAngleSeriesLimit))) return false;
+  L c, sh;
+  HalfAngleSeries(a2, c, sh);
   const simd::Q4<L> dq{c, sh * phi.x, sh * phi.y, sh * phi.z};
   const simd::Q4<L> q =
       simd::Mul(dq, simd::GatherQ<L>([&](int k) -> const Quat& { return s.q[i + k]; }));
   const L n2 = (q.x * q.x + q.z * q.z) + (q.y * q.y + q.w * q.w);
-  if (!simd::All(simd::Abs(n2 - Splat<L>(1.0)) < Splat<L>(1e-8))) return false;
-  const L r = Splat<L>(1.5) - Splat<L>(0.5) * n2;
+  if (!simd::All(simd::Abs(n2 - Splat<L>(1.0)) < Splat<L>(kRenormalizeLimit))) return false;
+  const L r = RenormalizeFactor(n2);
   for (int k = 0; k < W; ++k) {
     s.v[i + k] = simd::Lane(v, k);
     s.w[i + k] = simd::Lane(w, k);

@@ -30,13 +30,21 @@ inline Quat QuatConjMul(const Quat& a, const Quat& b) {
 }
 
 // Quaternion of the rotation vector `phi` (axis * angle), exact for all angles.
+// cos(a/2) and sin(a/2)/a from a2 = a^2 by their series to a^4, for a2 < kHalfAngleSeriesLimit
+// (the per-step case): truncation error < a^6 / 46080 < 3e-17. A template on the lane type:
+// double, or a SIMD pack of lanes (VerletKickDrift), the same operations in each.
+inline constexpr double kHalfAngleSeriesLimit = 1e-4;
+template <class L>
+inline void HalfAngleSeries(L a2, L& c, L& s) {
+  c = 1.0 - a2 * (1.0 / 8.0 - a2 / 384.0);
+  s = 0.5 - a2 * (1.0 / 48.0 - a2 / 3840.0);
+}
+
 inline Quat QuatFromRotationVector(const Vec3& phi) {
   const double a2 = phi.squaredNorm();
   double c, s;  // cos(a/2), sin(a/2)/a
-  if (a2 < 1e-4) {
-    // Series to a^4 (the per-step case): truncation error < a^6 / 46080 < 3e-17.
-    c = 1.0 - a2 * (1.0 / 8.0 - a2 / 384.0);
-    s = 0.5 - a2 * (1.0 / 48.0 - a2 / 3840.0);
+  if (a2 < kHalfAngleSeriesLimit) {
+    HalfAngleSeries(a2, c, s);
   } else {
     const double a = std::sqrt(a2);
     c = std::cos(0.5 * a);
@@ -48,11 +56,19 @@ inline Quat QuatFromRotationVector(const Vec3& phi) {
 // q / |q| for a quaternion whose norm is 1 up to round-off (a product of unit quaternions), as
 // Eigen's normalized() but without sqrt and division: one Newton step for 1/sqrt(n2) from 1,
 // exact to 4e-17 while |n2 - 1| < 1e-8. Any other q takes the exact path.
+// The Newton step's factor 1 / sqrt(n2) ~ 1.5 - n2 / 2, used while |n2 - 1| < kRenormalizeLimit
+// (a template on the lane type, as HalfAngleSeries).
+inline constexpr double kRenormalizeLimit = 1e-8;
+template <class L>
+inline L RenormalizeFactor(L n2) {
+  return 1.5 - 0.5 * n2;
+}
+
 inline Quat QuatRenormalized(const Quat& q) {
   const double n2 = q.squaredNorm();
   double s;
-  if (std::abs(n2 - 1.0) < 1e-8) [[likely]] {
-    s = 1.5 - 0.5 * n2;
+  if (std::abs(n2 - 1.0) < kRenormalizeLimit) [[likely]] {
+    s = RenormalizeFactor(n2);
   } else {
     s = 1.0 / std::sqrt(n2);
   }
