@@ -143,6 +143,7 @@ Model::Model(const Scene& scene) {
   // Two sums per chunk of the element loop, for every element intact (the step never grows it).
   const std::size_t batches = (m + beam_batch_.width - 1) / beam_batch_.width;
   chunk_sums_.assign(2 * ((batches + kChunkBatches - 1) / kChunkBatches), 0.0);
+  element_split_.Reserve(static_cast<std::int64_t>(chunk_sums_.size() / 2), MaxThreads());
   thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
   contacts_.Initialize(scene.contact, nodes_, elements_, scene.source_path);
   inertia_scale_ = scene.simulation.inertia_scale;
@@ -314,9 +315,18 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   double* partials = thread_partials_.data();
   double* chunk_sums = chunk_sums_.data();  // sized for every element at construction
   const std::int32_t* live = live_.data();
+  element_split_.Split(chunks, nt);
+  WorkSplit& split = element_split_;
 #pragma omp parallel num_threads(nt)
   {
     const int tid = omp_get_thread_num();
+    // This thread's chunks: the split by time, or by count where OpenMP gave another team.
+    const int team = omp_get_num_threads();
+    std::int64_t chunk_begin = split.begin(tid), chunk_stop = split.begin(tid + 1);
+    if (team != split.team()) {
+      chunk_begin = chunks * tid / team;
+      chunk_stop = chunks * (tid + 1) / team;
+    }
     double power = 0.0, failed = 0.0;
     BeamKinematics kin[kMaxBeamBatch];
     BeamLaneLaws laws;
@@ -329,16 +339,19 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     // neither cost a lane nor, with their arbitrary rotations, send a batch down the scalar
     // path. Batches, not elements, are split between threads, and each lane gives its
     // element's own result, so results do not depend on the thread count. Each thread takes
-    // one contiguous range of chunks of kChunkBatches batches, the same every step: the nodes
-    // its elements read are mostly those its part of the integrator's node loop wrote, and the
-    // node loop below mostly gathers loads it wrote, so little crosses between the cores'
-    // caches. Chunks handed out as threads got free (schedule(dynamic), for the batches that
-    // need the per-element laws, which cluster in one range of the element order) cost
-    // ~1.3x the wall time on 2 threads of a virtual machine (docs/PERFORMANCE.md). Each
-    // chunk's damping power and plastic work go to its own slot, summed in chunk order after
-    // the loop, so neither sum depends on the thread count or the schedule.
-#pragma omp for schedule(static)
-    for (std::int64_t chunk = 0; chunk < chunks; ++chunk) {
+    // one contiguous range of chunks of kChunkBatches batches (WorkSplit: about equal time,
+    // as the chunks took in the last evaluations; the batches that need the per-element laws
+    // cost about twice the others and cluster where the structure is damaged, one range of
+    // the element order, so a split by count left one thread waiting ~30 % of its partner's
+    // time in the heap, docs/PERFORMANCE.md): the nodes its elements read
+    // are mostly those its part of the integrator's node loop wrote, and the node loop below
+    // mostly gathers loads it wrote, so little crosses between the cores' caches. Chunks
+    // handed out as threads got free (schedule(dynamic)) cost ~1.3x the wall time on 2 threads
+    // of a virtual machine (docs/PERFORMANCE.md). Each chunk's damping power and plastic work
+    // go to its own slot, summed in chunk order after the loop, so neither sum depends on the
+    // thread count or the split.
+    for (std::int64_t chunk = chunk_begin; chunk < chunk_stop; ++chunk) {
+      const std::uint64_t chunk_start = WorkSplit::Ticks();
       double chunk_power = 0.0, plastic_work = 0.0;
       const std::int64_t chunk_end = std::min(batches, (chunk + 1) * kChunkBatches);
       for (std::int64_t bi = chunk * kChunkBatches; bi < chunk_end; ++bi) {
@@ -408,7 +421,9 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
       }
       chunk_sums[2 * chunk] = chunk_power;
       chunk_sums[2 * chunk + 1] = plastic_work;
+      split.Record(chunk, WorkSplit::Ticks() - chunk_start);
     }
+#pragma omp barrier
 #pragma omp for schedule(static)
     for (std::int64_t i = 0; i < n; ++i) {
       Vec3 f = s.mass[i] * g;

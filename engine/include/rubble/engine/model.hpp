@@ -13,6 +13,7 @@
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/types.hpp"
+#include "rubble/engine/work_split.hpp"
 
 namespace rubble {
 
@@ -142,6 +143,9 @@ class Model {
     }
   }
   int threads() const { return threads_; }
+  // The element loop's split between the threads (work_split.hpp): its chunks' measured costs
+  // place the boundaries. Tests set costs to force a split; the results never depend on it.
+  WorkSplit& element_split() { return element_split_; }
   // The dynamic state for a checkpoint (names "model/..." and "contact/..."): node state,
   // element flags, failure times and causes, the failure events, the plastic history, the
   // energy accounts, the clock, the damping and load factor the protocol set, and the contact
@@ -185,6 +189,8 @@ class Model {
   // each chunk's damping power and plastic work, summed in chunk order.
   static constexpr std::int64_t kChunkBatches = 64;
   std::vector<double> chunk_sums_;
+  // The threads' ranges of those chunks, at about equal measured time (work_split.hpp).
+  WorkSplit element_split_;
   // Plastic law (empty when the scene has no [plasticity])
   bool plastic_ = false;
   // Yield and failure data are shared by every element of a member kind with the same length,
