@@ -208,6 +208,67 @@ TEST(BeamBatch, RunTimeKernelsMatchScalarKernelBitForBit) {
   }
 }
 
+// Small deformations of elements in every orientation (the chords and body frames at random):
+// the frame quaternion takes each of Shepperd's four pivots (the trace, or the largest diagonal
+// entry x, y or z of the frame matrix; a column's chord along world z has trace ~0), every
+// batch stays in the lanes, and every lane is the scalar kernel's result bit for bit at each
+// run-time width.
+TEST(BeamBatch, EveryPivotOfTheFrameQuaternionRunsInLanesBitForBit) {
+  std::mt19937 rng(12);
+  Batch b = MakeBatch(rng, 256 * kMaxBeamBatch, 1e-3);
+  // Each element turned as a whole by its own random rotation (nodes, orientations, velocities;
+  // its rest frame turns with its nodes, so BeamParams stay), as MakeBatch's rest frames keep
+  // e3 near world z.
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (std::size_t e = 0; e < b.elements.size(); ++e) {
+    const Quat r = QuatFromRotationVector(3.0 * Vec3(u(rng), u(rng), u(rng)));
+    for (const std::int32_t n : {b.elements[e].n0, b.elements[e].n1}) {
+      b.x[n] = r * b.x[n];
+      b.q[n] = r * b.q[n];
+      b.v[n] = r * b.v[n];
+      b.w[n] = r * b.w[n];
+    }
+  }
+  int pivots[4] = {0, 0, 0, 0};  // trace, y, z, x as ScaledFrameQuat tries them
+  for (const BeamParams& p : b.elements) {
+    BeamKinematics k;
+    BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
+                          b.w[p.n0], b.w[p.n1], k);
+    const double m00 = k.e1.x(), m11 = k.e2.y(), m22 = k.e3.z();
+    const int pivot = (m00 + m11) + m22 > 0     ? 0
+                      : m11 > m00 && m11 >= m22 ? 1
+                      : m22 > m00 && m22 > m11  ? 2
+                                                : 3;
+    ++pivots[pivot];
+  }
+  for (int pivot = 0; pivot < 4; ++pivot) EXPECT_GT(pivots[pivot], 20) << "pivot " << pivot;
+  for (int width : {2, 4}) {
+    const BeamBatchChoice kernel = BeamBatchKernelOfWidth(width);
+    if (kernel.fn == nullptr) continue;
+    for (std::size_t e0 = 0; e0 + width <= b.elements.size(); e0 += width) {
+      const BeamParams* lanes[kMaxBeamBatch];
+      for (int i = 0; i < width; ++i) lanes[i] = &b.elements[e0 + i];
+      BeamKinematics batch[kMaxBeamBatch];
+      kernel.fn(lanes, b.x.data(), b.q.data(), b.v.data(), b.w.data(), batch);
+#if RUBBLE_SIMD
+      if (width == kBeamBatch) {
+        BeamKinematics probe[kMaxBeamBatch];
+        EXPECT_TRUE(beam_simd::Kinematics<kBeamBatch>(lanes, b.x.data(), b.q.data(), b.v.data(),
+                                                      b.w.data(), probe))
+            << "batch at element " << e0;
+      }
+#endif
+      for (int i = 0; i < width; ++i) {
+        const BeamParams& p = *lanes[i];
+        BeamKinematics one;
+        BeamComputeKinematics(p, b.x[p.n0], b.x[p.n1], b.q[p.n0], b.q[p.n1], b.v[p.n0], b.v[p.n1],
+                              b.w[p.n0], b.w[p.n1], one);
+        ExpectBitwiseSame(batch[i], one, static_cast<int>(e0) + i, width);
+      }
+    }
+  }
+}
+
 // The element loop's kernel (BeamBatchChoice::loads, kinematics and laws in lanes) against the
 // element-by-element laws of Model::ComputeForces (PlasticReturn, BeamElasticForces,
 // BeamAddDamping, BeamNodalLoads), bit for bit, elastic and plastic. Plastic data is chosen so

@@ -8,9 +8,11 @@
 //
 // The formulas and the order of every operation are those of BeamComputeKinematics, so each
 // lane gives that function's result to round-off (bit for bit with the default x86-64 flags).
-// The lanes take the common path only (Shepperd's trace pivot, end rotations below the
-// series' bound, about 96 % of the elements of a standing frame); when one lane leaves it, all
-// lanes of the batch are evaluated by BeamComputeKinematics.
+// The lanes take the common path only: end rotations below the series' bound, the frame's
+// quaternion by any of Shepperd's four pivots (session 16's counts, before the pivots were in
+// lanes: 8.3 % of the heap's batches and 4.8 % of a standing frame's left the lanes here, 97 %
+// of them on the pivot alone). When one lane leaves it, all lanes of the batch are evaluated
+// by BeamComputeKinematics.
 #pragma once
 
 #include <cstdint>
@@ -116,11 +118,36 @@ inline bool KinematicsLanes(const BeamParams* const* pp, const Vec3* x, const Qu
   const V3 u = y - (yd * inv_l2) * d;
   const V3 g = Cross(e1, y);
   const V3 c0 = nu * e1;
-  // ScaledFrameQuat(c0, u, g, nu), trace pivot.
+  // ScaledFrameQuat(c0, u, g, nu): the columns c0, u, g of the scaled frame matrix m.
   const Lanes tr = (c0.x + u.y) + g.z;
-  if (!All(tr > 0.0)) return false;
-  const Lanes t = nu + tr;
-  const Q4 qe{t, u.z - g.y, g.x - c0.z, c0.y - u.x};
+  Lanes t;
+  Q4 qe;
+  if (All(tr > 0.0)) {  // the trace pivot in every lane (most elements of a standing frame)
+    t = nu + tr;
+    qe = Q4{t, u.z - g.y, g.x - c0.z, c0.y - u.x};
+  } else {
+    // Shepperd's four pivots, each lane its own, chosen as ScaledFrameQuat chooses: the
+    // trace, else the largest diagonal entry (y, then z, then x), with that pivot's formula.
+    // A column's chord along world z has trace ~0 (~4 % of a frame's elements, more in a
+    // heap of tumbled pieces), so this is a common path too.
+    const Lanes m00 = c0.x, m10 = c0.y, m20 = c0.z, m01 = u.x, m11 = u.y, m21 = u.z;
+    const Lanes m02 = g.x, m12 = g.y, m22 = g.z;
+    const auto by_trace = tr > 0.0;
+    const auto by_y = ~by_trace & (m11 > m00) & (m11 >= m22);
+    const auto by_z = ~by_trace & ~by_y & (m22 > m00) & (m22 > m11);
+    const Lanes t_trace = nu + tr;
+    const Lanes t_y = (nu + m11) - (m22 + m00);
+    const Lanes t_z = (nu + m22) - (m00 + m11);
+    const Lanes t_x = (nu + m00) - (m11 + m22);
+    // The pivots' quaternions (w, x, y, z), blended lane by lane.
+    const auto pick = [&](Lanes a, Lanes b, Lanes c, Lanes d) {
+      return by_trace ? a : by_y ? b : by_z ? c : d;
+    };
+    t = pick(t_trace, t_y, t_z, t_x);
+    qe = Q4{pick(t_trace, m02 - m20, m10 - m01, m21 - m12),
+            pick(m21 - m12, m01 + m10, m02 + m20, t_x), pick(m02 - m20, t_y, m12 + m21, m10 + m01),
+            pick(m10 - m01, m21 + m12, t_z, m20 + m02)};
+  }
   const Lanes inv_n2 = 1.0 / (4.0 * nu * t);
   if (!RotationVector(ConjMul(qe, t0), inv_n2, out.theta0) ||
       !RotationVector(ConjMul(qe, t1), inv_n2, out.theta1)) {
