@@ -140,8 +140,8 @@ inline bool KinematicsLanes(const BeamParams* const* pp, const Vec3* x, const Qu
     const Lanes t_z = (nu + m22) - (m00 + m11);
     const Lanes t_x = (nu + m00) - (m11 + m22);
     // The pivots' quaternions (w, x, y, z), blended lane by lane.
-    const auto pick = [&](Lanes a, Lanes b, Lanes c, Lanes d) {
-      return by_trace ? a : by_y ? b : by_z ? c : d;
+    const auto pick = [&](Lanes if_trace, Lanes if_y, Lanes if_z, Lanes if_x) {
+      return by_trace ? if_trace : by_y ? if_y : by_z ? if_z : if_x;
     };
     t = pick(t_trace, t_y, t_z, t_x);
     qe = Q4{pick(t_trace, m02 - m20, m10 - m01, m21 - m12),
