@@ -93,6 +93,12 @@ add_test(NAME fuzz_dictionary_covers_scene_keys
           --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(fuzz_dictionary_covers_scene_keys PROPERTIES TIMEOUT 60)
 
+# The fuzz runner's classifier (run_fuzz.py): a fault inside HDF5 under glibc's or the
+# sanitizers' frames is HDF5's, one with rubble's frame first is ours.
+add_test(NAME fuzz_classifier_names_hdf5_faults
+  COMMAND ${RUBBLE_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/test_classify.py)
+set_tests_properties(fuzz_classifier_names_hdf5_faults PROPERTIES TIMEOUT 60)
+
 # The hostile-input corpus (tests/hostile/, docs/RELIABILITY.md "Hostile inputs"): malformed,
 # absurd and damaged scenes, run files, sweep and study files against every subcommand, each
 # checked for exit 2 and one line naming the file, no crash, no hang and no output written on

@@ -45,10 +45,12 @@ def sanitizer_env():
 
 
 # The sanitizers' own frames and their interceptors of libc's allocation, string and memory
-# functions (an HDF5 fault often surfaces in the strcmp or memcpy it called: frame #0 is then
-# the interceptor inside the fuzzer binary, frame #1 libhdf5).
+# functions, and glibc's own implementations of those (an HDF5 fault often surfaces in the
+# strcmp or memcpy it called: frame #0 is then the interceptor inside the fuzzer binary, or
+# glibc's `__memcpy_avx512_unaligned_erms` with frame #1 the interceptor, then libhdf5).
 SANITIZER_FRAME = re.compile(r"^(__interceptor_|__asan|__sanitizer|__ubsan|__lsan|malloc$|calloc$|"
                              r"realloc$|free$|operator new|operator delete|(?:str|mem|wcs)[a-z]*$|"
+                             r"__(?:str|mem|wmem|wcs|stp)[a-z0-9_]*$|"
                              r"bcmp$|__libc|raise$|abort$|fuzzer::)")
 
 
@@ -64,7 +66,12 @@ def classify(fuzzer, artifact):
                        text=True, errors="replace")
     if p.returncode == 0:
         return "flaky", p.stdout
-    report = p.stdout
+    return classify_report(p.stdout), p.stdout
+
+
+def classify_report(report):
+    """'hdf5' when the sanitizer report's first frame that is neither the sanitizers' nor
+    glibc's is in libhdf5, else 'ours' (tests/fuzz/test_classify.py)."""
     start = max(report.find("ERROR:"), report.find("runtime error:"), 0)
     for line in report[start:].splitlines():
         m = re.match(r"^\s*#\d+ 0x[0-9a-f]+ in (\S+)", line) or re.match(
@@ -73,11 +80,13 @@ def classify(fuzzer, artifact):
             continue
         where = m.group(1)
         if "libhdf5" in line and not re.search(r"/work|rubble::", line):
-            return "hdf5", report
-        if SANITIZER_FRAME.match(where) or "/libc.so" in where:
+            return "hdf5"
+        if SANITIZER_FRAME.match(where) or "/libc.so" in where or "/libc.so" in line:
             continue
-        return "ours", report
-    return "ours", report
+        if re.search(r"\s(?:string|sysdeps|csu)/\.\./", line):  # glibc's own sources
+            continue
+        return "ours"
+    return "ours"
 
 
 def replay(args):
