@@ -53,12 +53,19 @@ int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_ma
 // last pair in the lanes left), so a pair's result never depends on its partners, on the
 // width or on how the list is split among threads. Lanes off the common path (coincident
 // centres, one sphere inside the other) are flagged and redone by SpherePairContact.
+// A batch's loads and power are written only for the lanes that touch and read only there;
+// the pass keeps one PairBatch for all its batches and clears only the flags (Reset), since
+// constructing one per batch (zeroing W lanes of four vectors) cost ~2 % of a heap step's
+// instructions (docs/PERFORMANCE.md).
 template <int W>
 struct PairBatch {
   PairLoads loads[W];
   double power[W] = {};
   bool hit[W] = {};
   bool fallback[W] = {};
+  void Reset() {
+    for (int l = 0; l < W; ++l) hit[l] = fallback[l] = false;
+  }
 };
 
 #if RUBBLE_SIMD
@@ -714,13 +721,14 @@ template <int W>
   };
   std::int32_t lane_k[W] = {}, lane_a[W] = {}, lane_b[W] = {};
   int lanes = 0;
+  PairBatch<W> r;
   const auto flush = [&](int count) {
     for (int l = count; l < W; ++l) {  // a short batch: its last pair fills the lanes left
       lane_k[l] = lane_k[count - 1];
       lane_a[l] = lane_a[count - 1];
       lane_b[l] = lane_b[count - 1];
     }
-    PairBatch<W> r;
+    r.Reset();
     SpherePairBatch<W>(cs, x, v, w, radius, lane_a, lane_b, r);
     for (int l = 0; l < count; ++l) {
       const std::int32_t a = lane_a[l], b = lane_b[l];
@@ -924,28 +932,34 @@ void ContactModel::AddExtraPairs(const NodeState& s, NodeLoads& out, const Sprin
   }
 }
 
-double ContactModel::DissipatedPower(const NodeState& s, int threads) const {
-  if (!options_.enabled || !built_) return 0.0;
+// This thread's part of the dissipated power's sum over the active spheres, into its slot of
+// thread_partials_ (a step of a parallel region, no barrier): the team's static split, or
+// thread 0 alone for a short list, as a region of one thread would sum it.
+void ContactModel::DissipatedPowerPart(const NodeState& s) const {
   const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
   const std::int32_t* active = list_.active.data();
-  const int nt = Threads(threads);
-  if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
-    thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
-  }
-  double* partials = thread_partials_.data();
-  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
-#pragma omp parallel num_threads(nt) if (nactive >= kMinParallel)
-  {
-    double p = 0.0;
-#pragma omp for schedule(static)
+  const Vec3* fd = node_fd_.data();
+  const Vec3* td = node_t_.data();
+  double p = 0.0;
+  if (nactive >= kMinParallel) {  // the same branch in every thread
+#pragma omp for schedule(static) nowait
     for (std::int64_t m = 0; m < nactive; ++m) {
       const std::int32_t i = active[m];
-      p -= node_fd_[i].dot(s.v[i]) + node_t_[i].dot(s.w[i]);
+      p -= fd[i].dot(s.v[i]) + td[i].dot(s.w[i]);
     }
-    partials[omp_get_thread_num() * 8 + 1] = p;
+  } else if (omp_get_thread_num() == 0) {
+    for (std::int64_t m = 0; m < nactive; ++m) {
+      const std::int32_t i = active[m];
+      p -= fd[i].dot(s.v[i]) + td[i].dot(s.w[i]);
+    }
   }
+  thread_partials_[omp_get_thread_num() * 8 + 1] = p;
+}
+
+// The threads' parts in thread order, then the extra pairs (removals since the last build).
+double ContactModel::DissipatedPowerSum(const NodeState& s, int slots) const {
   double power = 0.0;
-  for (int t = 0; t < nt; ++t) power += partials[t * 8 + 1];
+  for (int t = 0; t < slots; ++t) power += thread_partials_[t * 8 + 1];
   for (std::size_t k = 0; k < extra_pairs_.size() && k < extra_touch_.size(); ++k) {
     if (!extra_touch_[k]) continue;
     const auto [a, b] = extra_pairs_[k];
@@ -953,6 +967,26 @@ double ContactModel::DissipatedPower(const NodeState& s, int threads) const {
     power -= pl.fd.dot(s.v[b] - s.v[a]) + pl.ta.dot(s.w[a]) + pl.tb.dot(s.w[b]);
   }
   return power;
+}
+
+double ContactModel::DissipatedPower(const NodeState& s, int threads) const {
+  if (!options_.enabled || !built_) return 0.0;
+  const std::int64_t nactive = static_cast<std::int64_t>(list_.active.size());
+  const int nt = Threads(threads);
+  if (thread_partials_.size() < static_cast<std::size_t>(nt) * 8) {
+    thread_partials_.assign(static_cast<std::size_t>(nt) * 8, 0.0);  // first call only
+  }
+  std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
+#pragma omp parallel num_threads(nt) if (nactive >= kMinParallel)
+  DissipatedPowerPart(s);
+  return DissipatedPowerSum(s, nt);
+}
+
+double ContactModel::DissipatedPowerInTeam(const NodeState& s) const {
+  if (!options_.enabled || !built_) return 0.0;  // the same in every thread
+  DissipatedPowerPart(s);
+#pragma omp barrier
+  return DissipatedPowerSum(s, omp_get_num_threads());
 }
 
 // ---------------------------------------------------------------- checkpoint

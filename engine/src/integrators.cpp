@@ -383,15 +383,20 @@ void VelocityVerlet::Step(Model& model) {
     VerletKickDrift(s, loads_, begin, begin + q + (t < r ? 1 : 0), dt);
   }
   const double power = model.ComputeForces(loads_);
-#pragma omp parallel for schedule(static) num_threads(nt)
-  for (std::int64_t i = 0; i < n; ++i) {
-    s.v[i] += (half * s.inv_mass[i]) * loads_.f[i];
-    s.w[i] += (half * s.inv_inertia[i]) * loads_.t[i];
+  // The second half kick and the step's external work (the contacts' dissipated power at the
+  // new velocities) in one region.
+#pragma omp parallel num_threads(nt)
+  {
+#pragma omp for schedule(static)
+    for (std::int64_t i = 0; i < n; ++i) {
+      s.v[i] += (half * s.inv_mass[i]) * loads_.f[i];
+      s.w[i] += (half * s.inv_inertia[i]) * loads_.t[i];
+    }
+    model.AccumulateExternalWorkInTeam(dt);
   }
   // Trapezoid on the dissipated power (both evaluations used half-step velocities).
   model.AccumulateDamping(0.5 * (power + last_power_) * dt);
   last_power_ = power;
-  model.AccumulateExternalWork(dt);
 }
 
 }  // namespace rubble

@@ -478,11 +478,22 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
 }
 
 void Model::AccumulateExternalWork(double dt) {
+  AccumulateMomentWork(dt);
+  contact_dissipated_ += dt * contacts_.DissipatedPower(nodes_, threads_);
+}
+
+void Model::AccumulateExternalWorkInTeam(double dt) {
+  const double power = contacts_.DissipatedPowerInTeam(nodes_);
+  if (omp_get_thread_num() != 0) return;
+  AccumulateMomentWork(dt);
+  contact_dissipated_ += dt * power;
+}
+
+void Model::AccumulateMomentWork(double dt) {
   for (const std::int32_t r : moment_loads_) {
     const LoadRecord& l = loads_[r];
     moment_work_ += dt * l.moment.dot(nodes_.w[l.node]);
   }
-  contact_dissipated_ += dt * contacts_.DissipatedPower(nodes_, threads_);
 }
 
 double Model::KineticEnergy() const {

@@ -372,6 +372,10 @@ class ContactModel {
   // (the integrator's end-of-step velocities): -sum (f_d . v + t . w) [W]. For velocity
   // Verlet this is the exact discrete work of those loads over the step (docs/model.md).
   double DissipatedPower(const NodeState& s, int threads) const;
+  // The same as a step of a parallel region (every thread of the team calls it and gets the
+  // sum; it has one barrier), bit for bit DissipatedPower(s, team size): an integrator's node
+  // loop and this share one region (VelocityVerlet::Step).
+  double DissipatedPowerInTeam(const NodeState& s) const;
 
   // Y times the integral of the overlap volume over all current contacts [J].
   double ElasticEnergy(const NodeState& s, const std::uint8_t* intact) const;
@@ -502,6 +506,8 @@ class ContactModel {
   // outside the active set).
   std::vector<Vec3> node_fd_, node_t_;
   mutable std::vector<double> thread_partials_;
+  void DissipatedPowerPart(const NodeState& s) const;
+  double DissipatedPowerSum(const NodeState& s, int slots) const;
   // Build scratch (hashed cell grid, per-thread entry buffers), reused between builds.
   mutable std::vector<std::int32_t> cell_start_, cell_items_, cell_fill_;
   mutable std::vector<CellKey> cell_key_;

@@ -116,6 +116,10 @@ class Model {
   // forces have a potential; contact dissipation, the work of the step's dissipative contact
   // loads at the end-of-step velocities).
   void AccumulateExternalWork(double dt);
+  // The same as a step of a parallel region: every thread of the team calls it after the
+  // step's last node loop (its barrier passed); thread 0 books the accounts, bit for bit as
+  // AccumulateExternalWork with that team (one region per step fewer: VelocityVerlet::Step).
+  void AccumulateExternalWorkInTeam(double dt);
 
   StabilityEstimate EstimateStability() const;
   // The factor the spheres' rotational inertia carries (the scene's inertia_scale, or the one
@@ -162,6 +166,7 @@ class Model {
  private:
   void BuildPlasticity(const Scene& scene);
   double ElasticEnergyOf(std::size_t e) const;  // with the plastic history (not updated)
+  void AccumulateMomentWork(double dt);  // the nodal moments' work over a step of dt
 
   NodeState nodes_;
   std::vector<BeamParams> elements_;
