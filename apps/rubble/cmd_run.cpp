@@ -111,9 +111,11 @@ Checkpoint ReadCheckpointToResume(const RunArgs& a, const Scene& scene, Simulati
   std::optional<Checkpoint> cp;
   {
     RunReader reader(a.output);  // closed before the writer opens the file
-    if (reader.Static().scene_text != scene.source_text) {
-      throw InputError(cannot + "it was written from another scene (its 'scene' attribute is not " +
-                       a.scene + (a.overrides.empty() ? "" : " with these --set overrides") + ")");
+    if (!SameSceneContent(reader.Static().scene_text, scene.source_text)) {
+      throw InputError(cannot + "it was written from another scene (its 'scene' attribute says " +
+                       "other values than " + a.scene +
+                       (a.overrides.empty() ? "" : " with these --set overrides") +
+                       "; comments and layout may differ)");
     }
     if (reader.Status() == "completed") throw InputError(cannot + "the run is complete");
     cp = reader.ReadCheckpoint();

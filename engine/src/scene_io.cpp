@@ -1161,6 +1161,15 @@ std::string ApplySceneOverrides(std::string_view toml_text, const std::string& p
   return out.str();
 }
 
+bool SameSceneContent(std::string_view a, std::string_view b) {
+  if (a == b) return true;
+  try {
+    return ParseToml(a, "") == ParseToml(b, "");
+  } catch (const InputError&) {
+    return false;  // a text that does not parse is equal to its own copy only
+  }
+}
+
 Scene LoadScene(const std::string& path, const std::vector<std::string>& overrides,
                 std::string_view origin) {
   const std::string text = ReadSceneText(path);

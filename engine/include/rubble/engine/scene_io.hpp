@@ -30,6 +30,11 @@ std::string ApplySceneOverrides(std::string_view toml_text, const std::string& p
 // after a line-ending backslash in a multi-line basic string. Every TOML text rubble reads goes
 // through it before toml++ (scenes, --set values, sweep and study files).
 void CheckTomlText(std::string_view toml_text, const std::string& path);
+// Whether two scene texts say the same: equal texts, or texts that parse (CheckTomlText, then
+// toml++) to equal tables, whatever their comments, layout or key order (a value of another
+// type, 1 against 1.0, differs). `rubble run --resume` compares a run file's scene with the
+// scene file so.
+bool SameSceneContent(std::string_view a, std::string_view b);
 // LoadScene with ApplySceneOverrides (no overrides: the file's text, as LoadScene).
 Scene LoadScene(const std::string& path, const std::vector<std::string>& overrides,
                 std::string_view origin = "--set");
