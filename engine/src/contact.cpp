@@ -54,9 +54,9 @@ int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_ma
 // width or on how the list is split among threads. Lanes off the common path (coincident
 // centres, one sphere inside the other) are flagged and redone by SpherePairContact.
 // A batch's loads and power are written only for the lanes that touch and read only there;
-// the pass keeps one PairBatch for all its batches and clears only the flags (Reset), since
-// constructing one per batch (zeroing W lanes of four vectors) cost ~2 % of a heap step's
-// instructions (docs/PERFORMANCE.md).
+// the pass keeps one PairBatch for all its batches and clears only the flags (Reset):
+// constructing one per batch zeroed W lanes of four vectors (1.6 % of the pass's instructions
+// in the heap, docs/PERFORMANCE.md).
 template <int W>
 struct PairBatch {
   PairLoads loads[W];
