@@ -635,13 +635,15 @@ TEST(SameSceneContent, IgnoresCommentsLayoutAndKeyOrderNotValues) {
   EXPECT_TRUE(SameSceneContent(a, a));
   EXPECT_TRUE(SameSceneContent(a, "# a comment\n" + a + "# at the end\n"));
   EXPECT_TRUE(SameSceneContent(
-      a, "[frame]\nalpha = 0.6   # moved\ncells = [4,4,2]\n[simulation]\ndt = 1e-5\nt_end = 1.0\n"));
-  EXPECT_FALSE(SameSceneContent(a, "[simulation]\nt_end = 1.0\ndt = 1e-5\n\n[frame]\n"
-                                   "cells = [4, 4, 2]\nalpha = 0.61\n"));
+      a,
+      "[frame]\nalpha = 0.6   # moved\ncells = [4,4,2]\n[simulation]\ndt = 1e-5\nt_end = 1.0\n"));
+  EXPECT_FALSE(SameSceneContent(a,
+                                "[simulation]\nt_end = 1.0\ndt = 1e-5\n\n[frame]\n"
+                                "cells = [4, 4, 2]\nalpha = 0.61\n"));
   EXPECT_FALSE(SameSceneContent(a, a + "beta = 0.2\n"));  // a key more
-  EXPECT_FALSE(SameSceneContent(
-      "[simulation]\nt_end = 1\n", "[simulation]\nt_end = 1.0\n"));  // integer against float
-  EXPECT_FALSE(SameSceneContent(a, "[simulation\n"));  // not TOML
+  EXPECT_FALSE(SameSceneContent("[simulation]\nt_end = 1\n",
+                                "[simulation]\nt_end = 1.0\n"));  // integer against float
+  EXPECT_FALSE(SameSceneContent(a, "[simulation\n"));             // not TOML
   EXPECT_TRUE(SameSceneContent("[simulation\n", "[simulation\n"));
   // The --set form (ApplySceneOverrides re-formats the table, comments dropped) of the same
   // values says the same as the file.

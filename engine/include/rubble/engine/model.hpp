@@ -166,7 +166,7 @@ class Model {
  private:
   void BuildPlasticity(const Scene& scene);
   double ElasticEnergyOf(std::size_t e) const;  // with the plastic history (not updated)
-  void AccumulateMomentWork(double dt);  // the nodal moments' work over a step of dt
+  void AccumulateMomentWork(double dt);         // the nodal moments' work over a step of dt
 
   NodeState nodes_;
   std::vector<BeamParams> elements_;
