@@ -941,17 +941,15 @@ void ContactModel::DissipatedPowerPart(const NodeState& s) const {
   const Vec3* fd = node_fd_.data();
   const Vec3* td = node_t_.data();
   double p = 0.0;
+  const auto add = [&](std::int64_t m) {
+    const std::int32_t i = active[m];
+    p -= fd[i].dot(s.v[i]) + td[i].dot(s.w[i]);
+  };
   if (nactive >= kMinParallel) {  // the same branch in every thread
 #pragma omp for schedule(static) nowait
-    for (std::int64_t m = 0; m < nactive; ++m) {
-      const std::int32_t i = active[m];
-      p -= fd[i].dot(s.v[i]) + td[i].dot(s.w[i]);
-    }
+    for (std::int64_t m = 0; m < nactive; ++m) add(m);
   } else if (omp_get_thread_num() == 0) {
-    for (std::int64_t m = 0; m < nactive; ++m) {
-      const std::int32_t i = active[m];
-      p -= fd[i].dot(s.v[i]) + td[i].dot(s.w[i]);
-    }
+    for (std::int64_t m = 0; m < nactive; ++m) add(m);
   }
   thread_partials_[omp_get_thread_num() * 8 + 1] = p;
 }
