@@ -8,6 +8,8 @@
 #include <cstring>
 #include <map>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "rubble/engine/adjacency.hpp"
@@ -141,8 +143,8 @@ Model::Model(const Scene& scene) {
   if (has_frame_) frame_ = *scene.frame;
   beam_batch_ = BeamBatchKernel();
   // Two sums per chunk of the element loop, for every element intact (the step never grows it).
-  const std::size_t batches = (m + beam_batch_.width - 1) / beam_batch_.width;
-  chunk_sums_.assign(2 * ((batches + kChunkBatches - 1) / kChunkBatches), 0.0);
+  const std::size_t chunks = (m + kChunkElements - 1) / kChunkElements;
+  chunk_sums_.assign(2 * chunks, 0.0);
   element_split_.Reserve(static_cast<std::int64_t>(chunk_sums_.size() / 2), MaxThreads());
   thread_partials_.assign(static_cast<std::size_t>(MaxThreads()) * 8, 0.0);
   contacts_.Initialize(scene.contact, nodes_, elements_, scene.source_path);
@@ -293,6 +295,15 @@ void Model::FillDamage(std::vector<double>& damage, std::vector<double>& plastic
   }
 }
 
+void Model::SetBeamBatchWidth(int width) {
+  const BeamBatchChoice kernel = BeamBatchKernelOfWidth(width);
+  if (kernel.loads == nullptr) {
+    throw std::invalid_argument("Model::SetBeamBatchWidth: no element kernel of width " +
+                                std::to_string(width) + " in this build or CPU");
+  }
+  beam_batch_ = kernel;  // the chunks are of elements: their sums and split stay as they are
+}
+
 double Model::ComputeForces(NodeLoads& out, bool commit) {
   NodeState& s = nodes_;
   if (live_dirty_) {  // after failures: the intact elements, in element order
@@ -310,7 +321,8 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
   const Vec3 g = load_factor_ * gravity_;
   const double c = global_damping_;
-  const std::int64_t chunks = (batches + kChunkBatches - 1) / kChunkBatches;
+  const std::int64_t chunk_batches = ChunkBatches();
+  const std::int64_t chunks = (batches + chunk_batches - 1) / chunk_batches;
   std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
   double* partials = thread_partials_.data();
   double* chunk_sums = chunk_sums_.data();  // sized for every element at construction
@@ -339,7 +351,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     // neither cost a lane nor, with their arbitrary rotations, send a batch down the scalar
     // path. Batches, not elements, are split between threads, and each lane gives its
     // element's own result, so results do not depend on the thread count. Each thread takes
-    // one contiguous range of chunks of kChunkBatches batches (WorkSplit: about equal time,
+    // one contiguous range of chunks of kChunkElements elements (WorkSplit: about equal time,
     // as the chunks took in the last evaluations; the batches that need the per-element laws
     // cost about twice the others and cluster where the structure is damaged, one range of
     // the element order, so a split by count left one thread waiting ~30 % of its partner's
@@ -353,8 +365,8 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     for (std::int64_t chunk = chunk_begin; chunk < chunk_stop; ++chunk) {
       const std::uint64_t chunk_start = WorkSplit::Ticks();
       double chunk_power = 0.0, plastic_work = 0.0;
-      const std::int64_t chunk_end = std::min(batches, (chunk + 1) * kChunkBatches);
-      for (std::int64_t bi = chunk * kChunkBatches; bi < chunk_end; ++bi) {
+      const std::int64_t chunk_end = std::min(batches, (chunk + 1) * chunk_batches);
+      for (std::int64_t bi = chunk * chunk_batches; bi < chunk_end; ++bi) {
         const std::int64_t k0 = bi * width;
         const int count = static_cast<int>(std::min<std::int64_t>(width, m - k0));
         const BeamParams* lanes[kMaxBeamBatch];

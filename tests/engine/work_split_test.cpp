@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "rubble/engine/beam_batch.hpp"
+#include "rubble/engine/integrator.hpp"
 #include "rubble/engine/math.hpp"
 #include "rubble/engine/model.hpp"
 #include "rubble/engine/scene_io.hpp"
@@ -131,6 +134,64 @@ TEST(ElementSplit, AnySplitGivesTheLoadsOfOneThreadBitForBit) {
     EXPECT_EQ(plastic, want_plastic) << what;
     EXPECT_EQ(m->ComputeEnergies().plastic, ref->ComputeEnergies().plastic) << what;
   }
+}
+
+// The same perturbed frame stepped by velocity Verlet at each element-kernel width this CPU
+// has (2, and 4 with AVX): positions, rotations, plastic history, failures and every energy
+// account are the same bit for bit. The chunks of the loop's sums are of elements, not
+// batches, so the plastic work and damping power are summed in the same groups at any width.
+TEST(ElementSplit, EveryKernelWidthGivesTheSameStepsAndEnergiesBitForBit) {
+  const Scene scene = LoadScene(RUBBLE_SOURCE_DIR "/examples/frame-column-removal.toml",
+                                {"frame.cells=[2,2,2]", "frame.alpha=0.6", "frame.beta=0.2",
+                                 "simulation.integrator=\"verlet\""});
+  std::vector<int> widths;
+  for (int width : {2, 4}) {
+    if (BeamBatchKernelOfWidth(width).loads != nullptr) widths.push_back(width);
+  }
+  if (widths.size() < 2) GTEST_SKIP() << "one element-kernel width on this build or CPU";
+  struct Run {
+    NodeState s;
+    Energies e;
+    std::size_t failures = 0, plasticised = 0;
+  };
+  auto run = [&](int width) {
+    Model m(scene);
+    m.SetThreads(1);
+    m.SetBeamBatchWidth(width);
+    EXPECT_EQ(m.beam_batch_width(), width);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    NodeState& s = m.nodes();
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double amp = i % 3 == 0 ? 0.01 : 1e-4;
+      s.q[i] = QuatFromRotationVector(amp * Vec3(u(rng), u(rng), u(rng))) * s.q[i];
+      s.v[i] = Vec3(u(rng), u(rng), u(rng));
+      s.w[i] = 10.0 * Vec3(u(rng), u(rng), u(rng));
+    }
+    auto integrator = MakeIntegrator(IntegratorKind::kVerlet);
+    integrator->Initialize(m, 1.0 / m.EstimateStability().omega_max);
+    for (int step = 0; step < 100; ++step) integrator->Step(m);
+    return Run{m.nodes(), m.ComputeEnergies(), m.failures().size(), m.NumPlasticised()};
+  };
+  const Run ref = run(widths[0]);
+  EXPECT_GT(ref.plasticised, 0u);
+  EXPECT_GT(ref.e.plastic, 0.0);
+  for (std::size_t k = 1; k < widths.size(); ++k) {
+    const Run got = run(widths[k]);
+    const std::string what = "width " + std::to_string(widths[k]);
+    for (std::size_t i = 0; i < ref.s.size(); ++i) {
+      ASSERT_EQ(got.s.x[i], ref.s.x[i]) << what << ", node " << i;
+      ASSERT_EQ(got.s.q[i].coeffs(), ref.s.q[i].coeffs()) << what << ", node " << i;
+    }
+    EXPECT_EQ(got.failures, ref.failures) << what;
+    EXPECT_EQ(got.plasticised, ref.plasticised) << what;
+    EXPECT_EQ(got.e.plastic, ref.e.plastic) << what;
+    EXPECT_EQ(got.e.damping, ref.e.damping) << what;
+    EXPECT_EQ(got.e.kinetic, ref.e.kinetic) << what;
+    EXPECT_EQ(got.e.elastic, ref.e.elastic) << what;
+  }
+  Model m(scene);
+  EXPECT_THROW(m.SetBeamBatchWidth(3), std::invalid_argument);
 }
 
 }  // namespace

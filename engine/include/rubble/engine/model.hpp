@@ -162,6 +162,12 @@ class Model {
   // Sphere pairs per batch of the contact law's lanes (ContactModel::SetPairLanes: the speed,
   // never the result, changes).
   void SetContactPairLanes(int width) { contacts_.SetPairLanes(width); }
+  // Elements per batch of the element kernel (BeamBatchKernelOfWidth: 2, or 4 on an AVX CPU;
+  // the speed, never the result, changes, the energy accounts included); throws
+  // std::invalid_argument for a width this build or CPU lacks. The default is
+  // BeamBatchKernel()'s.
+  void SetBeamBatchWidth(int width);
+  int beam_batch_width() const { return beam_batch_.width; }
 
  private:
   void BuildPlasticity(const Scene& scene);
@@ -191,8 +197,11 @@ class Model {
   std::vector<Vec3> x_initial_;
   std::vector<double> thread_partials_;
   // The element loop's chunks (runs of batches, a contiguous range of them per thread) and
-  // each chunk's damping power and plastic work, summed in chunk order.
-  static constexpr std::int64_t kChunkBatches = 64;
+  // each chunk's damping power and plastic work, summed in chunk order. A chunk is a fixed
+  // number of intact elements at every batch width (1, 2 and 4 divide it), so the sums, and the
+  // energy accounts, do not depend on the width the CPU chose.
+  static constexpr std::int64_t kChunkElements = 256;
+  std::int64_t ChunkBatches() const { return kChunkElements / beam_batch_.width; }
   std::vector<double> chunk_sums_;
   // The threads' ranges of those chunks, at about equal measured time (work_split.hpp).
   WorkSplit element_split_;
