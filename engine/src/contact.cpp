@@ -39,6 +39,8 @@ constexpr double kAutoSkinFraction = 0.25;
 // Loops over fewer items run on one thread: a parallel region costs more than they do
 // (and much more on a loaded machine, where a descheduled thread stalls the barrier).
 constexpr std::int64_t kMinParallel = 4096;
+// Pass 1 asks for the receiver's state this many pairs ahead (SumOwnerPairsLanes).
+constexpr std::int32_t kPrefetchPairs = 16;
 
 int Threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
 
@@ -740,14 +742,27 @@ template <int W>
     }
   };
   Vec3* pair_xi = springs ? pair_xi_.data() : nullptr;
-  const std::int64_t m_end = OwnerRangeEnd(tid);
-  for (std::int64_t m = OwnerRangeEnd(tid - 1); m < m_end; ++m) {
+  const std::int64_t m_begin = OwnerRangeEnd(tid - 1), m_end = OwnerRangeEnd(tid);
+  // This thread's pairs are k_first .. k_stop - 1, in the order visited: the receivers' state
+  // and accumulators of the pair kPrefetchPairs ahead are asked for from memory while this one
+  // is computed (the receivers lie anywhere in node order; no hardware prefetcher follows
+  // other[k]).
+  const std::int32_t k_stop = m_end > m_begin ? fwd[active[m_end - 1] + 1] : 0;
+  for (std::int64_t m = m_begin; m < m_end; ++m) {
     const std::int32_t a = active[m];
     node_fd[a].setZero();
     node_t[a].setZero();
     const Vec3 xa = x[a];
     const double ra = radius[a];
     for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
+      if (k + kPrefetchPairs < k_stop) {
+        const std::int32_t ahead = other[k + kPrefetchPairs];
+        __builtin_prefetch(&x[ahead]);
+        __builtin_prefetch(&v[ahead]);
+        __builtin_prefetch(&w[ahead]);
+        __builtin_prefetch(&rev_acc[ahead]);
+        __builtin_prefetch(reinterpret_cast<const char*>(&rev_acc[ahead]) + sizeof(OtherLoads) - 1);
+      }
       // Pairs that do not touch (in a loose or moving heap, much of the list) stop at the
       // law's own test (SpherePairContact's, d^2 < (ra + rb)^2, which the lanes repeat bit
       // for bit): a miss, as in a lane, and only pairs that touch take the lanes.
