@@ -4,8 +4,8 @@
 # examples/frame-column-removal-contacts.toml (t ~ 4.9 s: the debris on the ground, ~26,000
 # intact elements, ~40,000 listed contact pairs) for SECS seconds of wall time, interleaved,
 # REPS times; steps over wall time from the summary JSON (a run interrupted with SIGINT stops
-# at its next frame, and both numbers refer to that frame). Median per build and its ratio to
-# the first (docs/PERFORMANCE.md).
+# at the end of its current chunk of steps, and both numbers refer to that point). Median per
+# build and its ratio to the first (docs/PERFORMANCE.md).
 #
 #   bench/compare_heap_segments.sh build /path/to/old/rubble
 #   CHECKPOINT=late.h5 THREADS=1 SECS=30 REPS=5 bench/compare_heap_segments.sh A B

@@ -743,9 +743,9 @@ template <int W>
   };
   Vec3* pair_xi = springs ? pair_xi_.data() : nullptr;
   const std::int64_t m_begin = OwnerRangeEnd(tid - 1), m_end = OwnerRangeEnd(tid);
-  // This thread's pairs are k_first .. k_stop - 1, in the order visited: the receivers' state
-  // and accumulators of the pair kPrefetchPairs ahead are asked for from memory while this one
-  // is computed (the receivers lie anywhere in node order; no hardware prefetcher follows
+  // This thread's pairs, in the order visited, end before k_stop: the receiver's state and
+  // accumulator of the pair kPrefetchPairs ahead are asked for from memory while this one is
+  // computed (the receivers lie anywhere in node order; no hardware prefetcher follows
   // other[k]).
   const std::int32_t k_stop = m_end > m_begin ? fwd[active[m_end - 1] + 1] : 0;
   for (std::int64_t m = m_begin; m < m_end; ++m) {
