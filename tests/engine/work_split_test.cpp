@@ -144,6 +144,7 @@ TEST(ElementSplit, EveryKernelWidthGivesTheSameStepsAndEnergiesBitForBit) {
   const Scene scene = LoadScene(RUBBLE_SOURCE_DIR "/examples/frame-column-removal.toml",
                                 {"frame.cells=[2,2,2]", "frame.alpha=0.6", "frame.beta=0.2",
                                  "simulation.integrator=\"verlet\""});
+  EXPECT_THROW(Model(scene).SetBeamBatchWidth(3), std::invalid_argument);  // on every CPU
   std::vector<int> widths;
   for (int width : {2, 4}) {
     if (BeamBatchKernelOfWidth(width).loads != nullptr) widths.push_back(width);
@@ -190,8 +191,6 @@ TEST(ElementSplit, EveryKernelWidthGivesTheSameStepsAndEnergiesBitForBit) {
     EXPECT_EQ(got.e.kinetic, ref.e.kinetic) << what;
     EXPECT_EQ(got.e.elastic, ref.e.elastic) << what;
   }
-  Model m(scene);
-  EXPECT_THROW(m.SetBeamBatchWidth(3), std::invalid_argument);
 }
 
 }  // namespace
