@@ -50,6 +50,10 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
+# libdeflate (Debian's libdeflate-dev): the run writer deflates the frames' rows with it
+# (engine/src/row_packer.hpp); no CMake package of its own in Debian 12, a pkg-config one.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)

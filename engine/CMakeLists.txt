@@ -25,6 +25,6 @@ else()
 endif()
 target_link_libraries(rubble_engine
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX rubble_options
-  PRIVATE rubble_warnings ${_rubble_toml} ${HDF5_C_LIBRARIES})
+  PRIVATE rubble_warnings ${_rubble_toml} ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_definitions(rubble_engine PRIVATE ${HDF5_C_DEFINITIONS}
   RUBBLE_VERSION="${PROJECT_VERSION}")

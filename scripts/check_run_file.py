@@ -136,10 +136,23 @@ def main():
                       "n_beam", "dead_load", "live_load"]:
                 if a not in f["frame"].attrs:
                     fail(f"/frame attribute {a} missing")
-        frames = min(s.shape[0] for s in series)
+        per_frame = [s for s in series if s.ndim > 1]
+        per_frame += [f[p] for p in ["elements/damage", "elements/plastic"] if p in f]
+        frames = min(s.shape[0] for s in series + per_frame)
         times = f["time"][:frames]
-        # Trailing frames a killed writer did not finish carry the fill value NaN.
-        while frames > 0 and not math.isfinite(times[frames - 1]):
+
+        def readable(k):
+            try:
+                for s in per_frame:
+                    s[k]
+                return True
+            except OSError:
+                return False
+
+        # Trailing frames a killed writer did not finish: their time is still the fill value
+        # NaN, or a row of theirs does not read (its chunk's index entry reached the disk
+        # before the file's new end did: "addr overflow"), as RunReader drops them.
+        while frames > 0 and not (math.isfinite(times[frames - 1]) and readable(frames - 1)):
             frames -= 1
         if frames > 0:
             q = f["nodes/orientation"][frames - 1]

@@ -6,7 +6,7 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 PKGS=(
   build-essential cmake pkg-config git
-  libeigen3-dev libhdf5-dev hdf5-tools libboost-graph-dev
+  libeigen3-dev libhdf5-dev hdf5-tools libboost-graph-dev libdeflate-dev
   libvtk9-dev libosmesa6-dev
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
   libopenmpi-dev openmpi-bin

@@ -196,9 +196,12 @@ int RunScene(const RunArgs& a, Scene& scene) {
   RunStatic run;
   sim.FillRunStatic(run);
   std::unique_ptr<RunWriter> writer_ptr;
+  RunWriterOptions writer_options;
+  writer_options.threads = threads;  // the frames' rows packed on the run's threads
   try {
-    writer_ptr = checkpoint ? std::make_unique<RunWriter>(a.output, run, *checkpoint)
-                            : std::make_unique<RunWriter>(a.output, run);
+    writer_ptr = checkpoint
+                     ? std::make_unique<RunWriter>(a.output, run, *checkpoint, writer_options)
+                     : std::make_unique<RunWriter>(a.output, run, writer_options);
   } catch (const WriteError& e) {
     std::fprintf(stderr, "rubble: error: %s\n", e.what());
     return 1;

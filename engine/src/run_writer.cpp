@@ -14,9 +14,12 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <stdexcept>
+#include <utility>
 
 #include "hdf5_util.hpp"
+#include "row_packer.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "run_layout.hpp"
 #include "xdmf.hpp"
@@ -33,6 +36,7 @@ using h5::Kind;
 using namespace runfile;  // NOLINT(build/namespaces): the layout this file writes
 
 constexpr unsigned kGzipLevel = 1;            // deflate level of per-frame node/element data
+constexpr int kPackLevel = 1;                 // libdeflate's level for the rows it packs
 constexpr hsize_t kScalarChunkFrames = 1024;  // frames per chunk of the scalar series
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr hsize_t kCheckpointChunkBytes = 1 << 20;  // at most this much per chunk
@@ -49,7 +53,16 @@ struct Series {
   std::vector<hsize_t> row;  // dims after the frame axis
   hid_t mem_type = H5T_NATIVE_DOUBLE;
   hsize_t row_elements = 1;
+  // A compressed series whose frames this writer packs itself (row_packer.hpp); null when
+  // HDF5's pipeline does it (uncompressed series, or a layout CanPackRows does not know).
+  std::unique_ptr<h5::RowPacker> packer;
 };
+
+// Gives `s` a packer where its dataset's layout is the one the packer writes.
+void EnablePacking(Series& s) {
+  if (s.row_elements == 0 || !h5::CanPackRows(s.dset.get(), s.mem_type, s.row)) return;
+  s.packer = std::make_unique<h5::RowPacker>(H5Tget_size(s.mem_type), s.row_elements, kPackLevel);
+}
 Series CreateSeries(hid_t loc, const char* name, Kind kind, std::vector<hsize_t> row, bool compress,
                     const void* fill) {
   Series s;
@@ -82,15 +95,19 @@ Series CreateSeries(hid_t loc, const char* name, Kind kind, std::vector<hsize_t>
     throw std::runtime_error(std::string("cannot create dataset '") + name +
                              "': " + h5::ErrorText());
   }
+  if (compress) EnablePacking(s);
   return s;
 }
 
-// Writes `data` (one frame) as frame k, extending the dataset to k + 1 frames.
+// Writes `data` (one frame) as frame k, extending the dataset to k + 1 frames, through HDF5's
+// pipeline; where its packer holds `data` packed (PackRows), only the extent: the chunk
+// follows with WritePackedRow.
 bool AppendRow(Series& s, hsize_t k, const void* data) {
   std::vector<hsize_t> dims{k + 1};
   dims.insert(dims.end(), s.row.begin(), s.row.end());
   if (H5Dset_extent(s.dset.get(), dims.data()) < 0) return false;
   if (s.row_elements == 0) return true;
+  if (s.packer && s.packer->source() == data) return true;
   Id file_space = h5::Space(H5Dget_space(s.dset.get()));
   std::vector<hsize_t> start(dims.size(), 0), count(dims);
   start[0] = k;
@@ -154,7 +171,33 @@ Series OpenSeries(hid_t loc, const std::string& name, Kind kind, std::vector<hsi
     throw InputError(file + ": cannot resume: cannot open dataset '" + name +
                      "': " + h5::ErrorText());
   }
+  EnablePacking(s);  // a file of an older writer with another layout: HDF5's pipeline
   return s;
+}
+
+// Frame k's chunk of `s` as its packer holds it (nothing when it holds none). H5Dwrite_chunk
+// writes the data at once and enters the chunk in the dataset's index (metadata, on disk at the
+// next flush); Append calls it just before its H5Fflush, so that, as with chunks HDF5 writes from
+// its chunk cache at the flush, no other call of the frame can put that index on disk first
+// (a kill then would leave an index entry beyond the file's recorded end).
+bool WritePackedRow(Series& s, hsize_t k) {
+  if (!s.packer || s.packer->source() == nullptr) return true;
+  std::vector<hsize_t> offset(s.row.size() + 1, 0);
+  offset[0] = k;
+  s.packer->Clear();
+  return H5Dwrite_chunk(s.dset.get(), H5P_DEFAULT, /*filters: all applied*/ 0, offset.data(),
+                        s.packer->size(), s.packer->data()) >= 0;
+}
+
+// The rows of a frame that have packers, packed at once on `threads` threads, handed out in
+// the order given as threads get free (the caller lists the largest first; a frame of the
+// paper's frame: ~2.8 MB in 7 rows, ~20 ms of one core). Each packer is its row's own;
+// nothing here calls HDF5, which is not thread-safe.
+void PackRows(const std::pair<Series*, const void*>* rows, int count, int threads) {
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads) if (threads > 1)
+  for (int i = 0; i < count; ++i) {
+    if (rows[i].first->packer) rows[i].first->packer->Pack(rows[i].second);
+  }
 }
 
 // Cuts a series to its first `frames` frames.
@@ -627,7 +670,21 @@ void RunWriter::Append(const Frame& frame) {
   for (std::size_t j = 0; j < e; ++j) {
     w.intact_buffer[j] = frame.failure_time[j] <= frame.time ? 0 : 1;
   }
-  // The rows go to HDF5's chunk caches; H5Fflush below puts the whole frame on disk.
+  // The compressed rows packed at once (PackRows), then written in the schema's order: to
+  // HDF5's chunk caches, H5Fflush below puts the whole frame on disk.
+  std::pair<Series*, const void*> rows[5 + kElementSeriesFields.size()];
+  int num_rows = 0;
+  rows[num_rows++] = {&w.orientation, w.quat_buffer.data()};  // 4 doubles a node
+  rows[num_rows++] = {&w.position, frame.position.data()};     // 3
+  rows[num_rows++] = {&w.velocity, frame.velocity.data()};
+  rows[num_rows++] = {&w.angular_velocity, frame.angular_velocity.data()};
+  if (w.has_plasticity && e > 0) {  // a double an element (a frame has ~2 elements a node)
+    for (std::size_t i = 0; i < kElementSeriesFields.size(); ++i) {
+      rows[num_rows++] = {&w.element_series[i], (frame.*kElementSeriesFields[i].member).data()};
+    }
+  }
+  rows[num_rows++] = {&w.intact, w.intact_buffer.data()};  // a byte an element
+  PackRows(rows, num_rows, std::max(1, w.options.threads));
   bool ok = AppendRow(w.position, k, frame.position.data()) &&
             AppendRow(w.orientation, k, w.quat_buffer.data()) &&
             AppendRow(w.velocity, k, frame.velocity.data()) &&
@@ -674,6 +731,7 @@ void RunWriter::Append(const Frame& frame) {
       }
     }
   }
+  for (int i = 0; ok && i < num_rows; ++i) ok = WritePackedRow(*rows[i].first, k);
   if (!ok) w.Abandon("cannot write frame " + std::to_string(k));
   if (H5Fflush(w.file.get(), H5F_SCOPE_LOCAL) < 0) {
     w.Abandon("cannot write frame " + std::to_string(k));

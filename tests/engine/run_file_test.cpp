@@ -526,7 +526,7 @@ TEST_F(RunFileTest, DisagreeingFrameAxesUseTheShortest) {
 
 TEST_F(RunFileTest, SurvivesSigkillMidRun) {
   const std::string python = PythonWithH5py();
-  constexpr int kRepeats = 6;
+  constexpr int kRepeats = 12;
   for (int repeat = 0; repeat < kRepeats; ++repeat) {
     const std::string path = Path("killed" + std::to_string(repeat) + ".h5");
     int fds[2];
@@ -538,13 +538,14 @@ TEST_F(RunFileTest, SurvivesSigkillMidRun) {
       WriteUntilKilled(path, fds[1]);
     }
     ::close(fds[1]);
-    const int wanted = 3 + repeat;
+    const int wanted = 3 + repeat % 6;
     int appended = 0;
     char byte;
     while (appended < wanted && ::read(fds[0], &byte, 1) == 1) ++appended;
     ASSERT_EQ(appended, wanted) << "the writer died by itself";
-    // Kill at varying points of the next Append (most of which is compression and flush).
-    ::usleep(static_cast<useconds_t>(1500 * repeat));
+    // Kill at points spread over the next Append (packing, HDF5's writes, the flush: ~10-20 ms
+    // here), up to 27.5 ms after the last one returned.
+    ::usleep(static_cast<useconds_t>(2500 * repeat));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ::waitpid(pid, &status, 0);
@@ -563,9 +564,14 @@ TEST_F(RunFileTest, SurvivesSigkillMidRun) {
       reader.ReadFrame(k, got);
       ExpectFramesEqual(got, want);
     }
+    // h5py by the schema's rule (docs/hdf5-schema.md, "What survives a crash") finds the same
+    // frames. Not the sidecar's views: a kill while H5Fflush writes the metadata can leave the
+    // /xdmf group unreadable (HDF5 1.10 writes metadata without journaling; measured: 2 of 180
+    // kills at uniformly random points, with HDF5's own filters as with the packed rows;
+    // docs/RELIABILITY.md). RunReader does not read them; the sidecar tests below check them.
     if (!python.empty()) {
       std::string out;
-      ASSERT_EQ(RunCommand(python + " " + CheckScript() + " --xdmf " + path, &out), 0) << out;
+      ASSERT_EQ(RunCommand(python + " " + CheckScript() + " " + path + " 2>&1", &out), 0) << out;
       EXPECT_NE(out.find("\"frames\": " + std::to_string(reader.NumFrames())), std::string::npos)
           << out;
     }
@@ -778,6 +784,81 @@ TEST_F(RunFileTest, PlasticLawDataRoundTrip) {
   }
   EXPECT_THROW(reader.ReadDamage(kFrames, damage), std::out_of_range);
   EXPECT_THROW(reader.ReadPositions(-1, position), std::out_of_range);
+}
+
+// The writer packs the frames' compressed rows itself (shuffle and deflate, on its threads,
+// engine/src/row_packer.hpp) and writes them as chunks: the datasets still declare HDF5's
+// shuffle and deflate filters with one frame per chunk, and HDF5's reader, unshuffling and
+// inflating with its own code, gives back every value bit for bit at any thread count.
+TEST_F(RunFileTest, PackedFramesDecodeThroughHdf5sOwnFilters) {
+  RunStatic run = MakeStatic(301, 517, /*has_frame=*/true, /*seed=*/3);
+  run.has_plasticity = true;
+  constexpr int kFrames = 4;
+  for (int threads : {1, 3}) {
+    const std::string path = Path("packed" + std::to_string(threads) + ".h5");
+    {
+      RunWriterOptions options;
+      options.threads = threads;
+      RunWriter writer(path, run, options);
+      Frame f;
+      for (int k = 0; k < kFrames; ++k) {
+        MakeFrame(run, k, f);
+        AddPlasticData(run, f);
+        writer.Append(f);
+      }
+      writer.Close("completed");
+    }
+    {
+      RunReader reader(path);
+      ASSERT_EQ(reader.NumFrames(), kFrames);
+      Frame want, got;
+      for (int k = 0; k < kFrames; ++k) {
+        MakeFrame(run, k, want);
+        AddPlasticData(run, want);
+        reader.ReadFrame(k, got);
+        ExpectFramesEqual(got, want);
+        ExpectSameValues(got.damage, want.damage);
+        ExpectSameValues(got.plastic, want.plastic);
+      }
+    }
+    const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    const std::pair<const char*, std::vector<hsize_t>> series[] = {
+        {"/nodes/position", {1, 301, 3}},        {"/nodes/orientation", {1, 301, 4}},
+        {"/nodes/velocity", {1, 301, 3}},        {"/nodes/angular_velocity", {1, 301, 3}},
+        {"/elements/damage", {1, 517}},          {"/elements/plastic", {1, 517}},
+        {"/elements/intact", {1, 517}}};
+    for (const auto& [name, chunk] : series) {
+      const hid_t dset = H5Dopen2(file, name, H5P_DEFAULT);
+      ASSERT_GE(dset, 0) << name;
+      const hid_t dcpl = H5Dget_create_plist(dset);
+      std::vector<hsize_t> got_chunk(chunk.size());
+      EXPECT_EQ(H5Pget_chunk(dcpl, static_cast<int>(chunk.size()), got_chunk.data()),
+                static_cast<int>(chunk.size()))
+          << name;
+      EXPECT_EQ(got_chunk, chunk) << name;
+      ASSERT_EQ(H5Pget_nfilters(dcpl), 2) << name;
+      unsigned flags = 0, config = 0, values[8];
+      std::size_t num_values = 8;
+      EXPECT_EQ(H5Pget_filter2(dcpl, 0, &flags, &num_values, values, 0, nullptr, &config),
+                H5Z_FILTER_SHUFFLE)
+          << name;
+      num_values = 8;
+      EXPECT_EQ(H5Pget_filter2(dcpl, 1, &flags, &num_values, values, 0, nullptr, &config),
+                H5Z_FILTER_DEFLATE)
+          << name;
+      // Every frame's chunk is stored, smaller than its raw bytes where the row is large.
+      const hsize_t stored = H5Dget_storage_size(dset);
+      EXPECT_GT(stored, 0u) << name;
+      hsize_t raw = kFrames;
+      for (std::size_t i = 1; i < chunk.size(); ++i) raw *= chunk[i];
+      raw *= std::string(name) == "/elements/intact" ? 1 : 8;
+      EXPECT_LT(stored, raw) << name;
+      H5Pclose(dcpl);
+      H5Dclose(dset);
+    }
+    H5Fclose(file);
+  }
 }
 
 TEST_F(RunFileTest, ElasticRunHasNoPlasticLawData) {

@@ -235,6 +235,10 @@ struct RunWriterOptions {
   // file size limit leave room for it and for a status that says why not (kRoomMargin). When
   // they do not, nothing of the frame is written. Off only to test the write-error path.
   bool check_room = true;
+  // Threads that pack (shuffle and deflate) a frame's compressed rows at once, before HDF5
+  // writes them (the run's own threads: `rubble run` passes its --threads). The file is the
+  // same at any count.
+  int threads = 1;
 };
 
 // Room kept free beyond the data of a frame: HDF5 allocates metadata and the scalar series'
