@@ -221,7 +221,9 @@ struct PyRunWriter {
   PyRunWriter(const py::object& path, PySimulation& sim) {
     RunStatic run;
     sim.sim.FillRunStatic(run);
-    writer = std::make_unique<RunWriter>(PathArg(path), run);
+    RunWriterOptions options;
+    options.threads = sim.sim.model().threads();  // the frames' rows packed on them
+    writer = std::make_unique<RunWriter>(PathArg(path), run, options);
   }
   std::unique_ptr<RunWriter> writer;
   Frame frame;
