@@ -143,15 +143,17 @@ def main():
 
         def readable(k):
             try:
-                for s in per_frame:
-                    s[k]
-                return True
+                rows = [s[k] for s in per_frame]
             except OSError:
                 return False
+            # A chunk not in the index on disk reads as the fill value NaN; the writer never
+            # writes a non-finite node state.
+            return n == 0 or all(np.isfinite(r).all() for r in rows[:4])
 
         # Trailing frames a killed writer did not finish: their time is still the fill value
         # NaN, or a row of theirs does not read (its chunk's index entry reached the disk
-        # before the file's new end did: "addr overflow"), as RunReader drops them.
+        # before the file's new end did: "addr overflow") or reads as the fill value (the
+        # extents reached the disk, the chunk's index entry did not), as RunReader drops them.
         while frames > 0 and not (math.isfinite(times[frames - 1]) and readable(frames - 1)):
             frames -= 1
         if frames > 0:

@@ -324,6 +324,9 @@ struct RunWriter::Impl {
   void CheckRoom(std::uint64_t bytes, const std::string& what);
   void OpenForResume(const RunStatic& run, const Checkpoint& from);
   bool WriteCheckpointSlot(const Checkpoint& cp);
+  bool CreateFrameViews(hsize_t k);
+  // OpenForResume: /xdmf made anew with the views of frames 0 .. kept - 1.
+  bool RebuildViews(hsize_t kept);
   // RunWriter::SetAttribute (a string or a double).
   template <typename T>
   void SetRootAttribute(const std::string& name, const T& value);
@@ -641,6 +644,30 @@ void RunWriter::CheckNotInUse(const std::string& path) {
 
 std::string RunWriter::XdmfPathFor(const std::string& path) { return runfile::XdmfPathFor(path); }
 
+// Frame k's views for XDMF readers (the sidecar's grid of that frame names them).
+bool RunWriter::Impl::CreateFrameViews(hsize_t k) {
+  Id views = h5::Group(H5Gcreate2(xdmf.get(), XdmfFrameName(static_cast<std::int64_t>(k)).c_str(),
+                                  H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  bool ok = static_cast<bool>(views) &&
+            CreateRowView(views.get(), "position", Kind::kF64, position, k, "/nodes/position",
+                          &kNaN) &&
+            CreateRowView(views.get(), "velocity", Kind::kF64, velocity, k, "/nodes/velocity",
+                          &kNaN) &&
+            CreateRowView(views.get(), "angular_velocity", Kind::kF64, angular_velocity, k,
+                          "/nodes/angular_velocity", &kNaN);
+  if (ok && num_elements > 0) {
+    ok = CreateRowView(views.get(), "intact", Kind::kU8, intact, k, "/elements/intact", nullptr);
+    if (ok && has_plasticity) {
+      for (std::size_t i = 0; ok && i < kElementSeriesFields.size(); ++i) {
+        const char* name = kElementSeriesFields[i].name;
+        ok = CreateRowView(views.get(), name, Kind::kF64, element_series[i], k,
+                           (std::string("/elements/") + name).c_str(), &kNaN);
+      }
+    }
+  }
+  return ok;
+}
+
 void RunWriter::Append(const Frame& frame) {
   Impl& w = *impl_;
   if (w.failed) throw WriteError(w.failure);
@@ -707,30 +734,7 @@ void RunWriter::Append(const Frame& frame) {
     ok = H5Dwrite(w.failure_time.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
                   frame.failure_time.data()) >= 0;
   }
-  if (ok) {
-    // The frame's views for XDMF readers (the sidecar's grid of this frame names them).
-    Id views =
-        h5::Group(H5Gcreate2(w.xdmf.get(), XdmfFrameName(static_cast<std::int64_t>(k)).c_str(),
-                             H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    ok = static_cast<bool>(views) &&
-         CreateRowView(views.get(), "position", Kind::kF64, w.position, k, "/nodes/position",
-                       &kNaN) &&
-         CreateRowView(views.get(), "velocity", Kind::kF64, w.velocity, k, "/nodes/velocity",
-                       &kNaN) &&
-         CreateRowView(views.get(), "angular_velocity", Kind::kF64, w.angular_velocity, k,
-                       "/nodes/angular_velocity", &kNaN);
-    if (ok && e > 0) {
-      ok =
-          CreateRowView(views.get(), "intact", Kind::kU8, w.intact, k, "/elements/intact", nullptr);
-      if (ok && w.has_plasticity) {
-        for (std::size_t i = 0; ok && i < kElementSeriesFields.size(); ++i) {
-          const char* name = kElementSeriesFields[i].name;
-          ok = CreateRowView(views.get(), name, Kind::kF64, w.element_series[i], k,
-                             (std::string("/elements/") + name).c_str(), &kNaN);
-        }
-      }
-    }
-  }
+  ok = ok && w.CreateFrameViews(k);
   for (int i = 0; ok && i < num_rows; ++i) ok = WritePackedRow(*rows[i].first, k);
   if (!ok) w.Abandon("cannot write frame " + std::to_string(k));
   if (H5Fflush(w.file.get(), H5F_SCOPE_LOCAL) < 0) {
@@ -835,6 +839,21 @@ void RunWriter::WriteCheckpoint(const Checkpoint& cp) {
   ++w.next_sequence;
 }
 
+bool RunWriter::Impl::RebuildViews(hsize_t kept) {
+  const hid_t root = file.get();
+  xdmf.Reset();
+  // The old group is unlinked, not read (its objects stay in the file, unreachable).
+  if (H5Lexists(root, kXdmfGroup, H5P_DEFAULT) > 0 &&
+      H5Ldelete(root, kXdmfGroup, H5P_DEFAULT) < 0) {
+    return false;
+  }
+  H5Eclear2(H5E_DEFAULT);
+  xdmf = h5::Group(H5Gcreate2(root, kXdmfGroup, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  bool ok = static_cast<bool>(xdmf);
+  for (hsize_t k = 0; ok && k < kept; ++k) ok = CreateFrameViews(k);
+  return ok;
+}
+
 void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from) {
   const hid_t root = file.get();
   // The checkpoint must still be the newest one (nothing wrote the file since it was read).
@@ -867,7 +886,6 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
   failure_time = h5::Dataset(H5Dopen2(root, "/elements/failure_time", H5P_DEFAULT));
   if (!failure_time) throw InputError(path + ": cannot resume: no '/elements/failure_time'");
   xdmf = h5::Group(H5Gopen2(root, kXdmfGroup, H5P_DEFAULT));
-  if (!xdmf) throw InputError(path + ": cannot resume: no '/xdmf' (the per-frame views)");
   // The times of the frames kept, for the sidecar.
   const hsize_t kept = static_cast<hsize_t>(from.frames);
   std::vector<double> times(kept);
@@ -894,17 +912,27 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
   if (has_plasticity) {
     for (Series& s : element_series) ok = ok && TruncateSeries(s, kept);
   }
-  // The dropped frames' views go too (their frames are written again, with new views).
-  for (hsize_t k = kept; ok; ++k) {
+  if (!ok) Abandon("cannot drop the frames after the checkpoint");
+  // The dropped frames' views go too (their frames are written again, with new views). The
+  // views are derived data: where the group does not read back whole (a kill during a flush
+  // can leave it so, docs/hdf5-schema.md "What survives a crash"), or a kept frame's views are
+  // missing, /xdmf is made anew for the frames kept.
+  bool views_whole = static_cast<bool>(xdmf);
+  for (hsize_t k = 0; views_whole && k < kept; ++k) {
+    const std::string name = XdmfFrameName(static_cast<std::int64_t>(k));
+    views_whole = H5Lexists(xdmf.get(), name.c_str(), H5P_DEFAULT) > 0;
+  }
+  for (hsize_t k = kept; views_whole; ++k) {
     const std::string name = XdmfFrameName(static_cast<std::int64_t>(k));
     const htri_t exists = H5Lexists(xdmf.get(), name.c_str(), H5P_DEFAULT);
     if (exists <= 0) {
-      ok = exists == 0;
+      views_whole = exists == 0;
       break;
     }
-    ok = H5Ldelete(xdmf.get(), name.c_str(), H5P_DEFAULT) >= 0;
+    views_whole = H5Ldelete(xdmf.get(), name.c_str(), H5P_DEFAULT) >= 0;
   }
-  if (!ok) Abandon("cannot drop the frames after the checkpoint");
+  H5Eclear2(H5E_DEFAULT);
+  if (!views_whole && !RebuildViews(kept)) Abandon("cannot rebuild the per-frame views");
   try {
     h5::WriteAttribute(root, "status", std::string("running"));
     Flush();

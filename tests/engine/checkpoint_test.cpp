@@ -325,6 +325,47 @@ TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
   ExpectSameRun(ref, cut);
 }
 
+// A kill during a frame's flush can leave the /xdmf group of views unreadable (HDF5 1.10
+// writes metadata without journaling; docs/hdf5-schema.md). The views are derived data: the
+// resume makes /xdmf anew for the frames kept and the run ends as one never stopped. The damage
+// here is deterministic: every frame name in the group's heap overwritten, so no kept frame's
+// views are found (a kill's damage fails the same lookups with an error).
+TEST(Resume, UnreadableViewsAreRebuilt) {
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
+  const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5", err = dir / "cut.err";
+  const Exit r = Rubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "0.02"), dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const pid_t pid = Spawn(RunArgs(cut, "verlet", {"--t-end", "1.5"}, "0.02"), err);
+  fs::path xmf = cut;
+  xmf.replace_extension(".xmf");
+  while (SidecarFrames(xmf) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ::kill(pid, SIGTERM);
+  const Exit e = Wait(pid, err);
+  ASSERT_EQ(e.code, 1) << "the run was not interrupted: " << e.err;
+  {
+    std::fstream f(cut, std::ios::in | std::ios::out | std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    int damaged = 0;
+    for (std::size_t at = bytes.find("frame_0"); at != std::string::npos;
+         at = bytes.find("frame_0", at + 1)) {
+      f.seekp(static_cast<std::streamoff>(at));
+      f.write("XXXXX_0", 7);
+      ++damaged;
+    }
+    ASSERT_GE(damaged, 3);
+  }
+  {
+    const hid_t file = H5Fopen(cut.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    EXPECT_LE(H5Lexists(file, "/xdmf/frame_000000", H5P_DEFAULT), 0) << "not damaged";
+    H5Fclose(file);
+  }
+  const Exit done = Rubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "0.02"), dir);
+  ASSERT_EQ(done.code, 0) << done.err;
+  ExpectSameRun(ref, cut);
+}
+
 // ---- the state, in process -----------------------------------------------------------------
 
 // Every array of a checkpoint, compared byte for byte; `what` names the moment.
