@@ -177,9 +177,9 @@ Series OpenSeries(hid_t loc, const std::string& name, Kind kind, std::vector<hsi
 
 // Frame k's chunk of `s` as its packer holds it (nothing when it holds none). H5Dwrite_chunk
 // writes the data at once and enters the chunk in the dataset's index (metadata, on disk at the
-// next flush); Append calls it just before its H5Fflush, so that, as with chunks HDF5 writes from
-// its chunk cache at the flush, no other call of the frame can put that index on disk first
-// (a kill then would leave an index entry beyond the file's recorded end).
+// next flush); Append calls it just before its H5Fflush, where HDF5 writes the chunks it caches.
+// A kill during that flush can still leave the index on disk ahead of the file's recorded end,
+// with this writer as with HDF5's pipeline: readers drop such a frame (docs/hdf5-schema.md).
 bool WritePackedRow(Series& s, hsize_t k) {
   if (!s.packer || s.packer->source() == nullptr) return true;
   std::vector<hsize_t> offset(s.row.size() + 1, 0);
@@ -697,8 +697,9 @@ void RunWriter::Append(const Frame& frame) {
   for (std::size_t j = 0; j < e; ++j) {
     w.intact_buffer[j] = frame.failure_time[j] <= frame.time ? 0 : 1;
   }
-  // The compressed rows packed at once (PackRows), then written in the schema's order: to
-  // HDF5's chunk caches, H5Fflush below puts the whole frame on disk.
+  // The compressed rows packed at once (PackRows); the extents and the other rows go to HDF5
+  // in the schema's order, the packed chunks just before H5Fflush, which puts the whole frame
+  // on disk.
   std::pair<Series*, const void*> rows[5 + kElementSeriesFields.size()];
   int num_rows = 0;
   rows[num_rows++] = {&w.orientation, w.quat_buffer.data()};  // 4 doubles a node
