@@ -56,8 +56,8 @@ bool CanPackRows(hid_t dset, hid_t mem_type, const std::vector<hsize_t>& row) {
     unsigned flags = 0, filter_config = 0;
     unsigned values[8];
     std::size_t num_values = 8;
-    ok = H5Pget_filter2(dcpl, k, &flags, &num_values, values, 0, nullptr, &filter_config) ==
-         want[k];
+    ok =
+        H5Pget_filter2(dcpl, k, &flags, &num_values, values, 0, nullptr, &filter_config) == want[k];
   }
   H5Pclose(dcpl);
   if (!ok) return false;
@@ -80,8 +80,8 @@ RowPacker::~RowPacker() { libdeflate_free_compressor(compressor_); }
 bool RowPacker::Pack(const void* row) {
   const std::size_t bytes = value_bytes_ * count_;
   ShuffleBytes(static_cast<const unsigned char*>(row), value_bytes_, count_, shuffled_.data());
-  packed_size_ =
-      libdeflate_zlib_compress(compressor_, shuffled_.data(), bytes, packed_.data(), packed_.size());
+  packed_size_ = libdeflate_zlib_compress(compressor_, shuffled_.data(), bytes, packed_.data(),
+                                          packed_.size());
   source_ = packed_size_ > 0 ? row : nullptr;
   return packed_size_ > 0;
 }

@@ -648,13 +648,12 @@ std::string RunWriter::XdmfPathFor(const std::string& path) { return runfile::Xd
 bool RunWriter::Impl::CreateFrameViews(hsize_t k) {
   Id views = h5::Group(H5Gcreate2(xdmf.get(), XdmfFrameName(static_cast<std::int64_t>(k)).c_str(),
                                   H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  bool ok = static_cast<bool>(views) &&
-            CreateRowView(views.get(), "position", Kind::kF64, position, k, "/nodes/position",
-                          &kNaN) &&
-            CreateRowView(views.get(), "velocity", Kind::kF64, velocity, k, "/nodes/velocity",
-                          &kNaN) &&
-            CreateRowView(views.get(), "angular_velocity", Kind::kF64, angular_velocity, k,
-                          "/nodes/angular_velocity", &kNaN);
+  bool ok =
+      static_cast<bool>(views) &&
+      CreateRowView(views.get(), "position", Kind::kF64, position, k, "/nodes/position", &kNaN) &&
+      CreateRowView(views.get(), "velocity", Kind::kF64, velocity, k, "/nodes/velocity", &kNaN) &&
+      CreateRowView(views.get(), "angular_velocity", Kind::kF64, angular_velocity, k,
+                    "/nodes/angular_velocity", &kNaN);
   if (ok && num_elements > 0) {
     ok = CreateRowView(views.get(), "intact", Kind::kU8, intact, k, "/elements/intact", nullptr);
     if (ok && has_plasticity) {
@@ -703,7 +702,7 @@ void RunWriter::Append(const Frame& frame) {
   std::pair<Series*, const void*> rows[5 + kElementSeriesFields.size()];
   int num_rows = 0;
   rows[num_rows++] = {&w.orientation, w.quat_buffer.data()};  // 4 doubles a node
-  rows[num_rows++] = {&w.position, frame.position.data()};     // 3
+  rows[num_rows++] = {&w.position, frame.position.data()};    // 3
   rows[num_rows++] = {&w.velocity, frame.velocity.data()};
   rows[num_rows++] = {&w.angular_velocity, frame.angular_velocity.data()};
   if (w.has_plasticity && e > 0) {  // a double an element (a frame has ~2 elements a node)

@@ -295,20 +295,26 @@ TEST(Resume, KilledGearRunContinuesBitForBit) { KillResumeCompare("gear5", 30, 7
 // and a checkpoint that keeps only the regular frames; the resumed run drops the extra frame
 // and checks, steps and writes as the run that was not stopped. (Frames only at 0 and 1.5 s,
 // and at the removal: the run is stopped between them, at the end of a 200-step chunk.)
+// `rubble run` of RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), stopped with
+// SIGTERM once its sidecar lists `frames` frames; its exit.
+Exit InterruptAfterFrames(const fs::path& out, const std::string& output_interval, int frames) {
+  fs::path err = out, xmf = out;
+  err.replace_extension(".err");
+  xmf.replace_extension(".xmf");
+  const pid_t pid = Spawn(RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), err);
+  while (SidecarFrames(xmf) < frames) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ::kill(pid, SIGTERM);
+  return Wait(pid, err);
+}
+
 TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
-  const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5", err = dir / "cut.err";
+  const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5";
   const Exit r = Rubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "1.5"), dir);
   ASSERT_EQ(r.code, 0) << r.err;
-  const pid_t pid = Spawn(RunArgs(cut, "verlet", {"--t-end", "1.5"}, "1.5"), err);
-  Exit e;
-  fs::path xmf = cut;
-  xmf.replace_extension(".xmf");
   // Right after frame 0: the run stops at the end of its first chunk or soon after.
-  while (SidecarFrames(xmf) < 1) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  ::kill(pid, SIGTERM);
-  e = Wait(pid, err);
+  const Exit e = InterruptAfterFrames(cut, "1.5", 1);
   ASSERT_EQ(e.code, 1) << "the run was not interrupted: " << e.err;
   {
     RunReader reader(cut.string());
@@ -333,15 +339,10 @@ TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
 TEST(Resume, UnreadableViewsAreRebuilt) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
-  const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5", err = dir / "cut.err";
+  const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5";
   const Exit r = Rubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "0.02"), dir);
   ASSERT_EQ(r.code, 0) << r.err;
-  const pid_t pid = Spawn(RunArgs(cut, "verlet", {"--t-end", "1.5"}, "0.02"), err);
-  fs::path xmf = cut;
-  xmf.replace_extension(".xmf");
-  while (SidecarFrames(xmf) < 5) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  ::kill(pid, SIGTERM);
-  const Exit e = Wait(pid, err);
+  const Exit e = InterruptAfterFrames(cut, "0.02", 5);
   ASSERT_EQ(e.code, 1) << "the run was not interrupted: " << e.err;
   {
     std::fstream f(cut, std::ios::in | std::ios::out | std::ios::binary);

@@ -725,9 +725,11 @@ void AddPlasticData(const RunStatic& run, Frame& f) {
   }
 }
 
-void WritePlasticRun(const std::string& path, RunStatic run, int frames) {
+void WritePlasticRun(const std::string& path, RunStatic run, int frames, int threads = 1) {
   run.has_plasticity = true;
-  RunWriter writer(path, run);
+  RunWriterOptions options;
+  options.threads = threads;
+  RunWriter writer(path, run, options);
   Frame f;
   for (int k = 0; k < frames; ++k) {
     MakeFrame(run, k, f);
@@ -796,18 +798,7 @@ TEST_F(RunFileTest, PackedFramesDecodeThroughHdf5sOwnFilters) {
   constexpr int kFrames = 4;
   for (int threads : {1, 3}) {
     const std::string path = Path("packed" + std::to_string(threads) + ".h5");
-    {
-      RunWriterOptions options;
-      options.threads = threads;
-      RunWriter writer(path, run, options);
-      Frame f;
-      for (int k = 0; k < kFrames; ++k) {
-        MakeFrame(run, k, f);
-        AddPlasticData(run, f);
-        writer.Append(f);
-      }
-      writer.Close("completed");
-    }
+    WritePlasticRun(path, run, kFrames, threads);
     {
       RunReader reader(path);
       ASSERT_EQ(reader.NumFrames(), kFrames);
@@ -824,9 +815,9 @@ TEST_F(RunFileTest, PackedFramesDecodeThroughHdf5sOwnFilters) {
     const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     ASSERT_GE(file, 0);
     const std::pair<const char*, std::vector<hsize_t>> series[] = {
-        {"/nodes/position", {1, 301, 3}},        {"/nodes/orientation", {1, 301, 4}},
-        {"/nodes/velocity", {1, 301, 3}},        {"/nodes/angular_velocity", {1, 301, 3}},
-        {"/elements/damage", {1, 517}},          {"/elements/plastic", {1, 517}},
+        {"/nodes/position", {1, 301, 3}}, {"/nodes/orientation", {1, 301, 4}},
+        {"/nodes/velocity", {1, 301, 3}}, {"/nodes/angular_velocity", {1, 301, 3}},
+        {"/elements/damage", {1, 517}},   {"/elements/plastic", {1, 517}},
         {"/elements/intact", {1, 517}}};
     for (const auto& [name, chunk] : series) {
       const hid_t dset = H5Dopen2(file, name, H5P_DEFAULT);
