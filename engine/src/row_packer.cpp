@@ -18,8 +18,8 @@ void ShuffleFixed(const unsigned char* in, std::size_t count, unsigned char* out
   }
 }
 
-}  // namespace
-
+// HDF5's shuffle filter on `count` values of `value_bytes` bytes: byte j of value i goes to
+// out[j * count + i] (H5Z_filter_shuffle; one-byte values and single values are copied).
 void ShuffleBytes(const unsigned char* in, std::size_t value_bytes, std::size_t count,
                   unsigned char* out) {
   if (value_bytes <= 1 || count <= 1) {  // as H5Z_filter_shuffle: nothing to transpose
@@ -41,6 +41,8 @@ void ShuffleBytes(const unsigned char* in, std::size_t value_bytes, std::size_t 
       }
   }
 }
+
+}  // namespace
 
 bool CanPackRows(hid_t dset, hid_t mem_type, const std::vector<hsize_t>& row) {
   const hid_t dcpl = H5Dget_create_plist(dset);

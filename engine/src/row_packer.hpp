@@ -40,7 +40,6 @@ class RowPacker {
   bool Pack(const void* row);
   const unsigned char* data() const { return packed_.data(); }
   std::size_t size() const { return packed_size_; }
-  std::size_t row_bytes() const { return value_bytes_ * count_; }
   const void* source() const { return source_; }  // the row packed last (nullptr: none)
   void Clear() { source_ = nullptr; }
 
@@ -51,10 +50,5 @@ class RowPacker {
   const void* source_ = nullptr;
   libdeflate_compressor* compressor_ = nullptr;
 };
-
-// HDF5's shuffle filter on `count` values of `value_bytes` bytes: byte j of value i goes to
-// out[j * count + i] (H5Z_filter_shuffle; one-byte values and single values are copied).
-void ShuffleBytes(const unsigned char* in, std::size_t value_bytes, std::size_t count,
-                  unsigned char* out);
 
 }  // namespace rubble::h5
