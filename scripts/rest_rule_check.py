@@ -9,7 +9,10 @@ Then `rubble analyze --frame` at that frame and at the frame `--later` seconds a
 prints DR, collapse class, failed elements, fragments, ML exponent and M1/MF of both.
 
   scripts/rest_rule_check.py --rubble build/apps/rubble RUN.h5 [RUN.h5 ...] \\
-      [--thresholds 0.01,0.03,0.1] [--later 1.0] [--markdown]
+      [--thresholds 0.01,0.03,0.1] [--later 1.0 | --later last] [--markdown]
+
+`--later last` compares the stop with the run's last frame (a run to t_end, where a stop
+less than a second before it has no frame 1 s later).
 
 The rule is applied at frame resolution (the engine checks every <= 200 steps), so a stop
 here can fall up to one output interval after the engine's. docs/PERFORMANCE.md, "A run that
@@ -76,22 +79,32 @@ def main():
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--rubble", default="build/apps/rubble")
     ap.add_argument("--thresholds", default="0.01,0.03,0.1")
-    ap.add_argument("--later", type=float, default=1.0, help="seconds after the stop [s]")
+    ap.add_argument("--later", default="1.0",
+                    help="seconds after the stop [s], or 'last' (the run's last frame)")
     ap.add_argument("--floor", type=float, default=1.0,
                     help="rest_kinetic_energy [J] (default 1, the examples' value)")
     ap.add_argument("--duration", type=float, default=0.05, help="rest_duration [s]")
     ap.add_argument("--markdown", action="store_true")
     args = ap.parse_args()
     thresholds = [float(x) for x in args.thresholds.split(",")]
+    to_last = args.later == "last"
+    if not to_last:
+        try:
+            later = float(args.later)
+        except ValueError:
+            ap.error(f"--later: '{args.later}' is neither a number of seconds nor 'last'")
     keys = ["dr", "class", "failed", "fragments", "ml", "m1_mf"]
-    header = ["run", "r", "stop t [s]"] + [f"{k} (stop / +{args.later:g} s)" for k in keys] + [
-        "same"]
+    later_name = "last frame" if to_last else f"+{later:g} s"
+    header = ["run", "r", "stop t [s]"] + [f"{k} (stop / {later_name})" for k in keys] + ["same"]
     rows = []
     for path in args.runs:
         with h5py.File(path, "r") as f:
             time = f["time"][:]
             kinetic = f["energy/kinetic"][:]
             removal = float(f.attrs.get("removal_time", np.nan))
+        # A killed run's trailing frames may read NaN (docs/hdf5-schema.md): left out.
+        finite = int(np.argmin(np.isfinite(time))) if not np.all(np.isfinite(time)) else len(time)
+        time, kinetic = time[:finite], kinetic[:finite]
         if not np.isfinite(removal):
             print(f"{path}: no removal recorded; skipped", file=sys.stderr)
             continue
@@ -100,7 +113,7 @@ def main():
             if i is None:
                 rows.append([os.path.basename(path), fmt(r), "not at rest"] + ["-"] * (len(keys) + 1))
                 continue
-            j = int(np.searchsorted(time, time[i] + args.later - 1e-9))
+            j = len(time) - 1 if to_last else int(np.searchsorted(time, time[i] + later - 1e-9))
             if j >= len(time):
                 rows.append([os.path.basename(path), fmt(r), fmt(float(time[i])),
                              *(["run too short"] + ["-"] * len(keys))])

@@ -73,7 +73,7 @@ void ExpectPaperScenario(const std::string& name, bool contacts) {
   EXPECT_EQ(s.simulation.dt_safety, 1.6);
   EXPECT_TRUE(s.simulation.inertia_scale_auto);
   if (contacts) {
-    EXPECT_EQ(s.protocol.rest_relative, 0.01);
+    EXPECT_EQ(s.protocol.rest_relative, 0.02);  // docs/PERFORMANCE.md, "A run that ends"
   }
   EXPECT_EQ(s.simulation.global_damping, 0.0);
   EXPECT_EQ(s.contact.enabled, contacts);
