@@ -22,7 +22,8 @@
 // `contact_bench --lammps-data N PATH` writes the state as a LAMMPS data file (atom_style
 // sphere, SI units) and exits; `--dt N` prints the derived Verlet time step; `--run N STEPS
 // THREADS` runs PileSteps' loop once (200 warm-up steps, then STEPS timed) without the
-// benchmark library, for profilers and bench/run_contact_comparison.sh.
+// benchmark library, for profilers and bench/run_contact_comparison.sh; `--run N STEPS THREADS
+// V T W` the same with sleeping (sleep_velocity V m/s, sleep_time T s) after W warm-up steps.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -242,15 +243,28 @@ int main(int argc, char** argv) {
   if (argc == 4 && std::string(argv[1]) == "--lammps-data") {
     return WriteLammpsData(std::atoi(argv[2]), argv[3]);
   }
-  if (argc == 5 && std::string(argv[1]) == "--run") {  // for profilers: N STEPS THREADS
-    Simulation sim(PileScene(std::atoi(argv[2])), std::atoi(argv[4]));
-    sim.Advance(kWarmupSteps);
+  // For profilers: N STEPS THREADS [SLEEP_VELOCITY SLEEP_TIME WARMUP_STEPS] (sleeping, with
+  // its warm-up in place of the 200 steps).
+  if ((argc == 5 || argc == 8) && std::string(argv[1]) == "--run") {
+    Scene scene = PileScene(std::atoi(argv[2]));
+    int warmup = kWarmupSteps;
+    if (argc == 8) {
+      scene.contact.sleep_velocity = std::atof(argv[5]);
+      scene.contact.sleep_time = std::atof(argv[6]);
+      warmup = std::atoi(argv[7]);
+    }
+    Simulation sim(scene, std::atoi(argv[4]));
+    sim.Advance(warmup);
+    const std::int64_t asleep0 = sim.model().contacts().asleep();
     const double wall0 = WallSeconds(), cpu0 = ProcessCpuSeconds();
     sim.Advance(std::atoi(argv[3]));
-    std::printf("%.6f s wall, %.6f s cpu, %zu spheres, %.3f contacts/sphere, %lld rebuilds\n",
-                WallSeconds() - wall0, ProcessCpuSeconds() - cpu0, sim.model().NumNodes(),
-                ContactsPerSphere(sim.model()),
-                static_cast<long long>(sim.model().contacts().stats().rebuilds));
+    std::printf(
+        "%.6f s wall, %.6f s cpu, %zu spheres, %.3f contacts/sphere, %lld rebuilds, "
+        "%lld / %lld asleep at the start / end\n",
+        WallSeconds() - wall0, ProcessCpuSeconds() - cpu0, sim.model().NumNodes(),
+        ContactsPerSphere(sim.model()),
+        static_cast<long long>(sim.model().contacts().stats().rebuilds),
+        static_cast<long long>(asleep0), static_cast<long long>(sim.model().contacts().asleep()));
     return 0;
   }
   if (argc == 3 && std::string(argv[1]) == "--dt") {

@@ -9,10 +9,16 @@ of `contact_bench` barely moves). The paper's contact coefficients (rubble's def
 Verlet at a fixed dt. bench/run_contact_comparison.sh runs both files, the whole process each.
 Standard library only.
 
+With --gap and --jitter the lattice is loose and uneven instead (pitch 2 r + gap, each sphere
+moved by up to `jitter` in x and y, seeded): the spheres fall, rearrange and settle into a heap
+(bench/run_sleeping.sh).
+
     bench/make_lattice_pile.py N_PER_SIDE --toml pile.toml --lammps pile.data [--dt 1e-5] [--steps 2000]
+        [--gap 0] [--jitter 0] [--seed 1] [--frames 1]
 """
 import argparse
 import math
+import random
 
 RADIUS = 0.1  # [m]
 MASS = 10.0   # [kg]
@@ -25,12 +31,25 @@ def main():
     ap.add_argument("--lammps", required=True, help="LAMMPS data file (atom_style sphere) to write")
     ap.add_argument("--dt", type=float, default=1e-5, help="[s] time step of both codes")
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--gap", type=float, default=0.0, help="[m] pitch beyond 2 r")
+    ap.add_argument("--jitter", type=float, default=0.0, help="[m] largest move in x and y")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the jitter")
+    ap.add_argument("--frames", type=int, default=1, help="frames after the first")
     a = ap.parse_args()
-    if a.n < 1 or a.dt <= 0 or a.steps < 1:
-        ap.error("n, dt and steps must be positive")
-    pitch = 2.0 * RADIUS
-    pos = [((i - (a.n - 1) / 2.0) * pitch, (j - (a.n - 1) / 2.0) * pitch, RADIUS + k * pitch)
-           for k in range(a.n) for j in range(a.n) for i in range(a.n)]
+    if a.n < 1 or a.dt <= 0 or a.steps < 1 or a.frames < 1:
+        ap.error("n, dt, steps and frames must be positive")
+    if a.gap < 0 or a.jitter < 0 or a.jitter > 0.5 * a.gap:
+        ap.error("gap and jitter must be >= 0, jitter <= gap / 2 (no overlaps at the start)")
+    pitch = 2.0 * RADIUS + a.gap
+    rng = random.Random(a.seed)
+    pos = []
+    for k in range(a.n):
+        for j in range(a.n):
+            for i in range(a.n):
+                dx, dy = ((rng.uniform(-a.jitter, a.jitter), rng.uniform(-a.jitter, a.jitter))
+                          if a.jitter > 0 else (0.0, 0.0))
+                pos.append(((i - (a.n - 1) / 2.0) * pitch + dx, (j - (a.n - 1) / 2.0) * pitch + dy,
+                            RADIUS + k * pitch))
     t_end = a.steps * a.dt
     with open(a.toml, "w") as f:
         f.write("# Unsettled lattice pile: %d spheres (r = %g m, m = %g kg) on a simple cubic lattice,\n"
@@ -39,7 +58,8 @@ def main():
         f.write("simulation.t_end = %.17g\n" % t_end)
         f.write("simulation.dt = %.17g\n" % a.dt)
         f.write('simulation.integrator = "verlet"\n')
-        f.write("simulation.output_interval = %.17g  # two frames: the first and the last\n" % t_end)
+        f.write("simulation.output_interval = %.17g  # the first frame and %d more\n" %
+                (t_end / a.frames, a.frames))
         f.write("simulation.gravity = [0.0, 0.0, -9.81]\n")
         f.write("contact.ground = true\n")
         f.write("node = [\n")

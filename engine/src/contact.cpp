@@ -229,6 +229,8 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
   CheckCoefficient(options_.tangential_stiffness, true, file, "tangential_stiffness");
   CheckCoefficient(options_.skin, false, file, "skin");
   CheckCoefficient(options_.max_overlap, true, file, "max_overlap");
+  CheckCoefficient(options_.sleep_velocity, false, file, "sleep_velocity");
+  CheckCoefficient(options_.sleep_time, true, file, "sleep_time");
 
   const std::size_t n = s.size();
   x_rest_ = s.x;
@@ -281,6 +283,21 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
   spring_time_set_ = false;
   stats_ = ContactStats{};
   stats_.skin = skin_;
+  sleep_on_ = options_.sleep_velocity > 0.0;
+  sleep_v2_ = options_.sleep_velocity * options_.sleep_velocity;
+  asleep_ = 0;
+  skip_any_ = false;
+  const std::size_t ns = sleep_on_ ? n : 0;
+  sleep_.assign(ns, kAwake);
+  sleep_skip_.assign(ns, 0);
+  sleep_fast_.assign(ns, 0);
+  sleep_free_.assign(ns, 0);
+  slow_since_.assign(ns, -1.0);
+  sleep_inv_mass_.assign(ns, 0.0);
+  sleep_inv_inertia_.assign(ns, 0.0);
+  for (std::size_t i = 0; i < ns; ++i) {  // every element is intact at the start
+    sleep_free_[i] = !held_[i] && bonds_.offset[i + 1] == bonds_.offset[i] ? 1 : 0;
+  }
 }
 
 // ---------------------------------------------------------------- exclusion rule
@@ -309,6 +326,10 @@ bool ContactModel::Excluded(const NodeState& s, std::int32_t a, std::int32_t b,
 
 void ContactModel::OnElementRemoved(std::int32_t n0, std::int32_t n1, const std::uint8_t* intact) {
   if (!options_.enabled) return;
+  if (sleep_on_) {  // a node whose last element went may sleep from now on
+    SleepFreeFlag(n0, intact);
+    SleepFreeFlag(n1, intact);
+  }
   if (rule_b_possible_) dirty_ = true;  // rule (b) exclusions may have ended
   // Still joined by another intact element, or already freed: nothing changes.
   for (std::int32_t k = bonds_.offset[n0]; k < bonds_.offset[n0 + 1]; ++k) {
@@ -443,6 +464,7 @@ void ContactModel::FinishBuild(const NodeState& s, NeighbourList& list, int nt) 
   for (std::size_t m = 0; m < k_total; ++m) {
     list.rev_slot[m] = cell_fill_[list.other[m]]++;
   }
+  if (sleep_on_) FillReverseOwners(list);
   // Ground candidates and the spheres the gather visits.
   GrowTo(list.ground, n);
   list.active.clear();
@@ -567,6 +589,7 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     if (!must_build) SkinCheck(s, list_, worst);
     if (must_build || worst > 0.25 * skin_ * skin_) {  // the same decision in every thread
       Rebuild(s, intact, spring.on);
+      if (skip_any_) SleepSkipFlags();  // the flags follow the new list's partners
     }
     PartitionOwners();
     ThreadSums sums;
@@ -696,6 +719,7 @@ template <int W>
   Vec3* node_fd = node_fd_.data();
   Vec3* node_t = node_t_.data();
   const bool springs = spring.on;
+  const std::uint8_t* skip = skip_any_ ? sleep_skip_.data() : nullptr;
   double power = sums.power, touching = sums.touching;
   // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
   const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
@@ -752,6 +776,7 @@ template <int W>
     const std::int32_t a = active[m];
     node_fd[a].setZero();
     node_t[a].setZero();
+    if (skip != nullptr && skip[a]) continue;  // asleep among asleep partners
     const Vec3 xa = x[a];
     const double ra = radius[a];
     for (std::int32_t k = fwd[a]; k < fwd[a + 1]; ++k) {
@@ -881,6 +906,7 @@ void ContactModel::GatherAndGround(const NodeState& s, NodeLoads& out, const Spr
   Vec3* node_fd = node_fd_.data();
   Vec3* node_t = node_t_.data();
   const bool springs = spring.on;
+  const std::uint8_t* state = skip_any_ ? sleep_.data() : nullptr;
   double power = sums.power, on_ground = sums.on_ground;
 #pragma omp for schedule(static)
   for (std::int64_t m = 0; m < nactive; ++m) {
@@ -898,7 +924,7 @@ void ContactModel::GatherAndGround(const NodeState& s, NodeLoads& out, const Spr
       t = rev_acc[i].t;
       rev_acc[i] = OtherLoads{};  // zero for the next evaluation
     }
-    if (ground[i]) {
+    if (ground[i] && !(state != nullptr && state[i] == kAsleep)) {
       double p = 0.0;
       Vec3 xi = springs ? ground_xi_[i] : Vec3::Zero();
       const TangentialSpring ts{&xi, spring.dt, spring.kappa};
@@ -1002,6 +1028,161 @@ double ContactModel::DissipatedPowerInTeam(const NodeState& s) const {
   return DissipatedPowerSum(s, omp_get_num_threads());
 }
 
+// ---------------------------------------------------------------- sleeping
+
+void ContactModel::SleepFreeFlag(std::int32_t i, const std::uint8_t* intact) {
+  bool free = !held_[i];
+  for (std::int32_t k = bonds_.offset[i]; k < bonds_.offset[i + 1] && free; ++k) {
+    if (intact[BondElement(k)]) free = false;
+  }
+  sleep_free_[i] = free ? 1 : 0;
+}
+
+void ContactModel::FillReverseOwners(NeighbourList& list) const {
+  const std::size_t k_total = list.owner.size();
+  GrowTo(list.rev_owner, k_total);
+  for (std::size_t m = 0; m < k_total; ++m) list.rev_owner[list.rev_slot[m]] = list.owner[m];
+}
+
+void ContactModel::SleepSkipFlags() {
+  const std::int64_t n = static_cast<std::int64_t>(sleep_.size());
+  const std::uint8_t* state = sleep_.data();
+  const std::int32_t* fwd = list_.fwd_offset.data();
+  const std::int32_t* other = list_.other.data();
+  std::uint8_t* skip = sleep_skip_.data();
+#pragma omp for schedule(static)
+  for (std::int64_t i = 0; i < n; ++i) {
+    bool all = state[i] == kAsleep;
+    for (std::int32_t k = fwd[i]; k < fwd[i + 1] && all; ++k) all = state[other[k]] == kAsleep;
+    skip[i] = all ? 1 : 0;
+  }
+}
+
+double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
+  if (!sleep_on_ || !built_) return 0.0;
+  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  const double v2 = sleep_v2_, hold = options_.sleep_time;
+  std::uint8_t* state = sleep_.data();
+  std::uint8_t* fast = sleep_fast_.data();
+  const std::uint8_t* free = sleep_free_.data();
+  double* since = slow_since_.data();
+  const std::int32_t* fwd = list_.fwd_offset.data();
+  const std::int32_t* other = list_.other.data();
+  const std::int32_t* rev = list_.rev_offset.data();
+  const std::int32_t* rev_owner = list_.rev_owner.data();
+  double taken = 0.0;
+  std::int64_t asleep = 0, falling = 0;
+  constexpr std::uint8_t kFalling = 3;  // this update's new sleepers, before they are frozen
+  const bool was_skipping = skip_any_;
+  const int nt = Threads(threads);
+#pragma omp parallel num_threads(nt) if (n >= kMinParallel)
+  {
+    // Wake-ups of the last update end (their step was taken frozen, with all their pairs);
+    // every other sphere is classified, and a free one slow for sleep_time falls asleep.
+#pragma omp for schedule(static) reduction(+ : asleep, falling)
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (state[i] == kWaking) {
+        s.inv_mass[i] = sleep_inv_mass_[i];
+        s.inv_inertia[i] = sleep_inv_inertia_[i];
+        state[i] = kAwake;
+        since[i] = -1.0;
+      }
+      if (state[i] == kAsleep) {
+        fast[i] = 0;
+        ++asleep;
+        continue;
+      }
+      const double r = s.radius[i];
+      const double speed2 = std::max(s.v[i].squaredNorm(), s.w[i].squaredNorm() * r * r);
+      const bool slow = speed2 <= v2;  // NaN: not slow
+      fast[i] = slow ? 0 : 1;
+      if (!slow || !free[i]) {
+        since[i] = -1.0;
+        continue;
+      }
+      if (since[i] < 0.0) {
+        since[i] = time;
+        continue;
+      }
+      if (time - since[i] < hold) continue;
+      state[i] = kFalling;  // frozen below, in node order
+      ++falling;
+      ++asleep;
+    }  // barrier: `asleep` and `falling` are the team's sums from here
+    if (falling > 0) {
+      // The kinetic energy taken, summed in node order (the same sum for any team).
+#pragma omp single
+      for (std::int64_t i = 0; i < n; ++i) {
+        if (state[i] != kFalling) continue;
+        taken += 0.5 * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
+        s.v[i].setZero();
+        s.w[i].setZero();
+        sleep_inv_mass_[i] = s.inv_mass[i];
+        sleep_inv_inertia_[i] = s.inv_inertia[i];
+        s.inv_mass[i] = 0.0;
+        s.inv_inertia[i] = 0.0;
+        state[i] = kAsleep;
+      }  // barrier
+    }
+    if (asleep > 0) {
+      // Wake pass: an asleep sphere with a fast partner on either side of a listed pair.
+      // Each thread writes only its own spheres' states; `fast` is read only.
+#pragma omp for schedule(static)
+      for (std::int64_t i = 0; i < n; ++i) {
+        if (state[i] != kAsleep) continue;
+        bool wake = false;
+        for (std::int32_t k = fwd[i]; k < fwd[i + 1] && !wake; ++k) wake = fast[other[k]] != 0;
+        for (std::int32_t k = rev[i]; k < rev[i + 1] && !wake; ++k) wake = fast[rev_owner[k]] != 0;
+        if (wake) state[i] = kWaking;
+      }  // barrier
+#pragma omp single
+      for (const auto& [a, b] : extra_pairs_) {  // pairs freed since the build (few)
+        if (state[a] == kAsleep && fast[b]) state[a] = kWaking;
+        if (state[b] == kAsleep && fast[a]) state[b] = kWaking;
+      }  // barrier
+      SleepSkipFlags();
+    } else if (was_skipping) {
+#pragma omp for schedule(static)
+      for (std::int64_t i = 0; i < n; ++i) sleep_skip_[i] = 0;
+    }
+  }
+  asleep_ = asleep;
+  skip_any_ = asleep > 0;
+  return taken;
+}
+
+void ContactModel::ThawSleeping(NodeState& s) {
+  if (!sleep_on_) return;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (sleep_[i] == kAwake) continue;
+    s.inv_mass[i] = sleep_inv_mass_[i];
+    s.inv_inertia[i] = sleep_inv_inertia_[i];
+    sleep_[i] = kAwake;
+  }
+  asleep_ = 0;
+  skip_any_ = false;
+}
+
+void ContactModel::FreezeSleeping(NodeState& s) {
+  if (!sleep_on_) return;
+  const std::size_t n = s.size();
+  asleep_ = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (sleep_[i] == kAwake) continue;
+    sleep_inv_mass_[i] = s.inv_mass[i];
+    sleep_inv_inertia_[i] = s.inv_inertia[i];
+    s.inv_mass[i] = 0.0;
+    s.inv_inertia[i] = 0.0;
+    ++asleep_;
+  }
+  skip_any_ = asleep_ > 0;
+  if (skip_any_ && built_) {
+    SleepSkipFlags();  // outside a parallel region: the whole loop in this thread
+  } else {
+    std::fill(sleep_skip_.begin(), sleep_skip_.end(), 0);
+  }
+}
+
 // ---------------------------------------------------------------- checkpoint
 
 void ContactModel::SaveState(Checkpoint& cp) const {
@@ -1027,6 +1208,10 @@ void ContactModel::SaveState(Checkpoint& cp) const {
     cp.Put("contact/spring/ground", ground_xi_);
     const double clock[2] = {spring_time_, spring_time_set_ ? 1.0 : 0.0};
     cp.PutBytes("contact/spring/time", StateType::kF64, 2, 1, clock);
+  }
+  if (sleep_on_) {  // sleeping's states (absent without it)
+    cp.Put("contact/sleep/state", sleep_);
+    cp.Put("contact/sleep/slow_since", slow_since_);
   }
 }
 
@@ -1107,6 +1292,14 @@ void ContactModel::RestoreState(const Checkpoint& cp, std::size_t n) {
     cp.GetBytes("contact/spring/time", StateType::kF64, 1, 2, nullptr, clock);
     spring_time_ = clock[0];
     spring_time_set_ = clock[1] != 0.0;
+  }
+  if (sleep_on_) {  // the node state's inverse masses follow in Model::RestoreState
+    cp.Get("contact/sleep/state", sleep_, ni);
+    cp.Get("contact/sleep/slow_since", slow_since_, ni);
+    for (std::uint8_t st : sleep_) {
+      if (st > kWaking) throw InputError("checkpoint array 'contact/sleep/state': value");
+    }
+    if (built_) FillReverseOwners(l);
   }
 }
 

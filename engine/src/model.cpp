@@ -590,6 +590,7 @@ void Model::SaveState(Checkpoint& cp) const {
 
 void Model::RestoreState(const Checkpoint& cp) {
   NodeState& s = nodes_;
+  contacts_.ThawSleeping(s);  // the inverse masses of the spheres asleep now, as built
   const std::int64_t n = static_cast<std::int64_t>(s.size());
   const std::int64_t m = static_cast<std::int64_t>(elements_.size());
   cp.Get("model/x", s.x, n);
@@ -653,6 +654,7 @@ void Model::RestoreState(const Checkpoint& cp) {
   }
   live_dirty_ = true;
   contacts_.RestoreState(cp, s.size());
+  contacts_.FreezeSleeping(s);  // the checkpoint's sleeping spheres frozen again
 }
 
 Model::RowBounds Model::GershgorinRows(double inv_inertia_factor, StabilityEstimate* est) const {

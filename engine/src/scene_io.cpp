@@ -533,10 +533,14 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
       t != nullptr || std::find(connected.begin(), connected.end(), false) != connected.end();
   if (!t) return c;
   const std::string path = "contact";
+  // Packed by hand (clang-format would put the 20 keys one per line).
+  // clang-format off
   r.CheckKeys(*t, path,
               {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
                "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin",
-               "max_overlap", "friction", "mu_static", "mu_static_ground", "tangential_stiffness"});
+               "max_overlap", "friction", "mu_static", "mu_static_ground", "tangential_stiffness",
+               "sleep_velocity", "sleep_time"});
+  // clang-format on
   if (const auto b = r.Bool(*t, path, "enabled")) c.enabled = *b;
   if (const auto b = r.Bool(*t, path, "ground")) c.ground = *b;
   for (const auto& [suffix, law] :
@@ -558,6 +562,14 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
   r.ReadNumber(*t, path, "tangential_stiffness", Range::kPositive, c.tangential_stiffness);
   r.ReadNumber(*t, path, "skin", Range::kPositive, c.skin);
   r.ReadNumber(*t, path, "max_overlap", Range::kUnit, c.max_overlap);
+  r.ReadNumber(*t, path, "sleep_velocity", Range::kNonNegative, c.sleep_velocity);
+  r.ReadNumber(*t, path, "sleep_time", Range::kPositive, c.sleep_time);
+  // A sleeping sphere is frozen by zero inverse masses, which Verlet's kicks and drift honour
+  // exactly; Gear's history of higher derivatives would move it on.
+  if (c.sleep_velocity > 0.0 && scene.simulation.integrator != IntegratorKind::kVerlet) {
+    r.Fail(Join(path, "sleep_velocity"), *t->get("sleep_velocity"),
+           "sleeping needs simulation.integrator = \"verlet\"");
+  }
   return c;
 }
 

@@ -149,6 +149,7 @@ void Simulation::Advance(std::int64_t n) {
   for (std::int64_t k = 0; k < n; ++k) {
     model_->set_time(static_cast<double>(steps_ + 1) * dt_);  // failures are stamped at t + dt
     integrator_->Step(*model_);
+    model_->UpdateSleep();
     ++steps_;
   }
   time_ = static_cast<double>(steps_) * dt_;

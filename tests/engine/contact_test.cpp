@@ -843,7 +843,8 @@ TEST(ContactScene, StrictValidation) {
               "bad.toml: key 'contact.gama_n': value '1.0': unknown key; did you mean "
               "'gamma_n'? (allowed here: enabled, ground, Y, gamma_n, mu, gamma_t, gamma_w, "
               "Y_ground, gamma_n_ground, mu_ground, gamma_t_ground, gamma_w_ground, skin, "
-              "max_overlap, friction, mu_static, mu_static_ground, tangential_stiffness)");
+              "max_overlap, friction, mu_static, mu_static_ground, tangential_stiffness, "
+              "sleep_velocity, sleep_time)");
   ExpectError(base + "friction = \"sticky\"\n",
               "bad.toml: key 'contact.friction': value '\"sticky\"': expected \"viscous\" or "
               "\"spring\"");

@@ -334,7 +334,8 @@ struct ContactStats {
   std::int64_t pairs = 0;     // pairs in the list (within cut-off + skin)
   std::int64_t ground_candidates = 0;
   std::int64_t active_spheres = 0;   // spheres with anything in the list
-  std::int64_t touching = 0;         // sphere pairs in contact at the last evaluation
+  std::int64_t touching = 0;         // sphere pairs in contact at the last evaluation (not those
+                                     // skipped among sleeping spheres)
   std::int64_t touching_ground = 0;  // spheres on the ground at the last evaluation
   double skin = 0;                   // [m]
   double cell = 0;                   // [m] cell edge of the last build
@@ -391,6 +392,28 @@ class ContactModel {
 
   const ContactStats& stats() const { return stats_; }
 
+  // Sleeping ([contact] sleep_velocity > 0; docs/model.md, "Sleeping spheres"). After every
+  // step: a free sphere (no intact element, no support) at or below sleep_velocity (|v| and
+  // |w| r) for sleep_time falls asleep: v = w = 0 and zero inverse mass and inertia, so the
+  // integrator leaves it where it is. An asleep sphere wakes when a listed neighbour (either
+  // side of a pair of the Verlet list, or of an extra pair) moves faster than sleep_velocity: it
+  // takes the next step frozen with all its pairs evaluated ("waking"), then moves. Pass 1
+  // skips an owner that is asleep with every listed partner asleep (those loads act on frozen
+  // spheres only), the gather its ground contact. Returns the kinetic energy taken from the
+  // spheres put to sleep [J] (the Model books it as contact dissipation). Allocation-free.
+  bool sleeping() const { return sleep_on_; }
+  double UpdateSleep(NodeState& s, double time, int threads);
+  // After RestoreState (the node state restored from the same checkpoint): the sleeping
+  // spheres' inverse masses to zero, the skip flags from the restored states.
+  void FreezeSleeping(NodeState& s);
+  // Before a restore into a model that may have spheres asleep: their inverse masses back.
+  void ThawSleeping(NodeState& s);
+  // Spheres asleep or waking after the last UpdateSleep.
+  std::int64_t asleep() const { return asleep_; }
+  // Per sphere: 0 awake, 1 asleep, 2 waking (empty when sleeping is off).
+  const std::vector<std::uint8_t>& sleep_state() const { return sleep_; }
+  static constexpr std::uint8_t kAwake = 0, kAsleep = 1, kWaking = 2;
+
   // Sphere pairs per batch of the pair law's SIMD lanes (contact.cpp): 2 or 4 where this build
   // and CPU have them (4 needs AVX; 1 in a build without vector extensions). Every width gives
   // every pair the scalar law's loads bit for bit, so the choice changes the speed, never the
@@ -425,9 +448,10 @@ class ContactModel {
   struct NeighbourList {
     std::vector<std::int32_t> owner, other;  // [K]
     std::vector<std::int32_t> fwd_offset, rev_offset, rev_slot;
-    std::vector<std::int32_t> active;  // spheres with entries or near the ground
-    std::vector<std::uint8_t> ground;  // [N] 1 = ground candidate
-    std::vector<Vec3> x_build;         // positions at the build
+    std::vector<std::int32_t> rev_owner;  // [K] owner of reverse slot r (sleeping only)
+    std::vector<std::int32_t> active;     // spheres with entries or near the ground
+    std::vector<std::uint8_t> ground;     // [N] 1 = ground candidate
+    std::vector<Vec3> x_build;            // positions at the build
     double cell = 0;
   };
   struct Entry {
@@ -529,6 +553,20 @@ class ContactModel {
   };
   std::vector<SpringCarry> carry_;  // rebuild scratch
   ContactStats stats_;
+  // Sleeping (UpdateSleep): per sphere its state, pass 1's skip flag, "faster than
+  // sleep_velocity" at the last update, "may sleep" (free), the time it became slow (-1: not
+  // slow) and its inverse mass and inertia while frozen.
+  bool sleep_on_ = false;
+  double sleep_v2_ = 0.0;
+  std::vector<std::uint8_t> sleep_, sleep_skip_, sleep_fast_, sleep_free_;
+  std::vector<double> slow_since_, sleep_inv_mass_, sleep_inv_inertia_;
+  std::int64_t asleep_ = 0;
+  bool skip_any_ = false;  // some sleep_skip_ flag is set
+  void SleepFreeFlag(std::int32_t i, const std::uint8_t* intact);
+  // skip[i] = asleep with every forward partner asleep: a worksharing loop of a parallel
+  // region (with its barrier), after UpdateSleep's wake pass and after a rebuild.
+  void SleepSkipFlags();
+  void FillReverseOwners(NeighbourList& list) const;
 };
 
 }  // namespace rubble

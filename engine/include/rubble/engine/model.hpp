@@ -121,6 +121,13 @@ class Model {
   // AccumulateExternalWork with that team (one region per step fewer: VelocityVerlet::Step).
   void AccumulateExternalWorkInTeam(double dt);
 
+  // Sleeping ([contact] sleep_velocity > 0, ContactModel::UpdateSleep): called after every
+  // step (Simulation::Advance); the kinetic energy of the spheres put to sleep goes to the
+  // contact dissipation account. Nothing without sleeping.
+  void UpdateSleep() {
+    if (contacts_.sleeping()) contact_dissipated_ += contacts_.UpdateSleep(nodes_, time_, threads_);
+  }
+
   StabilityEstimate EstimateStability() const;
   // The factor the spheres' rotational inertia carries (the scene's inertia_scale, or the one
   // "auto" chose).
