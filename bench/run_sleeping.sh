@@ -13,7 +13,8 @@
 #
 # Environment: EDGE (spheres per edge, 22 = 10,648), T_END (s, 1.0), DT (1e-5), REPS (3),
 # THREADS (1), SLEEP (sleep_velocity, m/s, 1e-3), SLEEP_TIME (s, 0.1), GAP (m, 0.02),
-# JITTER (m, 0.01).
+# JITTER (m, 0.01); SCENE (a scene file to run instead of the generated pile, e.g.
+# examples/sphere-pile.toml; its own t_end and dt).
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -34,24 +35,28 @@ python3 -c 'import rubble' 2> /dev/null ||
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-steps=$(python3 -c "print(round($t_end / $dt))")
-python3 "$here/make_lattice_pile.py" "$edge" --gap "$gap" --jitter "$jitter" --dt "$dt" \
-  --steps "$steps" --toml "$work/pile.toml" --lammps "$work/pile.data"
+scene=${SCENE:-}
+if [[ -z $scene ]]; then
+  steps=$(python3 -c "print(round($t_end / $dt))")
+  python3 "$here/make_lattice_pile.py" "$edge" --gap "$gap" --jitter "$jitter" --dt "$dt" \
+    --steps "$steps" --toml "$work/pile.toml" --lammps "$work/pile.data"
+  scene=$work/pile.toml
+  echo "pile: $((edge * edge * edge)) spheres, gap $gap m, jitter $jitter m, t_end $t_end s," \
+    "dt $dt s ($steps steps)"
+else
+  echo "scene: $scene"
+fi
 common=(--set 'contact.friction="spring"' --threads "$threads" --force)
 sleeping=(--set "contact.sleep_velocity=$sleep_v" --set "contact.sleep_time=$sleep_t")
 
-echo "pile: $((edge * edge * edge)) spheres, gap $gap m, jitter $jitter m, t_end $t_end s," \
-  "dt $dt s ($steps steps), $threads thread(s); sleeping: $sleep_v m/s for $sleep_t s"
+echo "$threads thread(s); sleeping: $sleep_v m/s for $sleep_t s"
 off=() on=()
-ref_dt=$(python3 -c "print(repr($dt * (1 + 1e-6)))")
-"$rubble" run "$work/pile.toml" "${common[@]}" --set "simulation.dt=$ref_dt" -o "$work/ref.h5" \
-  > "$work/ref.log" 2>&1 || { cat "$work/ref.log" >&2; exit 1; }
 for rep in $(seq "$reps"); do
   for variant in off on; do
     extra=()
     [[ $variant == on ]] && extra=("${sleeping[@]}")
     start=$(date +%s.%N)
-    "$rubble" run "$work/pile.toml" "${common[@]}" "${extra[@]}" -o "$work/$variant.h5" \
+    "$rubble" run "$scene" "${common[@]}" "${extra[@]}" -o "$work/$variant.h5" \
       --summary-json "$work/$variant.json" > "$work/$variant.log" 2>&1 ||
       { cat "$work/$variant.log" >&2; exit 1; }
     wall=$(python3 -c "print(f'{$(date +%s.%N) - $start:.2f}')")
@@ -59,6 +64,9 @@ for rep in $(seq "$reps"); do
     echo "rep $rep, sleeping $variant: $wall s"
   done
 done
+ref_dt=$(python3 -c "import json; print(repr(json.load(open('$work/off.json'))['dt'] * (1 + 1e-6)))")
+"$rubble" run "$scene" "${common[@]}" --set "simulation.dt=$ref_dt" -o "$work/ref.h5" \
+  > "$work/ref.log" 2>&1 || { cat "$work/ref.log" >&2; exit 1; }
 
 python3 - "$work" "${off[*]}" "${on[*]}" <<'EOF'
 import statistics, sys

@@ -288,6 +288,7 @@ int RunScene(const RunArgs& a, Scene& scene) {
         {"frames", result.frames},
         {"nodes", model.NumNodes()},
         {"elements", model.NumElements()},
+        {"spheres_asleep", model.contacts().asleep()},  // at the end ([contact] sleep_velocity)
         {"threads", threads},
         {"wall_time_s", number(result.wall_s)},
         {"node_steps_per_s", number(rate)},

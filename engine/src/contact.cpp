@@ -1071,7 +1071,7 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
   const std::int32_t* rev = list_.rev_offset.data();
   const std::int32_t* rev_owner = list_.rev_owner.data();
   double taken = 0.0;
-  std::int64_t asleep = 0, falling = 0;
+  std::int64_t asleep = 0, falling = 0, thawed = 0, woken = 0;
   constexpr std::uint8_t kFalling = 3;  // this update's new sleepers, before they are frozen
   const bool was_skipping = skip_any_;
   const int nt = Threads(threads);
@@ -1079,13 +1079,14 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
   {
     // Wake-ups of the last update end (their step was taken frozen, with all their pairs);
     // every other sphere is classified, and a free one slow for sleep_time falls asleep.
-#pragma omp for schedule(static) reduction(+ : asleep, falling)
+#pragma omp for schedule(static) reduction(+ : asleep, falling, thawed)
     for (std::int64_t i = 0; i < n; ++i) {
       if (state[i] == kWaking) {
         s.inv_mass[i] = sleep_inv_mass_[i];
         s.inv_inertia[i] = sleep_inv_inertia_[i];
         state[i] = kAwake;
         since[i] = -1.0;
+        ++thawed;
       }
       if (state[i] == kAsleep) {
         fast[i] = 0;
@@ -1095,9 +1096,10 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
       const double r = s.radius[i];
       const double speed2 = std::max(s.v[i].squaredNorm(), s.w[i].squaredNorm() * r * r);
       const bool slow = speed2 <= v2;  // NaN: not slow
-      fast[i] = slow ? 0 : 1;
+      const std::uint8_t f = slow ? 0 : 1;
+      if (fast[i] != f) fast[i] = f;  // written on a change only: most lines stay clean
       if (!slow || !free[i]) {
-        since[i] = -1.0;
+        if (since[i] >= 0.0) since[i] = -1.0;
         continue;
       }
       if (since[i] < 0.0) {
@@ -1127,20 +1129,25 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
     if (asleep > 0) {
       // Wake pass: an asleep sphere with a fast partner on either side of a listed pair.
       // Each thread writes only its own spheres' states; `fast` is read only.
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) reduction(+ : woken)
       for (std::int64_t i = 0; i < n; ++i) {
         if (state[i] != kAsleep) continue;
         bool wake = false;
         for (std::int32_t k = fwd[i]; k < fwd[i + 1] && !wake; ++k) wake = fast[other[k]] != 0;
         for (std::int32_t k = rev[i]; k < rev[i + 1] && !wake; ++k) wake = fast[rev_owner[k]] != 0;
-        if (wake) state[i] = kWaking;
+        if (wake) {
+          state[i] = kWaking;
+          ++woken;
+        }
       }  // barrier
 #pragma omp single
       for (const auto& [a, b] : extra_pairs_) {  // pairs freed since the build (few)
-        if (state[a] == kAsleep && fast[b]) state[a] = kWaking;
-        if (state[b] == kAsleep && fast[a]) state[b] = kWaking;
+        if (state[a] == kAsleep && fast[b]) state[a] = kWaking, ++woken;
+        if (state[b] == kAsleep && fast[a]) state[b] = kWaking, ++woken;
       }  // barrier
-      SleepSkipFlags();
+      // The skip flags follow the states (and the list: AddForces redoes them after a
+      // rebuild); unchanged states keep them.
+      if (falling + thawed + woken > 0) SleepSkipFlags();
     } else if (was_skipping) {
 #pragma omp for schedule(static)
       for (std::int64_t i = 0; i < n; ++i) sleep_skip_[i] = 0;
