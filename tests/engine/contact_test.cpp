@@ -864,6 +864,26 @@ TEST(ContactScene, StrictValidation) {
               "bad.toml: key 'contact.max_overlap': value '2.0': must be in (0, 1]");
 }
 
+TEST(ContactScene, SleepKeysAreValidated) {
+  const std::string base =
+      "[simulation]\nt_end = 1.0\nintegrator = \"verlet\"\n[[node]]\nid = 1\nx = [0, 0, 1]\n"
+      "radius = 0.1\nmass = 1.0\n[contact]\n";
+  const Scene ok = ParseScene(base + "sleep_velocity = 1e-3\nsleep_time = 0.2\n", "ok.toml");
+  EXPECT_EQ(ok.contact.sleep_velocity, 1e-3);
+  EXPECT_EQ(ok.contact.sleep_time, 0.2);
+  EXPECT_EQ(ParseScene(base, "ok.toml").contact.sleep_velocity, 0.0);  // off by default
+  ExpectError(base + "sleep_velocity = -1.0\n",
+              "bad.toml: key 'contact.sleep_velocity': value '-1.0': must be >= 0");
+  ExpectError(base + "sleep_time = 0\n",
+              "bad.toml: key 'contact.sleep_time': value '0': must be > 0");
+  const std::string gear =
+      "[simulation]\nt_end = 1.0\nintegrator = \"gear5\"\n[[node]]\nid = 1\nx = [0, 0, 1]\n"
+      "radius = 0.1\nmass = 1.0\n[contact]\nsleep_velocity = 1e-3\n";
+  ExpectError(gear,
+              "bad.toml: key 'contact.sleep_velocity': value '0.001': sleeping needs "
+              "simulation.integrator = \"verlet\"");
+}
+
 TEST(ContactScene, ModelRejectsBadCoefficientsFromCode) {
   Scene sc = LooseScene({Vec3(0, 0, 1)});
   sc.contact.sphere_ground.gamma_n = -1;

@@ -1,8 +1,8 @@
 // Sleeping spheres ([contact] sleep_velocity, docs/model.md "Sleeping spheres"): a sphere at
 // rest falls asleep and stays exactly where it is, debris wakes it and it moves, a settled
 // pile comes to the awake pile's rest state, the energy budget closes with the kinetic
-// energy taken, bonded nodes never sleep, a checkpoint resumes bit for bit, and the scene
-// keys are validated.
+// energy taken, bonded nodes never sleep, a checkpoint resumes bit for bit (the scene keys:
+// contact_test.cpp, ContactScene.SleepKeysAreValidated).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,7 +13,6 @@
 
 #include "rubble/engine/contact.hpp"
 #include "rubble/engine/run_file.hpp"
-#include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
 #include "test_scenes.hpp"
 
@@ -186,35 +185,6 @@ TEST(Sleeping, CheckpointResumesBitForBit) {
   }
   EXPECT_EQ(first.model().contacts().sleep_state(), second.model().contacts().sleep_state());
   EXPECT_EQ(first.model().ComputeEnergies().Total(), second.model().ComputeEnergies().Total());
-}
-
-void ExpectError(const std::string& text, const std::string& message) {
-  try {
-    ParseScene(text, "bad.toml");
-    FAIL() << "no error for:\n" << text;
-  } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()), message);
-  }
-}
-
-TEST(Sleeping, SceneKeysAreValidated) {
-  const std::string base =
-      "[simulation]\nt_end = 1.0\nintegrator = \"verlet\"\n[[node]]\nid = 1\nx = [0, 0, 1]\n"
-      "radius = 0.1\nmass = 1.0\n[contact]\n";
-  const Scene ok = ParseScene(base + "sleep_velocity = 1e-3\nsleep_time = 0.2\n", "ok.toml");
-  EXPECT_EQ(ok.contact.sleep_velocity, 1e-3);
-  EXPECT_EQ(ok.contact.sleep_time, 0.2);
-  EXPECT_EQ(ParseScene(base, "ok.toml").contact.sleep_velocity, 0.0);  // off by default
-  ExpectError(base + "sleep_velocity = -1.0\n",
-              "bad.toml: key 'contact.sleep_velocity': value '-1.0': must be >= 0");
-  ExpectError(base + "sleep_time = 0\n",
-              "bad.toml: key 'contact.sleep_time': value '0': must be > 0");
-  const std::string gear =
-      "[simulation]\nt_end = 1.0\nintegrator = \"gear5\"\n[[node]]\nid = 1\nx = [0, 0, 1]\n"
-      "radius = 0.1\nmass = 1.0\n[contact]\nsleep_velocity = 1e-3\n";
-  ExpectError(gear,
-              "bad.toml: key 'contact.sleep_velocity': value '0.001': sleeping needs "
-              "simulation.integrator = \"verlet\"");
 }
 
 }  // namespace
