@@ -1038,6 +1038,18 @@ void ContactModel::SleepFreeFlag(std::int32_t i, const std::uint8_t* intact) {
   sleep_free_[i] = free ? 1 : 0;
 }
 
+void ContactModel::Freeze(NodeState& s, std::size_t i) {
+  sleep_inv_mass_[i] = s.inv_mass[i];
+  sleep_inv_inertia_[i] = s.inv_inertia[i];
+  s.inv_mass[i] = 0.0;
+  s.inv_inertia[i] = 0.0;
+}
+
+void ContactModel::Thaw(NodeState& s, std::size_t i) const {
+  s.inv_mass[i] = sleep_inv_mass_[i];
+  s.inv_inertia[i] = sleep_inv_inertia_[i];
+}
+
 void ContactModel::FillReverseOwners(NeighbourList& list) const {
   const std::size_t k_total = list.owner.size();
   GrowTo(list.rev_owner, k_total);
@@ -1082,8 +1094,7 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
 #pragma omp for schedule(static) reduction(+ : asleep, falling, thawed)
     for (std::int64_t i = 0; i < n; ++i) {
       if (state[i] == kWaking) {
-        s.inv_mass[i] = sleep_inv_mass_[i];
-        s.inv_inertia[i] = sleep_inv_inertia_[i];
+        Thaw(s, i);
         state[i] = kAwake;
         since[i] = -1.0;
         ++thawed;
@@ -1119,10 +1130,7 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
         taken += 0.5 * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
         s.v[i].setZero();
         s.w[i].setZero();
-        sleep_inv_mass_[i] = s.inv_mass[i];
-        sleep_inv_inertia_[i] = s.inv_inertia[i];
-        s.inv_mass[i] = 0.0;
-        s.inv_inertia[i] = 0.0;
+        Freeze(s, i);
         state[i] = kAsleep;
       }  // barrier
     }
@@ -1162,8 +1170,7 @@ void ContactModel::ThawSleeping(NodeState& s) {
   if (!sleep_on_) return;
   for (std::size_t i = 0; i < s.size(); ++i) {
     if (sleep_[i] == kAwake) continue;
-    s.inv_mass[i] = sleep_inv_mass_[i];
-    s.inv_inertia[i] = sleep_inv_inertia_[i];
+    Thaw(s, i);
     sleep_[i] = kAwake;
   }
   asleep_ = 0;
@@ -1176,10 +1183,7 @@ void ContactModel::FreezeSleeping(NodeState& s) {
   asleep_ = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (sleep_[i] == kAwake) continue;
-    sleep_inv_mass_[i] = s.inv_mass[i];
-    sleep_inv_inertia_[i] = s.inv_inertia[i];
-    s.inv_mass[i] = 0.0;
-    s.inv_inertia[i] = 0.0;
+    Freeze(s, i);
     ++asleep_;
   }
   skip_any_ = asleep_ > 0;

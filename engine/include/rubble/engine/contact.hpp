@@ -563,6 +563,9 @@ class ContactModel {
   std::int64_t asleep_ = 0;
   bool skip_any_ = false;  // some sleep_skip_ flag is set
   void SleepFreeFlag(std::int32_t i, const std::uint8_t* intact);
+  // Sphere i's inverse mass and inertia kept aside and zeroed (it stays where it is), or back.
+  void Freeze(NodeState& s, std::size_t i);
+  void Thaw(NodeState& s, std::size_t i) const;
   // skip[i] = asleep with every forward partner asleep: a worksharing loop of a parallel
   // region (with its barrier), after UpdateSleep's wake pass and after a rebuild.
   void SleepSkipFlags();
