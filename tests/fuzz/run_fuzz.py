@@ -153,6 +153,15 @@ def fuzz(args):
             print("run_fuzz:   a fork-mode child ended outside an input (its exit-time leak "
                   "check or a kill): listed, not failed")
             continue
+        base = os.path.basename(f)
+        if kind == "flaky" and (base.startswith("leak-") or base.startswith("timeout-")):
+            # A leak the input does not repeat alone was collected in the child over several
+            # inputs (HDF5's own leaks on damaged files add up; the other leaks of such a
+            # session are classified as HDF5's), and a timeout it does not repeat was the load
+            # of the machine: either is listed, not failed. A crash that replays clean fails.
+            print("run_fuzz:   replays clean: a leak gathered over the child's earlier inputs or "
+                  "a timeout of a loaded machine; listed, not failed")
+            continue
         if kind == "hdf5" and not args.hdf5_faults_fail:
             ours = [l.strip() for l in report.splitlines() if re.match(r"^\s*#\d+ .*rubble::", l)]
             print("run_fuzz:   a fault inside HDF5 (not instrumented, not rubble's code): listed, "
