@@ -286,7 +286,6 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
   sleep_on_ = options_.sleep_velocity > 0.0;
   sleep_v2_ = options_.sleep_velocity * options_.sleep_velocity;
   asleep_ = 0;
-  skip_any_ = false;
   const std::size_t ns = sleep_on_ ? n : 0;
   sleep_.assign(ns, kAwake);
   sleep_skip_.assign(ns, 0);
@@ -589,7 +588,7 @@ double ContactModel::AddForces(const NodeState& s, const std::uint8_t* intact, N
     if (!must_build) SkinCheck(s, list_, worst);
     if (must_build || worst > 0.25 * skin_ * skin_) {  // the same decision in every thread
       Rebuild(s, intact, spring.on);
-      if (skip_any_) SleepSkipFlags();  // the flags follow the new list's partners
+      if (asleep_ > 0) SleepSkipFlags();  // the flags follow the new list's partners
     }
     PartitionOwners();
     ThreadSums sums;
@@ -719,7 +718,7 @@ template <int W>
   Vec3* node_fd = node_fd_.data();
   Vec3* node_t = node_t_.data();
   const bool springs = spring.on;
-  const std::uint8_t* skip = skip_any_ ? sleep_skip_.data() : nullptr;
+  const std::uint8_t* skip = asleep_ > 0 ? sleep_skip_.data() : nullptr;
   double power = sums.power, touching = sums.touching;
   // The loads of pair k (a owner, b other) to a's loads and b's accumulator or slot.
   const auto deliver = [&](std::int32_t k, std::int32_t a, std::int32_t b, bool hit,
@@ -906,7 +905,7 @@ void ContactModel::GatherAndGround(const NodeState& s, NodeLoads& out, const Spr
   Vec3* node_fd = node_fd_.data();
   Vec3* node_t = node_t_.data();
   const bool springs = spring.on;
-  const std::uint8_t* state = skip_any_ ? sleep_.data() : nullptr;
+  const std::uint8_t* state = asleep_ > 0 ? sleep_.data() : nullptr;
   double power = sums.power, on_ground = sums.on_ground;
 #pragma omp for schedule(static)
   for (std::int64_t m = 0; m < nactive; ++m) {
@@ -1085,7 +1084,7 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
   double taken = 0.0;
   std::int64_t asleep = 0, falling = 0, thawed = 0, woken = 0;
   constexpr std::uint8_t kFalling = 3;  // this update's new sleepers, before they are frozen
-  const bool was_skipping = skip_any_;
+  const bool was_skipping = asleep_ > 0;
   const int nt = Threads(threads);
 #pragma omp parallel num_threads(nt) if (n >= kMinParallel)
   {
@@ -1162,7 +1161,6 @@ double ContactModel::UpdateSleep(NodeState& s, double time, int threads) {
     }
   }
   asleep_ = asleep;
-  skip_any_ = asleep > 0;
   return taken;
 }
 
@@ -1174,7 +1172,6 @@ void ContactModel::ThawSleeping(NodeState& s) {
     sleep_[i] = kAwake;
   }
   asleep_ = 0;
-  skip_any_ = false;
 }
 
 void ContactModel::FreezeSleeping(NodeState& s) {
@@ -1186,8 +1183,7 @@ void ContactModel::FreezeSleeping(NodeState& s) {
     Freeze(s, i);
     ++asleep_;
   }
-  skip_any_ = asleep_ > 0;
-  if (skip_any_ && built_) {
+  if (asleep_ > 0 && built_) {
     SleepSkipFlags();  // outside a parallel region: the whole loop in this thread
   } else {
     std::fill(sleep_skip_.begin(), sleep_skip_.end(), 0);

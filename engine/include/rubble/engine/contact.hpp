@@ -560,8 +560,7 @@ class ContactModel {
   double sleep_v2_ = 0.0;
   std::vector<std::uint8_t> sleep_, sleep_skip_, sleep_fast_, sleep_free_;
   std::vector<double> slow_since_, sleep_inv_mass_, sleep_inv_inertia_;
-  std::int64_t asleep_ = 0;
-  bool skip_any_ = false;  // some sleep_skip_ flag is set
+  std::int64_t asleep_ = 0;  // asleep or waking: pass 1 reads the skip flags while > 0
   void SleepFreeFlag(std::int32_t i, const std::uint8_t* intact);
   // Sphere i's inverse mass and inertia kept aside and zeroed (it stays where it is), or back.
   void Freeze(NodeState& s, std::size_t i);
