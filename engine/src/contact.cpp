@@ -1174,11 +1174,12 @@ void ContactModel::ThawSleeping(NodeState& s) {
   asleep_ = 0;
 }
 
-void ContactModel::FreezeSleeping(NodeState& s) {
+void ContactModel::FreezeSleeping(NodeState& s, const std::uint8_t* intact) {
   if (!sleep_on_) return;
   const std::size_t n = s.size();
   asleep_ = 0;
   for (std::size_t i = 0; i < n; ++i) {
+    SleepFreeFlag(static_cast<std::int32_t>(i), intact);  // nodes freed by earlier failures
     if (sleep_[i] == kAwake) continue;
     Freeze(s, i);
     ++asleep_;

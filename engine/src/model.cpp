@@ -654,7 +654,7 @@ void Model::RestoreState(const Checkpoint& cp) {
   }
   live_dirty_ = true;
   contacts_.RestoreState(cp, s.size());
-  contacts_.FreezeSleeping(s);  // the checkpoint's sleeping spheres frozen again
+  contacts_.FreezeSleeping(s, intact_.data());  // the checkpoint's sleeping spheres frozen again
 }
 
 Model::RowBounds Model::GershgorinRows(double inv_inertia_factor, StabilityEstimate* est) const {

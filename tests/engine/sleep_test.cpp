@@ -155,9 +155,17 @@ TEST(Sleeping, BondedNodesSleepOnlyOnceTheirLastElementFails) {
   EXPECT_EQ(State(sim, 0), ContactModel::kAwake);
   EXPECT_EQ(State(sim, 1), ContactModel::kAwake);
   sim.model().RemoveElement(0, sim.time());
+  // A run resumed after the failure: its freed nodes may sleep as well.
+  Checkpoint cp;
+  sim.SaveState(cp);
+  Simulation resumed(sc, 1);
+  resumed.RestoreState(cp);
   AdvanceTo(sim, 0.6);
+  AdvanceTo(resumed, 0.6);
   EXPECT_EQ(State(sim, 0), ContactModel::kAsleep);
   EXPECT_EQ(State(sim, 1), ContactModel::kAsleep);
+  EXPECT_EQ(resumed.model().contacts().sleep_state(), sim.model().contacts().sleep_state());
+  EXPECT_EQ(resumed.model().nodes().x, sim.model().nodes().x);
 }
 
 TEST(Sleeping, CheckpointResumesBitForBit) {

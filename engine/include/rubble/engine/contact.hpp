@@ -403,9 +403,10 @@ class ContactModel {
   // spheres put to sleep [J] (the Model books it as contact dissipation). Allocation-free.
   bool sleeping() const { return sleep_on_; }
   double UpdateSleep(NodeState& s, double time, int threads);
-  // After RestoreState (the node state restored from the same checkpoint): the sleeping
-  // spheres' inverse masses to zero, the skip flags from the restored states.
-  void FreezeSleeping(NodeState& s);
+  // After RestoreState (the node state and element flags restored from the same checkpoint):
+  // which spheres may sleep from the restored `intact` flags, the sleeping spheres' inverse
+  // masses to zero, the skip flags from the restored states.
+  void FreezeSleeping(NodeState& s, const std::uint8_t* intact);
   // Before a restore into a model that may have spheres asleep: their inverse masses back.
   void ThawSleeping(NodeState& s);
   // Spheres asleep or waking after the last UpdateSleep.
