@@ -124,6 +124,8 @@ void Gear5::Step(Model& model) {
        *p4 = p_[4].data(), *p5 = p_[5].data();
   Vec3 *x = s.x.data(), *v = s.v.data(), *w = s.w.data();
   Quat *q = s.q.data(), *q_start = q_start_.data();
+  // Nodes whose orientation is not integrated keep q (their w is).
+  const std::uint8_t* oriented = s.oriented.empty() ? nullptr : s.oriented.data();
   // Predictor: Taylor series (Pascal matrix) on the scaled derivatives, by blocks of nodes.
   const std::int64_t blocks = (n + kPredictorBlock - 1) / kPredictorBlock;
 #pragma omp parallel for schedule(static) num_threads(nt)
@@ -168,6 +170,7 @@ void Gear5::Step(Model& model) {
       ws[j] = inv_dt * b1;
     }
     for (std::int64_t i = i0; i < i1; ++i) {
+      if (oriented != nullptr && !oriented[i]) continue;
       const Quat q0 = q[i];
       q_start[i] = q0;
       q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(p0[i]), q0));
@@ -193,6 +196,7 @@ void Gear5::Step(Model& model) {
     p4[i] += kC[4] * dr;
     p5[i] += kC[5] * dr;
     s.w[i] = inv_dt * p1[i];
+    if (oriented != nullptr && !oriented[i]) continue;
     q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(increment), q_start[i]));
   }
   model.AccumulateDamping(power * dt);
@@ -263,12 +267,19 @@ void VelocityVerlet::RestoreState(const Checkpoint& cp, std::size_t nodes) {
 
 namespace {
 
-// VerletKickDrift for node i alone.
-inline void KickDriftNode(NodeState& s, const NodeLoads& l, std::int64_t i, double dt,
-                          double half) {
+// VerletKickDrift for node i alone, without its rotation (a node whose orientation is not
+// integrated: NodeState::oriented).
+inline void KickDriftTranslateNode(NodeState& s, const NodeLoads& l, std::int64_t i, double dt,
+                                   double half) {
   s.v[i] += (half * s.inv_mass[i]) * l.f[i];
   s.w[i] += (half * s.inv_inertia[i]) * l.t[i];
   s.x[i] += dt * s.v[i];
+}
+
+// VerletKickDrift for node i alone.
+inline void KickDriftNode(NodeState& s, const NodeLoads& l, std::int64_t i, double dt,
+                          double half) {
+  KickDriftTranslateNode(s, l, i, dt, half);
   s.q[i] = QuatRenormalized(QuatMul(QuatFromRotationVector(dt * s.w[i]), s.q[i]));
 }
 
@@ -312,12 +323,41 @@ template <int W>
   return true;
 }
 
+// KickDriftTranslateNode for nodes i .. i + W in W lanes (no branch: always taken).
 template <int W>
-[[gnu::always_inline]] inline void KickDriftRangeLanes(NodeState& s, const NodeLoads& l,
-                                                       std::int64_t begin, std::int64_t end,
-                                                       double dt) {
+[[gnu::always_inline]] inline void KickDriftTranslateLanes(NodeState& s, const NodeLoads& l,
+                                                           std::int64_t i, double dt,
+                                                           double half) {
+  using L = simd::Pack<W>;
+  using V = simd::V3<L>;
+  using simd::Splat;
+  const auto load3 = [](const Vec3* p) {
+    return simd::Gather3<L>([&](int k) -> const Vec3& { return p[k]; });
+  };
+  const auto load = [](const double* p) { return simd::Gather<L>([&](int k) { return p[k]; }); };
+  const L h = Splat<L>(half), step = Splat<L>(dt);
+  const V v = load3(&s.v[i]) + (h * load(&s.inv_mass[i])) * load3(&l.f[i]);
+  const V w = load3(&s.w[i]) + (h * load(&s.inv_inertia[i])) * load3(&l.t[i]);
+  const V x = load3(&s.x[i]) + step * v;
+  for (int k = 0; k < W; ++k) {
+    s.v[i + k] = simd::Lane(v, k);
+    s.w[i + k] = simd::Lane(w, k);
+    s.x[i + k] = simd::Lane(x, k);
+  }
+}
+
+// Nodes [begin, end), all oriented or none.
+template <int W>
+[[gnu::always_inline]] inline void KickDriftRunLanes(NodeState& s, const NodeLoads& l,
+                                                     std::int64_t begin, std::int64_t end,
+                                                     double dt, bool oriented) {
   const double half = 0.5 * dt;
   std::int64_t i = begin;
+  if (!oriented) {
+    for (; i + W <= end; i += W) KickDriftTranslateLanes<W>(s, l, i, dt, half);
+    for (; i < end; ++i) KickDriftTranslateNode(s, l, i, dt, half);
+    return;
+  }
   for (; i + W <= end; i += W) {
     if (KickDriftLanes<W>(s, l, i, dt, half)) continue;
     for (int k = 0; k < W; ++k) KickDriftNode(s, l, i + k, dt, half);
@@ -326,10 +366,49 @@ template <int W>
 }
 #endif
 
+// The end of the run of nodes from `begin` (before `end`) that are all oriented or all not
+// (NodeState::oriented; empty: all are).
+std::int64_t RunEnd(const NodeState& s, std::int64_t begin, std::int64_t end) {
+  if (s.oriented.empty()) return end;
+  const std::uint8_t* o = s.oriented.data();
+  const std::uint8_t first = o[begin];
+  std::int64_t i = begin + 1;
+  while (i < end && o[i] == first) ++i;
+  return i;
+}
+
+template <class Run>
+inline void ForEachRun(const NodeState& s, std::int64_t begin, std::int64_t end, Run run) {
+  for (std::int64_t i = begin; i < end;) {
+    const std::int64_t stop = RunEnd(s, i, end);
+    run(i, stop, s.oriented.empty() || s.oriented[i] != 0);
+    i = stop;
+  }
+}
+
+#if RUBBLE_SIMD
+template <int W>
+[[gnu::always_inline]] inline void KickDriftRangeLanes(NodeState& s, const NodeLoads& l,
+                                                       std::int64_t begin, std::int64_t end,
+                                                       double dt) {
+  ForEachRun(s, begin, end, [&](std::int64_t b, std::int64_t e, bool oriented) {
+    KickDriftRunLanes<W>(s, l, b, e, dt, oriented);
+  });
+}
+#endif
+
 void KickDriftRangeOneByOne(NodeState& s, const NodeLoads& l, std::int64_t begin, std::int64_t end,
                             double dt) {
   const double half = 0.5 * dt;
-  for (std::int64_t i = begin; i < end; ++i) KickDriftNode(s, l, i, dt, half);
+  ForEachRun(s, begin, end, [&](std::int64_t b, std::int64_t e, bool oriented) {
+    for (std::int64_t i = b; i < e; ++i) {
+      if (oriented) {
+        KickDriftNode(s, l, i, dt, half);
+      } else {
+        KickDriftTranslateNode(s, l, i, dt, half);
+      }
+    }
+  });
 }
 
 // Four lanes in a build for the default x86-64 target, on a CPU with AVX: one function

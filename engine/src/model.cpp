@@ -128,6 +128,12 @@ Model::Model(const Scene& scene) {
       n, m, [&](std::size_t e, int end) { return end == 0 ? elements_[e].n0 : elements_[e].n1; });
   adj_offset_ = std::move(adjacency.offset);
   adj_ = std::move(adjacency.entry);
+  // Orientations are integrated where an element reads them: at its ends (docs/model.md,
+  // "Orientations of loose spheres"), or everywhere if the scene asks.
+  if (!scene.simulation.orient_loose_spheres) {
+    s.oriented.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) s.oriented[i] = adj_offset_[i + 1] > adj_offset_[i];
+  }
 
   loads_ = scene.loads;
   NodeItems loads_at =

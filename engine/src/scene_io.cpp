@@ -404,7 +404,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
   const std::string path = "simulation";
   r.CheckKeys(*t, path,
               {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity",
-               "global_damping", "inertia_scale", "energy_tolerance"});
+               "global_damping", "inertia_scale", "energy_tolerance", "orient_loose_spheres"});
   SimulationOptions s;
   s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kPositive);
   s.dt = r.Number(*t, path, "dt", Range::kPositive);
@@ -436,6 +436,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
     }
     s.inertia_scale = *k;
   }
+  if (const auto b = r.Bool(*t, path, "orient_loose_spheres")) s.orient_loose_spheres = *b;
   return s;
 }
 

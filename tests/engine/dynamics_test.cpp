@@ -308,7 +308,8 @@ INSTANTIATE_TEST_SUITE_P(Integrators, FreeFall,
 // Velocity Verlet's first node loop in SIMD lanes: widths 2 and 4 (where the CPU has AVX) give
 // every node the one-by-one result bit for bit, over ranges that do not start or end on a
 // group of lanes, with held nodes (zero inverse mass), rotations beyond the per-step series
-// and orientations whose norm drifted (both go one by one).
+// and orientations whose norm drifted (both go one by one); also with loose spheres, whose
+// orientation is not integrated.
 TEST(VerletLanes, EveryWidthGivesTheOneByOneResultBitForBit) {
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -354,6 +355,37 @@ TEST(VerletLanes, EveryWidthGivesTheOneByOneResultBitForBit) {
   }
   EXPECT_EQ(ref.x[0], s.x[0]);  // outside the range: untouched
   EXPECT_EQ(ref.x[n - 1], s.x[n - 1]);
+
+  // Loose spheres (NodeState::oriented 0) in runs of 1 to 40 nodes between oriented ones:
+  // their q is not touched, and every width gives every node the one-by-one result; the
+  // translation and spin are those of the all-oriented update above, bit for bit.
+  NodeState mixed = s;
+  mixed.oriented.assign(n, 1);
+  for (std::int64_t i = 0, run = 1; i < n; i += 2 * run, run = run % 40 + 3) {
+    for (std::int64_t k = i; k < std::min(n, i + run); ++k) mixed.oriented[k] = 0;
+  }
+  NodeState mixed_ref = mixed;
+  ASSERT_EQ(VerletKickDrift(mixed_ref, l, begin, end, dt, 1), 1);
+  std::int64_t loose = 0;
+  for (std::int64_t i = begin; i < end; ++i) {
+    ASSERT_EQ(mixed_ref.x[i], ref.x[i]) << "node " << i;
+    ASSERT_EQ(mixed_ref.v[i], ref.v[i]) << "node " << i;
+    ASSERT_EQ(mixed_ref.w[i], ref.w[i]) << "node " << i;
+    const Quat& expected = mixed.oriented[i] ? ref.q[i] : s.q[i];
+    ASSERT_EQ(mixed_ref.q[i].coeffs(), expected.coeffs()) << "node " << i;
+    loose += mixed.oriented[i] == 0;
+  }
+  ASSERT_GT(loose, 100);
+  for (int width : {2, 4}) {
+    NodeState lanes = mixed;
+    VerletKickDrift(lanes, l, begin, end, dt, width);
+    for (std::int64_t i = 0; i < n; ++i) {
+      ASSERT_EQ(lanes.x[i], mixed_ref.x[i]) << "width " << width << ", node " << i;
+      ASSERT_EQ(lanes.v[i], mixed_ref.v[i]) << "width " << width << ", node " << i;
+      ASSERT_EQ(lanes.w[i], mixed_ref.w[i]) << "width " << width << ", node " << i;
+      ASSERT_EQ(lanes.q[i].coeffs(), mixed_ref.q[i].coeffs()) << "width " << width << ", node " << i;
+    }
+  }
 }
 
 }  // namespace

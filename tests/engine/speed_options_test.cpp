@@ -11,6 +11,7 @@
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
+#include "test_scenes.hpp"
 
 namespace rubble {
 namespace {
@@ -225,6 +226,85 @@ RunResult RunToEnd(Simulation& sim, double t_end) {
   control.output_interval = 0.05;
   return RunSimulation(sim, nullptr, control);
 }
+
+// Loose spheres' orientations (simulation.orient_loose_spheres, docs/model.md "Orientations
+// of loose spheres"): spinning loose spheres fall onto a clamped cantilever's nodes off-centre
+// (friction spins the beam's nodes too). By default a loose sphere's q
+// stays at its initial value; with the key its q follows its spin. Positions, velocities and
+// spins of every node, the element nodes' orientations and the energies are the same bit for
+// bit either way: nothing in the model reads a loose sphere's orientation.
+class LooseOrientations : public ::testing::TestWithParam<IntegratorKind> {};
+
+TEST_P(LooseOrientations, AreNotIntegratedAndChangeNothingElse) {
+  const auto make = [](bool orient) {
+    Scene sc = test::LineScene(4, 2.0, 0.1, Vec3::UnitX(), 0.05);
+    for (NodeRecord& r : sc.nodes) r.x.z() = 0.5;
+    sc.simulation.gravity = Vec3(0, 0, -9.81);
+    sc.simulation.integrator = GetParam();
+    sc.simulation.orient_loose_spheres = orient;
+    sc.contact.enabled = true;
+    for (int k = 0; k < 5; ++k) {
+      NodeRecord r;
+      r.id = 100 + k;
+      r.x = Vec3(0.5 * k + 0.02, 0.015 * (k - 2), 0.62 + 0.01 * k);  // above beam node k
+      r.v = Vec3(0.1, 0, -1.5);
+      r.w = Vec3(3.0 + k, -7.0, 11.0);
+      r.radius = 0.05;
+      r.mass = 5.0;
+      sc.nodes.push_back(r);
+    }
+    return sc;
+  };
+  Simulation fixed(make(false), 1), followed(make(true), 1);
+  const double t = 0.1;  // the spheres hit the beam at 0.01-0.02 s
+  const auto steps = static_cast<std::int64_t>(std::ceil(t / fixed.dt()));
+  ASSERT_EQ(fixed.dt(), followed.dt());
+  fixed.Advance(steps);
+  followed.Advance(steps);
+  const NodeState &a = fixed.model().nodes(), &b = followed.model().nodes();
+  ASSERT_EQ(a.oriented.size(), a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE("node " + std::to_string(i));
+    ASSERT_EQ(a.x[i], b.x[i]);
+    ASSERT_EQ(a.v[i], b.v[i]);
+    ASSERT_EQ(a.w[i], b.w[i]);
+    const bool loose = i >= 5;
+    EXPECT_EQ(a.oriented[i], loose ? 0 : 1);
+    if (loose) {
+      EXPECT_EQ(a.q[i].coeffs(), Quat::Identity().coeffs());
+      EXPECT_GT(Quat::Identity().angularDistance(b.q[i]), 0.1);  // it spun (0.23-0.70 rad here)
+      EXPECT_NEAR(b.q[i].norm(), 1.0, 1e-12);
+    } else {
+      EXPECT_EQ(a.q[i].coeffs(), b.q[i].coeffs());
+    }
+  }
+  // The contacts acted: the beam moves and turns, the spheres' spin changed.
+  EXPECT_GT(a.v[4].norm(), 1e-3);
+  EXPECT_GT(Quat::Identity().angularDistance(a.q[4]), 1e-4);
+  EXPECT_GT((a.w[6] - Vec3(4.0, -7.0, 11.0)).norm(), 0.1);
+  const Energies ea = fixed.model().ComputeEnergies(), eb = followed.model().ComputeEnergies();
+  EXPECT_EQ(ea.kinetic, eb.kinetic);
+  EXPECT_EQ(ea.elastic, eb.elastic);
+  EXPECT_EQ(ea.contact_dissipated, eb.contact_dissipated);
+  // The key is a boolean.
+  try {
+    ParseScene(ApplySceneOverrides(kCantilever, "c.toml", {"simulation.orient_loose_spheres=1"},
+                                   "--set"),
+               "c.toml");
+    ADD_FAILURE() << "no InputError";
+  } catch (const InputError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("simulation.orient_loose_spheres"), std::string::npos) << message;
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+  }
+  EXPECT_TRUE(ParseScene(ApplySceneOverrides(kCantilever, "c.toml",
+                                             {"simulation.orient_loose_spheres=true"}, "--set"),
+                         "c.toml")
+                  .simulation.orient_loose_spheres);
+}
+
+INSTANTIATE_TEST_SUITE_P(Integrators, LooseOrientations,
+                         ::testing::Values(IntegratorKind::kGear5, IntegratorKind::kVerlet));
 
 // A frame that vibrates on after the removal with little damping never gets below 1 J in a
 // second; the relative rule (KE below 1 % of its peak for rest_duration) ends it, and only

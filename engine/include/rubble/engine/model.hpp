@@ -26,6 +26,10 @@ struct NodeState {
   std::vector<double> mass, inertia, radius;  // [kg], [kg m^2] (2/5 m r^2), [m]
   std::vector<double> inv_mass, inv_inertia;  // 0 for fixed degrees of freedom
   std::vector<Support> support;
+  // 1 where the integrators update q (an end of an element of the scene: elements are what
+  // read orientations), 0 where q keeps its value and only w is integrated (a loose sphere:
+  // its orientation moves no force). Empty: every node is oriented.
+  std::vector<std::uint8_t> oriented;
   std::size_t size() const { return x.size(); }
 };
 

@@ -56,6 +56,11 @@ struct SimulationOptions {
   // (and contact) ones, i.e. it scales only as far as the rotational modes bound dt; 1 on a
   // mesh whose top mode is translational (docs/model.md).
   bool inertia_scale_auto = false;
+  // Integrate the orientation of spheres that no element joins (loose spheres). Nothing in
+  // the model reads it (contacts use w, not q), so by default it stays at its initial value
+  // and only the angular velocity is integrated (docs/model.md, "Orientations of loose
+  // spheres"); true for run files whose loose spheres' orientations follow their spin.
+  bool orient_loose_spheres = false;
   // Blow-up detection by the energy budget, checked at every frame: the run fails when the
   // total energy has grown by more than this fraction of the energy moved so far (a slowly
   // growing instability never reaches the speed limit); 0 = off.
