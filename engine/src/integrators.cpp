@@ -284,6 +284,39 @@ inline void KickDriftNode(NodeState& s, const NodeLoads& l, std::int64_t i, doub
 }
 
 #if RUBBLE_SIMD
+// KickDriftTranslateNode's v, w and x for nodes i .. i + W in W lanes, not yet stored.
+template <int W>
+struct KickedLanes {
+  simd::V3<simd::Pack<W>> v, w, x;
+};
+
+template <int W>
+[[gnu::always_inline]] inline KickedLanes<W> KickLanes(const NodeState& s, const NodeLoads& l,
+                                                      std::int64_t i, double dt, double half) {
+  using L = simd::Pack<W>;
+  using simd::Splat;
+  const auto load3 = [](const Vec3* p) {
+    return simd::Gather3<L>([&](int k) -> const Vec3& { return p[k]; });
+  };
+  const auto load = [](const double* p) { return simd::Gather<L>([&](int k) { return p[k]; }); };
+  const L h = Splat<L>(half);
+  KickedLanes<W> out;
+  out.v = load3(&s.v[i]) + (h * load(&s.inv_mass[i])) * load3(&l.f[i]);
+  out.w = load3(&s.w[i]) + (h * load(&s.inv_inertia[i])) * load3(&l.t[i]);
+  out.x = load3(&s.x[i]) + Splat<L>(dt) * out.v;
+  return out;
+}
+
+template <int W>
+[[gnu::always_inline]] inline void StoreKicked(NodeState& s, std::int64_t i,
+                                               const KickedLanes<W>& kicked) {
+  for (int k = 0; k < W; ++k) {
+    s.v[i + k] = simd::Lane(kicked.v, k);
+    s.w[i + k] = simd::Lane(kicked.w, k);
+    s.x[i + k] = simd::Lane(kicked.x, k);
+  }
+}
+
 // KickDriftNode for nodes i .. i + W in W lanes, the same operations in the same order
 // (math.hpp's HalfAngleSeries, QuatMul, RenormalizeFactor; Eigen's
 // squared norms: (x^2 + y^2) + z^2 for a Vec3, (x^2 + z^2) + (y^2 + w^2) for a Quat's
@@ -295,15 +328,8 @@ template <int W>
   using L = simd::Pack<W>;
   using V = simd::V3<L>;
   using simd::Splat;
-  const auto load3 = [](const Vec3* p) {
-    return simd::Gather3<L>([&](int k) -> const Vec3& { return p[k]; });
-  };
-  const auto load = [](const double* p) { return simd::Gather<L>([&](int k) { return p[k]; }); };
-  const L h = Splat<L>(half), step = Splat<L>(dt);
-  const V v = load3(&s.v[i]) + (h * load(&s.inv_mass[i])) * load3(&l.f[i]);
-  const V w = load3(&s.w[i]) + (h * load(&s.inv_inertia[i])) * load3(&l.t[i]);
-  const V x = load3(&s.x[i]) + step * v;
-  const V phi = step * w;
+  const KickedLanes<W> kicked = KickLanes<W>(s, l, i, dt, half);
+  const V phi = Splat<L>(dt) * kicked.w;
   const L a2 = simd::SquaredNorm(phi);
   if (!simd::All(a2 < Splat<L>(kHalfAngleSeriesLimit))) return false;
   L c, sh;
@@ -314,36 +340,11 @@ template <int W>
   const L n2 = (q.x * q.x + q.z * q.z) + (q.y * q.y + q.w * q.w);
   if (!simd::All(simd::Abs(n2 - Splat<L>(1.0)) < Splat<L>(kRenormalizeLimit))) return false;
   const L r = RenormalizeFactor(n2);
+  StoreKicked<W>(s, i, kicked);
   for (int k = 0; k < W; ++k) {
-    s.v[i + k] = simd::Lane(v, k);
-    s.w[i + k] = simd::Lane(w, k);
-    s.x[i + k] = simd::Lane(x, k);
     s.q[i + k] = Quat(r[k] * q.w[k], r[k] * q.x[k], r[k] * q.y[k], r[k] * q.z[k]);
   }
   return true;
-}
-
-// KickDriftTranslateNode for nodes i .. i + W in W lanes (no branch: always taken).
-template <int W>
-[[gnu::always_inline]] inline void KickDriftTranslateLanes(NodeState& s, const NodeLoads& l,
-                                                           std::int64_t i, double dt,
-                                                           double half) {
-  using L = simd::Pack<W>;
-  using V = simd::V3<L>;
-  using simd::Splat;
-  const auto load3 = [](const Vec3* p) {
-    return simd::Gather3<L>([&](int k) -> const Vec3& { return p[k]; });
-  };
-  const auto load = [](const double* p) { return simd::Gather<L>([&](int k) { return p[k]; }); };
-  const L h = Splat<L>(half), step = Splat<L>(dt);
-  const V v = load3(&s.v[i]) + (h * load(&s.inv_mass[i])) * load3(&l.f[i]);
-  const V w = load3(&s.w[i]) + (h * load(&s.inv_inertia[i])) * load3(&l.t[i]);
-  const V x = load3(&s.x[i]) + step * v;
-  for (int k = 0; k < W; ++k) {
-    s.v[i + k] = simd::Lane(v, k);
-    s.w[i + k] = simd::Lane(w, k);
-    s.x[i + k] = simd::Lane(x, k);
-  }
 }
 
 // Nodes [begin, end), all oriented or none.
@@ -354,7 +355,7 @@ template <int W>
   const double half = 0.5 * dt;
   std::int64_t i = begin;
   if (!oriented) {
-    for (; i + W <= end; i += W) KickDriftTranslateLanes<W>(s, l, i, dt, half);
+    for (; i + W <= end; i += W) StoreKicked<W>(s, i, KickLanes<W>(s, l, i, dt, half));
     for (; i < end; ++i) KickDriftTranslateNode(s, l, i, dt, half);
     return;
   }
