@@ -292,7 +292,7 @@ struct KickedLanes {
 
 template <int W>
 [[gnu::always_inline]] inline KickedLanes<W> KickLanes(const NodeState& s, const NodeLoads& l,
-                                                      std::int64_t i, double dt, double half) {
+                                                       std::int64_t i, double dt, double half) {
   using L = simd::Pack<W>;
   using simd::Splat;
   const auto load3 = [](const Vec3* p) {

@@ -383,7 +383,8 @@ TEST(VerletLanes, EveryWidthGivesTheOneByOneResultBitForBit) {
       ASSERT_EQ(lanes.x[i], mixed_ref.x[i]) << "width " << width << ", node " << i;
       ASSERT_EQ(lanes.v[i], mixed_ref.v[i]) << "width " << width << ", node " << i;
       ASSERT_EQ(lanes.w[i], mixed_ref.w[i]) << "width " << width << ", node " << i;
-      ASSERT_EQ(lanes.q[i].coeffs(), mixed_ref.q[i].coeffs()) << "width " << width << ", node " << i;
+      ASSERT_EQ(lanes.q[i].coeffs(), mixed_ref.q[i].coeffs())
+          << "width " << width << ", node " << i;
     }
   }
 }

@@ -288,9 +288,9 @@ TEST_P(LooseOrientations, AreNotIntegratedAndChangeNothingElse) {
   EXPECT_EQ(ea.contact_dissipated, eb.contact_dissipated);
   // The key is a boolean.
   try {
-    ParseScene(ApplySceneOverrides(kCantilever, "c.toml", {"simulation.orient_loose_spheres=1"},
-                                   "--set"),
-               "c.toml");
+    ParseScene(
+        ApplySceneOverrides(kCantilever, "c.toml", {"simulation.orient_loose_spheres=1"}, "--set"),
+        "c.toml");
     ADD_FAILURE() << "no InputError";
   } catch (const InputError& e) {
     const std::string message = e.what();
