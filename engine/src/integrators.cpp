@@ -402,12 +402,10 @@ void KickDriftRangeOneByOne(NodeState& s, const NodeLoads& l, std::int64_t begin
                             double dt) {
   const double half = 0.5 * dt;
   ForEachRun(s, begin, end, [&](std::int64_t b, std::int64_t e, bool oriented) {
-    for (std::int64_t i = b; i < e; ++i) {
-      if (oriented) {
-        KickDriftNode(s, l, i, dt, half);
-      } else {
-        KickDriftTranslateNode(s, l, i, dt, half);
-      }
+    if (oriented) {
+      for (std::int64_t i = b; i < e; ++i) KickDriftNode(s, l, i, dt, half);
+    } else {
+      for (std::int64_t i = b; i < e; ++i) KickDriftTranslateNode(s, l, i, dt, half);
     }
   });
 }

@@ -48,6 +48,18 @@ material = "steel"
 section = "bar"
 )";
 
+// The InputError message of kCantilever with the override `item`, which must fail validation
+// ("" and a test failure if it does not).
+std::string ValidationError(const std::string& item) {
+  try {
+    ParseScene(ApplySceneOverrides(kCantilever, "c.toml", {item}, "--set"), "c.toml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << item << ": no InputError";
+  return "";
+}
+
 TEST(SceneOverrides, SetNumbersStringsArraysAndNewTables) {
   const std::string text =
       ApplySceneOverrides(kCantilever, "c.toml",
@@ -184,18 +196,11 @@ TEST(InertiaScale, AutoScalesOnlyAsFarAsTheRotationalModesBoundDt) {
   EXPECT_EQ(slender.EstimateStability().mode, StabilityMode::kTranslational);
   EXPECT_NEAR(slender.nodes().inertia[1], i1, 1e-15);
 
-  try {
-    ParseScene(
-        ApplySceneOverrides(kCantilever, "c.toml", {"simulation.inertia_scale=\"fast\""}, "--set"),
-        "c.toml");
-    FAIL() << "no InputError";
-  } catch (const InputError& e) {
-    const std::string message = e.what();
-    EXPECT_NE(message.find("simulation.inertia_scale"), std::string::npos) << message;
-    EXPECT_NE(message.find("fast"), std::string::npos) << message;
-    EXPECT_NE(message.find("auto"), std::string::npos) << message;
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-  }
+  const std::string message = ValidationError("simulation.inertia_scale=\"fast\"");
+  EXPECT_NE(message.find("simulation.inertia_scale"), std::string::npos) << message;
+  EXPECT_NE(message.find("fast"), std::string::npos) << message;
+  EXPECT_NE(message.find("auto"), std::string::npos) << message;
+  EXPECT_EQ(message.find('\n'), std::string::npos) << message;
 }
 
 Scene SmallFrame(int n_column = 3) {
@@ -287,16 +292,9 @@ TEST_P(LooseOrientations, AreNotIntegratedAndChangeNothingElse) {
   EXPECT_EQ(ea.elastic, eb.elastic);
   EXPECT_EQ(ea.contact_dissipated, eb.contact_dissipated);
   // The key is a boolean.
-  try {
-    ParseScene(
-        ApplySceneOverrides(kCantilever, "c.toml", {"simulation.orient_loose_spheres=1"}, "--set"),
-        "c.toml");
-    ADD_FAILURE() << "no InputError";
-  } catch (const InputError& e) {
-    const std::string message = e.what();
-    EXPECT_NE(message.find("simulation.orient_loose_spheres"), std::string::npos) << message;
-    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-  }
+  const std::string message = ValidationError("simulation.orient_loose_spheres=1");
+  EXPECT_NE(message.find("simulation.orient_loose_spheres"), std::string::npos) << message;
+  EXPECT_EQ(message.find('\n'), std::string::npos) << message;
   EXPECT_TRUE(ParseScene(ApplySceneOverrides(kCantilever, "c.toml",
                                              {"simulation.orient_loose_spheres=true"}, "--set"),
                          "c.toml")
