@@ -8,7 +8,6 @@
 // 2 x 2 x 2 frame with plasticity, failures, contacts and the ground, equilibrated dynamically
 // before a column is removed, so the resumed parts cover the protocol's phases, element
 // failures and the contact list with pairs freed by failures.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>
 #include <sys/wait.h>
@@ -31,6 +30,7 @@
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
 #include "test_files.hpp"
+#include "test_process.hpp"
 
 namespace rubble {
 namespace {
@@ -39,48 +39,12 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
 using test::ReadText;
+using test::RunRubble;
 using test::ScopedDir;
+using test::SpawnRubble;
+using test::WaitRubble;
 
-// Starts `rubble args...` with stdout to /dev/null and stderr to `err`; returns its pid.
-pid_t Spawn(const std::vector<std::string>& args, const fs::path& err) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 2);
-    const int null = ::open("/dev/null", O_WRONLY);
-    ::dup2(null, 1);
-    std::vector<char*> argv;
-    static std::string binary = RUBBLE_BINARY;
-    argv.push_back(binary.data());
-    std::vector<std::string> copy = args;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(binary.c_str(), argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-struct Exit {
-  int code = -1;  // exit status, -1 when killed by a signal
-  int signal = 0;
-  std::string err;
-};
-
-Exit Wait(pid_t pid, const fs::path& err) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  Exit e;
-  if (WIFEXITED(status)) e.code = WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) e.signal = WTERMSIG(status);
-  e.err = ReadText(err);
-  return e;
-}
-
-Exit Rubble(const std::vector<std::string>& args, const fs::path& dir) {
-  const fs::path err = dir / "stderr.txt";
-  return Wait(Spawn(args, err), err);
-}
+using Exit = test::ChildExit;
 
 // Frames listed in the XDMF sidecar, which grows by one grid after each flushed frame.
 int SidecarFrames(const fs::path& xmf) {
@@ -109,7 +73,7 @@ bool SignalAtFrame(pid_t pid, const fs::path& out, const fs::path& err, int fram
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   ::kill(pid, sig);
-  *exit = Wait(pid, err);
+  *exit = WaitRubble(pid, err);
   return true;
 }
 
@@ -251,7 +215,7 @@ void KillResumeCompare(const std::string& integrator, int first, int second) {
   const fs::path& dir = scoped.path;
   const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5";
   const Exit r =
-      Rubble(RunArgs(ref, integrator, {"--summary-json", (dir / "ref.json").string()}), dir);
+      RunRubble(RunArgs(ref, integrator, {"--summary-json", (dir / "ref.json").string()}), dir);
   ASSERT_EQ(r.code, 0) << r.err;
   const Json ref_summary = Json::parse(ReadText(dir / "ref.json"));
   EXPECT_GT(ref_summary["failed_elements"].get<int>(), 0) << "no failures to resume across";
@@ -259,21 +223,22 @@ void KillResumeCompare(const std::string& integrator, int first, int second) {
 
   const fs::path err = dir / "cut.err";
   Exit e;
-  ASSERT_TRUE(SignalAtFrame(Spawn(RunArgs(cut, integrator, {"--checkpoint-interval", "0"}), err),
-                            cut, err, first, SIGKILL, &e))
+  ASSERT_TRUE(
+      SignalAtFrame(SpawnRubble(RunArgs(cut, integrator, {"--checkpoint-interval", "0"}), err), cut,
+                    err, first, SIGKILL, &e))
       << "the run ended before it was killed: " << e.err;
   EXPECT_EQ(e.signal, SIGKILL) << e.err;
   EXPECT_EQ(RunReader(cut.string()).Status(), "running");
 
   const std::vector<std::string> resume = {"--resume", "--checkpoint-interval", "0"};
-  ASSERT_TRUE(
-      SignalAtFrame(Spawn(RunArgs(cut, integrator, resume), err), cut, err, second, SIGTERM, &e))
+  ASSERT_TRUE(SignalAtFrame(SpawnRubble(RunArgs(cut, integrator, resume), err), cut, err, second,
+                            SIGTERM, &e))
       << "the resumed run ended before it was stopped: " << e.err;
   EXPECT_EQ(e.code, 1) << e.err;
   EXPECT_NE(e.err.find("rubble: resuming"), std::string::npos) << e.err;
   EXPECT_EQ(RunReader(cut.string()).Status(), "interrupted");
 
-  const Exit done = Rubble(
+  const Exit done = RunRubble(
       RunArgs(cut, integrator, With(resume, {"--summary-json", (dir / "cut.json").string()})), dir);
   ASSERT_EQ(done.code, 0) << done.err;
   ExpectSameRun(ref, cut);
@@ -301,17 +266,17 @@ Exit InterruptAfterFrames(const fs::path& out, const std::string& output_interva
   fs::path err = out, xmf = out;
   err.replace_extension(".err");
   xmf.replace_extension(".xmf");
-  const pid_t pid = Spawn(RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), err);
+  const pid_t pid = SpawnRubble(RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), err);
   while (SidecarFrames(xmf) < frames) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   ::kill(pid, SIGTERM);
-  return Wait(pid, err);
+  return WaitRubble(pid, err);
 }
 
 TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5";
-  const Exit r = Rubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "1.5"), dir);
+  const Exit r = RunRubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "1.5"), dir);
   ASSERT_EQ(r.code, 0) << r.err;
   // Right after frame 0: the run stops at the end of its first chunk or soon after.
   const Exit e = InterruptAfterFrames(cut, "1.5", 1);
@@ -326,7 +291,7 @@ TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
     EXPECT_EQ(cp->step % 200, 0);
     EXPECT_GT(cp->step, 0);
   }
-  const Exit done = Rubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "1.5"), dir);
+  const Exit done = RunRubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "1.5"), dir);
   ASSERT_EQ(done.code, 0) << done.err;
   ExpectSameRun(ref, cut);
 }
@@ -340,7 +305,7 @@ TEST(Resume, UnreadableViewsAreRebuilt) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5";
-  const Exit r = Rubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "0.02"), dir);
+  const Exit r = RunRubble(RunArgs(ref, "verlet", {"--t-end", "1.5"}, "0.02"), dir);
   ASSERT_EQ(r.code, 0) << r.err;
   const Exit e = InterruptAfterFrames(cut, "0.02", 5);
   ASSERT_EQ(e.code, 1) << "the run was not interrupted: " << e.err;
@@ -362,7 +327,7 @@ TEST(Resume, UnreadableViewsAreRebuilt) {
     EXPECT_LE(H5Lexists(file, "/xdmf/frame_000000", H5P_DEFAULT), 0) << "not damaged";
     H5Fclose(file);
   }
-  const Exit done = Rubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "0.02"), dir);
+  const Exit done = RunRubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "0.02"), dir);
   ASSERT_EQ(done.code, 0) << done.err;
   ExpectSameRun(ref, cut);
 }
@@ -450,10 +415,11 @@ TEST(Resume, RefusalsAreOneLineAndLeaveTheFileAlone) {
   const fs::path out = dir / "run.h5", err = dir / "run.err";
   // Killed before its first checkpoint (300 s of wall time): nothing to resume from.
   Exit e;
-  ASSERT_TRUE(SignalAtFrame(Spawn(RunArgs(out, "verlet"), err), out, err, 3, SIGKILL, &e)) << e.err;
+  ASSERT_TRUE(SignalAtFrame(SpawnRubble(RunArgs(out, "verlet"), err), out, err, 3, SIGKILL, &e))
+      << e.err;
   std::string before = Bytes(out);
   auto refused = [&](const std::vector<std::string>& args, const std::string& what) {
-    const Exit r = Rubble(args, dir);
+    const Exit r = RunRubble(args, dir);
     EXPECT_EQ(r.code, 2) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_EQ(r.err.rfind("rubble: error: ", 0), 0u) << r.err;
@@ -463,10 +429,13 @@ TEST(Resume, RefusalsAreOneLineAndLeaveTheFileAlone) {
   refused(RunArgs(out, "verlet", {"--resume"}),
           out.string() + ": cannot resume: it holds no checkpoint");
 
-  // With checkpoints: killed after a few frames.
-  ASSERT_TRUE(
-      SignalAtFrame(Spawn(RunArgs(out, "verlet", {"--force", "--checkpoint-interval", "0"}), err),
-                    out, err, 5, SIGKILL, &e))
+  // With checkpoints: killed after a few frames. The killed run's sidecar goes first: its
+  // frames (3 or more) would count as the new run's before that rewrites it.
+  fs::path xmf = out;
+  fs::remove(xmf.replace_extension(".xmf"));
+  ASSERT_TRUE(SignalAtFrame(
+      SpawnRubble(RunArgs(out, "verlet", {"--force", "--checkpoint-interval", "0"}), err), out, err,
+      5, SIGKILL, &e))
       << e.err;
   before = Bytes(out);
   refused(With(RunArgs(out, "verlet", {"--resume"}), {"--set", "frame.alpha=0.61"}),
@@ -482,7 +451,7 @@ TEST(Resume, RefusalsAreOneLineAndLeaveTheFileAlone) {
   refused(RunArgs(out, "verlet"), "exists (pass --force to overwrite it)");
 
   // A completed run is not resumed.
-  const Exit done = Rubble(RunArgs(out, "verlet", {"--resume"}), dir);
+  const Exit done = RunRubble(RunArgs(out, "verlet", {"--resume"}), dir);
   ASSERT_EQ(done.code, 0) << done.err;
   before = Bytes(out);
   refused(RunArgs(out, "verlet", {"--resume"}),

@@ -20,6 +20,7 @@
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
 #include "test_files.hpp"
+#include "test_process.hpp"
 
 namespace rubble {
 namespace {
@@ -31,46 +32,8 @@ using test::ScopedDir;
 
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
-struct Result {
-  int code = -1;  // exit status; -1 when killed by a signal
-  int signal = 0;
-  std::string err;  // stderr
-};
-
-// Runs `rubble args...` in a child process, stderr to a file; with `file_limit` > 0 under
-// RLIMIT_FSIZE of that many bytes and SIGXFSZ ignored (as `ulimit -f` in a shell that traps
-// XFSZ): a write beyond the limit then fails with EFBIG, as on a full device.
-Result Rubble(const std::vector<std::string>& args, const fs::path& dir, long file_limit = 0) {
-  const fs::path err_path = dir / "stderr.txt";
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 2);
-    const int null = ::open("/dev/null", O_WRONLY);
-    ::dup2(null, 1);
-    if (file_limit > 0) {
-      std::signal(SIGXFSZ, SIG_IGN);
-      struct rlimit lim {};
-      lim.rlim_cur = lim.rlim_max = static_cast<rlim_t>(file_limit);
-      ::setrlimit(RLIMIT_FSIZE, &lim);
-    }
-    std::vector<char*> argv;
-    static std::string binary = RUBBLE_BINARY;
-    argv.push_back(binary.data());
-    std::vector<std::string> copy = args;
-    for (auto& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(binary.c_str(), argv.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  Result r;
-  if (WIFEXITED(status)) r.code = WEXITSTATUS(status);
-  if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
-  r.err = ReadText(err_path);
-  return r;
-}
+using Result = test::ChildExit;
+using test::RunRubble;
 
 // The last line of `text` (without its newline).
 std::string LastLine(const std::string& text) {
@@ -108,7 +71,7 @@ TEST(WriteErrors, FileSizeLimitMidRunFailsWithExit1AndKeepsTheFrames) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const fs::path out = dir / "c.h5";
-  const Result r = Rubble(ManyFrames(out), dir, 1000 * 1024);
+  const Result r = RunRubble(ManyFrames(out), dir, {.file_size = 1000 * 1024});
   EXPECT_EQ(r.signal, 0) << r.err;
   EXPECT_EQ(r.code, 1) << r.err;
   const std::string last = LastLine(r.err);
@@ -127,7 +90,7 @@ TEST(WriteErrors, FileSizeLimitAtTheFirstFrameFailsWithExit1AndOneLine) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const fs::path out = dir / "c.h5";
-  const Result r = Rubble(ManyFrames(out), dir, 100 * 1024);
+  const Result r = RunRubble(ManyFrames(out), dir, {.file_size = 100 * 1024});
   EXPECT_EQ(r.signal, 0) << r.err;
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(LastLine(r.err).rfind("rubble: error: " + out.string() + ": ", 0), 0u) << r.err;
@@ -208,9 +171,9 @@ TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
 TEST(Progress, ToAFileEndsWithOneLineAtTheEnd) {
   const ScopedDir scoped;
   const Result r =
-      Rubble({"run", Cantilever(), "-o", (scoped.path / "c.h5").string(), "--t-end", "0.01",
-              "--set", "simulation.output_interval=0.01"},  // the last frame at the end
-             scoped.path);
+      RunRubble({"run", Cantilever(), "-o", (scoped.path / "c.h5").string(), "--t-end", "0.01",
+                 "--set", "simulation.output_interval=0.01"},  // the last frame at the end
+                scoped.path);
   ASSERT_EQ(r.code, 0) << r.err;
   std::size_t at_end = 0, pos = 0;
   while ((pos = r.err.find("(100%)", pos)) != std::string::npos) {
@@ -227,9 +190,9 @@ TEST(OneWriter, ExistingOutputNeedsForce) {
   const fs::path out = dir / "c.h5";
   const std::vector<std::string> args{"run", Cantilever(), "-o",  out.string(),
                                       "-q",  "--t-end",    "0.01"};
-  ASSERT_EQ(Rubble(args, dir).code, 0);
+  ASSERT_EQ(RunRubble(args, dir).code, 0);
   const auto size = fs::file_size(out);
-  const Result again = Rubble(args, dir);
+  const Result again = RunRubble(args, dir);
   EXPECT_EQ(again.code, 2);
   EXPECT_EQ(Lines(again.err), 1u) << again.err;
   EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
@@ -237,13 +200,13 @@ TEST(OneWriter, ExistingOutputNeedsForce) {
   EXPECT_EQ(fs::file_size(out), size);
   std::vector<std::string> forced = args;
   forced.push_back("--force");
-  EXPECT_EQ(Rubble(forced, dir).code, 0);
+  EXPECT_EQ(RunRubble(forced, dir).code, 0);
   // The summary too, beside a new run file.
   const fs::path json = dir / "c.json";
   WriteText(json, "{}\n");
-  const Result refused = Rubble({"run", Cantilever(), "-o", (dir / "new.h5").string(), "-q",
-                                 "--t-end", "0.01", "--summary-json", json.string()},
-                                dir);
+  const Result refused = RunRubble({"run", Cantilever(), "-o", (dir / "new.h5").string(), "-q",
+                                    "--t-end", "0.01", "--summary-json", json.string()},
+                                   dir);
   EXPECT_EQ(refused.code, 2);
   EXPECT_NE(refused.err.find("--summary-json"), std::string::npos) << refused.err;
   EXPECT_EQ(ReadText(json), "{}\n");
@@ -257,7 +220,7 @@ TEST(OneWriter, OutputIsNeverTheSceneFile) {
   fs::copy_file(Cantilever(), scene);
   const std::string text = ReadText(scene);
   for (const std::string& out : {scene.string(), (dir / "." / "self.toml").string()}) {
-    const Result r = Rubble({"run", scene.string(), "-o", out, "--force", "-q"}, dir);
+    const Result r = RunRubble({"run", scene.string(), "-o", out, "--force", "-q"}, dir);
     EXPECT_EQ(r.code, 2);
     EXPECT_EQ(Lines(r.err), 1u) << r.err;
     EXPECT_NE(r.err.find("scene"), std::string::npos) << r.err;
@@ -265,7 +228,7 @@ TEST(OneWriter, OutputIsNeverTheSceneFile) {
   // Through a hard link: the same inode under another name.
   const fs::path link = dir / "link.h5";
   fs::create_hard_link(scene, link);
-  const Result r = Rubble({"run", scene.string(), "-o", link.string(), "--force", "-q"}, dir);
+  const Result r = RunRubble({"run", scene.string(), "-o", link.string(), "--force", "-q"}, dir);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(ReadText(scene), text);
 }
@@ -280,13 +243,13 @@ TEST(OneWriter, SecondRunOnALockedPathIsRefused) {
   const int fd = ::open((dir / "busy.xmf").c_str(), O_RDWR | O_CREAT, 0644);
   ASSERT_GE(fd, 0);
   ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
-  const Result r = Rubble(args, dir);
+  const Result r = RunRubble(args, dir);
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(Lines(r.err), 1u) << r.err;
   EXPECT_NE(r.err.find("another rubble run"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
   ::close(fd);
-  EXPECT_EQ(Rubble(args, dir).code, 0);
+  EXPECT_EQ(RunRubble(args, dir).code, 0);
 }
 
 TEST(OneWriter, RunWriterHoldsItsPathUntilClose) {
@@ -384,7 +347,7 @@ TEST(MeaninglessValues, CliGivesOneLineAndExit2) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const Result r =
-      Rubble({"run", Cantilever(), "-o", (dir / "x.h5").string(), "--t-end", "1e300"}, dir);
+      RunRubble({"run", Cantilever(), "-o", (dir / "x.h5").string(), "--t-end", "1e300"}, dir);
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(Lines(r.err), 1u) << r.err;
   EXPECT_NE(r.err.find("--t-end: value '1e+300'"), std::string::npos) << r.err;
@@ -415,7 +378,7 @@ TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
       {{"--quiet", "run", Cantilever(), "-o", out}, {"unknown option '--quiet'"}},
   };
   for (const Case& c : cases) {
-    const Result r = Rubble(c.args, dir);
+    const Result r = RunRubble(c.args, dir);
     std::string cmd;
     for (const auto& a : c.args) cmd += a + " ";
     EXPECT_EQ(r.code, 2) << cmd << "\n" << r.err;
@@ -433,7 +396,7 @@ TEST(UsageErrors, AnalyzeAndRenderCheckTheirOutputsFirst) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const fs::path run = dir / "r.h5";
-  ASSERT_EQ(Rubble({"run", Cantilever(), "-o", run.string(), "-q", "--t-end", "0.01"}, dir).code,
+  ASSERT_EQ(RunRubble({"run", Cantilever(), "-o", run.string(), "-q", "--t-end", "0.01"}, dir).code,
             0);
   const fs::path blocker = dir / "plain-file";
   WriteText(blocker, "x\n");
@@ -448,9 +411,9 @@ TEST(UsageErrors, AnalyzeAndRenderCheckTheirOutputsFirst) {
       {{"render", run.string(), "--out", (blocker / "frames").string()}, "--out"},
   };
   for (const Case& c : cases) {
-    const Result help = Rubble({c.args[0], "--help"}, dir);
+    const Result help = RunRubble({c.args[0], "--help"}, dir);
     if (help.code != 0) continue;  // built without this subcommand
-    const Result r = Rubble(c.args, dir);
+    const Result r = RunRubble(c.args, dir);
     EXPECT_EQ(r.code, 2) << c.option << "\n" << r.err;
     EXPECT_EQ(Lines(r.err), 1u) << r.err;
     EXPECT_NE(r.err.find(c.option + ": value '"), std::string::npos) << r.err;
@@ -466,36 +429,11 @@ TEST(UsageErrors, OutOfMemoryNamesTheScene) {
   const ScopedDir scoped;
   const fs::path& dir = scoped.path;
   const std::string scene = std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml";
-  const fs::path err_path = dir / "stderr.txt";
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int fd = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, 2);
-    struct rlimit lim {};
-    lim.rlim_cur = lim.rlim_max = 1536ul << 20;  // 1.5 GiB of address space
-    ::setrlimit(RLIMIT_AS, &lim);
-    std::string binary = RUBBLE_BINARY;
-    std::vector<std::string> args{binary,
-                                  "run",
-                                  scene,
-                                  "-o",
-                                  (dir / "huge.h5").string(),
-                                  "--set",
-                                  "frame.cells=[60,60,36]",
-                                  "-q",
-                                  "--threads",
-                                  "1"};
-    std::vector<char*> argv;
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(binary.c_str(), argv.data());
-    ::_exit(127);
-  }
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  const std::string err = ReadText(err_path);
-  ASSERT_TRUE(WIFEXITED(status)) << err;
-  EXPECT_EQ(WEXITSTATUS(status), 2) << err;
+  const Result r = RunRubble({"run", scene, "-o", (dir / "huge.h5").string(), "--set",
+                              "frame.cells=[60,60,36]", "-q", "--threads", "1"},
+                             dir, {.address_space = 1536l << 20});  // 1.5 GiB
+  const std::string& err = r.err;
+  EXPECT_EQ(r.code, 2) << "signal " << r.signal << ": " << err;
   EXPECT_EQ(Lines(err), 1u) << err;
   EXPECT_NE(err.find("frame-4x4x4.toml"), std::string::npos) << err;
   EXPECT_NE(err.find("out of memory"), std::string::npos) << err;
