@@ -9,6 +9,7 @@
 #include <string>
 
 #include "analysis/scenes.hpp"
+#include "common/test_files.hpp"
 #include "rubble/analysis/report.hpp"
 
 namespace rubble::analysis {
@@ -20,12 +21,7 @@ using testing::TempDir;
 
 constexpr double kTol = 1e-12;
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using rubble::test::ReadText;
 
 int CountLines(const std::string& text) {
   int lines = 0;

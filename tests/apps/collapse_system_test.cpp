@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
 #include "rubble/engine/outcomes.hpp"
 #include "rubble/engine/run_file.hpp"
 
@@ -48,12 +49,7 @@ constexpr double kEnergyClosureTol = 0.01;
 // 1 vs 2 threads: energy series differences, relative to the energy moved (measured 5e-16).
 constexpr double kThreadEnergyTol = 1e-12;
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using rubble::test::ReadText;
 
 // The small frame's overrides (each a `--set KEY=VALUE`).
 const std::vector<std::string> kOverrides = {

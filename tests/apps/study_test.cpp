@@ -14,16 +14,13 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using rubble::test::ReadText;
 
 // CSV rows as maps by header name (the study writes no commas inside cells but in `choice`).
 std::vector<std::map<std::string, std::string>> ReadCsv(const fs::path& path) {

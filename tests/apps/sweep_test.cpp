@@ -13,17 +13,14 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using rubble::test::ReadText;
 
 class Sweep : public ::testing::Test {
  protected:

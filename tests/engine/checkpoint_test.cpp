@@ -29,8 +29,8 @@
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
-#include "test_files.hpp"
-#include "test_process.hpp"
+#include "common/test_files.hpp"
+#include "common/test_process.hpp"
 
 namespace rubble {
 namespace {

@@ -25,6 +25,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/test_files.hpp"
+
 namespace rubble {
 namespace {
 
@@ -158,12 +160,7 @@ void WriteRun(const std::string& path, const RunStatic& run, int frames,
   writer.Close(status);
 }
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using rubble::test::ReadText;
 
 // Runs `command` through the shell; returns its exit status and appends its stdout to `out`.
 int RunCommand(const std::string& command, std::string* out) {

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/render/image.hpp"
 #include "rubble/render/run_render.hpp"
@@ -32,12 +33,7 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using rubble::test::ReadText;
 
 class FragmentsMatchAnalysis : public ::testing::Test {
  protected:

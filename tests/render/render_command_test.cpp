@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/render/collapse_renderer.hpp"
 #include "rubble/render/element_fields.hpp"
@@ -124,12 +125,7 @@ struct Result {
   std::string out, err;
 };
 
-std::string ReadText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using rubble::test::ReadText;
 
 class RenderCommandTest : public ::testing::Test {
  protected:

@@ -1,4 +1,4 @@
-// The `rubble` binary (RUBBLE_BINARY) in a child process, for the engine's CLI tests: stdout to
+// The `rubble` binary (RUBBLE_BINARY) in a child process, for the CLI tests: stdout to
 // /dev/null, stderr to a file, optional resource limits, and how the child ended.
 #pragma once
 
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "test_files.hpp"
+#include "common/test_files.hpp"
 
 namespace rubble::test {
 

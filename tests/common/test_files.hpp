@@ -1,4 +1,4 @@
-// Files for the engine tests: a scoped temporary directory and whole-file reads.
+// Files for the tests of every module: a scoped temporary directory and whole-file reads.
 #pragma once
 
 #include <unistd.h>
