@@ -16,11 +16,11 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
+#include "common/test_process.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
-#include "common/test_files.hpp"
-#include "common/test_process.hpp"
 
 namespace rubble {
 namespace {
