@@ -178,8 +178,9 @@ void GenerateFrame(const FrameParams& p, Scene& scene) {
     area.push_back(0.0);
     return static_cast<int>(scene.nodes.size() - 1);
   };
-  // Column and beam elements lump half their mass on each end; slab elements carry no mass
-  // (the slab is lumped by portions below, or the two grid directions would count it twice).
+  // Column and beam elements lump half their mass on each end. Slab elements carry none with
+  // slab_mass = "portions" (the slab is lumped by portions below, or the two grid directions
+  // would count it twice); with "elements" they lump half theirs too, as Eq. (1) reads.
   auto add_element = [&](int n0, int n1, int section, MemberKind kind, int storey, double length,
                          bool lump_mass) {
     ElementRecord e;
@@ -210,7 +211,8 @@ void GenerateFrame(const FrameParams& p, Scene& scene) {
 
   std::vector<std::vector<int>> column_nodes(column_count);
   std::vector<int> floor(static_cast<std::size_t>(gx_count) * gy_count);
-  const double portion_mass = density * g.L_s * g.L_s * g.h_s;
+  const bool slab_elements_mass = p.slab_mass == SlabMass::kElements;
+  const double portion_mass = slab_elements_mass ? 0.0 : density * g.L_s * g.L_s * g.h_s;
   const double cell_area = g.L_s * g.L_s;
   for (int s = 1; s <= nz; ++s) {
     const double z0 = (s - 1) * p.H;
@@ -260,7 +262,8 @@ void GenerateFrame(const FrameParams& p, Scene& scene) {
       const bool beam = gy % nb == 0;
       for (int gx = 0; gx + 1 < gx_count; ++gx) {
         add_element(floor_node(gx, gy), floor_node(gx + 1, gy), beam ? kBeamSection : kSlabSection,
-                    beam ? MemberKind::kBeam : MemberKind::kSlab, s, g.L_s, beam);
+                    beam ? MemberKind::kBeam : MemberKind::kSlab, s, g.L_s,
+                    beam || slab_elements_mass);
       }
     }
     // Y-direction elements.
@@ -268,7 +271,8 @@ void GenerateFrame(const FrameParams& p, Scene& scene) {
       const bool beam = gx % nb == 0;
       for (int gy = 0; gy + 1 < gy_count; ++gy) {
         add_element(floor_node(gx, gy), floor_node(gx, gy + 1), beam ? kBeamSection : kSlabSection,
-                    beam ? MemberKind::kBeam : MemberKind::kSlab, s, g.L_s, beam);
+                    beam ? MemberKind::kBeam : MemberKind::kSlab, s, g.L_s,
+                    beam || slab_elements_mass);
       }
     }
     // Slab portions L_s x L_s x h_s and the floor's tributary areas: a quarter to each corner.

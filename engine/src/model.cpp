@@ -202,7 +202,9 @@ void Model::BuildPlasticity(const Scene& scene) {
     p.beta = opt.beta;
     p.eps_th = mat.eps_us;
     p.eps_thc = mat.eps_uc;
-    p.phi_th = 2.0 * mat.eps_us * b.L0 / sec.h;
+    p.phi_th = opt.rotation_threshold == RotationThreshold::kTable
+                   ? 2.0 * mat.eps_us                  // the table's "~ 2 eps_u,s"
+                   : 2.0 * mat.eps_us * b.L0 / sec.h;  // 2 eps_u,s L^e / h^e
     p.failure = opt.failure;
     p.rotation_resultant = opt.rotation_resultant;  // the same for every element: not a key
     const std::array<double, 12> key = {

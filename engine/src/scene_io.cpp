@@ -443,7 +443,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
 PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
                                  const std::optional<FrameParams>& frame) {
   const std::string path = "plasticity";
-  r.CheckKeys(t, path, {"beta", "psi", "failure", "failure_rotation"});
+  r.CheckKeys(t, path, {"beta", "psi", "failure", "failure_rotation", "rotation_threshold"});
   PlasticityOptions p;
   p.enabled = true;
   if (frame) p.beta = frame->beta;
@@ -462,6 +462,13 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
              "expected \"max\" or \"resultant\"");
     }
     p.rotation_resultant = *name == "resultant";
+  }
+  if (const auto name = r.String(t, path, "rotation_threshold")) {
+    if (*name != "exact" && *name != "table") {
+      r.Fail(Join(path, "rotation_threshold"), *t.get("rotation_threshold"),
+             "expected \"exact\" or \"table\"");
+    }
+    p.rotation_threshold = *name == "table" ? RotationThreshold::kTable : RotationThreshold::kExact;
   }
   return p;
 }
@@ -594,10 +601,10 @@ void ReadMaterialFields(const Reader& r, const toml::table& t, std::string_view 
 
 FrameParams ReadFrame(const Reader& r, const toml::table& t) {
   const std::string path = "frame";
-  r.CheckKeys(
-      t, path,
-      {"cells", "L", "H", "alpha", "beta", "lambda_c", "lambda_b", "lambda_s", "delta_c", "delta_b",
-       "rho_c", "rho_b", "rho_s", "dead_load", "live_load", "n_column", "n_beam", "concrete"});
+  r.CheckKeys(t, path,
+              {"cells", "L", "H", "alpha", "beta", "lambda_c", "lambda_b", "lambda_s", "delta_c",
+               "delta_b", "rho_c", "rho_b", "rho_s", "dead_load", "live_load", "n_column", "n_beam",
+               "concrete", "slab_mass"});
   FrameParams p;
   if (const toml::node* cells = t.get("cells")) {
     const auto* array = cells->as_array();
@@ -638,6 +645,12 @@ FrameParams ReadFrame(const Reader& r, const toml::table& t) {
       if (n < 0) r.Fail(Join(path, key), *node, "must be >= 1 (or 0 = automatic)");
       (std::string_view(key) == "n_column" ? p.n_column : p.n_beam) = n;
     }
+  }
+  if (const auto name = r.String(t, path, "slab_mass")) {
+    if (*name != "portions" && *name != "elements") {
+      r.Fail(Join(path, "slab_mass"), *t.get("slab_mass"), "expected \"portions\" or \"elements\"");
+    }
+    p.slab_mass = *name == "elements" ? SlabMass::kElements : SlabMass::kPortions;
   }
   if (const toml::table* concrete = r.Table(t, path, "concrete")) {
     r.CheckKeys(*concrete, "frame.concrete", {RUBBLE_MATERIAL_KEYS});

@@ -65,6 +65,9 @@ const std::vector<std::string> kOverrides = {
     // The scene was chosen (partial collapse) with the rotational inertia x 4; the example's
     // "auto" gives 1 on this coarse mesh, and with it the frame collapses totally.
     "simulation.inertia_scale=4",
+    // ... and with phi^th read "exact" (2 eps_u,s L^e / h^e: 2.8 rad for this mesh's long slab
+    // elements); with the table's 0.1 rad for every element its slabs break and it falls whole.
+    "plasticity.rotation_threshold=\"exact\"",
 };
 
 class CollapseSystem : public ::testing::Test {

@@ -149,6 +149,34 @@ TEST(GenerateFrame, NodeMassesFollowEquationOne) {
   }
 }
 
+// frame.slab_mass = "elements" reads Eq. (1) literally: every slab element (section L_s x h_s,
+// length L_s) lumps half its mass on each end, so a slab node gets two portions (four half
+// elements) instead of four quarter portions, the dead load is unchanged, and the floor's slab
+// mass grows by the ratio of slab elements to cells, 2 (n_b - 1) n_b / n_b^2 per panel.
+TEST(GenerateFrame, SlabMassReadings) {
+  FrameParams p = Cells(2, 1, 1, 1.0);
+  const FrameGeometry g = ComputeFrameGeometry(p);
+  const Scene portions = Generate(p);
+  p.slab_mass = SlabMass::kElements;
+  const Scene elements = Generate(p);
+  ASSERT_EQ(portions.nodes.size(), elements.nodes.size());
+  const double portion = p.concrete.density * g.L_s * g.L_s * g.h_s;
+  const double cell = g.L_s * g.L_s;
+  double added = 0.0;
+  for (std::size_t n = 0; n < portions.nodes.size(); ++n) {
+    const NodeRecord& node = elements.nodes[n];
+    if (node.kind == MemberKind::kSlab) {
+      EXPECT_NEAR(*node.mass, 2.0 * portion + p.dead_load * cell, 1e-9) << "node " << n;
+    }
+    added += *node.mass - *portions.nodes[n].mass;
+  }
+  const int nb = g.n_beam;
+  const double panels = p.cells_x * p.cells_y * p.storeys;
+  const double slab_elements = panels * 2.0 * nb * (nb - 1);
+  const double cells = panels * nb * nb;
+  EXPECT_NEAR(added, (slab_elements - cells) * portion, 1e-9 * cells * portion);
+}
+
 TEST(GenerateFrame, LiveLoadIsQTimesFloorAreaDownwards) {
   const FrameParams p = Cells(4, 4, 4, 0.6);
   const Scene s = Generate(p);

@@ -7,6 +7,8 @@
 #include <cmath>
 
 #include "rubble/engine/math.hpp"
+#include "rubble/engine/model.hpp"
+#include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
 #include "test_scenes.hpp"
 
@@ -241,6 +243,35 @@ Scene PlasticCantilever(double load_factor, double beta) {
   const double by = s.t_s * s.rho_s * s.A * 440e6 * s.h;
   sc.loads.push_back(LoadRecord{8, Vec3(0, 0, -load_factor * by / 2.0), Vec3::Zero()});
   return sc;
+}
+
+// plasticity.rotation_threshold: "table" (the default) gives every element the paper's table
+// value 2 eps_u,s = 0.1 rad, "exact" gives each element phi_th = 2 eps_u,s L^e / h^e (a slab
+// element of the paper's mesh, L^e / h^e = h_b / h_s = 5, gets 0.5 rad; beams and columns ~0.1).
+TEST(FailureRule, RotationThresholdReadings) {
+  const std::string frame =
+      "[simulation]\nt_end = 0.01\n[frame]\ncells = [1, 1, 1]\nalpha = 1.0\nbeta = 0.2\n";
+  for (const char* reading :
+       {"", "rotation_threshold = \"exact\"\n", "rotation_threshold = \"table\"\n"}) {
+    const Scene scene = ParseScene(frame + "[plasticity]\n" + reading, "p.toml");
+    const bool table = std::string(reading).find("exact") == std::string::npos;  // default
+    const Model model(scene);
+    const double eps_us = scene.materials[0].eps_us;
+    int slabs = 0;
+    for (std::size_t e = 0; e < scene.elements.size(); ++e) {
+      const ElementRecord& r = scene.elements[e];
+      const Section& sec = scene.sections[r.section];
+      const double l0 = (scene.nodes[r.n1].x - scene.nodes[r.n0].x).norm();
+      const double expected = table ? 2 * eps_us : 2 * eps_us * l0 / sec.h;
+      ASSERT_NEAR(model.element_plastic_params(e).phi_th, expected, 1e-12 * expected)
+          << reading << " element " << e;
+      if (r.kind == MemberKind::kSlab) {
+        ++slabs;
+        EXPECT_NEAR(model.element_plastic_params(e).phi_th, table ? 0.1 : 0.5, 1e-9) << reading;
+      }
+    }
+    EXPECT_GT(slabs, 0);
+  }
 }
 
 // Below the plastic collapse load P_y = B^y / L the cantilever settles elastically; above it

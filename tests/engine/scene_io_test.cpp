@@ -326,6 +326,14 @@ TEST(ParseScene, ReadsThePlasticityTable) {
   EXPECT_TRUE(s.plasticity.rotation_resultant);
   EXPECT_FALSE(ParseScene(frame + "[plasticity]\nfailure_rotation = \"max\"\n", "p.toml")
                    .plasticity.rotation_resultant);
+  EXPECT_EQ(d.plasticity.rotation_threshold, RotationThreshold::kTable);  // the paper's table
+  EXPECT_EQ(ParseScene(frame + "[plasticity]\nrotation_threshold = \"exact\"\n", "p.toml")
+                .plasticity.rotation_threshold,
+            RotationThreshold::kExact);
+  EXPECT_EQ(d.frame->slab_mass, SlabMass::kPortions);
+  EXPECT_EQ(ParseScene("[simulation]\nt_end = 0.01\n[frame]\nslab_mass = \"elements\"\n", "p.toml")
+                .frame->slab_mass,
+            SlabMass::kElements);
 }
 
 TEST(ParseScene, FrameDefaultsAreThePapers) {
@@ -463,6 +471,11 @@ std::vector<BadCase> BadCases() {
        "plasticity.failure_rotation", "\"sum\"", "expected \"max\" or \"resultant\""},
       {"failure rotation not a string", kSim + "[frame]\n[plasticity]\nfailure_rotation = 1\n",
        "plasticity.failure_rotation", "1", "expected a string"},
+      {"unknown rotation threshold",
+       kSim + "[frame]\n[plasticity]\nrotation_threshold = \"approx\"\n",
+       "plasticity.rotation_threshold", "\"approx\"", "expected \"exact\" or \"table\""},
+      {"unknown slab mass", kSim + "[frame]\nslab_mass = \"cells\"\n", "frame.slab_mass",
+       "\"cells\"", "expected \"portions\" or \"elements\""},
   };
 }
 

@@ -76,8 +76,11 @@ TEST(WorkSplit, CostsAreRunningMeansOfTheTimes) {
 // evaluation are those of one thread, bit for bit, whatever split of the chunks the threads
 // run (the measured costs set so that one thread gets a single chunk, or all but one).
 TEST(ElementSplit, AnySplitGivesTheLoadsOfOneThreadBitForBit) {
+  // "exact": its beams and columns (L^e / h^e = 0.98 here) fail at 2 % smaller rotations than
+  // with the table's 0.1 rad, which this perturbation needs to make some fail.
   const Scene scene = LoadScene(RUBBLE_SOURCE_DIR "/examples/frame-column-removal.toml",
-                                {"frame.cells=[2,2,2]", "frame.alpha=0.6", "frame.beta=0.2"});
+                                {"frame.cells=[2,2,2]", "frame.alpha=0.6", "frame.beta=0.2",
+                                 "plasticity.rotation_threshold=\"exact\""});
   auto perturbed = [&](int threads) {
     auto m = std::make_unique<Model>(scene);
     m->SetThreads(threads);

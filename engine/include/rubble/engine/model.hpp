@@ -101,6 +101,8 @@ class Model {
                          const Quat& q1) const;
 
   bool plastic() const { return plastic_; }
+  // Element e's yield and failure thresholds (a scene with [plasticity] only).
+  const PlasticParams& element_plastic_params(std::size_t e) const { return plastic_params(e); }
   const std::vector<FailureEvent>& failures() const { return failures_; }
   const std::vector<std::int8_t>& failure_cause() const { return failure_cause_; }
   // Elements with any plastic deformation.

@@ -126,6 +126,13 @@ struct LoadRecord {
   Vec3 moment = Vec3::Zero();  // [N m]
 };
 
+// The two readings of the slab's mass in the paper's Eq. (1) (FrameParams::slab_mass):
+// kPortions lumps each L_s x L_s x h_s slab portion once, a quarter on each corner (the slab's
+// true mass); kElements takes Eq. (1) literally, half of the mass of every EB element joined to
+// the node, slab elements (section L_s x h_s, length L_s) included, so both grid directions
+// count the slab (x 2 (n_b - 1) / n_b of its mass).
+enum class SlabMass { kPortions, kElements };
+
 // Parameters of the paper's regular frame (Sec. "Construction of the framed structures").
 struct FrameParams {
   int cells_x = 4, cells_y = 4, storeys = 4;
@@ -139,8 +146,12 @@ struct FrameParams {
   double live_load = 667.0;  // Q [N/m^2], downward force on the floors
   int n_column = 0;          // elements per column; 0 = from h^e/L^e ~ 1
   int n_beam = 0;            // elements per beam (= slab grid n_b); 0 = from h^e/L^e ~ 1
-  Material concrete;         // the paper's Table "tabMecPar" by default
+  SlabMass slab_mass = SlabMass::kPortions;  // Eq. (1)'s slab term (slab_mass)
+  Material concrete;                         // the paper's Table "tabMecPar" by default
 };
+
+// The two readings of the paper's ultimate rotation phi^th (PlasticityOptions).
+enum class RotationThreshold { kExact, kTable };
 
 // The plastic law and failure rule (paper Secs. "Plastic regime", "Element failure").
 struct PlasticityOptions {
@@ -152,6 +163,12 @@ struct PlasticityOptions {
   // The rule's rotation term (failure_rotation): false = "max" (the paper's max over the ends
   // and both bending axes), true = "resultant" (per end, the root-sum-square of the two axes)
   bool rotation_resultant = false;
+  // The ultimate rotation phi^th of Eqs. Tbreak/Cbreak (rotation_threshold). The paper's Table
+  // "tabY-th-damp" gives phi^th = 2 eps_u,s L^e / h^e "~ 2 eps_u,s = 0.1" (its mesh rule makes
+  // h^e / L^e ~ 1) and Fig. figPhases one beta phi^th per beta: kTable (the default) gives
+  // every element the table's 2 eps_u,s; kExact evaluates 2 eps_u,s L^e / h^e per element (a
+  // slab element, L/h ~ 5, gets ~0.5 rad). docs/model.md, "Readings of the paper".
+  RotationThreshold rotation_threshold = RotationThreshold::kTable;
 };
 
 // A column segment by grid index (x = i L, y = j L) and storey (1 = ground storey).
