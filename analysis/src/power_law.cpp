@@ -145,13 +145,18 @@ LogBinnedDensity LogBinDensity(const std::vector<double>& samples, int bins_per_
   return out;
 }
 
-LineFit FitLogLogLine(const LogBinnedDensity& binned) {
+LineFit FitLogLogLine(const LogBinnedDensity& binned) { return FitLogLogLine(binned, {}); }
+
+LineFit FitLogLogLine(const LogBinnedDensity& binned, const LineWindow& window) {
   LineFit fit;
   double sx = 0, sy = 0, sxx = 0, sxy = 0;
   for (std::size_t b = 0; b < binned.count.size(); ++b) {
-    if (binned.count[b] <= 0) continue;
+    if (binned.count[b] <= 0 || binned.edges[b] < window.x_lo) continue;
     const double lx = std::log10(binned.centre[b]);
-    const double ly = std::log10(binned.density[b]);
+    const double y = window.measure == BinMeasure::kDensity
+                         ? binned.density[b]
+                         : static_cast<double>(binned.count[b]) / binned.n;
+    const double ly = std::log10(y);
     sx += lx;
     sy += ly;
     sxx += lx * lx;

@@ -127,6 +127,18 @@ AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options
   r.mass_density = LogBinDensity(r.normalised_masses, options.bins_per_decade);
   r.power_law = FitPowerLaw(r.normalised_masses, options.power_law);
   r.log_bin_line = FitLogLogLine(r.mass_density);
+  {
+    constexpr double kWindowSpheres = 2.0;  // the window starts at twice the heaviest sphere
+    double heaviest = 0.0;
+    for (double m : run.mass) heaviest = std::max(heaviest, m);
+    const double total = r.fragments.total_mass;
+    r.window_x_lo = total > 0 ? kWindowSpheres * heaviest / total : kNaN;
+    if (total > 0) {
+      r.window_density_line = FitLogLogLine(r.mass_density, {r.window_x_lo, BinMeasure::kDensity});
+      r.window_fraction_line =
+          FitLogLogLine(r.mass_density, {r.window_x_lo, BinMeasure::kFractionPerLogBin});
+    }
+  }
 
   // Demolition ratio at the frame.
   DemolitionCalculator demolition(run, options.demolition);
@@ -223,6 +235,20 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"power_law_max_candidates", r.options.power_law.max_candidates},
       {"contact_tolerance", Number(r.options.mechanisms.contact_tolerance)},
       {"hammer_window", Number(r.options.mechanisms.hammer_window)},
+      {"hammer_wave_min_failures", r.options.mechanisms.hammer_wave_min_failures},
+      {"hammer_wave_correlation", Number(r.options.mechanisms.hammer_wave_correlation)},
+      {"hammer_wave_reach", Number(r.options.mechanisms.hammer_wave_reach)},
+      {"primary_window", Number(r.options.mechanisms.primary_window)},
+      {"point_radius", Number(r.options.mechanisms.point_radius)},
+      {"wave_window", Number(r.options.mechanisms.wave_window)},
+      {"wave_panel_fraction", Number(r.options.mechanisms.wave_panel_fraction)},
+      {"wave_min_panels", r.options.mechanisms.wave_min_panels},
+      {"wave_min_storeys", r.options.mechanisms.wave_min_storeys},
+      {"punch_radius", Number(r.options.mechanisms.punch_radius)},
+      {"punch_joint_fraction", Number(r.options.mechanisms.punch_joint_fraction)},
+      {"punch_min_storeys", r.options.mechanisms.punch_min_storeys},
+      {"tilt_max_drop", Number(r.options.mechanisms.tilt_max_drop)},
+      {"tilt_angle", Number(r.options.mechanisms.tilt_angle)},
       {"exclude_removed_nodes", r.options.exclude_removed_nodes},
   };
 
@@ -280,6 +306,15 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
            {"slope", Number(r.log_bin_line.valid ? r.log_bin_line.slope : kNaN)},
            {"intercept", Number(r.log_bin_line.valid ? r.log_bin_line.intercept : kNaN)},
            {"points", r.log_bin_line.points},
+       }},
+      {"window",
+       {
+           {"x_lo", Number(r.window_x_lo)},
+           {"density_slope",
+            Number(r.window_density_line.valid ? r.window_density_line.slope : kNaN)},
+           {"fraction_slope",
+            Number(r.window_fraction_line.valid ? r.window_fraction_line.slope : kNaN)},
+           {"points", r.window_density_line.points},
        }},
   };
 
@@ -351,7 +386,97 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
                       {"time", Number(e.time)},
                       {"falling_node", e.falling_node},
                       {"hit_node", e.hit_node},
-                      {"floor_failures_after", e.floor_failures_after}});
+                      {"floor_failures_after", e.floor_failures_after},
+                      {"hit_nodes", e.hit_nodes},
+                      {"elastic_wave", e.wave},
+                      {"wave_correlation", Number(e.wave_correlation)},
+                      {"wave_reach", Number(e.wave_reach)},
+                      {"wave_reach_time", Number(e.wave_reach_time)}});
+  }
+  const auto placed = [](const PlacedFailure& pf) {
+    const Json j = {
+        {"element", pf.element},        {"kind", ToString(static_cast<MemberKind>(pf.kind))},
+        {"storey", pf.storey},          {"time", Number(pf.time)},
+        {"x", Number(pf.position.x())}, {"y", Number(pf.position.y())},
+        {"z", Number(pf.position.z())},
+    };
+    return j;
+  };
+  const PrimaryCollapse& pc = r.mechanisms.primary;
+  Json removed_columns = Json::array();
+  for (const RemovedColumn& rc : pc.removed) {
+    removed_columns.push_back({{"i", rc.i}, {"j", rc.j}, {"storey", rc.storey}});
+  }
+  Json first_failures = Json::array();
+  for (const FirstFailure& ff : pc.first) {
+    Json j = placed(ff.failure);
+    j["point"] = ToString(ff.point);
+    j["point_distance"] = Number(ff.point_distance);
+    j["span"] = ff.point == CollapsePoint::kOther ? Json(nullptr)
+                                                  : Json(ff.facade_span ? "facade" : "interior");
+    first_failures.push_back(j);
+  }
+  const bool primary_known = r.has_history && pc.available && pc.started;
+  const Json primary = {
+      {"available", r.has_history && pc.available},
+      {"removed_columns", removed_columns},
+      {"started", pc.started},
+      {"time", Number(pc.started ? pc.time : kNaN)},
+      {"point", primary_known ? Json(pc.point) : Json(nullptr)},
+      {"first_failures", first_failures},
+      {"extent", primary_known ? Json(pc.local ? "local" : "global") : Json(nullptr)},
+      {"window_failures", pc.window_failures},
+      {"outside_failures", pc.outside_failures},
+      {"first_outside", pc.first_outside ? placed(*pc.first_outside) : Json(nullptr)},
+  };
+  Json wave = nullptr;
+  if (r.mechanisms.wave) {
+    const CatastrophicWave& w = *r.mechanisms.wave;
+    Json panels = Json::array();
+    for (const WavePanel& p : w.panels) {
+      panels.push_back({{"panel", p.panel},
+                        {"floor", p.floor},
+                        {"cell_x", p.cell_x},
+                        {"cell_y", p.cell_y},
+                        {"failures", p.failures},
+                        {"elements", p.elements},
+                        {"first_time", Number(p.first_time)}});
+    }
+    wave = {{"start", Number(w.start)},
+            {"end", Number(w.end)},
+            {"floors", w.floors},
+            {"failures", w.failures},
+            {"panels", panels}};
+  }
+  Json punched = Json::array();
+  for (const PunchedFloor& pf : r.mechanisms.punched_floors) {
+    punched.push_back({{"floor", pf.floor},
+                       {"time", Number(pf.time)},
+                       {"joints_punched", pf.joints_punched},
+                       {"joints", pf.joints}});
+  }
+  Json drag = Json::array();
+  for (const DragEvent& d : r.mechanisms.drag) {
+    drag.push_back({{"element", d.element},
+                    {"floor", d.floor},
+                    {"time", Number(d.time)},
+                    {"frame_time", Number(d.frame_time)},
+                    {"panel", d.panel},
+                    {"debris_node", d.debris_node},
+                    {"debris_fragment_nodes", d.debris_fragment_nodes}});
+  }
+  Json falling = Json::array();
+  for (const FallingPanel& fp : r.mechanisms.falling_panels) {
+    falling.push_back({{"panel", fp.panel},
+                       {"floor", fp.floor},
+                       {"cell_x", fp.cell_x},
+                       {"cell_y", fp.cell_y},
+                       {"first_time", Number(fp.first_time)},
+                       {"frames", fp.frames},
+                       {"tilt_deg", Number(fp.tilt_deg)},
+                       {"time", Number(fp.time)},
+                       {"drop", Number(fp.drop)},
+                       {"tilted", fp.tilted}});
   }
   const Json mechanisms = {
       {"scanned", r.has_history},
@@ -362,6 +487,24 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"base_cutting_events", base_cutting},
       {"hammer", r.mechanisms.Hammer()},
       {"hammer_events", hammer},
+      {"drag", r.mechanisms.Drag()},
+      {"dragged_panels", r.mechanisms.dragged_panels},
+      {"standing_perimeter_failures", r.mechanisms.standing_perimeter_failures},
+      {"drag_events", drag},
+      {"primary_collapse", primary},
+      {"catastrophic_wave", r.mechanisms.Wave()},
+      {"catastrophic_wave_event", wave},
+      {"distant_separation_failures", r.mechanisms.distant_separation_failures},
+      {"progressive_punching", r.mechanisms.Punching()},
+      {"punched_floors", punched},
+      {"punching_direction", r.mechanisms.punching_direction.empty()
+                                 ? Json(nullptr)
+                                 : Json(r.mechanisms.punching_direction)},
+      {"slab_tilt",
+       {{"falling_panels", r.mechanisms.falling_panels.size()},
+        {"tilted_panels", r.mechanisms.tilted_panels},
+        {"median_tilt_deg", Number(r.mechanisms.median_tilt_deg)},
+        {"panels", falling}}},
   };
 
   Json dr_per_storey = Json::array();
@@ -486,7 +629,33 @@ std::string FormatSummary(const AnalysisReport& r) {
         << " ground-column element failures); hammer " << (m.Hammer() ? "yes" : "no");
       for (const HammerEvent& h : m.hammer) {
         s << " [floor " << h.floor_from << "->" << h.floor_hit << " at " << Fmt(h.time) << " s, "
-          << h.floor_failures_after << " failures after]";
+          << h.floor_failures_after << " failures after"
+          << (h.wave ? ", elastic wave to " + Fmt(h.wave_reach, 3) + " m" : std::string()) << "]";
+      }
+      const PrimaryCollapse& p = m.primary;
+      if (p.available && p.started) {
+        s << "; primary " << (p.local ? "local" : "global") << ", started at point " << p.point
+          << " (t = " << Fmt(p.time) << " s)";
+      }
+      s << "; catastrophic wave " << (m.Wave() ? "yes" : "no");
+      if (m.wave) {
+        s << " [" << m.wave->panels.size() << " panels on " << m.wave->floors.size() << " floors, "
+          << Fmt(m.wave->start) << "-" << Fmt(m.wave->end) << " s]";
+      }
+      s << "; progressive punching " << (m.Punching() ? "yes" : "no");
+      if (!m.punched_floors.empty()) {
+        s << " [floors";
+        for (const PunchedFloor& pf : m.punched_floors) {
+          s << " " << pf.floor << " at " << Fmt(pf.time) << " s";
+        }
+        s << "]";
+      }
+      s << "; drag " << (m.Drag() ? "yes" : "no") << " (" << m.dragged_panels << " panels, "
+        << m.drag.size() << " of " << m.standing_perimeter_failures
+        << " beam failures beside standing panels)";
+      if (!m.falling_panels.empty()) {
+        s << "; slabs falling " << m.falling_panels.size() << ", tilted " << m.tilted_panels
+          << " (median tilt " << Fmt(m.median_tilt_deg, 3) << " deg)";
       }
       s << '\n';
     }

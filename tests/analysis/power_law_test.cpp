@@ -103,5 +103,28 @@ TEST(FitLogLogLine, SlopeOfBinnedParetoIsMinusAlpha) {
   EXPECT_NEAR(line.slope, -1.5, 0.05);
 }
 
+// The paper's two readings of p(m) (docs/analysis.md): per unit mass the binned Pareto's slope
+// is -alpha, as the fraction of fragments per logarithmic bin it is 1 - alpha; a window's lower
+// edge leaves out a pile of equal small masses (the one-sphere fragments) that would flatten
+// the line.
+TEST(FitLogLogLine, WindowAndMeasure) {
+  std::mt19937_64 gen(12);
+  std::vector<double> x = Pareto(gen, 200000, 2.2, 1e-3);
+  x.insert(x.end(), 100000, 2e-4);  // single spheres below the window
+  LogBinnedDensity b = LogBinDensity(x, 5);
+  for (std::size_t k = 0; k < b.count.size(); ++k) {
+    if (b.count[k] < 100) b.count[k] = 0;  // the sparse far tail is noisy
+  }
+  const LineFit all = FitLogLogLine(b);
+  const LineFit density = FitLogLogLine(b, {1e-3, BinMeasure::kDensity});
+  const LineFit fraction = FitLogLogLine(b, {1e-3, BinMeasure::kFractionPerLogBin});
+  ASSERT_TRUE(all.valid && density.valid && fraction.valid);
+  EXPECT_NEAR(density.slope, -2.2, 0.05);
+  EXPECT_NEAR(fraction.slope, density.slope + 1.0, 1e-9);  // exactly, on the same bins
+  EXPECT_EQ(density.points, fraction.points);
+  EXPECT_LT(density.points, all.points);
+  EXPECT_GT(std::abs(all.slope - density.slope), 0.1);  // the pile moves the full fit
+}
+
 }  // namespace
 }  // namespace rubble::analysis

@@ -1,8 +1,8 @@
 // The analysis reads run files only through rubble::RunReader: its report on scene B is the
 // one recorded before (golden/scene_b_report.json, written by the analysis of commit ac62235,
-// which read /elements/failure_cause and the positions with the HDF5 C API itself), whether
-// the failure causes were added to the file afterwards or written by the engine with the
-// plastic law's damage and plastic series.
+// which read /elements/failure_cause and the positions with the HDF5 C API itself, with the keys
+// added since: every value it had is unchanged), whether the failure causes were added to the
+// file afterwards or written by the engine with the plastic law's damage and plastic series.
 #include <gtest/gtest.h>
 
 #include <fstream>

@@ -66,4 +66,16 @@ struct LineFit {
 // Least-squares line through (log10 centre, log10 density) of the non-empty bins.
 LineFit FitLogLogLine(const LogBinnedDensity& binned);
 
+// What a log-bin regression fits, and over which bins (docs/analysis.md, "Fragment-mass
+// distribution"). The paper's p(m) is called both a "probability density" and "the fraction of
+// fragments with mass m": per unit mass (kDensity, count / (n width)) the slope is that of the
+// density; per logarithmic bin (kFractionPerLogBin, count / n) it is the density's + 1 exactly,
+// since the bins' widths grow as their centres.
+enum class BinMeasure { kDensity, kFractionPerLogBin };
+struct LineWindow {
+  double x_lo = 0;  // only bins whose lower edge is >= x_lo
+  BinMeasure measure = BinMeasure::kDensity;
+};
+LineFit FitLogLogLine(const LogBinnedDensity& binned, const LineWindow& window);
+
 }  // namespace rubble::analysis

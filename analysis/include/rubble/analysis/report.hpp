@@ -71,7 +71,12 @@ struct AnalysisReport {
   std::vector<double> normalised_masses;  // m / M_tot of each fragment, as fragments
   LogBinnedDensity mass_density;
   PowerLawFit power_law;
-  LineFit log_bin_line;
+  LineFit log_bin_line;  // the density over every non-empty bin
+  // The fit window above the one-sphere masses: bins from twice the heaviest sphere's m / M_tot
+  // (kWindowSpheres), where single spheres cannot be; the density and the fraction per
+  // logarithmic bin fitted there (docs/analysis.md, "Fragment-mass distribution").
+  double window_x_lo = 0;
+  LineFit window_density_line, window_fraction_line;
   bool dr_available = false;
   DemolitionState dr;
   std::vector<std::int32_t> dr_storeys;
