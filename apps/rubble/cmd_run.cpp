@@ -171,6 +171,22 @@ int RunScene(const RunArgs& a, Scene& scene) {
     checkpoint = ReadCheckpointToResume(a, scene, sim, control);
     control.resume = &*checkpoint;
   }
+
+  RunStatic run;
+  sim.FillRunStatic(run);
+  std::unique_ptr<RunWriter> writer_ptr;
+  RunWriterOptions writer_options;
+  writer_options.threads = threads;  // the frames' rows packed on the run's threads
+  try {
+    writer_ptr = checkpoint
+                     ? std::make_unique<RunWriter>(a.output, run, *checkpoint, writer_options)
+                     : std::make_unique<RunWriter>(a.output, run, writer_options);
+  } catch (const WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;
+  }
+  RunWriter& writer = *writer_ptr;
+  // The run's header only once the run file is open: a bad output path is one line alone.
   std::fprintf(stderr,
                "rubble: %zu nodes, %zu elements, %s, %d thread(s)\n"
                "rubble: dt = %.4g s (%s); stability estimate %.4g s (omega_max = %.4g rad/s, "
@@ -192,21 +208,6 @@ int RunScene(const RunArgs& a, Scene& scene) {
                  "holds the first and the last frame\n",
                  opt.output_interval, opt.t_end);
   }
-
-  RunStatic run;
-  sim.FillRunStatic(run);
-  std::unique_ptr<RunWriter> writer_ptr;
-  RunWriterOptions writer_options;
-  writer_options.threads = threads;  // the frames' rows packed on the run's threads
-  try {
-    writer_ptr = checkpoint
-                     ? std::make_unique<RunWriter>(a.output, run, *checkpoint, writer_options)
-                     : std::make_unique<RunWriter>(a.output, run, writer_options);
-  } catch (const WriteError& e) {
-    std::fprintf(stderr, "rubble: error: %s\n", e.what());
-    return 1;
-  }
-  RunWriter& writer = *writer_ptr;
   if (checkpoint) {
     std::fprintf(stderr, "rubble: resuming %s at frame %lld (t = %.6g s, step %lld)\n",
                  a.output.c_str(), static_cast<long long>(checkpoint->frames), checkpoint->time,
@@ -244,12 +245,24 @@ int RunScene(const RunArgs& a, Scene& scene) {
                  st->message.empty() ? "" : ": ", st->message.c_str());
   }
   if (sim.protocol().enabled) {
+    // A run stopped while equilibrating has neither time: say so in words, never "nan".
+    char equilibrium[96], removal[64];
+    if (!std::isfinite(result.equilibrium_time)) {
+      std::snprintf(equilibrium, sizeof equilibrium, "the run ended while equilibrating");
+    } else {
+      std::snprintf(equilibrium, sizeof equilibrium, "equilibrium %s at t = %.4g s",
+                    result.equilibrium_converged ? "reached" : "NOT reached (relax_t_max)",
+                    result.equilibrium_time);
+    }
+    if (std::isfinite(result.removal_time)) {
+      std::snprintf(removal, sizeof removal, "columns removed at t = %.4g s", result.removal_time);
+    } else {
+      std::snprintf(removal, sizeof removal, "no column removed");
+    }
     std::fprintf(stderr,
-                 "rubble: service load: %s (equilibrium %s at t = %.4g s); columns removed at "
-                 "t = %.4g s; %zu elements failed; run ended by: %s\n",
-                 ToString(result.service_status),
-                 result.equilibrium_converged ? "reached" : "NOT reached", result.equilibrium_time,
-                 result.removal_time, result.failed_elements, ToString(result.end_phase));
+                 "rubble: service load: %s (%s); %s; %zu elements failed; run ended by: %s\n",
+                 ToString(result.service_status), equilibrium, removal, result.failed_elements,
+                 ToString(result.end_phase));
   } else if (model.plastic()) {
     std::fprintf(stderr, "rubble: %zu elements failed; run ended by: %s\n", result.failed_elements,
                  ToString(result.end_phase));

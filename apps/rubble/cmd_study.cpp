@@ -166,7 +166,7 @@ std::vector<Problem> LoadStudy(const std::string& path, bool quick) {
       if (!me.column.empty() &&
           std::find(columns.begin(), columns.end(), me.column) == columns.end())
         Fail(path, at + ".measure.column", "\"" + me.column + "\"",
-             "not a column of the sweep table (docs/STUDIES.md)");
+             "not a column of the sweep table (docs/sweeps.md)");
       if (const toml::node* n = m->get("node")) {
         const auto node = n->value<std::int64_t>();
         if (!node || *node < 0 || *node > std::numeric_limits<int>::max())

@@ -178,7 +178,7 @@ void AddSweepCommand(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<SweepArgs>();
   CLI::App* sub = app.add_subcommand(
       "sweep",
-      "Run a scene over a grid of settings, or bisect collapse boundaries (docs/STUDIES.md)");
+      "Run a scene over a grid of settings, or bisect collapse boundaries (docs/sweeps.md)");
   sub->add_option("sweep", args->file, "Sweep file (TOML)")->required()->check(CLI::ExistingFile);
   sub->add_option("-o,--output", args->dir, "Output directory (resumable)")->required();
   sub->add_option("--jobs", args->jobs,

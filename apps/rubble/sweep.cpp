@@ -218,7 +218,11 @@ class BisectionChain : public Chain {
     const std::optional<bool> fails = Fails(row);
     if (!fails) {
       finished_ = true;
-      note_ = "undecided: point " + p.id + " " + row.value("status", std::string("?"));
+      const auto converged = row.find("equilibrium_converged");
+      note_ = converged != row.end() && converged->is_boolean() && !converged->get<bool>()
+                  ? "undecided: point " + p.id +
+                        " did not reach its service equilibrium by protocol.relax_t_max"
+                  : "undecided: point " + p.id + " " + row.value("status", std::string("?"));
       return;
     }
     if (p.id.ends_with("-s00")) {
@@ -280,6 +284,12 @@ class BisectionChain : public Chain {
     }
     if (RowServiceStatus(row) == ServiceStatus::kFailed) return true;
     if (kind_ == BoundaryKind::kUltimateIntact) {
+      // The service load is carried only where the equilibration converged (at rest, or the
+      // static solve): a relaxation that reached relax_t_max still moving decides nothing.
+      const auto converged = row.find("equilibrium_converged");
+      if (converged != row.end() && converged->is_boolean() && !converged->get<bool>()) {
+        return std::nullopt;
+      }
       if (end == EndPhase::kEquilibrium || end == EndPhase::kRest || end == EndPhase::kTEnd ||
           end == EndPhase::kFailure) {
         return false;
@@ -399,17 +409,26 @@ void AddAnalysis(const std::string& h5, Json& row) {
   row["ml_sigma"] = r.power_law.valid ? Json(r.power_law.sigma) : Json(nullptr);
   row["ml_x_min"] = r.power_law.valid ? Json(r.power_law.x_min) : Json(nullptr);
   row["regression_slope"] = r.log_bin_line.valid ? Json(r.log_bin_line.slope) : Json(nullptr);
+  row["window_density_slope"] =
+      r.window_density_line.valid ? Json(r.window_density_line.slope) : Json(nullptr);
+  row["window_fraction_slope"] =
+      r.window_fraction_line.valid ? Json(r.window_fraction_line.slope) : Json(nullptr);
   row["energy_closure"] = NumberOrNull(r.energy.max_relative_closure_error);
   row["m1_over_mf"] =
       r.fragments.fragment_mass > 0 ? NumberOrNull(r.fragments.SingleSphereShare()) : Json(nullptr);
-  // p(m / M_tot), for the fragment-mass figure (table.json only).
-  Json centre = Json::array(), density = Json::array();
+  // p(m / M_tot), for the fragment-mass figure and the ensembles' pooled fits (table.json only).
+  Json centre = Json::array(), density = Json::array(), count = Json::array();
   for (std::size_t b = 0; b < r.mass_density.count.size(); ++b) {
     if (r.mass_density.count[b] == 0) continue;
     centre.push_back(r.mass_density.centre[b]);
     density.push_back(r.mass_density.density[b]);
+    count.push_back(r.mass_density.count[b]);
   }
-  row["mass_density"] = Json{{"centre", centre}, {"density", density}};
+  row["window_x_lo"] = NumberOrNull(r.window_x_lo);
+  row["mass_density"] = Json{{"centre", centre},
+                             {"density", density},
+                             {"count", count},
+                             {"bins_per_decade", r.mass_density.bins_per_decade}};
 }
 
 const std::vector<std::string> kResultColumns = {
@@ -417,6 +436,7 @@ const std::vector<std::string> kResultColumns = {
     "exit_code",
     "service_status",
     "end_phase",
+    "equilibrium_converged",
     "collapse_class",
     "robust",
     "dr",
@@ -435,6 +455,8 @@ const std::vector<std::string> kResultColumns = {
     "ml_sigma",
     "ml_x_min",
     "regression_slope",
+    "window_density_slope",
+    "window_fraction_slope",
     "m1_over_mf",
     "energy_closure",
     "integrator",
@@ -569,8 +591,10 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
   const toml::table root = ParseTomlFile(path);
   for (const auto& [k, v] : root) {
     const std::string key(k.str());
-    if (key != "base" && key != "threads" && key != "grid" && key != "set" && key != "boundary")
-      Fail(path, key, "", "unknown key (expected base, threads, [grid], [set], [boundary])");
+    if (key != "base" && key != "threads" && key != "grid" && key != "set" && key != "boundary" &&
+        key != "ensemble")
+      Fail(path, key, "",
+           "unknown key (expected base, threads, [grid], [set], [boundary], [ensemble])");
   }
   const auto base = root["base"].value<std::string>();
   if (!base || base->empty()) Fail(path, "base", "", "missing: the base scene file (a string)");
@@ -602,6 +626,41 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
   }
   if (const toml::table* s = table("set")) {
     for (const auto& [k, v] : *s) spec.set.push_back({std::string(k.str()), TomlText(v)});
+  }
+  if (const toml::table* e = table("ensemble")) {
+    std::optional<std::string> perturbation;
+    for (const auto& [k, v] : *e) {
+      const std::string key(k.str());
+      const std::string full = "ensemble." + key;
+      if (key == "members") {
+        const auto n = v.value<std::int64_t>();
+        if (!v.is_integer() || !n || *n < 1 || *n > 1000)
+          Fail(path, full, TomlText(v), "expected an integer in [1, 1000]");
+        spec.members = static_cast<int>(*n);
+      } else if (key == "perturbation") {
+        const auto x = v.value<double>();
+        if (!x || !std::isfinite(*x) || !(*x > 0))
+          Fail(path, full, TomlText(v), "expected a speed > 0 [m/s]");
+        perturbation = TomlText(v);
+      } else {
+        Fail(path, full, TomlText(v), "unknown key (expected members, perturbation)");
+      }
+    }
+    if (spec.members == 0) Fail(path, "ensemble.members", "", "missing: members per point");
+    if (!perturbation) {
+      Fail(path, "ensemble.perturbation", "",
+           "missing: the members' random initial speed [m/s] (protocol.perturbation)");
+    }
+    for (const char* k : {"protocol.seed", "protocol.perturbation"}) {
+      for (const auto& axis : spec.grid)
+        if (axis.first == k) Fail(path, "grid." + axis.first, "", "is set by [ensemble]");
+      for (const Setting& st : spec.set)
+        if (st.key == k) Fail(path, "set." + st.key, st.toml, "is set by [ensemble]");
+    }
+    std::vector<std::string> seeds;
+    for (int m = 1; m <= spec.members; ++m) seeds.push_back(std::to_string(m));
+    spec.grid.emplace_back("protocol.seed", std::move(seeds));  // the last axis: fastest
+    spec.set.push_back({"protocol.perturbation", *perturbation});
   }
   std::vector<std::string> kinds;
   if (const toml::table* b = table("boundary")) {
@@ -671,6 +730,8 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
     std::sort(spec.boundary->find.begin(), spec.boundary->find.end());
     if (spec.boundary->find.empty())
       Fail(path, "boundary.find", "[]", "name at least one of alpha_u_I, alpha_c_D, stable");
+    if (spec.members > 0)
+      Fail(path, "ensemble", "", "[ensemble] with [boundary] is not supported: use a grid");
     for (const auto& axis : spec.grid) {
       if (axis.first == spec.boundary->key)
         Fail(path, "grid." + axis.first, "",
@@ -857,8 +918,9 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
     row["exit_code"] = code;
     if (!summary.is_null()) {
-      for (const char* k : {"status", "end_phase", "service_status", "integrator", "dt",
-                            "dt_estimate", "inertia_scale", "time", "steps", "node_steps_per_s"}) {
+      for (const char* k :
+           {"status", "end_phase", "equilibrium_converged", "service_status", "integrator", "dt",
+            "dt_estimate", "inertia_scale", "time", "steps", "node_steps_per_s"}) {
         if (summary.contains(k)) row[k] = summary[k];
       }
     } else if (WIFSIGNALED(wstatus)) {
@@ -943,6 +1005,162 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
   return out;
 }
 
+namespace {
+
+// Mean and sample standard deviation of a row field over the rows that have it as a number.
+Json MeanSd(const std::vector<const Json*>& rows, const char* key) {
+  std::vector<double> x;
+  for (const Json* r : rows) {
+    const auto it = r->find(key);
+    if (it != r->end() && it->is_number()) x.push_back(it->get<double>());
+  }
+  Json out = {{"n", x.size()}, {"mean", nullptr}, {"sd", nullptr}};
+  if (x.empty()) return out;
+  double sum = 0;
+  for (double v : x) sum += v;
+  const double mean = sum / static_cast<double>(x.size());
+  out["mean"] = mean;
+  if (x.size() > 1) {
+    double ss = 0;
+    for (double v : x) ss += (v - mean) * (v - mean);
+    out["sd"] = std::sqrt(ss / static_cast<double>(x.size() - 1));
+  }
+  return out;
+}
+
+// The members' fragments pooled: counts summed per logarithmic bin (the bins lie on one grid,
+// 10^(k / bins_per_decade), so a centre names its bin), density = count / (n width), and the
+// least-squares slopes of density and fraction per bin over the members' fit window.
+Json PooledFragmentFit(const std::vector<const Json*>& rows) {
+  std::map<long, std::pair<double, long>> bins;  // k -> (centre, count)
+  long n = 0;
+  int bpd = 0;
+  double x_lo = 0;
+  for (const Json* r : rows) {
+    const Json& md = r->value("mass_density", Json());
+    if (!md.is_object() || !md.contains("count") || !md["bins_per_decade"].is_number()) continue;
+    bpd = md["bins_per_decade"].get<int>();
+    const auto w = r->find("window_x_lo");
+    if (w != r->end() && w->is_number()) x_lo = std::max(x_lo, w->get<double>());
+    for (std::size_t b = 0; b < md["count"].size(); ++b) {
+      const double c = md["centre"][b].get<double>();
+      const long k = std::lround(std::log10(c) * bpd - 0.5);
+      bins[k].first = c;
+      bins[k].second += md["count"][b].get<long>();
+      n += md["count"][b].get<long>();
+    }
+  }
+  Json out = {{"fragments", n},
+              {"window_x_lo", x_lo},
+              {"density_slope", nullptr},
+              {"fraction_slope", nullptr},
+              {"points", 0}};
+  if (bpd <= 0 || n == 0) return out;
+  analysis::LogBinnedDensity pooled;
+  pooled.bins_per_decade = bpd;
+  pooled.n = static_cast<int>(n);
+  for (const auto& [k, cc] : bins) {
+    const double lo = std::pow(10.0, static_cast<double>(k) / bpd);
+    const double hi = std::pow(10.0, static_cast<double>(k + 1) / bpd);
+    pooled.edges.push_back(lo);
+    pooled.centre.push_back(cc.first);
+    pooled.count.push_back(static_cast<int>(cc.second));
+    pooled.density.push_back(static_cast<double>(cc.second) / (static_cast<double>(n) * (hi - lo)));
+  }
+  // FitLogLogLine reads edges[b] as bin b's lower edge; the pooled bins need not be adjacent.
+  pooled.edges.push_back(std::pow(10.0, static_cast<double>(bins.rbegin()->first + 1) / bpd));
+  const analysis::LineFit d =
+      analysis::FitLogLogLine(pooled, {x_lo, analysis::BinMeasure::kDensity});
+  const analysis::LineFit f =
+      analysis::FitLogLogLine(pooled, {x_lo, analysis::BinMeasure::kFractionPerLogBin});
+  if (d.valid) out["density_slope"] = d.slope;
+  if (f.valid) out["fraction_slope"] = f.slope;
+  out["points"] = d.points;
+  return out;
+}
+
+const char* const kEnsembleFields[] = {"dr",
+                                       "failed",
+                                       "fragments",
+                                       "first_failure_after_removal",
+                                       "m1_over_mf",
+                                       "window_density_slope",
+                                       "window_fraction_slope",
+                                       "time"};
+
+// DIR/ensemble.csv and .json: per grid point (every axis but protocol.seed), the members that
+// ended with a collapse class, P(total), P(partial), P(none), and mean and sd of the measures.
+void WriteEnsembleTables(const SweepSpec& spec, const std::string& dir,
+                         const std::vector<Json>& rows) {
+  std::vector<std::string> keys;
+  for (const auto& g : spec.grid)
+    if (g.first != "protocol.seed") keys.push_back(g.first);
+  std::map<std::string, std::vector<const Json*>> groups;
+  std::vector<std::string> order;
+  for (const Json& r : rows) {
+    std::string k;
+    for (const std::string& key : keys) k += r.value(key, Json()).dump() + ",";
+    if (!groups.count(k)) order.push_back(k);
+    groups[k].push_back(&r);
+  }
+  Json points = Json::array();
+  std::ostringstream csv;
+  std::vector<std::string> header = keys;
+  header.insert(header.end(), {"members", "classified", "p_total", "p_partial", "p_none"});
+  for (const char* f : kEnsembleFields) {
+    header.push_back(std::string(f) + "_mean");
+    header.push_back(std::string(f) + "_sd");
+  }
+  header.insert(header.end(), {"pooled_density_slope", "pooled_fraction_slope"});
+  for (std::size_t c = 0; c < header.size(); ++c) csv << (c ? "," : "") << CsvCell(header[c]);
+  csv << '\n';
+  for (const std::string& k : order) {
+    const std::vector<const Json*>& members = groups[k];
+    Json p;
+    for (const std::string& key : keys) p[key] = members.front()->value(key, Json());
+    int classified = 0, total = 0, partial = 0, none = 0;
+    std::vector<const Json*> ended;
+    for (const Json* r : members) {
+      const std::optional<CollapseClass> c = RowCollapseClass(*r);
+      if (!c || *c == CollapseClass::kUnknown) continue;
+      ++classified;
+      ended.push_back(r);
+      total += *c == CollapseClass::kTotal;
+      partial += *c == CollapseClass::kPartial;
+      none += *c == CollapseClass::kNone;
+    }
+    p["members"] = members.size();
+    p["classified"] = classified;
+    auto share = [&](int x) { return classified ? Json(double(x) / classified) : Json(nullptr); };
+    p["p_total"] = share(total);
+    p["p_partial"] = share(partial);
+    p["p_none"] = share(none);
+    for (const char* f : kEnsembleFields) p[f] = MeanSd(ended, f);
+    p["pooled_fragments"] = PooledFragmentFit(ended);
+    std::vector<std::string> cells;
+    for (const std::string& key : keys) cells.push_back(CsvCell(p[key]));
+    for (const char* f : {"members", "classified", "p_total", "p_partial", "p_none"})
+      cells.push_back(CsvCell(p[f]));
+    for (const char* f : kEnsembleFields) {
+      cells.push_back(CsvCell(p[f]["mean"]));
+      cells.push_back(CsvCell(p[f]["sd"]));
+    }
+    cells.push_back(CsvCell(p["pooled_fragments"]["density_slope"]));
+    cells.push_back(CsvCell(p["pooled_fragments"]["fraction_slope"]));
+    for (std::size_t c = 0; c < cells.size(); ++c) csv << (c ? "," : "") << cells[c];
+    csv << '\n';
+    points.push_back(p);
+  }
+  const fs::path d(dir);
+  WriteAtomically((d / "ensemble.csv").string(), csv.str());
+  Json j;
+  j["sweep"] = Manifest(spec);
+  j["points"] = points;
+  WriteAtomically((d / "ensemble.json").string(), j.dump(1) + "\n");
+}
+
+}  // namespace
+
 void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json> rows,
                  std::vector<Json> boundaries) {
   std::sort(rows.begin(), rows.end(), [](const Json& a, const Json& b) {
@@ -965,6 +1183,7 @@ void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json
   table["columns"] = cols;
   table["rows"] = rows;
   WriteAtomically((d / "table.json").string(), table.dump(1) + "\n");
+  if (spec.members > 0) WriteEnsembleTables(spec, dir, rows);
   if (!spec.boundary) return;
 
   // boundaries.csv: one row per grid point, each boundary with its bracket.

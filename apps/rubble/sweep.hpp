@@ -1,5 +1,5 @@
 // `rubble sweep`: many runs of one scene over a grid of dotted-key overrides, and collapse
-// boundaries by bisection (docs/STUDIES.md). A point is one `rubble run` child process with
+// boundaries by bisection (docs/sweeps.md). A point is one `rubble run` child process with
 // its own run file; a sweep directory is resumable: a point whose row file exists is not run
 // again. Points are grouped in chains: a grid point is a chain of one; a boundary is a chain
 // of bisection steps whose next point depends on the last result. Chains are what local jobs
@@ -68,6 +68,9 @@ struct SweepSpec {
   std::vector<std::pair<std::string, std::vector<std::string>>> grid;  // key -> TOML values
   std::vector<Setting> set;
   std::optional<BoundarySpec> boundary;
+  // [ensemble]: `members` perturbed runs per grid point, as the last grid axis protocol.seed =
+  // 1..members with protocol.perturbation set; 0 without the table.
+  int members = 0;
 };
 
 // A TOML value as the text `--set KEY=VALUE` takes (floats in their shortest exact form).
@@ -134,8 +137,9 @@ struct Outcome {
 // another sweep.
 Outcome RunChains(const SweepSpec& spec, const RunOptions& options);
 
-// Writes DIR/table.csv, DIR/table.json and (with boundaries) DIR/boundaries.csv/.json from all
-// rows; sorted by point id. Atomic (written beside, then renamed).
+// Writes DIR/table.csv, DIR/table.json, (with boundaries) DIR/boundaries.csv/.json and (with
+// [ensemble]) DIR/ensemble.csv/.json from all rows; sorted by point id. Atomic (written
+// beside, then renamed).
 void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json> rows,
                  std::vector<Json> boundaries);
 

@@ -1,4 +1,4 @@
-// The figures of a sweep (docs/STUDIES.md), PNG, headless, from DIR/table.json and
+// The figures of a sweep (docs/sweeps.md), PNG, headless, from DIR/table.json and
 // DIR/boundaries.json: the phase diagram, DR against alpha per beta and p(m / M_tot) per beta.
 #pragma once
 

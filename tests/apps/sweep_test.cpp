@@ -42,10 +42,12 @@ class Sweep : public ::testing::Test {
     out << "base = \"" << RUBBLE_SOURCE_DIR << "/examples/frame-column-removal.toml\"\n" << body;
     return p.string();
   }
-  static std::string SmallFrame(double t_end) {
+  // relax_t_max: 0.05 s stops the equilibration early (cheap), which leaves alpha_u_I
+  // undecided; a bisection of alpha_u_I needs an equilibrium that converges.
+  static std::string SmallFrame(double t_end, double relax_t_max = 0.05) {
     return "\"frame.cells\" = [2, 1, 1]\n\"protocol.remove\" = [[1, 0, 1]]\n"
-           "\"protocol.relax_t_max\" = 0.05\n\"simulation.t_end\" = " +
-           std::to_string(t_end) + "\n";
+           "\"protocol.relax_t_max\" = " +
+           std::to_string(relax_t_max) + "\n\"simulation.t_end\" = " + std::to_string(t_end) + "\n";
   }
   // Runs `PREFIX rubble sweep ARGS`; returns the exit status, stderr in *err.
   int Run(const std::string& args, std::string* err = nullptr, const std::string& prefix = "") {
@@ -138,6 +140,92 @@ TEST_F(Sweep, GridWritesOneRowPerPointAndResumesWithoutRunningAgain) {
   }
   EXPECT_EQ(reran, 1) << err;
   EXPECT_EQ(Table(out / "table.csv"), csv);
+}
+
+// [ensemble]: members perturbed runs per grid point (protocol.seed = 1..members, the last and
+// fastest axis), and DIR/ensemble.csv with the class shares and the measures' mean and sd.
+TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
+  const std::string file =
+      Write("e.toml", "[grid]\n\"frame.alpha\" = [0.6, 1.2]\n[set]\n\"frame.beta\" = 0.2\n" +
+                          SmallFrame(0.3) + "[ensemble]\nmembers = 3\nperturbation = 1e-3\n");
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "' --jobs 2", &err), 0) << err;
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  ASSERT_EQ(table["rows"].size(), 6u);
+  for (int i = 0; i < 6; ++i) {
+    const Json& r = table["rows"][i];
+    EXPECT_EQ(r["protocol.seed"], i % 3 + 1);
+    EXPECT_DOUBLE_EQ(r["frame.alpha"].get<double>(), i < 3 ? 0.6 : 1.2);
+    EXPECT_EQ(r["status"], "completed");
+  }
+  const Json e = Json::parse(ReadText(out / "ensemble.json"));
+  ASSERT_EQ(e["points"].size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    const Json& p = e["points"][k];
+    EXPECT_EQ(p["members"], 3);
+    EXPECT_EQ(p["classified"], 3);
+    EXPECT_NEAR(
+        p["p_total"].get<double>() + p["p_partial"].get<double>() + p["p_none"].get<double>(), 1.0,
+        1e-12);
+    double sum = 0, ss = 0;
+    for (int i = 0; i < 3; ++i) sum += table["rows"][3 * k + i]["failed"].get<double>();
+    const double mean = sum / 3;
+    for (int i = 0; i < 3; ++i) {
+      const double d = table["rows"][3 * k + i]["failed"].get<double>() - mean;
+      ss += d * d;
+    }
+    EXPECT_NEAR(p["failed"]["mean"].get<double>(), mean, 1e-9);
+    EXPECT_NEAR(p["failed"]["sd"].get<double>(), std::sqrt(ss / 2), 1e-9);
+  }
+  const auto csv = Table(out / "ensemble.csv");
+  ASSERT_EQ(csv.size(), 3u);  // header + 2 points
+  EXPECT_EQ(csv[0][0], "frame.alpha");
+  EXPECT_EQ(csv[0][1], "members");
+}
+
+TEST_F(Sweep, BadEnsembleFailsWithOneLine) {
+  for (const std::string& body :
+       {std::string("[ensemble]\nmembers = 0\nperturbation = 1e-3\n"),
+        std::string("[ensemble]\nmembers = 2\n"),
+        std::string("[ensemble]\nmembers = 2\nperturbation = -1.0\n"),
+        std::string("[ensemble]\nmembers = 2\nperturbation = 1e-3\nspread = 1\n"),
+        std::string("[grid]\n\"protocol.seed\" = [1, 2]\n[ensemble]\nmembers = 2\n"
+                    "perturbation = 1e-3\n"),
+        std::string("[ensemble]\nmembers = 2\nperturbation = 1e-3\n[boundary]\n"
+                    "find = [\"alpha_c_D\"]\n")}) {
+    const std::string file = Write("bad.toml", body);
+    const fs::path out = dir_ / "bad_out";
+    std::string err;
+    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 2) << body;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find("ensemble"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(out / "runs")) << body;
+  }
+}
+
+// alpha_u_I is decided only by an equilibrium that converged: a relaxation cut by
+// protocol.relax_t_max while the frame still moves leaves the boundary undecided, never "holds".
+TEST_F(Sweep, UnconvergedEquilibriumLeavesAlphaUIUndecided) {
+  const std::string file =
+      Write("u.toml",
+            "[grid]\n\"frame.beta\" = [0.0]\n[set]\n\"frame.cells\" = [2, 1, 1]\n"
+            "\"protocol.remove\" = [[1, 0, 1]]\n\"protocol.relax_t_max\" = 0.004\n"
+            "\"simulation.t_end\" = 1.0\n[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\n"
+            "high = 2.0\nfind = [\"alpha_u_I\"]\n");
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  const Json b = Json::parse(ReadText(out / "boundaries.json"));
+  ASSERT_EQ(b["boundaries"].size(), 1u);
+  const Json& r = b["boundaries"][0];
+  EXPECT_TRUE(r["estimate"].is_null()) << r;
+  EXPECT_NE(r["note"].get<std::string>().find("undecided"), std::string::npos) << r;
+  EXPECT_NE(r["note"].get<std::string>().find("relax_t_max"), std::string::npos) << r;
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  bool unconverged = false;
+  for (const Json& row : table["rows"]) unconverged |= row["equilibrium_converged"] == false;
+  EXPECT_TRUE(unconverged);
 }
 
 TEST_F(Sweep, BadKeyOrValueFailsBeforeAnyRunWithOneLine) {
@@ -257,7 +345,7 @@ TEST_F(Sweep, TwoMpiRanksGiveTheLocalTable) {
 
 TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
   const std::string file =
-      Write("b.toml", "[grid]\n\"frame.beta\" = [0.0]\n[set]\n" + SmallFrame(2.0) +
+      Write("b.toml", "[grid]\n\"frame.beta\" = [0.0]\n[set]\n" + SmallFrame(2.0, 1.0) +
                           "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 2.0\n"
                           "tolerance = 0.1\nfind = [\"alpha_u_I\", \"alpha_c_D\"]\n");
   const fs::path out = dir_ / "out";
