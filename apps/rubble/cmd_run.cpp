@@ -245,22 +245,18 @@ int RunScene(const RunArgs& a, Scene& scene) {
                  st->message.empty() ? "" : ": ", st->message.c_str());
   }
   if (sim.protocol().enabled) {
-    // A run stopped while equilibrating has neither time: say so in words, never "nan".
-    char equilibrium[96], removal[64];
-    if (!std::isfinite(result.equilibrium_time)) {
-      std::snprintf(equilibrium, sizeof equilibrium, "the run ended while equilibrating");
-    } else {
-      std::snprintf(equilibrium, sizeof equilibrium, "equilibrium %s at t = %.4g s",
-                    result.equilibrium_converged ? "reached" : "NOT reached (relax_t_max)",
+    // A run stopped while equilibrating has neither time (its service status says so): no
+    // "nan" in the line.
+    char equilibrium[96] = "", removal[64] = "no column removed";
+    if (std::isfinite(result.equilibrium_time)) {
+      std::snprintf(equilibrium, sizeof equilibrium, " (equilibrium %s at t = %.4g s)",
+                    result.equilibrium_converged ? "reached" : "NOT reached by relax_t_max",
                     result.equilibrium_time);
     }
     if (std::isfinite(result.removal_time)) {
       std::snprintf(removal, sizeof removal, "columns removed at t = %.4g s", result.removal_time);
-    } else {
-      std::snprintf(removal, sizeof removal, "no column removed");
     }
-    std::fprintf(stderr,
-                 "rubble: service load: %s (%s); %s; %zu elements failed; run ended by: %s\n",
+    std::fprintf(stderr, "rubble: service load: %s%s; %s; %zu elements failed; run ended by: %s\n",
                  ToString(result.service_status), equilibrium, removal, result.failed_elements,
                  ToString(result.end_phase));
   } else if (model.plastic()) {
