@@ -58,6 +58,16 @@ class Sweep : public ::testing::Test {
     if (err) *err = ReadText(e);
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
+  // A sweep file of `body` is refused before any run: exit 2, one line that names `what`.
+  void ExpectRefused(const std::string& body, const std::string& what) {
+    const std::string file = Write("bad.toml", body);
+    const fs::path out = dir_ / "bad_out";
+    std::string err;
+    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 2) << body;
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
+    EXPECT_NE(err.find(what), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(out / "runs")) << body;
+  }
   // table.csv without the timing columns (wall_s, cpu_s, node_steps_per_s).
   static std::vector<std::vector<std::string>> Table(const fs::path& csv) {
     std::vector<std::vector<std::string>> rows;
@@ -194,13 +204,7 @@ TEST_F(Sweep, BadEnsembleFailsWithOneLine) {
                     "perturbation = 1e-3\n"),
         std::string("[ensemble]\nmembers = 2\nperturbation = 1e-3\n[boundary]\n"
                     "find = [\"alpha_c_D\"]\n")}) {
-    const std::string file = Write("bad.toml", body);
-    const fs::path out = dir_ / "bad_out";
-    std::string err;
-    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 2) << body;
-    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
-    EXPECT_NE(err.find("ensemble"), std::string::npos) << err;
-    EXPECT_FALSE(fs::exists(out / "runs")) << body;
+    ExpectRefused(body, "ensemble");
   }
 }
 
@@ -234,13 +238,7 @@ TEST_F(Sweep, BadKeyOrValueFailsBeforeAnyRunWithOneLine) {
         std::string("[grid]\n\"frame.alpha\" = [-1.0]\n"),
         std::string("[grid]\n\"frame.alpha\" = 0.6\n"),
         std::string("[boundary]\nfind = [\"alpha_x\"]\n"), std::string("colour = 1\n")}) {
-    const std::string file = Write("bad.toml", body);
-    const fs::path out = dir_ / "bad_out";
-    std::string err;
-    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 2) << body;
-    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << err;
-    EXPECT_NE(err.find("bad.toml"), std::string::npos) << err;
-    EXPECT_FALSE(fs::exists(out / "runs")) << body;
+    ExpectRefused(body, "bad.toml");
   }
 }
 
