@@ -568,7 +568,7 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
     c.friction = *law;
   }
   r.ReadNumber(*t, path, "tangential_stiffness", Range::kPositive, c.tangential_stiffness);
-  r.ReadNumber(*t, path, "skin", Range::kPositive, c.skin);
+  r.ReadNumber(*t, path, "skin", Range::kNonNegative, c.skin);  // 0: automatic (ContactOptions)
   r.ReadNumber(*t, path, "max_overlap", Range::kUnit, c.max_overlap);
   r.ReadNumber(*t, path, "sleep_velocity", Range::kNonNegative, c.sleep_velocity);
   r.ReadNumber(*t, path, "sleep_time", Range::kPositive, c.sleep_time);

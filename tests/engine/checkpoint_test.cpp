@@ -267,7 +267,15 @@ Exit InterruptAfterFrames(const fs::path& out, const std::string& output_interva
   err.replace_extension(".err");
   xmf.replace_extension(".xmf");
   const pid_t pid = SpawnRubble(RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), err);
-  while (SidecarFrames(xmf) < frames) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  // A deadline: a child that dies or stalls before the frame fails the test, never hangs it.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (SidecarFrames(xmf) < frames) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ADD_FAILURE() << "no frame " << frames << " in " << xmf << " after 120 s";
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   ::kill(pid, SIGTERM);
   return WaitRubble(pid, err);
 }

@@ -23,12 +23,12 @@ add_test(NAME sanitize_build
 set_tests_properties(sanitize_build PROPERTIES
   FIXTURES_SETUP rubble_sanitize LABELS "sanitize;fuzz" TIMEOUT 1800)
 
-# Left out: the one engine test that runs the rubble binary (none in that tree), the 20k-node
-# append speed test (a timing), and the two longest runs (a 3-storey portal frame to failure,
-# 90 s under the sanitizers, and the demo collapse, 35 s), whose code the others cover.
+# Left out: the one engine test that runs the rubble binary (none in that tree) and the two
+# longest runs (a 3-storey portal frame to failure, 90 s under the sanitizers, and the demo
+# collapse, 35 s), whose code the others cover.
 add_test(NAME sanitize_engine_tests
   COMMAND ${_san_dir}/tests/rubble_engine_sanitize_tests
-          "--gtest_filter=-RunFileTest.RubbleInfo:RunFileTest.AppendSpeedOf20kNodeFrames:PortalFrame.StandsWithStrongBeamsAndFailsAtBeamEndsWithWeakOnes:Examples.DemoCollapseEquilibratesAndTheRemovalBreaksElements")
+          "--gtest_filter=-RunFileTest.RubbleInfo:PortalFrame.StandsWithStrongBeamsAndFailsAtBeamEndsWithWeakOnes:Examples.DemoCollapseEquilibratesAndTheRemovalBreaksElements")
 set_tests_properties(sanitize_engine_tests PROPERTIES
   FIXTURES_REQUIRED rubble_sanitize LABELS sanitize TIMEOUT 900 ENVIRONMENT "${_san_env}")
 
