@@ -74,6 +74,15 @@ double RankCorrelation(const std::vector<double>& x, const std::vector<double>& 
   return sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : kNaN;
 }
 
+// Moves `next` past the failures of the time-sorted `list` at or before `time` (they had no
+// earlier frame to be seen in); whether one falls in (time, next_time].
+template <class List, class TimeOf>
+bool FailureBetween(const List& list, std::size_t& next, double time, double next_time,
+                    TimeOf time_of) {
+  while (next < list.size() && time_of(list[next]) <= time) ++next;
+  return next < list.size() && time_of(list[next]) <= next_time;
+}
+
 }  // namespace
 
 const char* ToString(CollapsePoint p) {
@@ -375,12 +384,8 @@ void MechanismDetector::SetUpFrameGeometry() {
 
 void MechanismDetector::DetectDrag(double time, double next_time, const Components& components,
                                    const std::vector<Vec3>& position) {
-  while (next_beam_failure_ < beam_failures_.size() &&
-         beam_failures_[next_beam_failure_].time <= time) {
-    ++next_beam_failure_;
-  }
-  if (next_beam_failure_ >= beam_failures_.size() ||
-      beam_failures_[next_beam_failure_].time > next_time) {
+  if (!FailureBetween(beam_failures_, next_beam_failure_, time, next_time,
+                      [](const BeamFailure& f) { return f.time; })) {
     return;
   }
   // Falling spheres (non-standing, dropped), binned on a 3-D grid of cells as wide as the
@@ -674,13 +679,8 @@ void MechanismDetector::CheckJointsInPlace(double time, double next_time,
 void MechanismDetector::DetectBaseCutting(double time, double next_time,
                                           const Components& components,
                                           const std::vector<Vec3>& position) {
-  // Failures at or before this frame had no earlier frame to be seen in.
-  while (next_ground_failure_ < ground_column_failures_.size() &&
-         ground_column_failures_[next_ground_failure_].first <= time) {
-    ++next_ground_failure_;
-  }
-  if (next_ground_failure_ >= ground_column_failures_.size() ||
-      ground_column_failures_[next_ground_failure_].first > next_time) {
+  if (!FailureBetween(ground_column_failures_, next_ground_failure_, time, next_time,
+                      [](const std::pair<double, int>& f) { return f.first; })) {
     return;
   }
   // Per component: touches the ground, and its size.
