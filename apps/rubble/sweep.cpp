@@ -144,8 +144,15 @@ std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
     Fail(spec.path, "grid", shape,
          "more than " + std::to_string(kMaxGridPoints) + " points (a run each)");
   }
+  // The last axis varies fastest, except an ensemble's protocol.seed (the last axis too), which
+  // varies slowest: member m of every point comes before member m + 1 of any, so the ids of the
+  // members run so far stay the same when [ensemble] members grows and the sweep is resumed.
+  const bool ensemble =
+      spec.members > 0 && !spec.grid.empty() && spec.grid.back().first == "protocol.seed";
+  const std::size_t axes = spec.grid.size() - (ensemble ? 1 : 0);
   std::vector<std::vector<Setting>> points(1);
-  for (const auto& [key, values] : spec.grid) {
+  for (std::size_t a = 0; a < axes; ++a) {
+    const auto& [key, values] = spec.grid[a];
     std::vector<std::vector<Setting>> next;
     for (const auto& p : points) {
       for (const std::string& v : values) {
@@ -155,7 +162,15 @@ std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
     }
     points = std::move(next);
   }
-  return points;
+  if (!ensemble) return points;
+  std::vector<std::vector<Setting>> members;
+  for (const std::string& seed : spec.grid.back().second) {
+    for (const auto& p : points) {
+      members.push_back(p);
+      members.back().push_back({"protocol.seed", seed});
+    }
+  }
+  return members;
 }
 
 std::vector<Setting> BoundaryExtra(BoundaryKind kind) {
@@ -1273,6 +1288,21 @@ void CheckManifest(const SweepSpec& spec, const std::string& dir) {
     Json have_rest = have, want_rest = want;
     if (have_rest.is_object()) have_rest.erase("base_digest");
     want_rest.erase("base_digest");
+    // An ensemble may grow or shrink: its members (the protocol.seed axis, 1..members) are the
+    // one difference allowed, and the members already run are kept.
+    bool members_changed = false;
+    if (spec.members > 0 && have_rest.is_object() && have_rest.contains("grid") &&
+        have_rest["grid"].is_object() && have_rest["grid"].contains("protocol.seed")) {
+      Json seeds = have_rest["grid"]["protocol.seed"];
+      bool counted = seeds.is_array() && !seeds.empty();
+      for (std::size_t i = 0; counted && i < seeds.size(); ++i)
+        counted = seeds[i] == Json(std::to_string(i + 1));
+      if (counted) {
+        members_changed = seeds != want_rest["grid"]["protocol.seed"];
+        have_rest["grid"].erase("protocol.seed");
+        want_rest["grid"].erase("protocol.seed");
+      }
+    }
     if (have_rest != want_rest) {
       throw InputError("-o: value '" + dir + "': holds another sweep (" + path.string() +
                        " differs from " + spec.path + "): use a new -o directory");
@@ -1282,11 +1312,12 @@ void CheckManifest(const SweepSpec& spec, const std::string& dir) {
                        spec.base + " (content changed since " + path.string() +
                        " was written): use a new -o directory, or restore the scene");
     }
-    if (!legacy) return;
-    std::fprintf(stderr,
-                 "sweep: warning: %s predates base-scene digests: the points already run are "
-                 "assumed to have run %s as it is now; its digest is recorded from here on\n",
-                 path.string().c_str(), spec.base.c_str());
+    if (!legacy && !members_changed) return;
+    if (legacy)
+      std::fprintf(stderr,
+                   "sweep: warning: %s predates base-scene digests: the points already run are "
+                   "assumed to have run %s as it is now; its digest is recorded from here on\n",
+                   path.string().c_str(), spec.base.c_str());
   }
   std::ofstream out(path);
   out << want.dump(1) << '\n';

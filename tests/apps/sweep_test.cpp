@@ -163,11 +163,14 @@ TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
   ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "' --jobs 2", &err), 0) << err;
   const Json table = Json::parse(ReadText(out / "table.json"));
   ASSERT_EQ(table["rows"].size(), 6u);
+  // Members vary slowest: member 1 of every point, then member 2, ...
+  std::vector<std::vector<const Json*>> at(2);
   for (int i = 0; i < 6; ++i) {
     const Json& r = table["rows"][i];
-    EXPECT_EQ(r["protocol.seed"], i % 3 + 1);
-    EXPECT_DOUBLE_EQ(r["frame.alpha"].get<double>(), i < 3 ? 0.6 : 1.2);
+    EXPECT_EQ(r["protocol.seed"], i / 2 + 1);
+    EXPECT_DOUBLE_EQ(r["frame.alpha"].get<double>(), i % 2 == 0 ? 0.6 : 1.2);
     EXPECT_EQ(r["status"], "completed");
+    at[i % 2].push_back(&r);
   }
   const Json e = Json::parse(ReadText(out / "ensemble.json"));
   ASSERT_EQ(e["points"].size(), 2u);
@@ -179,10 +182,10 @@ TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
         p["p_total"].get<double>() + p["p_partial"].get<double>() + p["p_none"].get<double>(), 1.0,
         1e-12);
     double sum = 0, ss = 0;
-    for (int i = 0; i < 3; ++i) sum += table["rows"][3 * k + i]["failed"].get<double>();
+    for (const Json* r : at[k]) sum += (*r)["failed"].get<double>();
     const double mean = sum / 3;
-    for (int i = 0; i < 3; ++i) {
-      const double d = table["rows"][3 * k + i]["failed"].get<double>() - mean;
+    for (const Json* r : at[k]) {
+      const double d = (*r)["failed"].get<double>() - mean;
       ss += d * d;
     }
     EXPECT_NEAR(p["failed"]["mean"].get<double>(), mean, 1e-9);
@@ -192,6 +195,39 @@ TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
   ASSERT_EQ(csv.size(), 3u);  // header + 2 points
   EXPECT_EQ(csv[0][0], "frame.alpha");
   EXPECT_EQ(csv[0][1], "members");
+}
+
+// An ensemble grows by resuming with more members: the members run before are kept (their
+// files untouched), only the new ones run, and the summary counts them all.
+TEST_F(Sweep, EnsembleGrowsWhenResumedWithMoreMembers) {
+  const std::string body = "[grid]\n\"frame.alpha\" = [0.6, 1.2]\n[set]\n\"frame.beta\" = 0.2\n" +
+                           SmallFrame(0.2) + "[ensemble]\nperturbation = 1e-3\n";
+  const fs::path out = dir_ / "out";
+  std::string err;
+  const std::string two = Write("two.toml", body + "members = 2\n");
+  ASSERT_EQ(Run("'" + two + "' -o '" + out.string() + "'", &err), 0) << err;
+  const std::string first = ReadText(out / "runs" / "p003.row.json");
+  const auto stamp = fs::last_write_time(out / "runs" / "p003.h5");
+  const std::string three = Write("three.toml", body + "members = 3\n");
+  ASSERT_EQ(Run("'" + three + "' -o '" + out.string() + "'", &err), 0) << err;
+  int kept = 0;
+  for (std::size_t p = err.find("(done before)"); p != std::string::npos;
+       p = err.find("(done before)", p + 1))
+    ++kept;
+  EXPECT_EQ(kept, 4) << err;
+  EXPECT_EQ(ReadText(out / "runs" / "p003.row.json"), first);
+  EXPECT_EQ(fs::last_write_time(out / "runs" / "p003.h5"), stamp);
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  ASSERT_EQ(table["rows"].size(), 6u);
+  EXPECT_EQ(table["rows"][4]["protocol.seed"], 3);
+  const Json e = Json::parse(ReadText(out / "ensemble.json"));
+  ASSERT_EQ(e["points"].size(), 2u);
+  EXPECT_EQ(e["points"][0]["members"], 3);
+  // Another perturbation is another sweep.
+  const std::string other = Write(
+      "other.toml", std::string(body).replace(body.find("1e-3"), 4, "2e-3") + "members = 3\n");
+  EXPECT_EQ(Run("'" + other + "' -o '" + out.string() + "'", &err), 2);
+  EXPECT_NE(err.find("holds another sweep"), std::string::npos) << err;
 }
 
 TEST_F(Sweep, BadEnsembleFailsWithOneLine) {
