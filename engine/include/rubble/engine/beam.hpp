@@ -1,5 +1,5 @@
 // The Euler-Bernoulli beam element between two rotating nodes, in corotational form
-// (paper Eqs. M-fi .. Mz-teta; formulas in docs/ARCHITECTURE.md and shared notes, sec. 1).
+// (paper Eqs. M-fi .. Mz-teta; formulas in docs/model.md and shared notes, sec. 1).
 //
 // Rotations are measured from the current chord, so a rigid motion gives exactly zero load, and
 // the axial force acts along the rotating chord (P-Delta effects, buckling). Internal damping
@@ -50,7 +50,7 @@ struct BeamLoads {
   Vec3 t1 = Vec3::Zero();
 };
 
-// The element frame and the end rotations follow docs/ARCHITECTURE.md (shared notes, sec. 1):
+// The element frame and the end rotations follow docs/model.md (shared notes, sec. 1):
 // e1 along the chord, e2 the mean of the ends' second axes normal to e1, e3 = e1 x e2, and
 // theta = log(E^T T) at each end. The computation is arranged for a short dependency chain:
 // the chord is not normalised before the projection, e2's length comes from dot products, and
