@@ -484,7 +484,7 @@ PYBIND11_MODULE(_rubble, m) {
                                return py::array_t<double>(static_cast<py::ssize_t>(t.size()),
                                                           t.data());
                              })
-      .def_property_readonly("status", [](const PyRunFile& f) { return f.get().Status(); })
+      .def_property_readonly("status", [](const PyRunFile& f) { return f.get().StatusText(); })
       .def_property_readonly("path", [](const PyRunFile& f) { return f.get().path(); })
       .def_property_readonly("attributes",
                              [](const PyRunFile& f) {

@@ -80,7 +80,7 @@ AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options
   r.path = path;
   const RunReader reader(path);
   const RunStatic& run = reader.Static();
-  r.status = reader.Status();
+  r.status = reader.StatusText();
   r.frames = reader.NumFrames();
   r.nodes = run.NumNodes();
   r.elements = run.NumElements();

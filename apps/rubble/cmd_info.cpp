@@ -124,7 +124,7 @@ void PrintJson(const RunReader& reader, const Summary& s) {
       {"integrator", run.integrator},
       {"dt", JsonNumber(run.dt)},
       {"dt_estimate", JsonNumber(run.dt_estimate)},
-      {"status", reader.Status()},
+      {"status", reader.StatusText()},
       {"nodes", run.NumNodes()},
       {"elements", run.NumElements()},
       {"frames", s.frames},
@@ -173,7 +173,7 @@ void PrintText(const RunReader& reader, const Summary& s) {
   row("scene", run.scene_path.empty() ? "(none)" : run.scene_path);
   row("integrator", run.integrator);
   row("dt", Text(run.dt) + " s (stability estimate " + Text(run.dt_estimate) + " s)");
-  row("status", reader.Status());
+  row("status", reader.StatusText());
   row("nodes", std::to_string(run.NumNodes()));
   row("elements", std::to_string(run.NumElements()));
   row("frames", std::to_string(s.frames));

@@ -117,7 +117,7 @@ Checkpoint ReadCheckpointToResume(const RunArgs& a, const Scene& scene, Simulati
                        (a.overrides.empty() ? "" : " with these --set overrides") +
                        "; comments and layout may differ)");
     }
-    if (reader.Status() == "completed") throw InputError(cannot + "the run is complete");
+    if (reader.Status() == RunStatus::kCompleted) throw InputError(cannot + "the run is complete");
     cp = reader.ReadCheckpoint();
     if (!cp) {
       throw InputError(cannot +

@@ -244,8 +244,7 @@ double FinalState(const std::string& h5, const Measure& m) {
 }
 
 bool Finished(const Json& row) {
-  const std::string status = row.value("status", std::string());
-  return status == "completed";
+  return ParseRunStatus(row.value("status", std::string())) == RunStatus::kCompleted;
 }
 
 double Value(const Measure& m, const Json& row, const std::string& dir) {

@@ -184,9 +184,9 @@ void AddSweepCommand(CLI::App& app, int& exit_code) {
   sub->add_option("--jobs", args->jobs,
                   "Runs at once (default: cores / threads per run; 1 per MPI rank)")
       ->check(CLI::PositiveNumber);
-  sub->add_option(
-      "--boundary", args->boundary,
-      "Bisect for alpha_u_I, alpha_c_D and/or stable (comma-separated) at every grid point");
+  sub->add_option("--boundary", args->boundary,
+                  "Bisect for " + sweep::BoundaryKindNames(" and/or ") +
+                      " (comma-separated) at every grid point");
   sub->add_flag("--no-plots", args->no_plots, "No PNG figures");
   sub->add_flag("--dry-run", args->dry_run,
                 "Check every point's scene and list the points known before running; run nothing");

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -175,6 +176,11 @@ std::vector<std::vector<Setting>> GridPoints(const SweepSpec& spec) {
 
 std::vector<Setting> BoundaryExtra(BoundaryKind kind) {
   if (kind == BoundaryKind::kUltimateIntact) return {{"protocol.stop_at_equilibrium", "true"}};
+  // The paper's "static application of the service load": the static solve (it converges on a
+  // frame that stays elastic; a frame that yields on the way is decided by that yield).
+  if (kind == BoundaryKind::kYieldIntact) {
+    return {{"protocol.stop_at_equilibrium", "true"}, {"protocol.equilibrium", "\"static\""}};
+  }
   if (kind == BoundaryKind::kStable) return {};  // the scene as it is, to its t_end
   return {{"protocol.stop_at_failure", "true"}, {"protocol.stop_at_rest", "true"}};
 }
@@ -240,9 +246,9 @@ class BisectionChain : public Chain {
                   : "undecided: point " + p.id + " " + row.value("status", std::string("?"));
       return;
     }
-    if (p.id.ends_with("-s00")) {
+    if (p.step == 0) {
       low_fails_ = *fails;
-    } else if (p.id.ends_with("-s01")) {
+    } else if (p.step == 1) {
       high_holds_ = !*fails;
     } else if (*fails) {
       low_ = value;
@@ -298,6 +304,16 @@ class BisectionChain : public Chain {
       return row.value("exit_code", -1) == 0 ? std::optional<bool>(true) : std::nullopt;
     }
     if (RowServiceStatus(row) == ServiceStatus::kFailed) return true;
+    if (kind_ == BoundaryKind::kYieldIntact) {
+      // Yielded on the way to the service load: below alpha_y_I. Intact only counts where the
+      // equilibrium converged.
+      const ServiceStatus s = RowServiceStatus(row).value_or(ServiceStatus::kNone);
+      if (s == ServiceStatus::kPlasticised) return true;
+      const auto converged = row.find("equilibrium_converged");
+      const bool ok = converged != row.end() && converged->is_boolean() && converged->get<bool>();
+      if (s == ServiceStatus::kIntact && ok) return false;
+      return std::nullopt;
+    }
     if (kind_ == BoundaryKind::kUltimateIntact) {
       // The service load is carried only where the equilibration converged (at rest, or the
       // static solve): a relaxation that reached relax_t_max still moving decides nothing.
@@ -305,8 +321,8 @@ class BisectionChain : public Chain {
       if (converged != row.end() && converged->is_boolean() && !converged->get<bool>()) {
         return std::nullopt;
       }
-      if (end == EndPhase::kEquilibrium || end == EndPhase::kRest || end == EndPhase::kTEnd ||
-          end == EndPhase::kFailure) {
+      if (end == EndPhase::kEquilibrium || end == EndPhase::kRest || end == EndPhase::kQuiet ||
+          end == EndPhase::kTEnd || end == EndPhase::kFailure) {
         return false;
       }
       return std::nullopt;
@@ -314,7 +330,7 @@ class BisectionChain : public Chain {
     if (end == EndPhase::kFailure) return true;
     const Json& after = row["failed_after_removal"];
     if (after.is_number() && after.get<double>() > 0) return true;
-    if (end == EndPhase::kRest || end == EndPhase::kTEnd) return false;
+    if (end == EndPhase::kRest || end == EndPhase::kQuiet || end == EndPhase::kTEnd) return false;
     return std::nullopt;
   }
 
@@ -328,6 +344,7 @@ class BisectionChain : public Chain {
     p.grid.push_back({b_.key, FormatValue(value)});
     p.extra = BoundaryExtra(kind_);
     p.boundary = ToString(kind_);
+    p.step = step;
     return p;
   }
 
@@ -546,15 +563,30 @@ const char* ToString(BoundaryKind k) {
       return "alpha_c_D";
     case BoundaryKind::kStable:
       return "stable";
+    case BoundaryKind::kYieldIntact:
+      return "alpha_y_I";
   }
   return "?";
 }
 
+namespace {
+constexpr std::array kBoundaryKinds{BoundaryKind::kUltimateIntact, BoundaryKind::kCollapseDamage,
+                                    BoundaryKind::kStable, BoundaryKind::kYieldIntact};
+}  // namespace
+
 std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name) {
-  if (name == "alpha_u_I") return BoundaryKind::kUltimateIntact;
-  if (name == "alpha_c_D") return BoundaryKind::kCollapseDamage;
-  if (name == "stable") return BoundaryKind::kStable;
+  for (BoundaryKind k : kBoundaryKinds)
+    if (name == ToString(k)) return k;
   return std::nullopt;
+}
+
+std::string BoundaryKindNames(const char* last_join) {
+  std::string s;
+  for (std::size_t i = 0; i < kBoundaryKinds.size(); ++i) {
+    if (i > 0) s += i + 1 == kBoundaryKinds.size() ? last_join : ", ";
+    s += ToString(kBoundaryKinds[i]);
+  }
+  return s;
 }
 
 void RequestStop() { g_stop.store(true); }
@@ -702,17 +734,14 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
           const toml::array* a = bv.as_array();
           const auto lo = a && a->size() == 2 ? (*a)[0].value<double>() : std::nullopt;
           const auto hi = a && a->size() == 2 ? (*a)[1].value<double>() : std::nullopt;
-          if (!kind)
-            Fail(path, full + "." + name, TomlText(bv), "expected alpha_u_I, alpha_c_D or stable");
+          if (!kind) Fail(path, full + "." + name, TomlText(bv), "expected " + BoundaryKindNames());
           if (!lo || !hi || !(*lo < *hi))
             Fail(path, full + "." + name, TomlText(bv), "expected [low, high] with low < high");
           bs.bracket[*kind] = {*lo, *hi};
         }
       } else if (key == "find") {
         const toml::array* a = v.as_array();
-        if (!a)
-          Fail(path, full, TomlText(v),
-               "expected an array of \"alpha_u_I\", \"alpha_c_D\", \"stable\"");
+        if (!a) Fail(path, full, TomlText(v), "expected an array of " + BoundaryKindNames(", "));
         for (const toml::node& x : *a) kinds.push_back(x.value<std::string>().value_or("?"));
       } else {
         Fail(path, full, TomlText(v),
@@ -737,14 +766,14 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
     const std::string key = boundary_option.empty() ? "boundary.find" : "";
     for (const std::string& k : kinds) {
       const auto kind = ParseBoundaryKind(k);
-      if (!kind) Fail(origin, key, k, "expected alpha_u_I, alpha_c_D or stable");
+      if (!kind) Fail(origin, key, k, "expected " + BoundaryKindNames());
       if (std::find(spec.boundary->find.begin(), spec.boundary->find.end(), *kind) ==
           spec.boundary->find.end())
         spec.boundary->find.push_back(*kind);
     }
     std::sort(spec.boundary->find.begin(), spec.boundary->find.end());
     if (spec.boundary->find.empty())
-      Fail(path, "boundary.find", "[]", "name at least one of alpha_u_I, alpha_c_D, stable");
+      Fail(path, "boundary.find", "[]", "name at least one of " + BoundaryKindNames(", "));
     if (spec.members > 0)
       Fail(path, "ensemble", "", "[ensemble] with [boundary] is not supported: use a grid");
     for (const auto& axis : spec.grid) {

@@ -39,9 +39,13 @@ enum class BoundaryKind {
   kCollapseDamage,  // alpha_c_D: above it the removal causes no further failure
   kStable,          // stable: the largest value of the key (e.g. simulation.dt_safety) at
                     // which the run does not blow up; low must run clean, high blow up
+  kYieldIntact,     // alpha_y_I: below it the intact structure yields under the service load
+                    // applied statically; above it no element yields
 };
-const char* ToString(BoundaryKind k);  // "alpha_u_I", "alpha_c_D", "stable"
+const char* ToString(BoundaryKind k);  // "alpha_u_I", "alpha_c_D", "stable", "alpha_y_I"
 std::optional<BoundaryKind> ParseBoundaryKind(const std::string& name);
+// Every kind's name, for messages: "alpha_u_I, alpha_c_D, stable or alpha_y_I".
+std::string BoundaryKindNames(const char* last_join = " or ");
 
 struct BoundarySpec {
   std::string key = "frame.alpha";  // the bisected scene key
@@ -91,6 +95,7 @@ struct Point {
   std::vector<Setting> grid;   // the grid coordinates (and the bisected key for boundaries)
   std::vector<Setting> extra;  // protocol settings a boundary run needs
   std::string boundary;        // "" or ToString(BoundaryKind)
+  int step = 0;                // a bisection's run number: 0 and 1 are its low and high ends
   std::vector<std::string> Overrides(const SweepSpec& spec) const;  // set, grid, extra
 };
 

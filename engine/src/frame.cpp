@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <initializer_list>
 #include <string>
 
@@ -28,6 +29,17 @@ int MeshCount(int override_count, double span, double h) {
   const double n = std::round(span / h);
   if (!(n >= 1.0)) return 1;
   return n > 1e9 ? 1'000'000'000 : static_cast<int>(n);
+}
+
+// Products and sums of mesh counts, saturated at the int64 maximum: an absurd mesh (alpha ~ 0)
+// must reach the size check in ValidateFrameParams, not overflow on the way.
+std::int64_t SatMul(std::int64_t a, std::int64_t b) {
+  std::int64_t r;
+  return __builtin_mul_overflow(a, b, &r) ? std::numeric_limits<std::int64_t>::max() : r;
+}
+std::int64_t SatAdd(std::int64_t a, std::int64_t b) {
+  std::int64_t r;
+  return __builtin_add_overflow(a, b, &r) ? std::numeric_limits<std::int64_t>::max() : r;
 }
 
 // Section with the paper's hypothesis I_eta = I_xi: both bending inertias b h^3 / 12.
@@ -66,9 +78,12 @@ FrameGeometry ComputeFrameGeometry(const FrameParams& p) {
   const std::int64_t nx = p.cells_x, ny = p.cells_y, nz = p.storeys;
   const std::int64_t nc = g.n_column, nb = g.n_beam;
   const std::int64_t columns = (nx + 1) * (ny + 1);
-  const std::int64_t gx = nx * nb + 1, gy = ny * nb + 1;
-  g.node_count = columns + nz * columns * (nc - 1) + nz * gx * gy;
-  g.element_count = nz * columns * nc + nz * (gy * (gx - 1) + gx * (gy - 1));
+  const std::int64_t gx = SatAdd(SatMul(nx, nb), 1), gy = SatAdd(SatMul(ny, nb), 1);
+  const std::int64_t floor_nodes = SatMul(gx, gy);
+  g.node_count =
+      SatAdd(SatAdd(columns, SatMul(SatMul(nz, columns), nc - 1)), SatMul(nz, floor_nodes));
+  g.element_count = SatAdd(SatMul(SatMul(nz, columns), nc),
+                           SatMul(nz, SatAdd(SatMul(gy, gx - 1), SatMul(gx, gy - 1))));
   return g;
 }
 

@@ -34,6 +34,11 @@ herr_t TakeDeepest(unsigned n, const H5E_error2_t* err, void* client) {
   return 0;
 }
 
+herr_t FindIoError(unsigned, const H5E_error2_t* err, void* client) {
+  if (err != nullptr && err->maj_num == H5E_IO) *static_cast<bool*>(client) = true;
+  return 0;
+}
+
 }  // namespace
 
 std::string ErrorText() {
@@ -44,6 +49,14 @@ std::string ErrorText() {
     if (c == '\n' || c == '\r') c = ' ';
   }
   return text;
+}
+
+void Throw(const std::string& what) {
+  bool io = false;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, FindIoError, &io);
+  const std::string message = what + ": " + ErrorText();
+  if (io) throw IoError(message);
+  throw std::runtime_error(message);
 }
 
 hid_t FileType(Kind k) {
@@ -158,7 +171,7 @@ void WriteScalarAttribute(hid_t obj, const std::string& name, hid_t file_type, h
   Id space = Space(H5Screate(H5S_SCALAR));
   Id attr = Attr(H5Acreate2(obj, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT));
   if (!attr || H5Awrite(attr.get(), mem_type, value) < 0) {
-    throw std::runtime_error("cannot write attribute '" + name + "': " + ErrorText());
+    Throw("cannot write attribute '" + name + "'");
   }
 }
 

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,18 @@ void SilenceErrors();
 // The most specific message on the current thread's HDF5 error stack (e.g. "truncated file:
 // eof = 100, ..."), on one line; "" when the stack is empty. Clears the stack.
 std::string ErrorText();
+
+// An HDF5 call failed writing to the device: its error stack held an I/O error (H5E_IO: the
+// disk is full, a file-size limit). The run writer abandons the file on it; any other HDF5
+// failure is a plain std::runtime_error.
+class IoError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Takes the current thread's HDF5 error stack and throws `what: ErrorText()`, as IoError when
+// the stack held an I/O error, else as std::runtime_error.
+[[noreturn]] void Throw(const std::string& what);
 
 // An owning HDF5 id of any kind, closed with the function it was made with.
 class Id {

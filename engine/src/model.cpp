@@ -303,6 +303,15 @@ void Model::FillDamage(std::vector<double>& damage, std::vector<double>& plastic
   }
 }
 
+double Model::MaxFailureIndex() const {
+  if (!plastic_) return 0.0;
+  double worst = 0.0;
+  for (std::size_t e = 0; e < elements_.size(); ++e) {
+    if (intact_[e]) worst = std::max(worst, static_cast<double>(damage_[e]));
+  }
+  return worst;
+}
+
 void Model::SetBeamBatchWidth(int width) {
   const BeamBatchChoice kernel = BeamBatchKernelOfWidth(width);
   if (kernel.loads == nullptr) {

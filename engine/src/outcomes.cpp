@@ -15,10 +15,13 @@ std::optional<E> ParseName(std::string_view s, const std::array<E, N>& values) {
   return std::nullopt;
 }
 
-constexpr std::array kEndPhases{
-    EndPhase::kTEnd,    EndPhase::kRest,           EndPhase::kEquilibrium,
-    EndPhase::kFailure, EndPhase::kServiceFailure, EndPhase::kNoEquilibrium,
-    EndPhase::kBlowUp,  EndPhase::kInterrupted,    EndPhase::kWriteError};
+constexpr std::array kRunStatuses{RunStatus::kRunning, RunStatus::kCompleted,
+                                  RunStatus::kInterrupted, RunStatus::kFailed};
+constexpr std::array kEndPhases{EndPhase::kTEnd,          EndPhase::kRest,
+                                EndPhase::kQuiet,         EndPhase::kEquilibrium,
+                                EndPhase::kFailure,       EndPhase::kServiceFailure,
+                                EndPhase::kNoEquilibrium, EndPhase::kBlowUp,
+                                EndPhase::kInterrupted,   EndPhase::kWriteError};
 constexpr std::array kServiceStatuses{ServiceStatus::kNone,         ServiceStatus::kIntact,
                                       ServiceStatus::kPlasticised,  ServiceStatus::kFailed,
                                       ServiceStatus::kNotConverged, ServiceStatus::kNotChecked,
@@ -36,12 +39,33 @@ constexpr std::array kStabilityModes{StabilityMode::kNone,           StabilityMo
 
 }  // namespace
 
+const char* ToString(RunStatus s) {
+  switch (s) {
+    case RunStatus::kRunning:
+      return "running";
+    case RunStatus::kCompleted:
+      return "completed";
+    case RunStatus::kInterrupted:
+      return "interrupted";
+    case RunStatus::kFailed:
+      return "failed";
+  }
+  return "failed";
+}
+
+std::optional<RunStatus> ParseRunStatus(std::string_view text) {
+  if (text.starts_with("failed: ")) return RunStatus::kFailed;
+  return ParseName(text, kRunStatuses);
+}
+
 const char* ToString(EndPhase p) {
   switch (p) {
     case EndPhase::kTEnd:
       return "t_end";
     case EndPhase::kRest:
       return "rest";
+    case EndPhase::kQuiet:
+      return "quiet";
     case EndPhase::kEquilibrium:
       return "equilibrium";
     case EndPhase::kFailure:

@@ -506,7 +506,9 @@ std::int64_t RunReader::NumFrames() const { return impl_->frames; }
 std::vector<double> RunReader::Times() const { return impl_->times; }
 const std::string& RunReader::path() const { return impl_->path; }
 
-std::string RunReader::Status() const { return StringAttribute("status").value_or(""); }
+std::string RunReader::StatusText() const { return StringAttribute("status").value_or(""); }
+
+std::optional<RunStatus> RunReader::Status() const { return ParseRunStatus(StatusText()); }
 
 void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
   const Impl& r = *impl_;

@@ -92,8 +92,7 @@ Series CreateSeries(hid_t loc, const char* name, Kind kind, std::vector<hsize_t>
       H5Dcreate2(loc, name, h5::FileType(kind), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
   s.mem = h5::Space(H5Screate_simple(rank, one.data(), nullptr));
   if (!s.dset || !s.mem) {
-    throw std::runtime_error(std::string("cannot create dataset '") + name +
-                             "': " + h5::ErrorText());
+    h5::Throw(std::string("cannot create dataset '") + name + "'");
   }
   if (compress) EnablePacking(s);
   return s;
@@ -217,8 +216,7 @@ Id WriteArray(hid_t loc, const char* name, Kind kind, const std::vector<hsize_t>
   for (hsize_t d : dims) elements *= d;
   if (!dset || (elements > 0 && H5Dwrite(dset.get(), h5::MemoryType(kind), H5S_ALL, H5S_ALL,
                                          H5P_DEFAULT, data) < 0)) {
-    throw std::runtime_error(std::string("cannot write dataset '") + name +
-                             "': " + h5::ErrorText());
+    h5::Throw(std::string("cannot write dataset '") + name + "'");
   }
   return dset;
 }
@@ -307,9 +305,7 @@ struct RunWriter::Impl {
   int next_slot = 0;               // checkpoint slot written next
   std::int64_t next_sequence = 1;  // its `sequence`
 
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw std::runtime_error(path + ": " + what + ": " + h5::ErrorText());
-  }
+  [[noreturn]] void Fail(const std::string& what) const { h5::Throw(path + ": " + what); }
   void Flush() const {
     if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) Fail("cannot flush");
   }
@@ -594,16 +590,14 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWri
     try {
       w.WriteStatic(run);
       w.Flush();
+    } catch (const h5::IoError& err) {
+      w.Abandon("cannot write the static part", err.what());
     } catch (const std::runtime_error& err) {
-      const std::string msg = err.what();
-      if (msg.find("write failed") == std::string::npos) {
-        // Not an I/O error (e.g. an attribute HDF5 refuses): bad input.
-        w.closed = true;
-        w.CloseHandles();
-        w.file.Reset();
-        throw InputError(msg);
-      }
-      w.Abandon("cannot write the static part", msg);
+      // Not an I/O error (e.g. an attribute HDF5 refuses): bad input.
+      w.closed = true;
+      w.CloseHandles();
+      w.file.Reset();
+      throw InputError(err.what());
     }
     w.sidecar.Open(path, run);
   } catch (const WriteError&) {

@@ -476,11 +476,11 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
 ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
                              const std::optional<FrameParams>& frame) {
   const std::string path = "protocol";
-  r.CheckKeys(
-      t, path,
-      {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
-       "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative", "perturbation",
-       "seed", "static_fallback", "stop_at_equilibrium", "stop_at_failure"});
+  r.CheckKeys(t, path,
+              {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
+               "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative",
+               "perturbation", "seed", "static_fallback", "stop_at_equilibrium", "stop_at_failure",
+               "quiet_duration", "quiet_margin"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
@@ -497,6 +497,8 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   r.ReadNumber(t, path, "rest_kinetic_energy", Range::kPositive, p.rest_kinetic_energy);
   r.ReadNumber(t, path, "rest_duration", Range::kPositive, p.rest_duration);
   r.ReadNumber(t, path, "rest_relative", Range::kRatio, p.rest_relative);
+  r.ReadNumber(t, path, "quiet_duration", Range::kNonNegative, p.quiet_duration);
+  r.ReadNumber(t, path, "quiet_margin", Range::kRatio, p.quiet_margin);
   r.ReadNumber(t, path, "perturbation", Range::kNonNegative, p.perturbation);
   if (const toml::node* node = t.get("seed")) p.seed = r.IntValue(*node, Join(path, "seed"));
   r.ReadNumber(t, path, "removal_delay", Range::kNonNegative, p.removal_delay);

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -286,15 +288,63 @@ class RestDetector {
   bool exceeded_ = false;
 };
 
+// "Quiet": after the removal, for `duration`, no element failed or yielded, the largest failure
+// index stayed below `margin`, and neither it nor the kinetic energy grew: their peaks over the
+// last half of that time at most those over the half before. A frame that holds and vibrates on,
+// far enough from failing (a falling piece gains kinetic energy, an element approaching its
+// failure raises the index; a failure or a yield restarts the count). Off when duration is 0.
+class QuietDetector {
+ public:
+  QuietDetector(double duration, double margin) : duration_(duration), margin_(margin) {}
+  void Reset(double t, std::size_t failures, double plastic_work) {
+    constexpr double kNone = std::numeric_limits<double>::infinity();  // no half-window yet
+    s_ = State{t, t, kNone, 0.0, kNone, 0.0, static_cast<double>(failures), plastic_work};
+  }
+  bool Update(double t, double kinetic, double index, std::size_t failures, double plastic_work) {
+    if (!(duration_ > 0)) return false;
+    if (static_cast<double>(failures) != s_.failures || plastic_work != s_.plastic_work) {
+      Reset(t, failures, plastic_work);
+      return false;
+    }
+    s_.kinetic = std::max(s_.kinetic, kinetic);
+    s_.index = std::max(s_.index, index);
+    if (t - s_.window < 0.5 * duration_) return false;
+    if (t - s_.since >= duration_ && s_.kinetic <= s_.kinetic_before &&
+        s_.index <= s_.index_before && s_.index_before < margin_) {
+      return true;
+    }
+    s_.kinetic_before = s_.kinetic;
+    s_.index_before = s_.index;
+    s_.kinetic = s_.index = 0;
+    s_.window = t;
+    return false;
+  }
+  // The checkpoint's run/quiet: State's members in order.
+  static constexpr std::size_t kStateSize = 8;
+  void Save(double* out) const { std::memcpy(out, &s_, sizeof s_); }
+  void Restore(const double* in) { std::memcpy(&s_, in, sizeof s_); }
+
+ private:
+  struct State {
+    double since = 0, window = 0;            // quiet since; this half-window's start
+    double kinetic_before = 0, kinetic = 0;  // kinetic energy peaks: half-window before, this
+    double index_before = 0, index = 0;      // largest failure index peaks: the same
+    double failures = 0, plastic_work = 0;   // failure events and plastic work last seen
+  };
+  static_assert(sizeof(State) == kStateSize * sizeof(double));
+  double duration_, margin_;
+  State s_;
+};
+
 // ---- The protocol's phases (docs/model.md, "Protocol") ----------------------------------------
 //
-//   equilibrate --equilibrium--> wait --removal--> collapse --rest, failure--> end
+//   equilibrate --equilibrium--> wait --removal--> collapse --rest, quiet, failure--> end
 //        \--service failure--> end
 //
 // An equilibrium ends the run with stop_at_equilibrium, a rest with stop_at_rest, a failure
-// with stop_at_failure. Without equilibrate the run starts waiting; kRun is a run without a
-// [protocol] (no phases). t_end, a blow-up, an interruption or a write error end a run in any
-// phase. The values are the checkpoint's codes (run/counters).
+// with stop_at_failure, quiet with quiet_duration > 0. Without equilibrate the run starts waiting;
+// kRun is a run without a [protocol] (no phases). t_end, a blow-up, an interruption or a write
+// error end a run in any phase. The values are the checkpoint's codes (run/counters).
 enum class Phase { kRun, kEquilibrate, kWaitRemoval, kCollapse };
 
 // What ends a phase.
@@ -305,6 +355,7 @@ enum class PhaseEvent {
   kRemoval,         // wait: removal_delay after the equilibrium
   kFailure,         // collapse: an element failed after the removal (stop_at_failure)
   kRest,            // collapse: at rest (stop_at_rest)
+  kQuiet,           // collapse: quiet (quiet_duration)
 };
 
 // The protocol's own state between checks.
@@ -319,6 +370,7 @@ struct PhaseCheck {
   double t = 0;
   bool at_rest = false;      // by the current phase's rest detector
   std::size_t failures = 0;  // failure events so far (removals included)
+  bool quiet = false;        // by the collapse's quiet detector
 };
 
 struct Transition {
@@ -348,6 +400,7 @@ Transition NextPhase(const ProtocolState& st, const ProtocolOptions& proto, cons
         return {PhaseEvent::kFailure, st.phase, true};
       }
       if (proto.stop_at_rest && c.at_rest) return {PhaseEvent::kRest, st.phase, true};
+      if (c.quiet) return {PhaseEvent::kQuiet, st.phase, true};
       break;
   }
   return {PhaseEvent::kNone, st.phase, false};
@@ -386,6 +439,8 @@ struct LoopState {
   // removal_time, total_start, energy_noise, energy_scale
   std::array<double, 8> values{};
   std::array<double, 8> rest{};  // run/rest [2, 4]: rest, collapse_rest (RestDetector::Save)
+  std::array<double, QuietDetector::kStateSize> quiet{};  // run/quiet: QuietDetector::Save
+  bool has_quiet = false;  // a checkpoint written before run/quiet existed has none
   std::array<double, kEnergyFields.size()> energy_start{};  // run/energy_start
 };
 
@@ -393,6 +448,7 @@ void PutLoopState(Checkpoint& cp, const LoopState& l) {
   cp.PutBytes("run/counters", StateType::kI64, l.counters.size(), 1, l.counters.data());
   cp.PutBytes("run/values", StateType::kF64, l.values.size(), 1, l.values.data());
   cp.PutBytes("run/rest", StateType::kF64, 2, 4, l.rest.data());
+  cp.PutBytes("run/quiet", StateType::kF64, l.quiet.size(), 1, l.quiet.data());
   cp.PutBytes("run/energy_start", StateType::kF64, l.energy_start.size(), 1, l.energy_start.data());
 }
 
@@ -403,6 +459,11 @@ LoopState GetLoopState(const Checkpoint& cp) {
   cp.GetBytes("run/values", StateType::kF64, 1, static_cast<std::int64_t>(l.values.size()), nullptr,
               l.values.data());
   cp.GetBytes("run/rest", StateType::kF64, 4, 2, nullptr, l.rest.data());
+  l.has_quiet = cp.Find("run/quiet") != nullptr;
+  if (l.has_quiet) {
+    cp.GetBytes("run/quiet", StateType::kF64, 1, static_cast<std::int64_t>(l.quiet.size()), nullptr,
+                l.quiet.data());
+  }
   cp.GetBytes("run/energy_start", StateType::kF64, 1,
               static_cast<std::int64_t>(l.energy_start.size()), nullptr, l.energy_start.data());
   return l;
@@ -511,6 +572,7 @@ class RunLoop {
   // starts from rest.
   ProtocolState protocol_;
   RestDetector rest_, collapse_rest_;
+  QuietDetector quiet_;
   const double collapse_damping_;
   // Checkpoints (their buffers reused from one to the next) and progress.
   Checkpoint checkpoint_;
@@ -534,6 +596,7 @@ RunLoop::RunLoop(Simulation& sim, RunWriter* writer, const RunControl& control)
       energy_tolerance_(sim.options().energy_tolerance),
       rest_(proto_.rest_kinetic_energy, proto_.rest_duration),
       collapse_rest_(proto_.rest_kinetic_energy, proto_.rest_duration, proto_.rest_relative),
+      quiet_(proto_.quiet_duration, proto_.quiet_margin),
       collapse_damping_(sim.options().global_damping) {
   rest_.Reset(sim.time());
   result_.status = "completed";
@@ -672,18 +735,21 @@ void RunLoop::SolveStaticEquilibrium() {
 void RunLoop::CheckProtocol(bool& frame_now) {
   if (protocol_.phase == Phase::kRun) return;
   const double t = sim_.time();
-  bool at_rest = protocol_.phase == Phase::kCollapse
-                     ? collapse_rest_.Update(t, model_.KineticEnergy())
-                     : rest_.Update(t, model_.KineticEnergy());
+  const double kinetic = model_.KineticEnergy();
+  const bool collapse = protocol_.phase == Phase::kCollapse;
+  bool at_rest = collapse ? collapse_rest_.Update(t, kinetic) : rest_.Update(t, kinetic);
+  bool quiet = collapse && proto_.quiet_duration > 0 &&
+               quiet_.Update(t, kinetic, model_.MaxFailureIndex(), model_.failures().size(),
+                             model_.plastic_work());
   // A phase's events until none fires: an equilibrium may be followed by the removal at the
   // same check (removal_delay = 0). A phase just begun has seen no state yet (not at rest).
   for (;;) {
     const Transition tr =
-        NextPhase(protocol_, proto_, PhaseCheck{t, at_rest, model_.failures().size()}, dt_);
+        NextPhase(protocol_, proto_, PhaseCheck{t, at_rest, model_.failures().size(), quiet}, dt_);
     if (tr.event == PhaseEvent::kNone) return;
     Apply(tr, t, at_rest, frame_now);
     if (stop_) return;
-    at_rest = false;
+    at_rest = quiet = false;
   }
 }
 
@@ -710,6 +776,9 @@ void RunLoop::Apply(const Transition& tr, double t, bool at_rest, bool& frame_no
     case PhaseEvent::kRest:
       result_.end_phase = EndPhase::kRest;
       break;
+    case PhaseEvent::kQuiet:
+      result_.end_phase = EndPhase::kQuiet;
+      break;
   }
   protocol_.phase = tr.next;
   if (tr.ends_run) stop_ = true;
@@ -734,6 +803,7 @@ void RunLoop::RemoveColumns(double t) {
   protocol_.events_at_removal = model_.failures().size();
   result_.removal_time = t;
   collapse_rest_.Reset(t);
+  quiet_.Reset(t, model_.failures().size(), model_.plastic_work());
   SetAttribute("phase", "collapse");
   RecordProtocol();
 }
@@ -846,6 +916,8 @@ LoopState RunLoop::SaveLoop(std::int64_t frames) const {
               energy_scale_};
   rest_.Save(&l.rest[0]);
   collapse_rest_.Save(&l.rest[4]);
+  quiet_.Save(l.quiet.data());
+  l.has_quiet = true;
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
     l.energy_start[i] = energy_start_.*kEnergyFields[i].member;
   }
@@ -868,6 +940,12 @@ void RunLoop::RestoreLoop(const LoopState& l) {
   energy_scale_ = l.values[7];
   rest_.Restore(&l.rest[0]);
   collapse_rest_.Restore(&l.rest[4]);
+  // A checkpoint from before the quiet rule: its count starts at the resumed state.
+  if (l.has_quiet) {
+    quiet_.Restore(l.quiet.data());
+  } else {
+    quiet_.Reset(sim_.time(), model_.failures().size(), model_.plastic_work());
+  }
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
     energy_start_.*kEnergyFields[i].member = l.energy_start[i];
   }

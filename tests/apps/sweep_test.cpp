@@ -417,6 +417,45 @@ TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
   EXPECT_TRUE(low_seen && high_seen);
 }
 
+// alpha_y_I, first yield under the service load applied statically: its runs solve the static
+// equilibrium and stop there; below it the frame yields (or fails), above it stays intact, and
+// it lies above alpha_u_I (a frame that fails in service has yielded before).
+TEST_F(Sweep, BisectionFindsAlphaYIAboveAlphaUI) {
+  const std::string file =
+      Write("y.toml", "[grid]\n\"frame.beta\" = [0.2]\n[set]\n" + SmallFrame(1.0, 1.0) +
+                          "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 3.0\n"
+                          "tolerance = 0.1\nfind = [\"alpha_u_I\", \"alpha_y_I\"]\n");
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  const auto b = Table(out / "boundaries.csv");
+  ASSERT_EQ(b.size(), 2u);
+  EXPECT_EQ(b[0], (std::vector<std::string>{"beta", "alpha_u_I", "alpha_u_I_low", "alpha_u_I_high",
+                                            "alpha_y_I", "alpha_y_I_low", "alpha_y_I_high"}));
+  ASSERT_FALSE(b[1][4].empty()) << ReadText(out / "boundaries.json");
+  const double u_hi = std::stod(b[1][3]);
+  const double y_lo = std::stod(b[1][5]), y_hi = std::stod(b[1][6]);
+  EXPECT_LE(y_hi - y_lo, 0.1 + 1e-9);
+  EXPECT_GE(y_hi, u_hi);
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  bool low_seen = false, high_seen = false;
+  for (const Json& r : table["rows"]) {
+    if (r["boundary"] != "alpha_y_I") continue;
+    EXPECT_TRUE(r["end_phase"] == "equilibrium" || r["end_phase"] == "service-failure") << r;
+    const double a = r["frame.alpha"].get<double>();
+    if (std::abs(a - y_lo) < 1e-6) {
+      low_seen = true;
+      EXPECT_TRUE(r["service_status"] == "plasticised" || r["service_status"] == "failed") << r;
+    }
+    if (std::abs(a - y_hi) < 1e-6) {
+      high_seen = true;
+      EXPECT_EQ(r["service_status"], "intact") << r;
+      EXPECT_EQ(r["equilibrium_converged"], true) << r;
+    }
+  }
+  EXPECT_TRUE(low_seen && high_seen);
+}
+
 // The stability limit by bisection on dt: the cantilever with velocity Verlet. The low end runs
 // clean, the high end blows up; the limit lies above the derived step (5.255e-5 s, safety 1)
 // and below 4 times it (docs/ACCURACY.md: 2.46 times measured).

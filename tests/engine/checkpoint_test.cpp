@@ -228,7 +228,7 @@ void KillResumeCompare(const std::string& integrator, int first, int second) {
                     err, first, SIGKILL, &e))
       << "the run ended before it was killed: " << e.err;
   EXPECT_EQ(e.signal, SIGKILL) << e.err;
-  EXPECT_EQ(RunReader(cut.string()).Status(), "running");
+  EXPECT_EQ(RunReader(cut.string()).Status(), RunStatus::kRunning);
 
   const std::vector<std::string> resume = {"--resume", "--checkpoint-interval", "0"};
   ASSERT_TRUE(SignalAtFrame(SpawnRubble(RunArgs(cut, integrator, resume), err), cut, err, second,
@@ -236,7 +236,7 @@ void KillResumeCompare(const std::string& integrator, int first, int second) {
       << "the resumed run ended before it was stopped: " << e.err;
   EXPECT_EQ(e.code, 1) << e.err;
   EXPECT_NE(e.err.find("rubble: resuming"), std::string::npos) << e.err;
-  EXPECT_EQ(RunReader(cut.string()).Status(), "interrupted");
+  EXPECT_EQ(RunReader(cut.string()).Status(), RunStatus::kInterrupted);
 
   const Exit done = RunRubble(
       RunArgs(cut, integrator, With(resume, {"--summary-json", (dir / "cut.json").string()})), dir);
@@ -291,7 +291,7 @@ TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
   ASSERT_EQ(e.code, 1) << "the run was not interrupted: " << e.err;
   {
     RunReader reader(cut.string());
-    EXPECT_EQ(reader.Status(), "interrupted");
+    EXPECT_EQ(reader.Status(), RunStatus::kInterrupted);
     const std::optional<Checkpoint> cp = reader.ReadCheckpoint();
     ASSERT_TRUE(cp);
     // The regular frames (t = 0, and the removal's when it happened) and the interruption's.

@@ -90,7 +90,7 @@ TEST(Examples, CantileverRunMatchesClosedForm) {
   reader.ReadFrame(reader.NumFrames() - 1, f);
   const double w = -f.position[sc.loads[0].node].z();
   EXPECT_NEAR(w / w_exact, 1.0, 2e-3);
-  EXPECT_EQ(reader.Status(), "completed");
+  EXPECT_EQ(reader.Status(), RunStatus::kCompleted);
 }
 
 // Bad input gives exit code 2 and one line naming the file.

@@ -21,9 +21,22 @@ void ExpectWords(const std::vector<std::pair<E, std::string>>& words, ParseFn pa
   EXPECT_FALSE(parse("no such word").has_value());
 }
 
+TEST(Outcomes, RunStatusWordsAreTheSchemas) {
+  ExpectWords<RunStatus>({{RunStatus::kRunning, "running"},
+                          {RunStatus::kCompleted, "completed"},
+                          {RunStatus::kInterrupted, "interrupted"},
+                          {RunStatus::kFailed, "failed"}},
+                         ParseRunStatus);
+  EXPECT_EQ(ParseRunStatus("failed: write error: disk full"), RunStatus::kFailed);
+  EXPECT_FALSE(ParseRunStatus("failed:").has_value());
+  EXPECT_FALSE(ParseRunStatus("Completed").has_value());
+  EXPECT_FALSE(ParseRunStatus("").has_value());
+}
+
 TEST(Outcomes, EndPhaseWordsAreTheSchemas) {
   ExpectWords<EndPhase>({{EndPhase::kTEnd, "t_end"},
                          {EndPhase::kRest, "rest"},
+                         {EndPhase::kQuiet, "quiet"},
                          {EndPhase::kEquilibrium, "equilibrium"},
                          {EndPhase::kFailure, "failure"},
                          {EndPhase::kServiceFailure, "service-failure"},

@@ -128,22 +128,27 @@ TEST_P(ProtocolByMethod, StopAtEquilibriumEndsBeforeTheRemoval) {
   for (int e : ColumnElements(sc, 1, 0, 1)) EXPECT_TRUE(sim.model().IsIntact(e));
 }
 
+// The paper's mesh (h/L ~ 1) at alpha = 1.2, beta = 0: the removal breaks the beams over it.
+Scene BrittlePaperMeshFrame() {
+  Scene sc = SmallFrame(1.2, 0.0, EquilibriumMethod::kDynamic);
+  FrameParams fp = *sc.frame;
+  fp.n_column = fp.n_beam = 0;
+  Scene fresh;
+  fresh.source_path = sc.source_path;
+  GenerateFrame(fp, fresh);
+  fresh.simulation = sc.simulation;
+  fresh.plasticity = sc.plasticity;
+  fresh.protocol = sc.protocol;
+  fresh.protocol.relax_t_max = 0.05;
+  return fresh;
+}
+
 TEST(Protocol, StopAtFailureEndsAtTheFirstFailureAfterTheRemoval) {
-  // The paper's mesh (h/L ~ 1) at alpha = 1.2, beta = 0: the removal breaks the beams over it.
   auto scene = [](bool stop) {
-    Scene sc = SmallFrame(1.2, 0.0, EquilibriumMethod::kDynamic);
-    FrameParams fp = *sc.frame;
-    fp.n_column = fp.n_beam = 0;
-    Scene fresh;
-    fresh.source_path = sc.source_path;
-    GenerateFrame(fp, fresh);
-    fresh.simulation = sc.simulation;
-    fresh.simulation.t_end = 0.6;
-    fresh.plasticity = sc.plasticity;
-    fresh.protocol = sc.protocol;
-    fresh.protocol.relax_t_max = 0.05;
-    fresh.protocol.stop_at_failure = stop;
-    return fresh;
+    Scene sc = BrittlePaperMeshFrame();
+    sc.simulation.t_end = 0.6;
+    sc.protocol.stop_at_failure = stop;
+    return sc;
   };
   RunControl control;
   control.t_end = 0.6;
@@ -166,6 +171,64 @@ TEST(Protocol, StopAtFailureEndsAtTheFirstFailureAfterTheRemoval) {
   }
   EXPECT_GE(s.time, first_failure);
   EXPECT_LT(s.time - first_failure, 0.01);
+}
+
+// protocol.quiet_duration: a frame that holds and vibrates on (the rest threshold out of reach)
+// ends "quiet" long before t_end, with the failures of the same run continued to t_end.
+TEST(Protocol, QuietEndsAHoldingFrameWithTheFailuresOfTheFullRun) {
+  Scene sc = SmallFrame(1.0, 0.2);
+  sc.protocol.rest_kinetic_energy = 1e-12;  // never at rest
+  sc.contact.enabled = true;  // the removed column's spheres land on the ground, not fall on
+  RunControl control;
+  control.t_end = 3.0;
+  control.output_interval = 0.05;
+  Simulation full(sc, 1);
+  const RunResult f = RunSimulation(full, nullptr, control);
+  ASSERT_EQ(f.exit_code, 0) << f.status;
+  ASSERT_EQ(f.end_phase, EndPhase::kTEnd);
+  sc.protocol.quiet_duration = 0.3;
+  Simulation quiet(sc, 1);
+  const RunResult q = RunSimulation(quiet, nullptr, control);
+  ASSERT_EQ(q.exit_code, 0) << q.status;
+  EXPECT_EQ(q.end_phase, EndPhase::kQuiet);
+  EXPECT_GE(q.time, q.removal_time + 0.3);
+  EXPECT_LT(q.time, 0.5 * control.t_end);
+  EXPECT_EQ(q.failed_elements, f.failed_elements);
+  EXPECT_EQ(quiet.model().NumPlasticised(), full.model().NumPlasticised());
+  // No failure and no yield in the run's last quiet_duration, and none after it in the full run.
+  for (const FailureEvent& e : full.model().failures())
+    EXPECT_LT(e.time, q.time - 0.3) << "a failure after the quiet end";
+}
+
+// The quiet rule never ends a run before a failure to come: at beta = 0 (no yielding) the
+// structure accelerates into the gap after the removal (its kinetic energy grows, its worst
+// failure index climbs), and the beams over the removed column break later than
+// quiet_duration after the removal.
+TEST(Protocol, QuietDoesNotEndARunBeforeALateFailure) {
+  auto scene = [](double quiet) {
+    Scene sc = BrittlePaperMeshFrame();
+    sc.protocol.quiet_duration = quiet;
+    return sc;
+  };
+  RunControl control;
+  control.t_end = 0.8;
+  control.output_interval = 0.05;
+  const Scene all = scene(0);
+  Simulation full(all, 1);
+  const RunResult f = RunSimulation(full, nullptr, control);
+  ASSERT_GT(f.failed_elements, 1u) << f.status;
+  double first_failure = INFINITY;
+  for (const FailureEvent& e : full.model().failures()) {
+    if (e.cause != FailureCause::kRemoved) first_failure = std::min(first_failure, e.time);
+  }
+  const double delay = first_failure - f.removal_time;
+  ASSERT_GT(delay, 0.02);
+  const Scene with_quiet = scene(0.5 * delay);
+  Simulation q(with_quiet, 1);
+  const RunResult r = RunSimulation(q, nullptr, control);
+  EXPECT_EQ(r.exit_code, 0) << r.status;
+  EXPECT_GT(r.time, first_failure);
+  EXPECT_EQ(r.failed_elements, f.failed_elements);
 }
 
 // A run killed after the removal (SIGKILL: no destructor, no end-of-run attributes) still
@@ -211,7 +274,7 @@ TEST(Protocol, KilledRunKeepsTheProtocolAttributes) {
   ASSERT_TRUE(WIFSIGNALED(status)) << "the child ended by itself";
   {
     RunReader reader(path);
-    EXPECT_EQ(reader.Status(), "running");
+    EXPECT_EQ(reader.Status(), RunStatus::kRunning);
     EXPECT_EQ(reader.StringAttribute("phase").value_or(""), "collapse");
     EXPECT_EQ(reader.StringAttribute("service_status").value_or(""), "intact");
     EXPECT_EQ(reader.NumberAttribute("equilibrium_converged").value_or(-1), 1.0);

@@ -79,8 +79,8 @@ TEST(WriteErrors, FileSizeLimitMidRunFailsWithExit1AndKeepsTheFrames) {
   EXPECT_NE(last.find("File too large"), std::string::npos) << r.err;
   RunReader reader(out.string());
   EXPECT_GT(reader.NumFrames(), 10);
-  EXPECT_EQ(reader.Status().rfind("failed: ", 0), 0u) << reader.Status();
-  EXPECT_NE(reader.Status().find("File too large"), std::string::npos) << reader.Status();
+  EXPECT_EQ(reader.Status(), RunStatus::kFailed) << reader.StatusText();
+  EXPECT_NE(reader.StatusText().find("File too large"), std::string::npos) << reader.StatusText();
   Frame f;
   reader.ReadFrame(reader.NumFrames() - 1, f);
   EXPECT_GT(f.time, 0);
@@ -159,7 +159,7 @@ TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
     EXPECT_LE(reader.NumFrames(), frames + 1);
     Frame f;
     for (std::int64_t k = 0; k < reader.NumFrames(); ++k) reader.ReadFrame(k, f);
-    EXPECT_EQ(reader.Status(), "running");  // abandoned: the file says nothing later
+    EXPECT_EQ(reader.Status(), RunStatus::kRunning);  // abandoned: the file says nothing later
   }
 }
 
@@ -277,7 +277,7 @@ TEST(OneWriter, RunWriterHoldsItsPathUntilClose) {
   }
   RunReader reader(path);  // the refused writer did not touch the file
   EXPECT_EQ(reader.NumFrames(), 1);
-  EXPECT_EQ(reader.Status(), "completed");
+  EXPECT_EQ(reader.Status(), RunStatus::kCompleted);
 }
 
 // ---------------------------------------------------------------------------------------------

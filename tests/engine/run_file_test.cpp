@@ -225,7 +225,7 @@ TEST_F(RunFileTest, RoundTripIsBitExact) {
   }
   RunReader reader(path);
   EXPECT_EQ(reader.path(), path);
-  EXPECT_EQ(reader.Status(), "completed");
+  EXPECT_EQ(reader.Status(), RunStatus::kCompleted);
   ASSERT_EQ(reader.NumFrames(), kFrames);
   const RunStatic& s = reader.Static();
   EXPECT_EQ(s.scene_text, run.scene_text);
@@ -338,14 +338,14 @@ TEST_F(RunFileTest, StatusIsRunningThenInterruptedWithoutClose) {
     writer.Append(f);
     {
       RunReader during(path);  // readable while the writer has it open
-      EXPECT_EQ(during.Status(), "running");
+      EXPECT_EQ(during.Status(), RunStatus::kRunning);
       EXPECT_EQ(during.NumFrames(), 1);
     }
     MakeFrame(run, 1, f);
     writer.Append(f);  // closing the reader left the writer's file alone
   }
   RunReader reader(path);
-  EXPECT_EQ(reader.Status(), "interrupted");
+  EXPECT_EQ(reader.Status(), RunStatus::kInterrupted);
   EXPECT_EQ(reader.NumFrames(), 2);
 }
 
@@ -551,7 +551,7 @@ TEST_F(RunFileTest, SurvivesSigkillMidRun) {
     ::close(fds[0]);
 
     RunReader reader(path);
-    EXPECT_EQ(reader.Status(), "running");
+    EXPECT_EQ(reader.Status(), RunStatus::kRunning);
     EXPECT_GE(reader.NumFrames(), appended) << "repeat " << repeat;
     EXPECT_LE(reader.NumFrames(), appended + 1) << "repeat " << repeat;
     const RunStatic run = MakeStatic(3000, 4000, true);

@@ -476,6 +476,8 @@ std::vector<BadCase> BadCases() {
        "plasticity.rotation_threshold", "\"approx\"", "expected \"exact\" or \"table\""},
       {"unknown slab mass", kSim + "[frame]\nslab_mass = \"cells\"\n", "frame.slab_mass",
        "\"cells\"", "expected \"portions\" or \"elements\""},
+      {"negative quiet duration", kSim + "[frame]\n[protocol]\nquiet_duration = -1\n",
+       "protocol.quiet_duration", "-1", ">= 0"},
   };
 }
 

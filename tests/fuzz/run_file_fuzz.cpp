@@ -69,7 +69,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     rubble::RunReader reader(path);
     (void)reader.Static();
-    (void)reader.Status();
+    (void)reader.StatusText();
     (void)reader.Times();
     for (const rubble::RunAttribute& a : reader.Attributes()) {
       if (a.is_string)

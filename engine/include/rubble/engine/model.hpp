@@ -107,6 +107,11 @@ class Model {
   const std::vector<std::int8_t>& failure_cause() const { return failure_cause_; }
   // Elements with any plastic deformation.
   std::size_t NumPlasticised() const;
+  // [J] plastic work so far: it changes exactly when some element yields (committed steps).
+  double plastic_work() const { return plastic_work_; }
+  // The largest failure index (paper Eq. failure rule; 1 = fails) of the intact elements at the
+  // last committed force evaluation; 0 without [plasticity].
+  double MaxFailureIndex() const;
   // Records the sign of the current moment about local y at both ends of every beam and slab
   // element as the service-load sign (asymmetric reinforcement, psi < 1).
   void RecordServiceMoments();

@@ -10,10 +10,19 @@
 
 namespace rubble {
 
+// How a run stands: the root attribute `status` ("running", "completed", "interrupted", or
+// "failed: WHY"; RunResult::status is the same text).
+enum class RunStatus { kRunning, kCompleted, kInterrupted, kFailed };
+const char* ToString(RunStatus s);  // "running", "completed", "interrupted", "failed"
+// The status text's kind: "failed" and "failed: ..." are kFailed; std::nullopt for a text the
+// engine never writes.
+std::optional<RunStatus> ParseRunStatus(std::string_view text);
+
 // What ended a run: the root attribute `end_phase` (RunResult::end_phase).
 enum class EndPhase {
   kTEnd,            // "t_end": reached t_end
   kRest,            // "rest": at rest after the removal (protocol.stop_at_rest)
+  kQuiet,           // "quiet": nothing failed or yielded, motion not growing (quiet_duration)
   kEquilibrium,     // "equilibrium": stopped at the service equilibrium (stop_at_equilibrium)
   kFailure,         // "failure": first failure after the removal (stop_at_failure)
   kServiceFailure,  // "service-failure": an element failed while equilibrating

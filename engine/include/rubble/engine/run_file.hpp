@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "rubble/engine/outcomes.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/types.hpp"
 
@@ -338,7 +339,8 @@ class RunReader {
   const RunStatic& Static() const;
   std::int64_t NumFrames() const;
   std::vector<double> Times() const;
-  std::string Status() const;  // root attribute `status`
+  std::string StatusText() const;           // root attribute `status`: "failed: WHY", ...
+  std::optional<RunStatus> Status() const;  // its kind; std::nullopt for an unknown text
   // Reads frame k (0 <= k < NumFrames()) into `frame`, reusing its buffers: with the plastic
   // law's failure_cause, damage and plastic when the file has them (else they are cleared).
   // failure_time and failure_cause are the final ones (the datasets are kept current at every

@@ -195,6 +195,13 @@ struct ProtocolOptions {
   // Collapse phase: "at rest" also when the kinetic energy stays below this fraction of its
   // peak since the removal (a creeping heap never reaches an absolute threshold); 0 = off.
   double rest_relative = 0.0;
+  // Collapse phase: end the run ("quiet") once, for this long [s], no element has failed or
+  // yielded, the largest failure index has stayed below quiet_margin, and neither it nor the
+  // kinetic energy has grown (their peaks over the last half of that time at most those over
+  // the half before): a frame that holds and vibrates on, far enough from failing, which never
+  // reaches the rest threshold. 0 = off. docs/model.md, "Protocol".
+  double quiet_duration = 0.0;
+  double quiet_margin = 0.8;
   // Ensembles of a chaotic collapse: at the removal every free node gets a random velocity of
   // this magnitude [m/s] in a random direction, drawn from `seed` (0 = no perturbation).
   double perturbation = 0.0;
