@@ -179,7 +179,9 @@ std::vector<Setting> BoundaryExtra(BoundaryKind kind) {
   // The paper's "static application of the service load": the static solve (it converges on a
   // frame that stays elastic; a frame that yields on the way is decided by that yield).
   if (kind == BoundaryKind::kYieldIntact) {
-    return {{"protocol.stop_at_equilibrium", "true"}, {"protocol.equilibrium", "\"static\""}};
+    return {{"protocol.stop_at_equilibrium", "true"},
+            {"protocol.equilibrium", "\"static\""},
+            {"protocol.static_stop_at_yield", "true"}};
   }
   if (kind == BoundaryKind::kStable) return {};  // the scene as it is, to its t_end
   return {{"protocol.stop_at_failure", "true"}, {"protocol.stop_at_rest", "true"}};

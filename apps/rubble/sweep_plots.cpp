@@ -86,6 +86,65 @@ struct BeamLaw {
   }
 };
 
+#ifdef RUBBLE_HAVE_RENDER
+// An ensemble sweep's figures from DIR/ensemble.json: DR against alpha per beta, the members'
+// mean with +- one standard deviation (the paper's Fig. figCol-Alp with spreads), and the phase
+// diagram with a marker per grid point by the class most members ended with (Fig. figPhases b).
+void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::string& beta) {
+  const Json e = Load(d / "ensemble.json");
+  if (e.is_null() || !e.contains("points")) return;
+  std::map<double, std::map<double, std::pair<double, double>>> dr_by_beta;
+  std::map<std::string, render::PlotSeries> by_class;
+  for (const Json& p : e["points"]) {
+    const double a = Number(p, alpha), b = Number(p, beta);
+    if (std::isnan(a) || std::isnan(b) || !p.contains("dr")) continue;
+    const double mean = Number(p["dr"], "mean"), sd = Number(p["dr"], "sd");
+    if (!std::isnan(mean)) dr_by_beta[b][a] = {mean, std::isnan(sd) ? 0.0 : sd};
+    const double shares[] = {Number(p, "p_total"), Number(p, "p_partial"), Number(p, "p_none")};
+    const char* names[] = {"total", "partial", "none"};
+    int best = -1;
+    for (int k = 0; k < 3; ++k) {
+      if (!std::isnan(shares[k]) && (best < 0 || shares[k] > shares[best])) best = k;
+    }
+    if (best < 0) continue;
+    const std::string label = std::string("mostly ") + names[best] +
+                              (shares[best] < 1 ? " (members differ)" : " (every member)");
+    render::PlotSeries& s = by_class[label];
+    s.label = label;
+    s.points = true;
+    s.x.push_back(b);
+    s.y.push_back(a);
+  }
+  if (!dr_by_beta.empty()) {
+    render::PlotSpec dr;
+    dr.title = "Demolition ratio against alpha: members' mean +- sd";
+    dr.x_label = "alpha";
+    dr.y_label = "DR";
+    dr.y_range = std::pair{-0.02, 1.02};
+    for (const auto& [b, points] : dr_by_beta) {
+      char label[32];
+      std::snprintf(label, sizeof label, "beta = %g", b);
+      render::PlotSeries s{label, {}, {}, points.size() < 2};
+      for (const auto& [a, ms] : points) {
+        s.x.push_back(a);
+        s.y.push_back(ms.first);
+        s.y_err.push_back(ms.second);
+      }
+      dr.series.push_back(s);
+    }
+    render::WritePlotPng(dr, (d / "dr_alpha.png").string());
+  }
+  if (!by_class.empty()) {
+    render::PlotSpec phase;
+    phase.title = "Final states of the ensembles in the (beta, alpha) plane";
+    phase.x_label = "beta";
+    phase.y_label = "alpha";
+    for (auto& [name, s] : by_class) phase.series.push_back(s);
+    render::WritePlotPng(phase, (d / "phase_ensemble.png").string());
+  }
+}
+#endif
+
 }  // namespace
 
 void WritePlots(const SweepSpec& spec, const std::string& dir) {
@@ -193,7 +252,7 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   dr.x_label = "alpha";
   dr.y_label = "DR";
   dr.y_range = std::pair{-0.02, 1.02};  // a fraction: a flat curve is not blown up
-  std::map<double, std::map<double, double> > dr_by_beta;
+  std::map<double, std::map<double, double>> dr_by_beta;
   for (const Json& r : rows) {
     const double v = Number(r, "dr");
     const std::optional<EndPhase> end = RowEndPhase(r);
@@ -211,7 +270,10 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
     }
     dr.series.push_back(s);
   }
-  if (!dr.series.empty()) render::WritePlotPng(dr, (d / "dr_alpha.png").string());
+  if (!dr.series.empty() && spec.members == 0) {
+    render::WritePlotPng(dr, (d / "dr_alpha.png").string());
+  }
+  if (spec.members > 0) WriteEnsemblePlots(d, alpha, beta);
 
   // p(m / M_tot) per beta: every run's log-binned density, and the least-squares line through
   // all of a beta's bins (log-log).

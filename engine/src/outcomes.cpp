@@ -17,11 +17,10 @@ std::optional<E> ParseName(std::string_view s, const std::array<E, N>& values) {
 
 constexpr std::array kRunStatuses{RunStatus::kRunning, RunStatus::kCompleted,
                                   RunStatus::kInterrupted, RunStatus::kFailed};
-constexpr std::array kEndPhases{EndPhase::kTEnd,          EndPhase::kRest,
-                                EndPhase::kQuiet,         EndPhase::kEquilibrium,
-                                EndPhase::kFailure,       EndPhase::kServiceFailure,
-                                EndPhase::kNoEquilibrium, EndPhase::kBlowUp,
-                                EndPhase::kInterrupted,   EndPhase::kWriteError};
+constexpr std::array kEndPhases{
+    EndPhase::kTEnd,    EndPhase::kRest,           EndPhase::kQuiet,         EndPhase::kEquilibrium,
+    EndPhase::kFailure, EndPhase::kServiceFailure, EndPhase::kNoEquilibrium, EndPhase::kYield,
+    EndPhase::kBlowUp,  EndPhase::kInterrupted,    EndPhase::kWriteError};
 constexpr std::array kServiceStatuses{ServiceStatus::kNone,         ServiceStatus::kIntact,
                                       ServiceStatus::kPlasticised,  ServiceStatus::kFailed,
                                       ServiceStatus::kNotConverged, ServiceStatus::kNotChecked,
@@ -74,6 +73,8 @@ const char* ToString(EndPhase p) {
       return "service-failure";
     case EndPhase::kNoEquilibrium:
       return "no-equilibrium";
+    case EndPhase::kYield:
+      return "yield";
     case EndPhase::kBlowUp:
       return "blow-up";
     case EndPhase::kInterrupted:

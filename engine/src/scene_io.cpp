@@ -480,7 +480,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
               {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
                "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative",
                "perturbation", "seed", "static_fallback", "stop_at_equilibrium", "stop_at_failure",
-               "quiet_duration", "quiet_margin"});
+               "quiet_duration", "quiet_margin", "static_stop_at_yield"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
@@ -504,6 +504,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   r.ReadNumber(t, path, "removal_delay", Range::kNonNegative, p.removal_delay);
   if (const auto b = r.Bool(t, path, "stop_at_rest")) p.stop_at_rest = *b;
   if (const auto b = r.Bool(t, path, "static_fallback")) p.static_fallback = *b;
+  if (const auto b = r.Bool(t, path, "static_stop_at_yield")) p.static_stop_at_yield = *b;
   if (const auto b = r.Bool(t, path, "stop_at_equilibrium")) p.stop_at_equilibrium = *b;
   if (const auto b = r.Bool(t, path, "stop_at_failure")) p.stop_at_failure = *b;
   if (const toml::node* node = t.get("remove")) {

@@ -696,12 +696,21 @@ void RunLoop::StartProtocol() {
 void RunLoop::SolveStaticEquilibrium() {
   const double t = sim_.time();
   model_.set_time(t);  // a failure in the solve is stamped now
-  StaticSolver solver;
+  StaticOptions options;
+  options.stop_at_yield = proto_.static_stop_at_yield;
+  StaticSolver solver(options);
   const StaticResult& st = result_.static_equilibrium.emplace(solver.Solve(model_));
   SetAttribute("equilibrium_residual", st.residual);
   bool frame_now = true;  // the first frame follows
   if (st.element_failed) {
     ServiceFailure(t);
+  } else if (st.element_yielded) {
+    // Asked whether the static service load plasticises the frame: it does; nothing follows.
+    result_.service_status = ServiceStatus::kPlasticised;
+    result_.end_phase = EndPhase::kYield;
+    result_.equilibrium_time = t;
+    RecordProtocol();
+    stop_ = true;
   } else if (!st.converged) {
     // Newton on the non-smooth plastic return does not always reach the full load (the
     // paper's frame at alpha = 0.6: docs/model.md). The state of the last converged load

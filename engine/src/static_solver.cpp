@@ -207,6 +207,7 @@ StaticResult StaticSolver::Solve(Model& model) {
   for (const BeamParams& p : model.elements()) position_scale_ = std::max(position_scale_, p.L0);
 
   const std::size_t failures_before = model.failures().size();
+  const std::size_t plasticised_before = options_.stop_at_yield ? model.NumPlasticised() : 0;
   double factor = 0, increment = 1;
   while (factor < 1) {
     const double target = std::min(1.0, factor + increment);
@@ -255,6 +256,16 @@ StaticResult StaticSolver::Solve(Model& model) {
          << factor;
       result.message = os.str();
       break;
+    }
+    if (options_.stop_at_yield) {
+      const std::size_t plasticised = model.NumPlasticised();
+      if (plasticised > plasticised_before) {
+        result.element_yielded = true;
+        std::ostringstream os;
+        os << plasticised - plasticised_before << " element(s) yielded at load factor " << factor;
+        result.message = os.str();
+        break;
+      }
     }
   }
   model.set_load_factor(1.0);

@@ -92,6 +92,11 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
                                std::to_string(s.x.size()) + " x values but " +
                                std::to_string(s.y.size()) + " y values");
     }
+    if (!s.y_err.empty() && s.y_err.size() != s.x.size()) {
+      throw std::runtime_error("plot " + path + ": series '" + s.label + "' has " +
+                               std::to_string(s.x.size()) + " points but " +
+                               std::to_string(s.y_err.size()) + " error bars");
+    }
     vtkNew<vtkDoubleArray> xs, ys;
     xs->SetName("x");
     std::string column = s.label;
@@ -121,6 +126,29 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
     plot->SetLegendVisibility(!s.label.empty());
     any_label = any_label || !s.label.empty();
     ++plotted;
+    for (std::size_t k = 0; k < s.y_err.size(); ++k) {
+      const double lo = s.y[k] - s.y_err[k], hi = s.y[k] + s.y_err[k];
+      if (!(s.y_err[k] > 0) || !Plottable(s.x[k], spec.log_x) || !Plottable(lo, spec.log_y) ||
+          !Plottable(hi, spec.log_y)) {
+        continue;
+      }
+      vtkNew<vtkDoubleArray> bx, by;
+      bx->SetName("x");
+      by->SetName((column + " error " + std::to_string(k)).c_str());
+      bx->InsertNextValue(s.x[k]);
+      bx->InsertNextValue(s.x[k]);
+      by->InsertNextValue(lo);
+      by->InsertNextValue(hi);
+      auto bar = vtkSmartPointer<vtkTable>::New();
+      bar->AddColumn(bx);
+      bar->AddColumn(by);
+      tables.push_back(bar);
+      vtkPlot* segment = chart->AddPlot(vtkChart::LINE);
+      segment->SetInputData(bar, 0, 1);
+      segment->SetColor(c[0], c[1], c[2], 255);
+      segment->SetWidth(1.5f);
+      segment->SetLegendVisibility(false);
+    }
   }
   if (plotted == 0) {
     throw std::runtime_error("plot " + path + ": no plottable data" +

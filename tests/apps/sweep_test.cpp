@@ -156,7 +156,7 @@ TEST_F(Sweep, GridWritesOneRowPerPointAndResumesWithoutRunningAgain) {
 // fastest axis), and DIR/ensemble.csv with the class shares and the measures' mean and sd.
 TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
   const std::string file =
-      Write("e.toml", "[grid]\n\"frame.alpha\" = [0.6, 1.2]\n[set]\n\"frame.beta\" = 0.2\n" +
+      Write("e.toml", "[grid]\n\"frame.alpha\" = [0.6, 1.2]\n\"frame.beta\" = [0.2]\n[set]\n" +
                           SmallFrame(0.3) + "[ensemble]\nmembers = 3\nperturbation = 1e-3\n");
   const fs::path out = dir_ / "out";
   std::string err;
@@ -194,7 +194,16 @@ TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
   const auto csv = Table(out / "ensemble.csv");
   ASSERT_EQ(csv.size(), 3u);  // header + 2 points
   EXPECT_EQ(csv[0][0], "frame.alpha");
-  EXPECT_EQ(csv[0][1], "members");
+  EXPECT_EQ(csv[0][1], "frame.beta");
+  EXPECT_EQ(csv[0][2], "members");
+  // The ensemble's figures: DR with the members' spread, the phase diagram by majority class.
+  if (err.find("built without the renderer") == std::string::npos) {
+    for (const char* png : {"dr_alpha.png", "phase_ensemble.png"}) {
+      const std::string bytes = ReadText(out / png);
+      ASSERT_GT(bytes.size(), 8u) << png;
+      EXPECT_EQ(bytes.substr(1, 3), "PNG") << png;
+    }
+  }
 }
 
 // An ensemble grows by resuming with more members: the members run before are kept (their
@@ -441,11 +450,15 @@ TEST_F(Sweep, BisectionFindsAlphaYIAboveAlphaUI) {
   bool low_seen = false, high_seen = false;
   for (const Json& r : table["rows"]) {
     if (r["boundary"] != "alpha_y_I") continue;
-    EXPECT_TRUE(r["end_phase"] == "equilibrium" || r["end_phase"] == "service-failure") << r;
+    // Stopped at the service equilibrium, at the first yield or at a failure of the static solve.
+    EXPECT_TRUE(r["end_phase"] == "equilibrium" || r["end_phase"] == "yield" ||
+                r["end_phase"] == "service-failure")
+        << r;
     const double a = r["frame.alpha"].get<double>();
     if (std::abs(a - y_lo) < 1e-6) {
       low_seen = true;
       EXPECT_TRUE(r["service_status"] == "plasticised" || r["service_status"] == "failed") << r;
+      if (r["service_status"] == "plasticised") EXPECT_EQ(r["end_phase"], "yield") << r;
     }
     if (std::abs(a - y_hi) < 1e-6) {
       high_seen = true;

@@ -41,6 +41,7 @@ TEST(Outcomes, EndPhaseWordsAreTheSchemas) {
                          {EndPhase::kFailure, "failure"},
                          {EndPhase::kServiceFailure, "service-failure"},
                          {EndPhase::kNoEquilibrium, "no-equilibrium"},
+                         {EndPhase::kYield, "yield"},
                          {EndPhase::kBlowUp, "blow-up"},
                          {EndPhase::kInterrupted, "interrupted"},
                          {EndPhase::kWriteError, "write-error"}},

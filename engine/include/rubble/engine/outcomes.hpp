@@ -27,6 +27,7 @@ enum class EndPhase {
   kFailure,         // "failure": first failure after the removal (stop_at_failure)
   kServiceFailure,  // "service-failure": an element failed while equilibrating
   kNoEquilibrium,   // "no-equilibrium": the static solve did not converge
+  kYield,           // "yield": the static solve stopped at a yield (static_stop_at_yield)
   kBlowUp,          // "blow-up": the integration blew up
   kInterrupted,     // "interrupted": stopped by the user (SIGINT)
   kWriteError,      // "write-error": the run file could not be written

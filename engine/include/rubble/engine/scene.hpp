@@ -188,6 +188,10 @@ struct ProtocolOptions {
   // A static solve that does not reach the full load hands its last converged state to damped
   // dynamic relaxation (true) or stops the run with end_phase "no-equilibrium" (false).
   bool static_fallback = true;
+  // The static solve ends at the first load step at which an element yields: the service
+  // status is then "plasticised" and the run ends (end_phase "yield"). `rubble sweep`'s
+  // alpha_y_I boundary sets it.
+  bool static_stop_at_yield = false;
   double relax_damping = 20.0;       // [1/s] global damping during the dynamic equilibration
   double relax_t_max = 1.0;          // [s] longest dynamic equilibration
   double rest_kinetic_energy = 1.0;  // [J] "at rest" threshold

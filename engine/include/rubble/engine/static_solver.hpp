@@ -33,14 +33,18 @@ struct StaticOptions {
   double min_increment = 1.0 / 64;  // smallest load-factor increment before giving up
   double fd_translation = 1e-6;     // finite-difference step / element rest length
   double fd_rotation = 1e-6;        // finite-difference step [rad]
+  // End at the first converged load step at which an element has yielded (the question "does
+  // the service load, applied statically, plasticise the frame?" is then answered).
+  bool stop_at_yield = false;
 };
 
 struct StaticResult {
-  bool converged = false;       // in equilibrium under the full loads
-  bool element_failed = false;  // an element met the failure rule at a converged load step
-  int iterations = 0;           // Newton iterations (all load steps and attempts)
-  int load_steps = 0;           // converged load steps
-  double load_factor = 0;       // of the last converged load step
+  bool converged = false;        // in equilibrium under the full loads
+  bool element_failed = false;   // an element met the failure rule at a converged load step
+  bool element_yielded = false;  // stop_at_yield: an element yielded at a converged load step
+  int iterations = 0;            // Newton iterations (all load steps and attempts)
+  int load_steps = 0;            // converged load steps
+  double load_factor = 0;        // of the last converged load step
   double residual = std::numeric_limits<double>::quiet_NaN();  // final ||R|| / ||F_ext||
   bool used_lu = false;                                        // the SparseLU fallback was needed
   double wall_s = 0;

@@ -13,6 +13,9 @@ struct PlotSeries {
   std::string label;         // legend entry ("" = none)
   std::vector<double> x, y;  // same length
   bool points = false;       // markers instead of a line
+  // Error bars: half-lengths per point (empty = none; else the length of x), drawn as
+  // vertical segments y -+ err in the series' colour.
+  std::vector<double> y_err;
 };
 
 // Corner of the plot area that holds the legend.
