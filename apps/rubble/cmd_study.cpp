@@ -1,4 +1,4 @@
-// `rubble study accuracy [STUDY.toml] -o DIR [--quick] [--jobs N]`: reference problems run over
+// `rubble study accuracy STUDY.toml -o DIR [--quick] [--jobs N]`: reference problems run over
 // a grid of method choices (integrator, dt, rotational inertia, mesh, ...); each choice's error
 // against a closed form or against the spread of a reference ensemble, its cost, the Pareto
 // front and the default (docs/ACCURACY.md). The runs are `rubble sweep` points (sweep.hpp):
@@ -373,8 +373,7 @@ void Chart(const std::vector<Result*>& rs, const std::string& title, const std::
 int Study(const StudyArgs& a) {
   if (a.kind != "accuracy")
     throw InputError("study: value '" + a.kind + "': unknown study (expected accuracy)");
-  std::string file = a.file;
-  if (file.empty()) file = std::string(RUBBLE_SOURCE_DIR_FOR_APP) + "/examples/study-accuracy.toml";
+  const std::string& file = a.file;
   if (!fs::is_regular_file(file)) throw InputError("STUDY: value '" + file + "': no such file");
   const std::vector<Problem> problems = LoadStudy(file, a.quick);
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -624,8 +623,8 @@ void AddStudyCommand(CLI::App& app, int& exit_code) {
   CLI::App* sub = app.add_subcommand(
       "study", "Speed against accuracy: reference problems over method choices (docs/ACCURACY.md)");
   sub->add_option("kind", args->kind, "Which study: accuracy")->required();
-  sub->add_option("study", args->file,
-                  "Study file (TOML; default examples/study-accuracy.toml of the source tree)");
+  sub->add_option("study", args->file, "Study file (TOML; e.g. examples/study-accuracy.toml)")
+      ->required();
   sub->add_option("-o,--output", args->dir, "Output directory (resumable)")->required();
   sub->add_option("--jobs", args->jobs, "Runs at once (default: cores)")
       ->check(CLI::PositiveNumber);

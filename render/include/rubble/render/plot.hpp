@@ -15,7 +15,7 @@ struct PlotSeries {
   bool points = false;       // markers instead of a line
   // Error bars: half-lengths per point (empty = none; else the length of x), drawn as
   // vertical segments y -+ err in the series' colour.
-  std::vector<double> y_err;
+  std::vector<double> y_err = {};
 };
 
 // Corner of the plot area that holds the legend.
