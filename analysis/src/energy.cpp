@@ -29,10 +29,10 @@ EnergyBudget ComputeEnergyBudget(const std::vector<double>& time,
   const Energies& e0 = energies.front();
   const double total0 = e0.Total();
   for (const Energies& e : energies) {
-    const double values[10] = {e.kinetic, e.elastic, e.gravitational,   e.external,
-                               e.damping, e.plastic, e.contact_elastic, e.contact_dissipated,
-                               e.removed, e.Total()};
-    for (std::size_t k = 0; k < 10; ++k) b.series[k].push_back(values[k]);
+    for (std::size_t k = 0; k < kEnergyFields.size(); ++k) {
+      b.series[k].push_back(e.*kEnergyFields[k].member);
+    }
+    b.series[kEnergyFields.size()].push_back(e.Total());
     b.scale = std::max(b.scale, e.MovedSince(e0));
     const double error = std::abs(e.Total() - total0);
     b.closure_error.push_back(error);

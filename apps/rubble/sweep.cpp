@@ -729,17 +729,17 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
         const toml::table* bt = v.as_table();
         if (!bt)
           Fail(path, full, TomlText(v),
-               "expected a table: alpha_u_I = [low, high], ... (or stable = [low, high])");
+               "expected a table: " + BoundaryKindNames(", ") + " = [low, high]");
         for (const auto& [bk, bv] : *bt) {
           const std::string name(bk.str());
           const auto kind = ParseBoundaryKind(name);
           const toml::array* a = bv.as_array();
-          const auto lo = a && a->size() == 2 ? (*a)[0].value<double>() : std::nullopt;
-          const auto hi = a && a->size() == 2 ? (*a)[1].value<double>() : std::nullopt;
+          const double lo = a && a->size() == 2 ? (*a)[0].value<double>().value_or(NAN) : NAN;
+          const double hi = a && a->size() == 2 ? (*a)[1].value<double>().value_or(NAN) : NAN;
           if (!kind) Fail(path, full + "." + name, TomlText(bv), "expected " + BoundaryKindNames());
-          if (!lo || !hi || !(*lo < *hi))
+          if (!(lo < hi))  // false for NaN too
             Fail(path, full + "." + name, TomlText(bv), "expected [low, high] with low < high");
-          bs.bracket[*kind] = {*lo, *hi};
+          bs.bracket[*kind] = {lo, hi};
         }
       } else if (key == "find") {
         const toml::array* a = v.as_array();

@@ -20,19 +20,24 @@
 
 namespace rubble::analysis {
 
-// Names of the budget components, in the order of EnergyBudget::series.
-inline constexpr std::array<const char*, 10> kEnergyComponentNames = {
-    "kinetic", "elastic",         "gravitational",      "external", "damping",
-    "plastic", "contact_elastic", "contact_dissipated", "removed",  "total"};
+// The budget's components: the engine's accounts (kEnergyFields, run_file.hpp: a new account
+// appears here by itself), then their sum "total".
+inline constexpr std::size_t kEnergyComponents = kEnergyFields.size() + 1;
+inline constexpr std::array<const char*, kEnergyComponents> kEnergyComponentNames = [] {
+  std::array<const char*, kEnergyComponents> names{};
+  for (std::size_t i = 0; i < kEnergyFields.size(); ++i) names[i] = kEnergyFields[i].name;
+  names[kEnergyFields.size()] = "total";
+  return names;
+}();
 
 struct EnergyBudget {
-  std::vector<double> time;                    // [s]
-  std::array<std::vector<double>, 10> series;  // [J], per kEnergyComponentNames
-  std::vector<double> closure_error;           // |total(t) - total(0)| [J]
-  double scale = 0;                            // see the header comment [J]
-  double max_closure_error = 0;                // [J]
-  double max_relative_closure_error = 0;       // max closure_error / scale
-  double final_relative_closure_error = 0;     // at the last frame
+  std::vector<double> time;                                   // [s]
+  std::array<std::vector<double>, kEnergyComponents> series;  // [J], per kEnergyComponentNames
+  std::vector<double> closure_error;                          // |total(t) - total(0)| [J]
+  double scale = 0;                                           // see the header comment [J]
+  double max_closure_error = 0;                               // [J]
+  double max_relative_closure_error = 0;                      // max closure_error / scale
+  double final_relative_closure_error = 0;                    // at the last frame
 };
 
 // Throws InputError when time and energies differ in length. Empty input gives an empty budget.
