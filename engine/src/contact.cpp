@@ -1,5 +1,5 @@
 // Contacts: overlap-volume law, exclusion rule, Verlet list over a hashed cell grid.
-// Reference: contact.hpp and docs/model.md ("Contacts").
+// Reference: contact.hpp and docs/contacts.md.
 // GCC notes that the lane helpers it instantiates for four lanes would pass them in memory if
 // called from code without AVX: they are not (SumOwnerPairsAvx inlines every one of them, as
 // beam_batch.cpp's AvxWidth; its disassembly calls no lane helper).
@@ -562,7 +562,7 @@ Vec3 ContactModel::CarriedSpring(std::int32_t a, std::int32_t b) const {
   return Vec3::Zero();
 }
 
-// AddForces in the order of docs/model.md, "Contacts": the neighbour search (skin check,
+// AddForces in the order of docs/contacts.md: the neighbour search (skin check,
 // rebuild), the owners' split among the threads, the pair law over each thread's owners
 // (pass 1), the gather per sphere with the ground law (pass 2), the pairs freed by removals.
 // One parallel region per evaluation; the steps inside it are called by every thread and

@@ -1,4 +1,4 @@
-// Sleeping spheres ([contact] sleep_velocity, docs/model.md "Sleeping spheres"): a sphere at
+// Sleeping spheres ([contact] sleep_velocity, docs/contacts.md, "Sleeping spheres"): a sphere at
 // rest falls asleep and stays exactly where it is, debris wakes it and it moves, a settled
 // pile comes to the awake pile's rest state, the energy budget closes with the kinetic
 // energy taken, bonded nodes never sleep, a checkpoint resumes bit for bit (the scene keys:

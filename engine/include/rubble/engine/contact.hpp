@@ -1,5 +1,5 @@
 // Contacts between spheres and with the ground (paper Sec. "Hertzian contact between the
-// spheres", Table "tabMDimpacts"; the law and its choices are in docs/model.md, "Contacts").
+// spheres", Table "tabMDimpacts"; the law and its choices are in docs/contacts.md).
 //
 // Law (per contact; history-free with the paper's friction):
 //   normal      F_n = max(0, Y V + gamma_n u)      V overlap volume, u approach speed
@@ -54,7 +54,7 @@ struct NodeLoads;
 struct BeamParams;
 class Checkpoint;
 
-// ---- Overlap geometry (closed forms; docs/model.md "Contacts") -----------------------------
+// ---- Overlap geometry (closed forms; docs/contacts.md) -----------------------------
 
 // Lens volume of two spheres of radii r1, r2 at overlap delta = r1 + r2 - d (0 < delta):
 //   V = (pi / 12) delta^2 (3 S - delta - 3 D^2 / (S - delta)),  S = r1 + r2, D = r1 - r2,
@@ -392,7 +392,7 @@ class ContactModel {
 
   const ContactStats& stats() const { return stats_; }
 
-  // Sleeping ([contact] sleep_velocity > 0; docs/model.md, "Sleeping spheres"). After every
+  // Sleeping ([contact] sleep_velocity > 0; docs/contacts.md, "Sleeping spheres"). After every
   // step: a free sphere (no intact element, no support) at or below sleep_velocity (|v| and
   // |w| r) for sleep_time falls asleep: v = w = 0 and zero inverse mass and inertia, so the
   // integrator leaves it where it is. An asleep sphere wakes when a listed neighbour (either

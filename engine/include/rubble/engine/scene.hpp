@@ -221,7 +221,7 @@ struct ProtocolOptions {
 };
 
 // Coefficients of one kind of contact (paper Table "tabMDimpacts"; law in contact.hpp and
-// docs/model.md, "Contacts").
+// docs/contacts.md).
 struct ContactCoefficients {
   double Y = 1e7;        // overlap stiffness [N/m^3]: elastic force Y x overlap volume
   double gamma_n = 5e4;  // normal damping [N s/m]
@@ -245,7 +245,7 @@ struct ContactOptions {
   // Spring law: tangential stiffness k_t = tangential_stiffness x Y pi a^2 (the normal contact
   // stiffness; Mindlin's ratio 2 (1 - nu) / (2 - nu) is 1 for the paper's E = 2 G) [-].
   double tangential_stiffness = 1.0;
-  // Sleeping (docs/model.md, "Sleeping spheres"; not in the paper): a sphere without intact
+  // Sleeping (docs/contacts.md, "Sleeping spheres"; not in the paper): a sphere without intact
   // elements and supports that moves slower than sleep_velocity (|v| and |w| r) for sleep_time
   // is frozen until a listed neighbour moves faster than sleep_velocity. 0 = off.
   double sleep_velocity = 0.0;  // [m/s]
