@@ -87,6 +87,30 @@ struct BeamLaw {
 };
 
 #ifdef RUBBLE_HAVE_RENDER
+// DR against alpha, one series per beta: (mean, sd) per alpha; sd = 0 draws no error bar.
+void WriteDrPlot(const std::string& title,
+                 const std::map<double, std::map<double, std::pair<double, double>>>& by_beta,
+                 const fs::path& path) {
+  if (by_beta.empty()) return;
+  render::PlotSpec dr;
+  dr.title = title;
+  dr.x_label = "alpha";
+  dr.y_label = "DR";
+  dr.y_range = std::pair{-0.02, 1.02};  // a fraction: a flat curve is not blown up
+  for (const auto& [b, points] : by_beta) {
+    char label[32];
+    std::snprintf(label, sizeof label, "beta = %g", b);
+    render::PlotSeries s{label, {}, {}, points.size() < 2};
+    for (const auto& [a, ms] : points) {
+      s.x.push_back(a);
+      s.y.push_back(ms.first);
+      s.y_err.push_back(ms.second);
+    }
+    dr.series.push_back(s);
+  }
+  render::WritePlotPng(dr, path.string());
+}
+
 // An ensemble sweep's figures from DIR/ensemble.json: DR against alpha per beta, the members'
 // mean with +- one standard deviation (the paper's Fig. figCol-Alp with spreads), and the phase
 // diagram with a marker per grid point by the class most members ended with (Fig. figPhases b).
@@ -115,25 +139,8 @@ void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::
     s.x.push_back(b);
     s.y.push_back(a);
   }
-  if (!dr_by_beta.empty()) {
-    render::PlotSpec dr;
-    dr.title = "Demolition ratio against alpha: members' mean +- sd";
-    dr.x_label = "alpha";
-    dr.y_label = "DR";
-    dr.y_range = std::pair{-0.02, 1.02};
-    for (const auto& [b, points] : dr_by_beta) {
-      char label[32];
-      std::snprintf(label, sizeof label, "beta = %g", b);
-      render::PlotSeries s{label, {}, {}, points.size() < 2};
-      for (const auto& [a, ms] : points) {
-        s.x.push_back(a);
-        s.y.push_back(ms.first);
-        s.y_err.push_back(ms.second);
-      }
-      dr.series.push_back(s);
-    }
-    render::WritePlotPng(dr, (d / "dr_alpha.png").string());
-  }
+  WriteDrPlot("Demolition ratio against alpha: members' mean +- sd", dr_by_beta,
+              d / "dr_alpha.png");
   if (!by_class.empty()) {
     render::PlotSpec phase;
     phase.title = "Final states of the ensembles in the (beta, alpha) plane";
@@ -246,32 +253,21 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
     }
   }
 
-  // DR against alpha, one curve per beta (runs to the end only).
-  render::PlotSpec dr;
-  dr.title = "Demolition ratio against alpha";
-  dr.x_label = "alpha";
-  dr.y_label = "DR";
-  dr.y_range = std::pair{-0.02, 1.02};  // a fraction: a flat curve is not blown up
-  std::map<double, std::map<double, double>> dr_by_beta;
-  for (const Json& r : rows) {
-    const double v = Number(r, "dr");
-    const std::optional<EndPhase> end = RowEndPhase(r);
-    if (std::isnan(v) || end == EndPhase::kFailure || end == EndPhase::kEquilibrium) continue;
-    if (RowServiceStatus(r) == ServiceStatus::kFailed) continue;
-    dr_by_beta[Number(r, beta)][Number(r, alpha)] = v;
-  }
-  for (const auto& [b, points] : dr_by_beta) {
-    char label[32];
-    std::snprintf(label, sizeof label, "beta = %g", b);
-    render::PlotSeries s{label, {}, {}, points.size() < 2};
-    for (const auto& [a, v] : points) {
-      s.x.push_back(a);
-      s.y.push_back(v);
+  // DR against alpha, one curve per beta (runs to the end only); an ensemble's: its members'
+  // mean and spread (WriteEnsemblePlots).
+  if (spec.members == 0) {
+    std::map<double, std::map<double, std::pair<double, double>>> dr_by_beta;
+    for (const Json& r : rows) {
+      const double v = Number(r, "dr");
+      const std::optional<EndPhase> end = RowEndPhase(r);
+      if (std::isnan(v) || end == EndPhase::kFailure || end == EndPhase::kEquilibrium ||
+          end == EndPhase::kYield) {
+        continue;
+      }
+      if (RowServiceStatus(r) == ServiceStatus::kFailed) continue;
+      dr_by_beta[Number(r, beta)][Number(r, alpha)] = {v, 0.0};
     }
-    dr.series.push_back(s);
-  }
-  if (!dr.series.empty() && spec.members == 0) {
-    render::WritePlotPng(dr, (d / "dr_alpha.png").string());
+    WriteDrPlot("Demolition ratio against alpha", dr_by_beta, d / "dr_alpha.png");
   }
   if (spec.members > 0) WriteEnsemblePlots(d, alpha, beta);
 

@@ -9,6 +9,7 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <type_traits>
 
 #include "rubble/engine/frame.hpp"
 #include "rubble/engine/static_solver.hpp"
@@ -27,7 +28,7 @@ Simulation::Simulation(const Scene& scene, int threads)
   dt_estimate_ = stability_.omega_max > 0 ? safety / stability_.omega_max : kInf;
   if (stability_.damping_rate > 0) {
     // Strong damping (contacts) bounds dt on the negative real axis: c dt < ~0.17 for Gear-6
-    // with velocity-dependent forces, < 2 for velocity Verlet (docs/model.md, "Contacts").
+    // with velocity-dependent forces, < 2 for velocity Verlet (docs/contacts.md).
     const double limit = options_.integrator == IntegratorKind::kGear5 ? 0.1 : 1.0;
     const double dt_damping =
         (safety / integrator_->DefaultSafety()) * limit / stability_.damping_rate;
@@ -326,14 +327,15 @@ class QuietDetector {
 
  private:
   struct State {
-    double since = 0, window = 0;            // quiet since; this half-window's start
-    double kinetic_before = 0, kinetic = 0;  // kinetic energy peaks: half-window before, this
-    double index_before = 0, index = 0;      // largest failure index peaks: the same
-    double failures = 0, plastic_work = 0;   // failure events and plastic work last seen
+    double since, window;            // quiet since; this half-window's start
+    double kinetic_before, kinetic;  // kinetic energy peaks: half-window before, this one
+    double index_before, index;      // largest failure index peaks: the same
+    double failures, plastic_work;   // failure events and plastic work last seen
   };
-  static_assert(sizeof(State) == kStateSize * sizeof(double));
+  static_assert(sizeof(State) == kStateSize * sizeof(double) &&
+                std::is_trivially_copyable_v<State>);
   double duration_, margin_;
-  State s_;
+  State s_{};  // trivially copyable: Save and Restore copy its bytes
 };
 
 // ---- The protocol's phases (docs/model.md, "Protocol") ----------------------------------------

@@ -68,6 +68,31 @@ class Sweep : public ::testing::Test {
     EXPECT_NE(err.find(what), std::string::npos) << err;
     EXPECT_FALSE(fs::exists(out / "runs")) << body;
   }
+  // A bisection of the small frame at one beta for `find` (and `extra` boundary keys): runs it,
+  // checks boundaries.csv's header (beta, then each boundary with its bracket) and returns its
+  // one row; the runs' table in *table.
+  std::vector<std::string> Bisect(const std::string& beta, const std::string& high,
+                                  const std::vector<std::string>& find, Json* table) {
+    std::string list, extra;
+    std::vector<std::string> header{"beta"};
+    for (const std::string& k : find) {
+      list += (list.empty() ? "\"" : ", \"") + k + "\"";
+      header.insert(header.end(), {k, k + "_low", k + "_high"});
+    }
+    const std::string file =
+        Write("b.toml", "[grid]\n\"frame.beta\" = [" + beta + "]\n[set]\n" + SmallFrame(2.0, 1.0) +
+                            "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = " + high +
+                            "\ntolerance = 0.1\nfind = [" + list + "]\n");
+    const fs::path out = dir_ / "out";
+    std::string err;
+    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+    const auto b = Table(out / "boundaries.csv");
+    EXPECT_EQ(b.size(), 2u) << ReadText(out / "boundaries.json");
+    if (b.size() != 2u) return {};
+    EXPECT_EQ(b[0], header);
+    *table = Json::parse(ReadText(out / "table.json"));
+    return b[1];
+  }
   // table.csv without the timing columns (wall_s, cpu_s, node_steps_per_s).
   static std::vector<std::vector<std::string>> Table(const fs::path& csv) {
     std::vector<std::vector<std::string>> rows;
@@ -387,29 +412,20 @@ TEST_F(Sweep, TwoMpiRanksGiveTheLocalTable) {
 }
 
 TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
-  const std::string file =
-      Write("b.toml", "[grid]\n\"frame.beta\" = [0.0]\n[set]\n" + SmallFrame(2.0, 1.0) +
-                          "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 2.0\n"
-                          "tolerance = 0.1\nfind = [\"alpha_u_I\", \"alpha_c_D\"]\n");
-  const fs::path out = dir_ / "out";
-  std::string err;
-  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
-  const auto b = Table(out / "boundaries.csv");
-  ASSERT_EQ(b.size(), 2u);
-  EXPECT_EQ(b[0], (std::vector<std::string>{"beta", "alpha_u_I", "alpha_u_I_low", "alpha_u_I_high",
-                                            "alpha_c_D", "alpha_c_D_low", "alpha_c_D_high"}));
-  const double u = std::stod(b[1][1]), u_lo = std::stod(b[1][2]), u_hi = std::stod(b[1][3]);
-  const double c_lo = std::stod(b[1][5]), c_hi = std::stod(b[1][6]);
+  Json table;
+  const std::vector<std::string> b = Bisect("0.0", "2.0", {"alpha_u_I", "alpha_c_D"}, &table);
+  ASSERT_EQ(b.size(), 7u);
+  const double u = std::stod(b[1]), u_lo = std::stod(b[2]), u_hi = std::stod(b[3]);
+  const double c_lo = std::stod(b[5]), c_hi = std::stod(b[6]);
   EXPECT_LT(u_lo, u_hi);
   EXPECT_LE(u_hi - u_lo, 0.1 + 1e-9);
   EXPECT_NEAR(u, 0.5 * (u_lo + u_hi), 1e-6);
   EXPECT_LE(c_hi - c_lo, 0.1 + 1e-9);
-  EXPECT_NEAR(std::stod(b[1][4]), 0.5 * (c_lo + c_hi), 1e-6);
+  EXPECT_NEAR(std::stod(b[4]), 0.5 * (c_lo + c_hi), 1e-6);
   // The removal cannot be survived by a frame that fails before it.
   EXPECT_GE(c_hi, u_lo);
   // The bracketing runs are in the table: at the low end the structure fails, at the high end
   // it holds.
-  const Json table = Json::parse(ReadText(out / "table.json"));
   bool low_seen = false, high_seen = false;
   for (const Json& r : table["rows"]) {
     const double a = r["frame.alpha"].get<double>();
@@ -430,23 +446,14 @@ TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
 // equilibrium and stop there; below it the frame yields (or fails), above it stays intact, and
 // it lies above alpha_u_I (a frame that fails in service has yielded before).
 TEST_F(Sweep, BisectionFindsAlphaYIAboveAlphaUI) {
-  const std::string file =
-      Write("y.toml", "[grid]\n\"frame.beta\" = [0.2]\n[set]\n" + SmallFrame(1.0, 1.0) +
-                          "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 3.0\n"
-                          "tolerance = 0.1\nfind = [\"alpha_u_I\", \"alpha_y_I\"]\n");
-  const fs::path out = dir_ / "out";
-  std::string err;
-  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
-  const auto b = Table(out / "boundaries.csv");
-  ASSERT_EQ(b.size(), 2u);
-  EXPECT_EQ(b[0], (std::vector<std::string>{"beta", "alpha_u_I", "alpha_u_I_low", "alpha_u_I_high",
-                                            "alpha_y_I", "alpha_y_I_low", "alpha_y_I_high"}));
-  ASSERT_FALSE(b[1][4].empty()) << ReadText(out / "boundaries.json");
-  const double u_hi = std::stod(b[1][3]);
-  const double y_lo = std::stod(b[1][5]), y_hi = std::stod(b[1][6]);
+  Json table;
+  const std::vector<std::string> b = Bisect("0.2", "3.0", {"alpha_u_I", "alpha_y_I"}, &table);
+  ASSERT_EQ(b.size(), 7u);
+  ASSERT_FALSE(b[4].empty());
+  const double u_hi = std::stod(b[3]);
+  const double y_lo = std::stod(b[5]), y_hi = std::stod(b[6]);
   EXPECT_LE(y_hi - y_lo, 0.1 + 1e-9);
   EXPECT_GE(y_hi, u_hi);
-  const Json table = Json::parse(ReadText(out / "table.json"));
   bool low_seen = false, high_seen = false;
   for (const Json& r : table["rows"]) {
     if (r["boundary"] != "alpha_y_I") continue;
@@ -458,7 +465,9 @@ TEST_F(Sweep, BisectionFindsAlphaYIAboveAlphaUI) {
     if (std::abs(a - y_lo) < 1e-6) {
       low_seen = true;
       EXPECT_TRUE(r["service_status"] == "plasticised" || r["service_status"] == "failed") << r;
-      if (r["service_status"] == "plasticised") EXPECT_EQ(r["end_phase"], "yield") << r;
+      if (r["service_status"] == "plasticised") {
+        EXPECT_EQ(r["end_phase"], "yield") << r;
+      }
     }
     if (std::abs(a - y_hi) < 1e-6) {
       high_seen = true;
