@@ -12,6 +12,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -35,11 +36,33 @@ struct RunArgs {
   double t_end = 0, dt = 0;
   bool t_end_given = false, dt_given = false;
   int threads = 0;
+  int element_lanes = 0, contact_lanes = 0;  // elements / sphere pairs per batch; 0: the widest
   bool quiet = false;
   bool force = false;                // overwrite existing outputs
   bool resume = false;               // continue the run file's run from its checkpoint
   double checkpoint_interval = 300;  // [s] wall time between checkpoints; 0 = every frame
 };
+
+// --element-lanes / --contact-lanes: the batch widths of the element and contact kernels (the
+// speed changes, never the trajectory). 0 keeps the widest this CPU runs.
+void SetLanes(const RunArgs& a, Model& model) {
+  if (a.element_lanes > 0) {
+    try {
+      model.SetBeamBatchWidth(a.element_lanes);
+    } catch (const std::invalid_argument&) {
+      throw InputError("--element-lanes: value '" + std::to_string(a.element_lanes) +
+                       "': this build or CPU has no element kernel of that width (2, or 4 with AVX)");
+    }
+  }
+  if (a.contact_lanes > 0) {
+    try {
+      model.SetContactPairLanes(a.contact_lanes);
+    } catch (const std::invalid_argument&) {
+      throw InputError("--contact-lanes: value '" + std::to_string(a.contact_lanes) +
+                       "': this build or CPU has no contact lanes of that width (2, or 4 with AVX)");
+    }
+  }
+}
 
 // The outputs, before anything is read or printed: a run file or summary that cannot be
 // written, that exists (without --force), that another run is writing, or that is the scene.
@@ -161,6 +184,7 @@ int RunScene(const RunArgs& a, Scene& scene) {
                           : (scene.nodes.size() < kNodesPerExtraThread ? 1 : omp_get_max_threads());
 
   Simulation sim(scene, threads);
+  SetLanes(a, sim.model());
   const Model& model = sim.model();
   RunControl control;
   control.t_end = opt.t_end;
@@ -349,6 +373,14 @@ void AddRunCommand(CLI::App& app, int& exit_code) {
             return std::string();
           },
           "INT>=1"));
+  sub->add_option("--element-lanes", args->element_lanes,
+                  "Elements per batch of the element kernel: 2, or 4 on an AVX CPU (default: "
+                  "the widest; the speed changes, never the result)")
+      ->check(CLI::IsMember(std::vector<int>{0, 2, 4}));
+  sub->add_option("--contact-lanes", args->contact_lanes,
+                  "Sphere pairs per batch of the contact law: 2, or 4 on an AVX CPU (default: "
+                  "the widest; the speed changes, never the result)")
+      ->check(CLI::IsMember(std::vector<int>{0, 2, 4}));
   sub->add_option("--summary-json", args->summary_json,
                   "Write a JSON summary (wall time, steps, rate, status)");
   sub->add_flag("-q,--quiet", args->quiet, "No progress display");

@@ -13,11 +13,6 @@
 
 #include "rubble/engine/beam_batch.hpp"
 
-#include <cstdlib>
-#include <string>
-
-#include "rubble/engine/scene.hpp"
-
 namespace rubble {
 namespace {
 
@@ -59,17 +54,6 @@ BeamBatchChoice BeamBatchKernelOfWidth(int width) {
 
 BeamBatchChoice BeamBatchKernel() {
   static const BeamBatchChoice choice = [] {
-    const char* env = std::getenv("RUBBLE_BEAM_BATCH");
-    if (env != nullptr && *env != '\0') {
-      const std::string value = env;
-      if (value != "2" && value != "4") {
-        throw InputError("environment variable RUBBLE_BEAM_BATCH: '" + value +
-                         "' is not 2 or 4 (elements per batch of the element kernel)");
-      }
-      const BeamBatchChoice forced = BeamBatchKernelOfWidth(std::stoi(value));
-      if (forced.fn != nullptr) return forced;
-      return BeamBatchKernelOfWidth(kBeamBatch);  // 4 asked for, no AVX: the default width
-    }
     const BeamBatchChoice wide = BeamBatchKernelOfWidth(4);
     return wide.fn != nullptr ? wide : BeamBatchKernelOfWidth(kBeamBatch);
   }();

@@ -861,19 +861,7 @@ bool ContactModel::PairLanesAvailable(int width) {
 }
 
 int ContactModel::DefaultPairLanes() {
-  static const int width = [] {
-    const char* env = std::getenv("RUBBLE_CONTACT_BATCH");
-    if (env != nullptr && *env != '\0') {
-      const std::string value = env;
-      if (value != "2" && value != "4") {
-        throw InputError("environment variable RUBBLE_CONTACT_BATCH: '" + value +
-                         "' is not 2 or 4 (sphere pairs per batch of the contact law)");
-      }
-      const int asked = std::stoi(value);
-      return PairLanesAvailable(asked) ? asked : kPairLanes;  // 4 asked for, no AVX
-    }
-    return PairLanesAvailable(4) ? 4 : kPairLanes;
-  }();
+  static const int width = PairLanesAvailable(4) ? 4 : kPairLanes;
   return width;
 }
 

@@ -17,7 +17,7 @@ namespace {
 
 using testing::SceneA;
 using testing::SceneB;
-using testing::TempDir;
+using rubble::test::ScopedDir;
 
 constexpr double kTol = 1e-12;
 
@@ -30,7 +30,7 @@ int CountLines(const std::string& text) {
 }
 
 // Runs `rubble analyze ARGS`, capturing stdout and stderr; returns the exit status.
-int RunAnalyze(const TempDir& dir, const std::string& args, std::string* out, std::string* err) {
+int RunAnalyze(const ScopedDir& dir, const std::string& args, std::string* out, std::string* err) {
   const std::string out_path = dir.File("stdout.txt"), err_path = dir.File("stderr.txt");
   const std::string cmd = std::string("'") + RUBBLE_BINARY + "' analyze " + args + " >'" +
                           out_path + "' 2>'" + err_path + "'";
@@ -41,7 +41,7 @@ int RunAnalyze(const TempDir& dir, const std::string& args, std::string* out, st
 }
 
 TEST(AnalyzeRun, SceneAFragmentsFromTheRunFile) {
-  TempDir dir("scene_a");
+  const ScopedDir dir;
   const SceneA scene;
   const std::string path = dir.File("a.h5");
   {
@@ -69,7 +69,7 @@ TEST(AnalyzeRun, SceneAFragmentsFromTheRunFile) {
 }
 
 TEST(AnalyzeRun, SceneBDemolitionClassificationAndHistory) {
-  TempDir dir("scene_b");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string path = dir.File("b.h5");
   scene.Write(path);
@@ -102,7 +102,7 @@ TEST(AnalyzeRun, SceneBDemolitionClassificationAndHistory) {
 }
 
 TEST(AnalyzeRun, FileWithoutOptionalDataStillAnalyses) {
-  TempDir dir("scene_b_plain");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string path = dir.File("b.h5");
   scene.Write(path, /*with_extras=*/false);
@@ -116,7 +116,7 @@ TEST(AnalyzeRun, FileWithoutOptionalDataStillAnalyses) {
 }
 
 TEST(AnalyzeRun, FrameOutOfRangeIsAnInputError) {
-  TempDir dir("range");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string path = dir.File("b.h5");
   scene.Write(path);
@@ -130,7 +130,7 @@ TEST(AnalyzeRun, FrameOutOfRangeIsAnInputError) {
 }
 
 TEST(AnalyzeRun, JsonAndCsvHoldTheNumbers) {
-  TempDir dir("writers");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string path = dir.File("b.h5");
   scene.Write(path);
@@ -167,7 +167,7 @@ TEST(AnalyzeRun, JsonAndCsvHoldTheNumbers) {
 }
 
 TEST(AnalyzeCli, WritesReportsAndPrintsASummary) {
-  TempDir dir("cli_ok");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string path = dir.File("b.h5");
   scene.Write(path);
@@ -188,7 +188,7 @@ TEST(AnalyzeCli, WritesReportsAndPrintsASummary) {
 
 // Each bad input: exit code 2 and exactly one line on stderr, starting "rubble: error:" (or a
 // usage error from the parser).
-void ExpectOneLineError(const TempDir& dir, const std::string& args, const std::string& needle) {
+void ExpectOneLineError(const ScopedDir& dir, const std::string& args, const std::string& needle) {
   std::string out, err;
   EXPECT_EQ(RunAnalyze(dir, args, &out, &err), 2) << args << "\n" << out << err;
   EXPECT_EQ(CountLines(err), 1) << err;
@@ -197,7 +197,7 @@ void ExpectOneLineError(const TempDir& dir, const std::string& args, const std::
 }
 
 TEST(AnalyzeCli, BadFilesGiveOneLineAndExitCode2) {
-  TempDir dir("cli_bad");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string good = dir.File("good.h5");
   scene.Write(good);
@@ -254,7 +254,7 @@ TEST(AnalyzeCli, BadFilesGiveOneLineAndExitCode2) {
 // `--plots` writes PNG charts with the renderer, and without it (RUBBLE_WITH_RENDER=OFF) is a
 // one-line error naming the option with exit 2: either way it is checked, never skipped.
 TEST(AnalyzeCli, PlotsNeedTheRenderer) {
-  TempDir dir("cli_plots");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string good = dir.File("good.h5");
   scene.Write(good);

@@ -801,7 +801,7 @@ TEST(Mechanisms, ReportCarriesPrimaryCollapseWaveAndPunching) {
   SeparatePanel(g, 3, 1, 1, 4, 0.36);
   PunchFloor(g, 3, 0.50);
   PunchFloor(g, 2, 0.70);
-  testing::TempDir dir("mechanisms");
+  const rubble::test::ScopedDir dir;
   const std::string path = dir.File("run.h5");
   {
     RunWriter w(path, g.run);

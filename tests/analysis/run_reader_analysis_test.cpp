@@ -17,7 +17,7 @@ namespace rubble::analysis {
 namespace {
 
 using testing::SceneB;
-using testing::TempDir;
+using rubble::test::ScopedDir;
 
 // Scene B as a run of the plastic law: RunWriter writes the failure causes (final ones at every
 // frame), damage and plastic itself.
@@ -51,7 +51,7 @@ TEST(AnalysisThroughRunReader, SceneBReportAsRecordedBefore) {
   std::ifstream in(std::string(RUBBLE_SOURCE_DIR) + "/tests/analysis/golden/scene_b_report.json");
   ASSERT_TRUE(in) << "golden/scene_b_report.json missing";
   const nlohmann::json golden = nlohmann::json::parse(in);
-  TempDir dir("reader_golden");
+  const ScopedDir dir;
   const SceneB scene;
   const std::string added = dir.File("added.h5"), plastic = dir.File("plastic.h5");
   scene.Write(added);

@@ -12,8 +12,10 @@
 
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
+#include "common/test_files.hpp"
 
 namespace rubble::analysis::testing {
+
 
 // A RunStatic builder: nodes and elements added one by one.
 class RunBuilder {
@@ -78,25 +80,6 @@ inline Frame MakeFrame(const RunStatic& run, double time, const std::vector<doub
   f.failure_time = failure_time;
   return f;
 }
-
-// A fresh directory under the system temp dir, removed by the destructor.
-class TempDir {
- public:
-  explicit TempDir(const std::string& tag) {
-    path_ = std::filesystem::temp_directory_path() /
-            ("rubble_analysis_" + tag + "_" + std::to_string(::getpid()));
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string File(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
 
 // Adds /elements/failure_cause (int8, [E]) to a closed run file.
 inline bool WriteFailureCause(const std::string& path, const std::vector<std::int8_t>& cause) {

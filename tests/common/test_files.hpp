@@ -24,6 +24,8 @@ struct ScopedDir {
     std::error_code ec;
     std::filesystem::remove_all(path, ec);
   }
+  // The path of a file in the directory, as a string.
+  std::string File(const std::string& name) const { return (path / name).string(); }
   ScopedDir(const ScopedDir&) = delete;
   ScopedDir& operator=(const ScopedDir&) = delete;
 };

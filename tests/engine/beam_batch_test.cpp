@@ -390,8 +390,12 @@ TEST(BeamBatch, LoadsKernelsMatchTheElementLawsBitForBit) {
       }
 #if RUBBLE_SIMD
       EXPECT_GT(lanes_taken, 0) << "width " << width;
-      if (plastic) EXPECT_GT(yielding_batches, 0) << "width " << width;
-      if (mode == 2) EXPECT_GT(failing_batches, 0) << "width " << width;
+      if (plastic) {
+        EXPECT_GT(yielding_batches, 0) << "width " << width;
+      }
+      if (mode == 2) {
+        EXPECT_GT(failing_batches, 0) << "width " << width;
+      }
 #endif
     }
   }

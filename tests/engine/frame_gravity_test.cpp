@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "common/test_files.hpp"
 #include "rubble/engine/frame.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene_io.hpp"
@@ -15,12 +16,6 @@
 
 namespace rubble {
 namespace {
-
-std::filesystem::path UniqueTempDir() {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "rubble_test_XXXXXX").string();
-  if (!mkdtemp(tmpl.data())) throw std::runtime_error("mkdtemp failed");
-  return tmpl;
-}
 
 // Elastic 4x4x4 frame at alpha = 0.6 under gravity, G_d and Q, switched on at t = 0.
 // Interior columns carry ~350 kN at the base (EA = 9.7e8 N): static roof shortening ~2.7 mm,
@@ -72,7 +67,8 @@ TEST(FrameUnderGravity, ElasticFrameAtAlpha06Stands) {
 // The cantilever example through the CLI: the run file's last frame matches P L^3 / (3 E I).
 TEST(Examples, CantileverRunMatchesClosedForm) {
   const std::string src = RUBBLE_SOURCE_DIR;
-  const std::filesystem::path dir = UniqueTempDir();
+  const test::ScopedDir scoped;
+  const std::filesystem::path& dir = scoped.path;
   const std::string out = (dir / "cantilever.h5").string();
   const std::string cmd = std::string(RUBBLE_BINARY) + " run " + src +
                           "/examples/cantilever.toml -o " + out + " -q --threads 1";
@@ -95,7 +91,8 @@ TEST(Examples, CantileverRunMatchesClosedForm) {
 
 // Bad input gives exit code 2 and one line naming the file.
 TEST(Examples, BadSceneExitsWithCode2) {
-  const std::filesystem::path dir = UniqueTempDir();
+  const test::ScopedDir scoped;
+  const std::filesystem::path& dir = scoped.path;
   const std::string scene = (dir / "bad.toml").string();
   {
     FILE* f = std::fopen(scene.c_str(), "w");

@@ -376,6 +376,8 @@ TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
       {{"run", (dir / "missing.toml").string(), "-o", out}, {"missing.toml"}},
       {{"runn", Cantilever(), "-o", out}, {"unknown subcommand 'runn'"}},
       {{"--quiet", "run", Cantilever(), "-o", out}, {"unknown option '--quiet'"}},
+      {{"run", Cantilever(), "-o", out, "--element-lanes", "3"}, {"--element-lanes", "3"}},
+      {{"run", Cantilever(), "-o", out, "--contact-lanes", "8"}, {"--contact-lanes", "8"}},
   };
   for (const Case& c : cases) {
     const Result r = RunRubble(c.args, dir);
@@ -387,6 +389,35 @@ TEST(UsageErrors, AreOneLineNamingOptionAndValue) {
     EXPECT_EQ(r.err.rfind("rubble: error: ", 0), 0u) << cmd << "\n" << r.err;
     for (const std::string& w : c.want) EXPECT_NE(r.err.find(w), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(out)) << cmd;
+  }
+}
+
+// --element-lanes / --contact-lanes change the batch width of the element and contact kernels,
+// never the trajectory: the narrow lanes give the default's last frame bit for bit, on a
+// cantilever (elements) and a settling pile (contacts).
+TEST(LaneOptions, NarrowLanesGiveTheDefaultRunBitForBit) {
+  const ScopedDir scoped;
+  const std::string pile = std::string(RUBBLE_SOURCE_DIR) + "/examples/sphere-pile.toml";
+  struct Case {
+    std::string scene, t_end, option;
+  };
+  for (const Case& c : {Case{Cantilever(), "0.05", "--element-lanes"},
+                        Case{pile, "0.3", "--contact-lanes"}}) {
+    Frame last[2];
+    for (int k = 0; k < 2; ++k) {
+      const std::string out = scoped.File(c.option.substr(2) + std::to_string(k) + ".h5");
+      std::vector<std::string> args{"run", c.scene, "-o", out, "-q", "--t-end", c.t_end};
+      if (k == 1) args.insert(args.end(), {c.option, "2"});
+      const Result r = RunRubble(args, scoped.path);
+      ASSERT_EQ(r.code, 0) << c.option << "\n" << r.err;
+      RunReader reader(out);
+      reader.ReadFrame(reader.NumFrames() - 1, last[k]);
+    }
+    ASSERT_EQ(last[0].position.size(), last[1].position.size());
+    for (std::size_t i = 0; i < last[0].position.size(); ++i) {
+      ASSERT_EQ(last[0].position[i], last[1].position[i]) << c.option << ", node " << i;
+      ASSERT_EQ(last[0].velocity[i], last[1].velocity[i]) << c.option << ", node " << i;
+    }
   }
 }
 

@@ -527,7 +527,9 @@ TEST(StabilityLimit, DtFrom1To8TimesTheDerivedOneOnTwoScenes) {
           EXPECT_TRUE(blew) << d.name << " " << integrator << " " << m << "x: " << r.status;
           EXPECT_EQ(r.exit_code, 1);
         }
-        if (blown) EXPECT_TRUE(blew) << d.name << " " << integrator << " " << m << "x";
+        if (blown) {
+          EXPECT_TRUE(blew) << d.name << " " << integrator << " " << m << "x";
+        }
         blown = blown || blew;
       }
       EXPECT_TRUE(blown) << d.name << " " << integrator << ": 8x the derived dt ran clean";

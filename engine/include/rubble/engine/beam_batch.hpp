@@ -336,8 +336,8 @@ inline void BeamComputeKinematicsLanes(const BeamParams* const* p, const Vec3* x
 // The batch kernel the element loop calls, chosen once at run time (beam_batch.cpp): `width`
 // elements per call, 4 where the CPU has AVX (also in a default x86-64 build), else kBeamBatch.
 // Every lane gives BeamComputeKinematics' result bit for bit at either width (no FMA in
-// either), so the choice changes the speed, never the trajectory. RUBBLE_BEAM_BATCH=2 in the
-// environment forces the narrow kernel (A/B benchmarks, tests).
+// either), so the choice changes the speed, never the trajectory. Model::SetBeamBatchWidth
+// (`rubble run --element-lanes 2`) forces the narrow kernel (A/B benchmarks, tests).
 using BeamBatchFn = void (*)(const BeamParams* const* p, const Vec3* x, const Quat* q,
                              const Vec3* v, const Vec3* w, BeamKinematics* k);
 // The element loop's kernel: BeamLoadsLanes of that width (laws null: kinematics only).

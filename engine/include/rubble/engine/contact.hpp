@@ -418,9 +418,8 @@ class ContactModel {
   // Sphere pairs per batch of the pair law's SIMD lanes (contact.cpp): 2 or 4 where this build
   // and CPU have them (4 needs AVX; 1 in a build without vector extensions). Every width gives
   // every pair the scalar law's loads bit for bit, so the choice changes the speed, never the
-  // trajectory. The default is the widest, or RUBBLE_CONTACT_BATCH=2|4 from the environment
-  // (InputError for another value); SetPairLanes throws std::invalid_argument for a width not
-  // available.
+  // trajectory. The default is the widest (`rubble run --contact-lanes` picks another);
+  // SetPairLanes throws std::invalid_argument for a width not available.
   static bool PairLanesAvailable(int width);
   static int DefaultPairLanes();
   int pair_lanes() const { return pair_lanes_; }
