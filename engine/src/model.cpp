@@ -274,6 +274,26 @@ std::size_t Model::NumPlasticised() const {
   return count;
 }
 
+std::size_t Model::NumYieldingNow() const {
+  if (!plastic_) return 0;
+  const NodeState& s = nodes_;
+  std::size_t count = 0;
+  for (std::size_t e = 0; e < elements_.size(); ++e) {
+    if (!intact_[e]) continue;
+    const BeamParams& p = elements_[e];
+    BeamKinematics k;
+    BeamComputeKinematics(p, s.x[p.n0], s.x[p.n1], s.q[p.n0], s.q[p.n1], s.v[p.n0], s.v[p.n1],
+                          s.w[p.n0], s.w[p.n1], k);
+    PlasticState h = plastic_state_[e];  // a copy: the trial is not committed
+    count += PlasticReturn(p, plastic_params(e), h, k.strain, k.theta0, k.theta1,
+                           /*commit=*/false)
+                     .yielded
+                 ? 1
+                 : 0;
+  }
+  return count;
+}
+
 void Model::RecordServiceMoments() {
   if (!plastic_) return;
   const NodeState& s = nodes_;

@@ -229,9 +229,21 @@ StaticResult StaticSolver::Solve(Model& model) {
       outcome = Newton(model, Linear::kLU, result);
     }
     if (outcome != Outcome::kConverged) {
+      // Asked for the first yield: Newton stalls on the non-smooth return once elements yield
+      // within the step, so elements beyond their yield surface where it stopped, after an
+      // elastic last converged step, place the first yield within this increment.
+      const std::size_t yielding = options_.stop_at_yield ? model.NumYieldingNow() : 0;
       s.x = x_saved_;
       s.q = q_saved_;
       displacement_ = displacement_saved;
+      if (yielding > 0 && increment <= options_.min_increment) {
+        result.element_yielded = true;
+        std::ostringstream os;
+        os << yielding << " element(s) beyond the yield surface at load factor " << target
+           << ", where Newton stopped converging (last converged " << factor << ", elastic)";
+        result.message = os.str();
+        break;
+      }
       increment *= 0.5;
       if (increment < options_.min_increment) {
         std::ostringstream os;

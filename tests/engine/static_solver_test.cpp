@@ -234,6 +234,31 @@ TEST(StaticSolver, NoEquilibriumFallsBackToDynamicRelaxation) {
   EXPECT_EQ(r.exit_code, 0) << r.status;
 }
 
+// Asked for the first yield (static_stop_at_yield), a solve never hands over to dynamic
+// relaxation: at every load, from below the first yield to twice the plastic collapse load,
+// it ends converged and elastic below the first yield load, or at a yield above it.
+TEST(StaticSolver, StopAtYieldDecidesEveryLoadStatically) {
+  const double first_yield = FirstYieldLoad();
+  for (const double factor : {0.9, 1.1, 4.0 / 3, 2 * 4.0 / 3, 4.0}) {
+    Scene sc = ClampedBeam(factor * first_yield, false, 0.2);
+    Model model(sc);
+    StaticOptions options;
+    options.stop_at_yield = true;
+    StaticSolver solver(options);
+    const StaticResult r = solver.Solve(model);
+    std::printf("P / P_y = %.3f: converged %d, yielded %d, %d load steps: %s\n", factor,
+                r.converged, r.element_yielded, r.load_steps, r.message.c_str());
+    if (factor < 1) {
+      EXPECT_TRUE(r.converged) << factor << ": " << r.message;
+      EXPECT_FALSE(r.element_yielded) << factor;
+    } else {
+      EXPECT_TRUE(r.element_yielded) << factor << ": " << r.message;
+      EXPECT_FALSE(r.converged) << factor;
+      EXPECT_TRUE(model.failures().empty()) << factor;
+    }
+  }
+}
+
 TEST(StaticSolver, BadEquilibriumValueIsAnInputError) {
   try {
     ParseScene(

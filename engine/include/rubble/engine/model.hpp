@@ -107,6 +107,9 @@ class Model {
   const std::vector<std::int8_t>& failure_cause() const { return failure_cause_; }
   // Elements with any plastic deformation.
   std::size_t NumPlasticised() const;
+  // Intact elements whose state now lies beyond their yield surface: the return mapping from
+  // the committed history would yield them (nothing is committed); 0 without [plasticity].
+  std::size_t NumYieldingNow() const;
   // [J] plastic work so far: it changes exactly when some element yields (committed steps).
   double plastic_work() const { return plastic_work_; }
   // The largest failure index (paper Eq. failure rule; 1 = fails) of the intact elements at the
