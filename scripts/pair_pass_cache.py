@@ -11,7 +11,7 @@ engine uses; for the receivers' per-sphere arrays laid out in cell order (z, y, 
 order of the list's cells, owners still in node order ("receivers": a cell-ordered copy that
 keeps the sums' order, bit for bit); and for the spheres renumbered in that order, owners
 visited in it too ("renumbered": the sums' order changes). Whether a spatial sort of the
-spheres would cut the misses (docs/PERFORMANCE.md).
+spheres would cut the misses (CHANGELOG.md, 2026-12-17).
 
   scripts/pair_pass_cache.py RUN.h5 [--cache-kb 512,1024]
 """
