@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "rubble/analysis/run_data.hpp"
+#include "rubble/engine/csv.hpp"
 #include "rubble/engine/scene.hpp"
 
 namespace rubble::analysis {
@@ -555,12 +556,14 @@ void WriteFragmentsCsv(const AnalysisReport& r, std::ostream& out) {
   const double total = r.fragments.total_mass;
   for (std::size_t k = 0; k < r.fragments.fragments.size(); ++k) {
     const Fragment& f = r.fragments.fragments[k];
-    out << k << ',' << f.component << ',' << f.node_count << ',' << FormatNumber(f.mass) << ','
-        << FormatNumber(total > 0 ? f.mass / total : kNaN) << ',' << FormatNumber(f.centroid.x())
-        << ',' << FormatNumber(f.centroid.y()) << ',' << FormatNumber(f.centroid.z()) << ','
-        << FormatNumber(f.lowest_gap) << ',' << FormatNumber(f.rms_speed) << ','
-        << (f.touches_ground ? 1 : 0) << ',' << (f.at_rest ? 1 : 0) << ',' << (f.Resting() ? 1 : 0)
-        << '\n';
+    auto flag = [](bool b) { return csv::Integer(b ? 1 : 0); };
+    out << csv::Line({csv::Integer(static_cast<std::int64_t>(k)), csv::Integer(f.component),
+                      csv::Integer(static_cast<std::int64_t>(f.node_count)), csv::Number(f.mass),
+                      csv::Number(total > 0 ? f.mass / total : kNaN),
+                      csv::Number(f.centroid.x()), csv::Number(f.centroid.y()),
+                      csv::Number(f.centroid.z()), csv::Number(f.lowest_gap),
+                      csv::Number(f.rms_speed), flag(f.touches_ground), flag(f.at_rest),
+                      flag(f.Resting())});
   }
 }
 

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "rubble/engine/csv.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
 #include "sweep.hpp"
@@ -433,8 +434,8 @@ int Study(const StudyArgs& a) {
   if (ec)
     throw InputError("-o: value '" + a.dir + "': cannot create directory (" + ec.message() + ")");
 
-  std::ostringstream csv;
-  csv << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
+  std::ostringstream text;  // accuracy.csv
+  text << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
          "output_interval,value,reference,error,spread,wall_s,cpu_s,steps,runs,is_default,pareto,"
          "choice\n";
   sweep::InstallStopSignals();
@@ -589,13 +590,14 @@ int Study(const StudyArgs& a) {
                 << "\n";
       }
       for (const Result& r : results) {
-        csv << r.problem << "," << r.measure << "," << r.integrator << "," << Cell(r.dt) << ","
-            << Cell(r.dt_fraction) << "," << r.inertia << "," << r.elements << ","
-            << (r.contacts ? "true" : "false") << "," << r.output_interval << "," << Cell(r.value)
-            << "," << Cell(mean) << "," << Cell(r.error) << "," << Cell(r.spread) << ","
-            << Cell(r.wall) << "," << Cell(r.cpu) << "," << r.steps << "," << r.runs << ","
-            << (r.is_default ? "true" : "false") << "," << (r.pareto ? "true" : "false") << ",\""
-            << r.label << "\"\n";
+        auto flag = [](bool b) { return std::string(b ? "true" : "false"); };
+        text << csv::Line({csv::Text(r.problem), csv::Text(r.measure), csv::Text(r.integrator),
+                           csv::Number(r.dt), csv::Number(r.dt_fraction), csv::Text(r.inertia),
+                           csv::Text(r.elements), flag(r.contacts), csv::Text(r.output_interval),
+                           csv::Number(r.value), csv::Number(mean), csv::Number(r.error),
+                           csv::Number(r.spread), csv::Number(r.wall), csv::Number(r.cpu),
+                           csv::Integer(r.steps), csv::Integer(r.runs), flag(r.is_default),
+                           flag(r.pareto), csv::Text(r.label)});
       }
 #ifdef RUBBLE_HAVE_RENDER
       Chart(ptrs,
@@ -608,7 +610,7 @@ int Study(const StudyArgs& a) {
   }
   const std::string out = (fs::path(a.dir) / "accuracy.csv").string();
   std::ofstream f(out);
-  f << csv.str();
+  f << text.str();
   if (!f) throw InputError("-o: value '" + a.dir + "': cannot write accuracy.csv");
   std::ofstream sf(fs::path(a.dir) / "summary.txt");
   sf << summary.str();

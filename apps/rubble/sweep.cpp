@@ -27,6 +27,7 @@
 #include <tuple>
 
 #include "rubble/analysis/report.hpp"
+#include "rubble/engine/csv.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
@@ -506,23 +507,14 @@ const std::vector<std::string> kResultColumns = {
     "error",
 };
 
+// A table cell of a JSON value, through the one CSV writer (rubble/engine/csv.hpp).
 std::string CsvCell(const Json& v) {
   if (v.is_null()) return "";
   if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
-  if (v.is_number_integer() || v.is_number_unsigned()) return v.dump();
-  if (v.is_number()) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.9g", v.get<double>());
-    return buf;
-  }
-  std::string s = v.is_string() ? v.get<std::string>() : v.dump();
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) {
-    if (c == '"') q += '"';
-    q += c == '\n' ? ' ' : c;
-  }
-  return q + "\"";
+  if (v.is_number_integer()) return csv::Integer(v.get<std::int64_t>());
+  if (v.is_number_unsigned()) return v.dump();
+  if (v.is_number()) return csv::Number(v.get<double>());
+  return csv::Text(v.is_string() ? v.get<std::string>() : v.dump());
 }
 
 std::string ShortName(const std::string& key) {
@@ -1150,7 +1142,7 @@ void WriteEnsembleTables(const SweepSpec& spec, const std::string& dir,
     groups[k].push_back(&r);
   }
   Json points = Json::array();
-  std::ostringstream csv;
+  std::ostringstream text;
   std::vector<std::string> header = keys;
   header.insert(header.end(), {"members", "classified", "p_total", "p_partial", "p_none"});
   for (const char* f : kEnsembleFields) {
@@ -1158,8 +1150,11 @@ void WriteEnsembleTables(const SweepSpec& spec, const std::string& dir,
     header.push_back(std::string(f) + "_sd");
   }
   header.insert(header.end(), {"pooled_density_slope", "pooled_fraction_slope"});
-  for (std::size_t c = 0; c < header.size(); ++c) csv << (c ? "," : "") << CsvCell(header[c]);
-  csv << '\n';
+  {
+    std::vector<std::string> cells;
+    for (const std::string& h : header) cells.push_back(csv::Text(h));
+    text << csv::Line(cells);
+  }
   for (const std::string& k : order) {
     const std::vector<const Json*>& members = groups[k];
     Json p;
@@ -1193,12 +1188,11 @@ void WriteEnsembleTables(const SweepSpec& spec, const std::string& dir,
     }
     cells.push_back(CsvCell(p["pooled_fragments"]["density_slope"]));
     cells.push_back(CsvCell(p["pooled_fragments"]["fraction_slope"]));
-    for (std::size_t c = 0; c < cells.size(); ++c) csv << (c ? "," : "") << cells[c];
-    csv << '\n';
+    text << csv::Line(cells);
     points.push_back(p);
   }
   const fs::path d(dir);
-  WriteAtomically((d / "ensemble.csv").string(), csv.str());
+  WriteAtomically((d / "ensemble.csv").string(), text.str());
   Json j;
   j["sweep"] = Manifest(spec);
   j["points"] = points;
@@ -1213,17 +1207,19 @@ void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json
     return a["id"].get<std::string>() < b["id"].get<std::string>();
   });
   const std::vector<std::string> cols = TableColumns(spec);
-  std::ostringstream csv;
-  for (std::size_t c = 0; c < cols.size(); ++c) csv << (c ? "," : "") << CsvCell(cols[c]);
-  csv << '\n';
+  std::ostringstream text;
+  {
+    std::vector<std::string> cells;
+    for (const std::string& c : cols) cells.push_back(csv::Text(c));
+    text << csv::Line(cells);
+  }
   for (const Json& row : rows) {
-    for (std::size_t c = 0; c < cols.size(); ++c) {
-      csv << (c ? "," : "") << (row.contains(cols[c]) ? CsvCell(row[cols[c]]) : "");
-    }
-    csv << '\n';
+    std::vector<std::string> cells;
+    for (const std::string& c : cols) cells.push_back(row.contains(c) ? CsvCell(row[c]) : "");
+    text << csv::Line(cells);
   }
   const fs::path d(dir);
-  WriteAtomically((d / "table.csv").string(), csv.str());
+  WriteAtomically((d / "table.csv").string(), text.str());
   Json table;
   table["sweep"] = Manifest(spec);
   table["columns"] = cols;
@@ -1251,15 +1247,14 @@ void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json
     }
     return false;
   });
-  std::ostringstream bcsv;
+  std::ostringstream btext;
   std::vector<std::string> header;
   for (const std::string& k : over_keys) header.push_back(ShortName(k));
   for (BoundaryKind kind : spec.boundary->find) {
     const std::string n = ToString(kind);
     header.insert(header.end(), {n, n + "_low", n + "_high"});
   }
-  for (std::size_t c = 0; c < header.size(); ++c) bcsv << (c ? "," : "") << header[c];
-  bcsv << '\n';
+  btext << csv::Line(header);
   for (const std::string& key : order) {
     const auto& kinds = by_point[key];
     const Json& any = kinds.begin()->second;
@@ -1270,10 +1265,9 @@ void WriteTables(const SweepSpec& spec, const std::string& dir, std::vector<Json
       for (const char* f : {"estimate", "low", "high"})
         cells.push_back(it == kinds.end() ? "" : CsvCell(it->second[f]));
     }
-    for (std::size_t c = 0; c < cells.size(); ++c) bcsv << (c ? "," : "") << cells[c];
-    bcsv << '\n';
+    btext << csv::Line(cells);
   }
-  WriteAtomically((d / "boundaries.csv").string(), bcsv.str());
+  WriteAtomically((d / "boundaries.csv").string(), btext.str());
   std::sort(boundaries.begin(), boundaries.end(), [&](const Json& a, const Json& b) {
     for (const std::string& k : over_keys) {
       if (a[k] != b[k]) return a[k] < b[k];
