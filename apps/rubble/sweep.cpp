@@ -220,6 +220,11 @@ class BisectionChain : public Chain {
   }
 
   std::vector<Point> Next() override {
+    if (!retries_.empty()) {
+      std::vector<Point> again = std::move(retries_);
+      retries_.clear();
+      return again;
+    }
     if (finished_ || in_flight_ > 0) return {};
     if (step_ == 0) {
       step_ = 2;
@@ -240,10 +245,19 @@ class BisectionChain : public Chain {
     const double value = std::strtod(p.grid.back().toml.c_str(), nullptr);
     ++runs_;
     const std::optional<bool> fails = Fails(row);
+    const auto converged = row.find("equilibrium_converged");
+    const bool unrelaxed =
+        converged != row.end() && converged->is_boolean() && !converged->get<bool>();
+    if (!fails && unrelaxed && p.retry < static_cast<int>(b_.relax_retries.size())) {
+      // Not at rest by relax_t_max: the same value again, relaxed longer.
+      Point again = MakePoint(p.step, value, p.retry + 1);
+      ++in_flight_;
+      retries_.push_back(std::move(again));
+      return;
+    }
     if (!fails) {
       finished_ = true;
-      const auto converged = row.find("equilibrium_converged");
-      note_ = converged != row.end() && converged->is_boolean() && !converged->get<bool>()
+      note_ = unrelaxed
                   ? "undecided: point " + p.id +
                         " did not reach its service equilibrium by protocol.relax_t_max"
                   : "undecided: point " + p.id + " " + row.value("status", std::string("?"));
@@ -258,7 +272,7 @@ class BisectionChain : public Chain {
     } else {
       high_ = value;
     }
-    if (in_flight_ == 0 && step_ == 2) {
+    if (in_flight_ == 0 && step_ == 2 && !finished_) {  // an end undecided says so first
       const bool stable = kind_ == BoundaryKind::kStable;
       if (!low_fails_) {
         finished_ = true;
@@ -337,17 +351,23 @@ class BisectionChain : public Chain {
     return std::nullopt;
   }
 
-  Point MakePoint(int step, double value) const {
+  // The run at `value`, bisection step `step`; retry k > 0 relaxes for relax_retries[k - 1].
+  Point MakePoint(int step, double value, int retry = 0) const {
     Point p;
     char id[64];
     std::snprintf(id, sizeof id, "%s-o%02zu-s%02d", ToString(kind_), over_index_, step);
     p.id = id;
+    if (retry > 0) p.id += "-r" + std::to_string(retry);
     p.chain = index_;
     p.grid = over_;
     p.grid.push_back({b_.key, FormatValue(value)});
     p.extra = BoundaryExtra(kind_);
+    if (retry > 0) {
+      p.extra.push_back({"protocol.relax_t_max", FormatValue(b_.relax_retries[retry - 1])});
+    }
     p.boundary = ToString(kind_);
     p.step = step;
+    p.retry = retry;
     return p;
   }
 
@@ -359,6 +379,7 @@ class BisectionChain : public Chain {
   int step_ = 0, in_flight_ = 0, runs_ = 0;
   bool low_fails_ = false, high_holds_ = false, finished_ = false;
   std::string note_;
+  std::vector<Point> retries_;  // issued by the next Next()
 };
 
 // --- child processes ---------------------------------------------------------------------
@@ -733,13 +754,25 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
             Fail(path, full + "." + name, TomlText(bv), "expected [low, high] with low < high");
           bs.bracket[*kind] = {lo, hi};
         }
+      } else if (key == "relax_retries") {
+        const toml::array* a = v.as_array();
+        if (!a || a->empty())
+          Fail(path, full, TomlText(v), "expected an array of increasing times > 0 [s]");
+        for (const toml::node& x : *a) {
+          const double t = x.value<double>().value_or(NAN);
+          if (!(t > 0) || !std::isfinite(t) ||
+              (!bs.relax_retries.empty() && !(t > bs.relax_retries.back())))
+            Fail(path, full, TomlText(v), "expected an array of increasing times > 0 [s]");
+          bs.relax_retries.push_back(t);
+        }
       } else if (key == "find") {
         const toml::array* a = v.as_array();
         if (!a) Fail(path, full, TomlText(v), "expected an array of " + BoundaryKindNames(", "));
         for (const toml::node& x : *a) kinds.push_back(x.value<std::string>().value_or("?"));
       } else {
         Fail(path, full, TomlText(v),
-             "unknown key (expected key, low, high, tolerance, find, [boundary.bracket])");
+             "unknown key (expected key, low, high, tolerance, find, relax_retries, "
+             "[boundary.bracket])");
       }
     }
     if (!(bs.tolerance > 0))

@@ -56,6 +56,10 @@ struct BoundarySpec {
   std::vector<BoundaryKind> find;
   // Per-boundary brackets ([boundary.bracket] alpha_u_I = [low, high]) replacing low, high.
   std::map<BoundaryKind, std::pair<double, double>> bracket;
+  // relax_retries = [3.0, 6.0]: a point whose service relaxation did not reach rest by
+  // protocol.relax_t_max (undecided) runs again at the same value with each longer
+  // relax_t_max in turn [s]; undecided only after the last.
+  std::vector<double> relax_retries;
   std::pair<double, double> Bracket(BoundaryKind k) const {
     const auto it = bracket.find(k);
     return it == bracket.end() ? std::pair{low, high} : it->second;
@@ -96,6 +100,7 @@ struct Point {
   std::vector<Setting> extra;  // protocol settings a boundary run needs
   std::string boundary;        // "" or ToString(BoundaryKind)
   int step = 0;                // a bisection's run number: 0 and 1 are its low and high ends
+  int retry = 0;               // a rerun of that step relaxed longer ([boundary] relax_retries)
   std::vector<std::string> Overrides(const SweepSpec& spec) const;  // set, grid, extra
 };
 

@@ -442,6 +442,40 @@ TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
   EXPECT_TRUE(low_seen && high_seen);
 }
 
+// relax_retries: a point whose service relaxation stopped at relax_t_max still moving is run
+// again at the same value, relaxed longer, instead of ending the bisection undecided.
+TEST_F(Sweep, UnrelaxedPointsRunAgainRelaxedLonger) {
+  auto bisect = [&](const std::string& name, const std::string& retries) {
+    const std::string file =
+        Write(name + ".toml", "[grid]\n\"frame.beta\" = [0.0]\n[set]\n" + SmallFrame(2.0, 0.05) +
+                                  "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 2.0\n"
+                                  "tolerance = 0.1\nfind = [\"alpha_u_I\"]\n" + retries);
+    const fs::path out = dir_ / name;
+    std::string err;
+    EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+    return std::make_pair(Json::parse(ReadText(out / "boundaries.json")),
+                          Json::parse(ReadText(out / "table.json")));
+  };
+  const auto [once, once_table] = bisect("once", "");
+  ASSERT_EQ(once["boundaries"].size(), 1u) << once;
+  EXPECT_NE(once["boundaries"][0]["note"].get<std::string>().find("undecided"), std::string::npos)
+      << once;
+  const auto [retried, table] = bisect("retried", "relax_retries = [1.0]\n");
+  ASSERT_EQ(retried["boundaries"].size(), 1u) << retried;
+  const Json& b = retried["boundaries"][0];
+  EXPECT_EQ(b["note"], "bracketed") << b;
+  EXPECT_LE(b["high"].get<double>() - b["low"].get<double>(), 0.1 + 1e-9) << b;
+  int reruns = 0;
+  for (const Json& r : table["rows"]) {
+    const std::string id = r["id"];
+    if (id.size() > 3 && id.substr(id.size() - 3) == "-r1") {
+      ++reruns;
+      EXPECT_EQ(r["equilibrium_converged"], true) << r;
+    }
+  }
+  EXPECT_GT(reruns, 0) << table;
+}
+
 // alpha_y_I, first yield under the service load applied statically: its runs solve the static
 // equilibrium and stop there; below it the frame yields (or fails), above it stays intact, and
 // it lies above alpha_u_I (a frame that fails in service has yielded before).
