@@ -162,14 +162,6 @@ constexpr int kHalfShell[14][3] = {{0, 0, 0},   {1, 0, 0},  {-1, 1, 0}, {0, 1, 0
                                    {-1, -1, 1}, {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},
                                    {1, 0, 1},   {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
 
-void CheckCoefficient(double x, bool positive, const std::string& source, const char* key) {
-  const bool ok = std::isfinite(x) && (positive ? x > 0.0 : x >= 0.0);
-  if (!ok) {
-    throw InputError(InputErrorMessage(source, std::string("contact.") + key, FormatNumber(x),
-                                       positive ? "must be > 0" : "must be >= 0"));
-  }
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------- geometry
@@ -212,25 +204,7 @@ void ContactModel::Initialize(const ContactOptions& options, const NodeState& s,
   built_ = false;
   dirty_ = true;
   if (!options_.enabled) return;
-  const std::string file = source.empty() ? std::string("<scene>") : source;
-  const struct {
-    const ContactCoefficients& c;
-    const char* suffix;
-  } sets[] = {{options_.sphere_sphere, ""}, {options_.sphere_ground, "_ground"}};
-  for (const auto& set : sets) {
-    const std::string sfx = set.suffix;
-    CheckCoefficient(set.c.Y, true, file, ("Y" + sfx).c_str());
-    CheckCoefficient(set.c.gamma_n, false, file, ("gamma_n" + sfx).c_str());
-    CheckCoefficient(set.c.mu, false, file, ("mu" + sfx).c_str());
-    CheckCoefficient(set.c.gamma_t, false, file, ("gamma_t" + sfx).c_str());
-    CheckCoefficient(set.c.gamma_w, false, file, ("gamma_w" + sfx).c_str());
-    CheckCoefficient(set.c.mu_static, false, file, ("mu_static" + sfx).c_str());
-  }
-  CheckCoefficient(options_.tangential_stiffness, true, file, "tangential_stiffness");
-  CheckCoefficient(options_.skin, false, file, "skin");
-  CheckCoefficient(options_.max_overlap, true, file, "max_overlap");
-  CheckCoefficient(options_.sleep_velocity, false, file, "sleep_velocity");
-  CheckCoefficient(options_.sleep_time, true, file, "sleep_time");
+  options_.Validate(source);
 
   const std::size_t n = s.size();
   x_rest_ = s.x;

@@ -99,6 +99,45 @@ std::string FormatNumber(double x) {
   return std::string(buffer, result.ptr);
 }
 
+std::optional<ContactOptions::Violation> ContactOptions::FirstViolation() const {
+  enum class Rule { kPositive, kNonNegative, kUnit };
+  std::optional<Violation> first;
+  auto check = [&](double x, Rule rule, const std::string& key) {
+    if (first) return;
+    const bool ok = std::isfinite(x) && (rule == Rule::kPositive      ? x > 0.0
+                                         : rule == Rule::kNonNegative ? x >= 0.0
+                                                                      : x > 0.0 && x <= 1.0);
+    if (ok) return;
+    first = Violation{key, x,
+                      !std::isfinite(x)            ? "must be finite"
+                      : rule == Rule::kPositive    ? "must be > 0"
+                      : rule == Rule::kNonNegative ? "must be >= 0"
+                                                   : "must be in (0, 1]"};
+  };
+  for (const auto& [c, suffix] : {std::pair<const ContactCoefficients*, std::string>{
+                                      &sphere_sphere, ""},
+                                  {&sphere_ground, "_ground"}}) {
+    check(c->Y, Rule::kPositive, "Y" + suffix);
+    check(c->gamma_n, Rule::kNonNegative, "gamma_n" + suffix);
+    check(c->mu, Rule::kNonNegative, "mu" + suffix);
+    check(c->gamma_t, Rule::kNonNegative, "gamma_t" + suffix);
+    check(c->gamma_w, Rule::kNonNegative, "gamma_w" + suffix);
+    check(c->mu_static, Rule::kNonNegative, "mu_static" + suffix);
+  }
+  check(tangential_stiffness, Rule::kPositive, "tangential_stiffness");
+  check(skin, Rule::kNonNegative, "skin");  // 0: automatic
+  check(max_overlap, Rule::kUnit, "max_overlap");
+  check(sleep_velocity, Rule::kNonNegative, "sleep_velocity");  // 0: off
+  check(sleep_time, Rule::kPositive, "sleep_time");
+  return first;
+}
+
+void ContactOptions::Validate(std::string_view source) const {
+  if (const std::optional<Violation> v = FirstViolation()) {
+    throw InputError(InputErrorMessage(source, "contact." + v->key, FormatNumber(v->value), v->what));
+  }
+}
+
 std::string FormatVec3(const Vec3& v) {
   std::string out = "[";
   out += FormatNumber(v.x());

@@ -557,12 +557,12 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
   for (const auto& [suffix, law] :
        {std::pair<std::string, ContactCoefficients*>{"", &c.sphere_sphere},
         {"_ground", &c.sphere_ground}}) {
-    r.ReadNumber(*t, path, "Y" + suffix, Range::kPositive, law->Y);
-    r.ReadNumber(*t, path, "gamma_n" + suffix, Range::kNonNegative, law->gamma_n);
-    r.ReadNumber(*t, path, "mu" + suffix, Range::kNonNegative, law->mu);
-    r.ReadNumber(*t, path, "gamma_t" + suffix, Range::kNonNegative, law->gamma_t);
-    r.ReadNumber(*t, path, "gamma_w" + suffix, Range::kNonNegative, law->gamma_w);
-    r.ReadNumber(*t, path, "mu_static" + suffix, Range::kNonNegative, law->mu_static);
+    r.ReadNumber(*t, path, "Y" + suffix, Range::kAny, law->Y);
+    r.ReadNumber(*t, path, "gamma_n" + suffix, Range::kAny, law->gamma_n);
+    r.ReadNumber(*t, path, "mu" + suffix, Range::kAny, law->mu);
+    r.ReadNumber(*t, path, "gamma_t" + suffix, Range::kAny, law->gamma_t);
+    r.ReadNumber(*t, path, "gamma_w" + suffix, Range::kAny, law->gamma_w);
+    r.ReadNumber(*t, path, "mu_static" + suffix, Range::kAny, law->mu_static);
   }
   if (const auto name = r.String(*t, path, "friction")) {
     const auto law = ParseFrictionLaw(*name);
@@ -570,11 +570,16 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
       r.Fail(Join(path, "friction"), *t->get("friction"), "expected \"viscous\" or \"spring\"");
     c.friction = *law;
   }
-  r.ReadNumber(*t, path, "tangential_stiffness", Range::kPositive, c.tangential_stiffness);
-  r.ReadNumber(*t, path, "skin", Range::kNonNegative, c.skin);  // 0: automatic (ContactOptions)
-  r.ReadNumber(*t, path, "max_overlap", Range::kUnit, c.max_overlap);
-  r.ReadNumber(*t, path, "sleep_velocity", Range::kNonNegative, c.sleep_velocity);
-  r.ReadNumber(*t, path, "sleep_time", Range::kPositive, c.sleep_time);
+  r.ReadNumber(*t, path, "tangential_stiffness", Range::kAny, c.tangential_stiffness);
+  r.ReadNumber(*t, path, "skin", Range::kAny, c.skin);
+  r.ReadNumber(*t, path, "max_overlap", Range::kAny, c.max_overlap);
+  r.ReadNumber(*t, path, "sleep_velocity", Range::kAny, c.sleep_velocity);
+  r.ReadNumber(*t, path, "sleep_time", Range::kAny, c.sleep_time);
+  // The ranges: ContactOptions owns them; the message names the value as written.
+  if (const auto v = c.FirstViolation()) {
+    if (const toml::node* n = t->get(v->key)) r.Fail(Join(path, v->key), *n, v->what);
+    r.Fail(Join(path, v->key), FormatNumber(v->value), v->what);
+  }
   // A sleeping sphere is frozen by zero inverse masses, which Verlet's kicks and drift honour
   // exactly; Gear's history of higher derivatives would move it on.
   if (c.sleep_velocity > 0.0 && scene.simulation.integrator != IntegratorKind::kVerlet) {

@@ -250,6 +250,18 @@ struct ContactOptions {
   // is frozen until a listed neighbour moves faster than sleep_velocity. 0 = off.
   double sleep_velocity = 0.0;  // [m/s]
   double sleep_time = 0.1;      // [s]
+
+  // The one owner of the values' ranges. The first value out of range: its key in [contact]
+  // (Y, gamma_n_ground, ...), the value and what it must be; nullopt when all are valid.
+  struct Violation {
+    std::string key;
+    double value = 0;
+    const char* what = "";
+  };
+  std::optional<Violation> FirstViolation() const;
+  // Throws InputError naming `source` (a file, or "<scene>"), contact.KEY and the value of the
+  // first violation (ContactModel::Initialize; the scene reader names the value as written).
+  void Validate(std::string_view source) const;
 };
 
 struct Scene {
