@@ -1,6 +1,7 @@
 // The figures of a sweep, drawn with the renderer's plotting API (render/plot.hpp).
 #include "sweep_plots.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -150,6 +151,48 @@ void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::
     render::WritePlotPng(phase, (d / "phase_ensemble.png").string());
   }
 }
+
+// A bisection of alpha_c_D over the reinforcement asymmetry (grid axis plasticity.psi): the
+// bisected transition to no collapse against Psi with its brackets, over the paper's analytic
+// Eq. alfac at the base scene's beta (its Table DYN_omega), as the paper's Fig. figLoad b.
+void WritePsiPlot(const SweepSpec& spec, const fs::path& d, const std::optional<FrameParams>& fp) {
+  const Json bounds = Load(d / "boundaries.json");
+  if (bounds.is_null() || !fp) return;
+  render::PlotSeries runs{"rubble: alpha_c,D by bisection (bracket)", {}, {}, true};
+  for (const Json& b : bounds["boundaries"]) {
+    const double psi = Number(b, "plasticity.psi"), lo = Number(b, "low"), hi = Number(b, "high");
+    if (b["boundary"] != "alpha_c_D" || std::isnan(psi) || std::isnan(lo) || std::isnan(hi))
+      continue;
+    runs.x.push_back(psi);
+    runs.y.push_back(0.5 * (lo + hi));
+    runs.y_err.push_back(0.5 * (hi - lo));
+  }
+  if (runs.x.empty()) return;
+  const double dyn_omega[][2] = {{0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
+  double dyn = NAN;
+  for (const auto& [b, v] : dyn_omega) {
+    if (std::abs(b - fp->beta) < 1e-9) dyn = v;
+  }
+  render::PlotSpec plot;
+  char title[96];
+  std::snprintf(title, sizeof title, "Transition to no collapse against Psi, beta = %g",
+                fp->beta);
+  plot.title = title;
+  plot.x_label = "Psi";
+  plot.y_label = "alpha";
+  plot.series.push_back(runs);
+  if (!std::isnan(dyn)) {
+    const BeamLaw law{*fp};
+    render::PlotSeries paper{"paper: Eq. alfac with its Table DYN_omega", {}, {}, false};
+    for (double psi = 0.2; psi <= 1.0 + 1e-9; psi += 0.01) {
+      paper.x.push_back(psi);
+      paper.y.push_back(law.AlphaC(dyn, psi));
+    }
+    plot.series.push_back(paper);
+  }
+  render::WritePlotPng(plot, (d / "psi_runs.png").string());
+  (void)spec;
+}
 #endif
 
 }  // namespace
@@ -168,6 +211,18 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   std::vector<Json> rows;
   for (const Json& r : table["rows"]) {
     if (!std::isnan(Number(r, alpha)) && !std::isnan(Number(r, beta))) rows.push_back(r);
+  }
+  if (spec.boundary && std::any_of(spec.grid.begin(), spec.grid.end(), [](const auto& axis) {
+        return axis.first == "plasticity.psi";
+      })) {
+    std::optional<FrameParams> base;
+    try {
+      std::vector<std::string> set;
+      for (const Setting& s : spec.set) set.push_back(s.key + "=" + s.toml);
+      base = LoadScene(spec.base, set, spec.path).frame;
+    } catch (const std::exception&) {
+    }
+    WritePsiPlot(spec, d, base);
   }
   if (rows.empty()) return;
 
