@@ -9,6 +9,7 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 
 option(RUBBLE_WITH_RENDER "Build the VTK/OSMesa renderer (rubble::render)" ON)
 option(RUBBLE_BUILD_TESTS "Build the GoogleTest suite" ON)
@@ -76,8 +77,18 @@ if(RUBBLE_WITH_PYTHON)
   endif()
   if(Python3_FOUND AND pybind11_FOUND)
     set(RUBBLE_PYTHON ON)
+    set(RUBBLE_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
+    # Installed into the prefix's site-packages layout of that interpreter: Debian's python3
+    # (its sysconfig scheme posix_local) looks in PREFIX/lib/python3.X/dist-packages for
+    # /usr and /usr/local, a venv or another Python in PREFIX/lib/python3.X/site-packages.
+    execute_process(COMMAND ${Python3_EXECUTABLE} -c
+      "import sysconfig; print('dist' if sysconfig.get_default_scheme() == 'posix_local' else 'site')"
+      OUTPUT_VARIABLE _py_kind OUTPUT_STRIP_TRAILING_WHITESPACE)
+    set(RUBBLE_INSTALL_PYTHONDIR
+      "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/${_py_kind}-packages"
+      CACHE STRING "Where `import rubble` is installed, relative to the prefix")
     message(STATUS "Python module: ${Python3_EXECUTABLE} ${Python3_VERSION}, "
-                   "pybind11 ${pybind11_VERSION} (PYTHONPATH=${CMAKE_BINARY_DIR}/python)")
+                   "pybind11 ${pybind11_VERSION} (PYTHONPATH=${RUBBLE_PYTHON_DIR})")
     # The engine and the analysis are linked into the module, a shared object: position-
     # independent code, without semantic interposition so that calls inside the libraries are
     # inlined and bound locally as in the default PIE build.
@@ -107,3 +118,4 @@ endif()
 if(RUBBLE_PYTHON)
   add_subdirectory(python)
 endif()
+include(cmake/install.cmake)

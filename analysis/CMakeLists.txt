@@ -9,7 +9,8 @@ else()
 endif()
 add_library(rubble::analysis ALIAS rubble_analysis)
 if(RUBBLE_ANALYSIS_SOURCES)
-  target_include_directories(rubble_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_include_directories(rubble_analysis PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(rubble_analysis PUBLIC rubble::engine Boost::boost
-                        PRIVATE rubble_warnings nlohmann_json::nlohmann_json)
+                        PRIVATE $<BUILD_INTERFACE:rubble_warnings> nlohmann_json::nlohmann_json)
 endif()

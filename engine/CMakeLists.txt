@@ -3,7 +3,8 @@
 file(GLOB RUBBLE_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rubble_engine STATIC ${RUBBLE_ENGINE_SOURCES})
 add_library(rubble::engine ALIAS rubble_engine)
-target_include_directories(rubble_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(rubble_engine PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(rubble_engine SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 if(RUBBLE_SANITIZE)
   # The TOML parser compiled into the engine (header-only toml++, the same headers), so that
@@ -19,12 +20,13 @@ if(RUBBLE_SANITIZE)
   # is set in scene_io.cpp (RUBBLE_TOML_NO_ASSERT): CMake drops function-like definitions.
   target_compile_definitions(rubble_toml_header_only INTERFACE TOML_HEADER_ONLY=1
     RUBBLE_TOML_NO_ASSERT=1)
-  set(_rubble_toml rubble_toml_header_only)
+  # Not installed (cmake/install.cmake): the instrumented tree is for the checks only.
+  set(_rubble_toml $<BUILD_INTERFACE:rubble_toml_header_only>)
 else()
   set(_rubble_toml tomlplusplus::tomlplusplus)
 endif()
 target_link_libraries(rubble_engine
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX rubble_options
-  PRIVATE rubble_warnings ${_rubble_toml} ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
+  PRIVATE $<BUILD_INTERFACE:rubble_warnings> ${_rubble_toml} ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_definitions(rubble_engine PRIVATE ${HDF5_C_DEFINITIONS}
   RUBBLE_VERSION="${PROJECT_VERSION}")

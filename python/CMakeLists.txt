@@ -1,7 +1,7 @@
 # `import rubble`: pybind11 bindings (one translation unit, rubble_module.cpp) built into
 # build/python/rubble/_rubble*.so beside the pure-Python part of the package (rubble/*.py,
-# copied at build time), so that PYTHONPATH=build/python makes it importable (docs/python.md).
-set(RUBBLE_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
+# copied at build time), so that PYTHONPATH=build/python makes it importable (docs/python.md);
+# RUBBLE_PYTHON_DIR is set by the top-level CMakeLists.txt, the install by cmake/install.cmake.
 pybind11_add_module(rubble_python MODULE rubble_module.cpp)
 set_target_properties(rubble_python PROPERTIES
   OUTPUT_NAME _rubble
@@ -18,6 +18,10 @@ foreach(src ${RUBBLE_PYTHON_SOURCES})
     DEPENDS ${src} COMMENT "python/rubble/${name}")
   list(APPEND _copied ${RUBBLE_PYTHON_DIR}/rubble/${name})
 endforeach()
+# The interpreter the module is built for, which rubble/__init__.py compares with the one
+# importing it.
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/rubble/_build_info.py.in
+  ${RUBBLE_PYTHON_DIR}/rubble/_build_info.py @ONLY)
 add_custom_target(rubble_python_package ALL DEPENDS ${_copied})
 add_dependencies(rubble_python rubble_python_package)
 

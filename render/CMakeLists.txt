@@ -3,9 +3,10 @@
 # drawn are those `rubble analyze` reports); neither depends on it. See docs/rendering.md and
 # /work/shared/notes/vtk-osmesa.md for why the pieces below are needed.
 #
-# Executables that use the renderer must call rubble_link_render(<target>): it links the GLX
-# shim object code (four exported C symbols that route GLEW to OSMesa), puts libOSMesa first in
-# the link line and runs vtk_module_autoinit.
+# Executables that use the renderer must call rubble_link_render(<target>)
+# (rubble_link_render.cmake, which the installed package ships too): it links the GLX shim
+# object code (four exported C symbols that route GLEW to OSMesa), puts libOSMesa first in the
+# link line and runs vtk_module_autoinit.
 
 set(RUBBLE_RENDER_VTK_COMPONENTS
   CommonCore CommonDataModel CommonColor RenderingCore RenderingOpenGL2 RenderingAnnotation
@@ -39,10 +40,11 @@ endif()
 file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(rubble_render STATIC ${RUBBLE_RENDER_SOURCES})
 add_library(rubble::render ALIAS rubble_render)
-target_include_directories(rubble_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(rubble_render PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rubble_render
   PUBLIC rubble::engine rubble::analysis
-  PRIVATE rubble_warnings PkgConfig::OSMESA ${VTK_LIBRARIES} ${CMAKE_DL_LIBS})
+  PRIVATE $<BUILD_INTERFACE:rubble_warnings> PkgConfig::OSMESA ${VTK_LIBRARIES} ${CMAKE_DL_LIBS})
 # The VTK object factories are registered from the translation units of rubble_render, which
 # are the only ones that include VTK headers.
 vtk_module_autoinit(TARGETS rubble_render MODULES ${VTK_LIBRARIES})
@@ -50,13 +52,16 @@ vtk_module_autoinit(TARGETS rubble_render MODULES ${VTK_LIBRARIES})
 # The GLX shim: must be object code of the executable (a static library member would be dropped
 # because nothing references it).
 add_library(rubble_render_glx_shim OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/shim/glx_shim.cpp)
-target_link_libraries(rubble_render_glx_shim PRIVATE PkgConfig::OSMESA rubble_warnings)
+add_library(rubble::render_glx_shim ALIAS rubble_render_glx_shim)
+target_link_libraries(rubble_render_glx_shim
+  PRIVATE PkgConfig::OSMESA $<BUILD_INTERFACE:rubble_warnings>)
 set_target_properties(rubble_render_glx_shim PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Link options for executables: export the shim symbols so they win over libGLX's, and name
 # libOSMesa before any library (link options precede objects and libraries on the command line),
 # so VTK's direct gl* calls bind to OSMesa rather than to glvnd's no-op stubs.
 add_library(rubble_render_link INTERFACE)
+add_library(rubble::render_link ALIAS rubble_render_link)
 set(_rubble_shim_symbols glXGetProcAddressARB glXGetProcAddress glXQueryVersion glXGetClientString)
 foreach(sym ${_rubble_shim_symbols})
   target_link_options(rubble_render_link INTERFACE "LINKER:--export-dynamic-symbol=${sym}")
@@ -64,9 +69,4 @@ endforeach()
 target_link_options(rubble_render_link INTERFACE
   "LINKER:--push-state,--no-as-needed" ${OSMESA_LINK_LIBRARIES} "LINKER:--pop-state")
 
-function(rubble_link_render target)
-  _rubble_render_find_vtk(REQUIRED)
-  target_link_libraries(${target} PRIVATE rubble_render_link rubble_render_glx_shim
-                        PkgConfig::OSMESA rubble::render ${VTK_LIBRARIES})
-  vtk_module_autoinit(TARGETS ${target} MODULES ${VTK_LIBRARIES})
-endfunction()
+include(${CMAKE_CURRENT_SOURCE_DIR}/rubble_link_render.cmake)

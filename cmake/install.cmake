@@ -1,0 +1,75 @@
+# The install layout, all of it: what `cmake --install build --prefix P` (and the Debian
+# package, P = /usr) puts where. docs/install.md is its manual. Included last by the top-level
+# CMakeLists.txt, when every target exists.
+include(CMakePackageConfigHelpers)
+
+set(RUBBLE_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/rubble CACHE STRING
+  "Where the CMake package (rubbleConfig.cmake) goes, relative to the prefix")
+set(RUBBLE_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/rubble)
+
+# The CLI and its manual page.
+install(TARGETS rubble RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set(_man ${CMAKE_BINARY_DIR}/man/rubble.1)
+add_custom_command(OUTPUT ${_man}
+  COMMAND ${CMAKE_COMMAND} -DRUBBLE=$<TARGET_FILE:rubble> -DOUT=${_man}
+          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/man_page.cmake
+  DEPENDS rubble ${PROJECT_SOURCE_DIR}/cmake/man_page.cmake
+  COMMENT "man/rubble.1 from rubble --help")
+add_custom_target(rubble_man ALL DEPENDS ${_man})
+install(FILES ${_man} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+
+# The libraries, their headers and the package that finds them. Two export sets: the engine
+# and the analysis (rubbleTargets.cmake), the renderer (rubbleRenderTargets.cmake), so that a
+# project that does not ask for the renderer does not need VTK (rubbleConfig.cmake.in).
+set_target_properties(rubble_engine PROPERTIES EXPORT_NAME engine)
+set_target_properties(rubble_options PROPERTIES EXPORT_NAME options)
+install(TARGETS rubble_engine rubble_options EXPORT rubbleTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/engine/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(RUBBLE_HAVE_ANALYSIS OFF)
+if(TARGET rubble_analysis)
+  set(RUBBLE_HAVE_ANALYSIS ON)
+  set_target_properties(rubble_analysis PROPERTIES EXPORT_NAME analysis)
+  install(TARGETS rubble_analysis EXPORT rubbleTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/analysis/include/
+    DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endif()
+install(EXPORT rubbleTargets NAMESPACE rubble:: DESTINATION ${RUBBLE_INSTALL_CMAKEDIR})
+set(RUBBLE_HAVE_RENDER OFF)
+if(TARGET rubble_render)
+  set(RUBBLE_HAVE_RENDER ON)
+  get_property(RUBBLE_RENDER_VTK_COMPONENTS GLOBAL PROPERTY RUBBLE_RENDER_VTK_COMPONENTS)
+  set_target_properties(rubble_render PROPERTIES EXPORT_NAME render)
+  set_target_properties(rubble_render_link PROPERTIES EXPORT_NAME render_link)
+  set_target_properties(rubble_render_glx_shim PROPERTIES EXPORT_NAME render_glx_shim)
+  install(TARGETS rubble_render rubble_render_link rubble_render_glx_shim
+    EXPORT rubbleRenderTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    OBJECTS DESTINATION ${CMAKE_INSTALL_LIBDIR}/rubble)
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/render/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(EXPORT rubbleRenderTargets NAMESPACE rubble:: DESTINATION ${RUBBLE_INSTALL_CMAKEDIR})
+  install(FILES ${PROJECT_SOURCE_DIR}/render/rubble_link_render.cmake
+    DESTINATION ${RUBBLE_INSTALL_CMAKEDIR})
+endif()
+configure_package_config_file(${CMAKE_CURRENT_LIST_DIR}/rubbleConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/cmake/rubbleConfig.cmake
+  INSTALL_DESTINATION ${RUBBLE_INSTALL_CMAKEDIR})
+# 0.x: a minor version may change the API (semantic versioning's rule for 0.y.z).
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/cmake/rubbleConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/cmake/rubbleConfig.cmake
+  ${CMAKE_BINARY_DIR}/cmake/rubbleConfigVersion.cmake DESTINATION ${RUBBLE_INSTALL_CMAKEDIR})
+
+# The Python package (python/CMakeLists.txt sets RUBBLE_INSTALL_PYTHONDIR).
+if(RUBBLE_PYTHON)
+  install(TARGETS rubble_python LIBRARY DESTINATION ${RUBBLE_INSTALL_PYTHONDIR}/rubble)
+  install(DIRECTORY ${RUBBLE_PYTHON_DIR}/rubble/ DESTINATION ${RUBBLE_INSTALL_PYTHONDIR}/rubble
+    FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
+endif()
+
+# Examples and documentation.
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/ DESTINATION ${RUBBLE_INSTALL_DATADIR}/examples)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${RUBBLE_INSTALL_DATADIR}/docs)
+install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CHANGELOG.md
+  DESTINATION ${RUBBLE_INSTALL_DATADIR})
