@@ -16,6 +16,30 @@ The engine, run files and analysis of the C++ toolkit (docs/python.md):
 
 import json as _json
 import math as _math
+import sys as _sys
+
+from ._build_info import python_executable as _built_for, python_version as _built_version
+
+
+def _interpreters():
+    here = ".".join(map(str, _sys.version_info[:2]))
+    built = ".".join(map(str, _built_version))
+    return (f"built for {_built_for} (Python {built}), imported by {_sys.executable} "
+            f"(Python {here})")
+
+
+# The extension module fits one interpreter's ABI and needs numpy there: say which, in one line,
+# rather than "No module named 'rubble._rubble'" or "'numpy'" (docs/python.md, "Another
+# Python").
+if tuple(_sys.version_info[:2]) != tuple(_built_version):
+    raise ImportError(f"rubble: {_interpreters()}; build it for this one "
+                      "(docs/python.md, \"Another Python\")")
+try:
+    import numpy as _numpy  # noqa: F401  (the module's arrays are numpy arrays)
+except ImportError:
+    raise ImportError(f"rubble needs numpy, which this interpreter lacks: {_interpreters()}; "
+                      f"install numpy for this one or run {_built_for} (docs/python.md, "
+                      "\"Another Python\")") from None
 
 from ._rubble import (  # noqa: F401  (re-exported)
     InputError,

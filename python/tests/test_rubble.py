@@ -312,3 +312,37 @@ def test_example_script_quick(examples, tmp_path):
     assert "DR = 0.5" in out and "collapse: partial" in out
     assert (tmp_path / "collapse.h5").exists()
     assert "plot:" in out or "DR(t) as a table" in out
+
+
+def _import_in_child(prelude):
+    """`import rubble` in a fresh interpreter (this one, with this test's sys.path) after
+    `prelude`; returns (exit code, stderr's last line)."""
+    import os
+    import sys
+    code = prelude + "\nimport rubble\n"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env=dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p)))
+    lines = r.stderr.strip().split("\n")
+    return r.returncode, lines[-1]
+
+
+def test_another_python_is_told_which_one_the_module_was_built_for():
+    # Another minor version stands for another interpreter (its ABI): the module's check reads
+    # sys.version_info before loading the extension.
+    import sys
+    from rubble import _build_info
+    code, line = _import_in_child("import sys; sys.version_info = (3, 99, 0, 'final', 0)")
+    assert code != 0
+    assert line.startswith("ImportError: rubble: built for ")
+    assert f"{_build_info.python_executable} (Python 3.{_build_info.python_version[1]})" in line
+    assert f"imported by {sys.executable} (Python 3.99)" in line
+
+
+def test_an_interpreter_without_numpy_is_told_so_naming_both():
+    import sys
+    from rubble import _build_info
+    code, line = _import_in_child("import sys; sys.modules['numpy'] = None")
+    assert code != 0
+    assert line.startswith("ImportError: rubble needs numpy, which this interpreter lacks: ")
+    assert f"built for {_build_info.python_executable} " in line
+    assert f"imported by {sys.executable} " in line
