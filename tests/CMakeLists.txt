@@ -137,3 +137,32 @@ endif()
 if(RUBBLE_SANITIZE_CHECKS AND NOT RUBBLE_SANITIZE)
   include(${CMAKE_CURRENT_SOURCE_DIR}/sanitize/checks.cmake)
 endif()
+
+# The installed tree (cmake/install.cmake, docs/install.md): `cmake --install` into a fresh
+# prefix, then, from there alone, the downstream project (examples/downstream: find_package)
+# configured, built and run, and `import rubble`. Alone: ctest -L install.
+set(_prefix ${CMAKE_BINARY_DIR}/tests/install-prefix)
+set(_install_py ${CMAKE_CURRENT_SOURCE_DIR}/install/test_install.py)
+set(_pythondir "")
+if(RUBBLE_PYTHON)
+  set(_pythondir ${RUBBLE_INSTALL_PYTHONDIR})
+endif()
+add_test(NAME install_tree
+  COMMAND ${RUBBLE_TEST_PYTHON} ${_install_py} install --build ${CMAKE_BINARY_DIR}
+          --prefix ${_prefix} "--pythondir=${_pythondir}")
+set_tests_properties(install_tree PROPERTIES FIXTURES_SETUP rubble_installed LABELS install
+  TIMEOUT 120)
+add_test(NAME install_downstream
+  COMMAND ${RUBBLE_TEST_PYTHON} ${_install_py} downstream --prefix ${_prefix}
+          "--pythondir=${_pythondir}" "--python=${Python3_EXECUTABLE}"
+          --work ${CMAKE_BINARY_DIR}/tests/install-downstream --generator ${CMAKE_GENERATOR}
+          --cxx ${CMAKE_CXX_COMPILER} --cc ${CMAKE_C_COMPILER})
+set_tests_properties(install_downstream PROPERTIES FIXTURES_REQUIRED rubble_installed
+  LABELS install TIMEOUT 300)
+if(RUBBLE_PYTHON)
+  add_test(NAME install_python_import
+    COMMAND ${RUBBLE_TEST_PYTHON} ${_install_py} python --prefix ${_prefix}
+            "--pythondir=${_pythondir}" "--python=${Python3_EXECUTABLE}")
+  set_tests_properties(install_python_import PROPERTIES FIXTURES_REQUIRED rubble_installed
+    LABELS install TIMEOUT 60)
+endif()

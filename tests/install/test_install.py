@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""The installed tree (cmake/install.cmake, docs/install.md), checked from outside the build.
+
+    test_install.py install    --build BUILD --prefix PREFIX --pythondir REL
+    test_install.py downstream --prefix PREFIX --pythondir REL --python PY --work DIR
+                               --generator G --cxx CXX --cc CC
+    test_install.py python     --prefix PREFIX --pythondir REL --python PY
+
+install: `cmake --install BUILD --prefix PREFIX` into an emptied PREFIX; the layout's files are
+there, none names the build folder, the installed CLI runs. downstream: examples/downstream as
+installed, configured against PREFIX alone (find_package(rubble)), built and run on the
+installed demo scene for 100 steps; its energies equal those of the installed Python module
+after the same 100 steps. python: `import rubble` from PREFIX with the user's site-packages
+(where scripts/setup.sh puts its .pth into the build) and the build folder off the path.
+The last two need the first (ctest fixture rubble_installed).
+"""
+import argparse
+import glob
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+SCENE = "share/rubble/examples/demo-collapse.toml"
+PYTHON = sys.executable  # --python: the interpreter the module was built for
+
+
+def fail(msg):
+    print("FAIL:", msg)
+    sys.exit(1)
+
+
+def python_env(prefix, pythondir):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.path.join(prefix, pythondir)
+    env["PYTHONNOUSERSITE"] = "1"
+    env["OMP_NUM_THREADS"] = "1"
+    return env
+
+
+def installed_python(prefix, pythondir, code):
+    """Runs `code` with the installed module, in an empty folder; returns its stdout."""
+    with tempfile.TemporaryDirectory() as cwd:
+        r = subprocess.run([PYTHON, "-c", code], cwd=cwd, text=True,
+                           capture_output=True, env=python_env(prefix, pythondir))
+    if r.returncode != 0:
+        fail(f"python -c {code!r}: exit {r.returncode}\n{r.stdout}{r.stderr}")
+    return r.stdout
+
+
+def cmd_install(a):
+    shutil.rmtree(a.prefix, ignore_errors=True)
+    subprocess.run(["cmake", "--install", a.build, "--prefix", a.prefix], check=True,
+                   stdout=subprocess.DEVNULL)
+    expect = ["bin/rubble", "share/man/man1/rubble.1", "include/rubble/engine/simulation.hpp",
+              "lib*/cmake/rubble/rubbleConfig.cmake", "lib*/cmake/rubble/rubbleConfigVersion.cmake",
+              "lib*/cmake/rubble/rubbleTargets.cmake", "lib*/librubble_engine.*", SCENE,
+              "share/rubble/examples/downstream/CMakeLists.txt", "share/rubble/docs/install.md",
+              "share/rubble/README.md"]
+    if a.pythondir:
+        expect += [a.pythondir + "/rubble/__init__.py", a.pythondir + "/rubble/_build_info.py",
+                   a.pythondir + "/rubble/_rubble*.so"]
+    for pattern in expect:
+        if not glob.glob(os.path.join(a.prefix, pattern)):
+            fail(f"not installed: {pattern}")
+    build = os.path.realpath(a.build).encode()
+    size, named = 0, []
+    for root, _, files in os.walk(a.prefix):
+        for f in files:
+            p = os.path.join(root, f)
+            size += os.path.getsize(p)
+            if build in open(p, "rb").read():
+                named.append(os.path.relpath(p, a.prefix))
+    if named:
+        fail(f"installed files name the build folder {build.decode()}: {', '.join(named)}")
+    man = open(os.path.join(a.prefix, "share/man/man1/rubble.1")).read()
+    if not man.startswith(".TH RUBBLE 1") or '.SH "rubble run"' not in man:
+        fail("rubble.1 lacks its title or the section of `rubble run`")
+    r = subprocess.run([os.path.join(a.prefix, "bin/rubble"), "--version"], text=True,
+                       capture_output=True)
+    if r.returncode != 0 or not r.stdout.startswith("rubble "):
+        fail(f"installed rubble --version: exit {r.returncode}: {r.stdout}{r.stderr}")
+    print(f"installed {size / 1e6:.1f} MB into {a.prefix}; {r.stdout.strip()}")
+
+
+def cmd_downstream(a):
+    src = os.path.join(a.prefix, "share/rubble/examples/downstream")
+    shutil.rmtree(a.work, ignore_errors=True)
+    subprocess.run(["cmake", "-S", src, "-B", a.work, "-G", a.generator,
+                    "-DCMAKE_BUILD_TYPE=Release", f"-DCMAKE_PREFIX_PATH={a.prefix}",
+                    f"-DCMAKE_CXX_COMPILER={a.cxx}", f"-DCMAKE_C_COMPILER={a.cc}"],
+                   check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(["cmake", "--build", a.work], check=True, stdout=subprocess.DEVNULL)
+    found = [ln.split("=", 1)[1] for ln in open(os.path.join(a.work, "CMakeCache.txt"))
+             if ln.startswith("rubble_DIR:")]
+    if not found or not os.path.realpath(found[0]).startswith(os.path.realpath(a.prefix) + "/"):
+        fail(f"the downstream project found rubble elsewhere: rubble_DIR {found}")
+    r = subprocess.run([os.path.join(a.work, "downstream"), os.path.join(a.prefix, SCENE)],
+                       text=True, capture_output=True)
+    print(r.stdout, end="")
+    if r.returncode != 0:
+        fail(f"downstream: exit {r.returncode}: {r.stderr}")
+    lines = r.stdout.split("\n")
+    words = lines[0].split()
+    if words[4:6] != ["steps", "100"] or float(words[7]) <= 0:
+        fail(f"downstream did not run 100 steps: {lines[0]!r}")
+    energy = {k: float(v) for k, v in (ln.split() for ln in lines[1:] if ln)}
+    if not all(math.isfinite(v) for v in energy.values()) or energy["kinetic"] <= 0:
+        fail(f"energies not finite, or nothing moving after 100 steps: {energy}")
+    if not a.pythondir:
+        return
+    code = ("import json, sys, rubble; s = rubble.Simulation(rubble.load_scene(sys.argv[1]), 1)"
+            "; s.advance(100); print(json.dumps(s.energies()))")
+    py = json.loads(installed_python(a.prefix, a.pythondir, code.replace(
+        "sys.argv[1]", repr(os.path.join(a.prefix, SCENE)))))
+    for k, v in energy.items():
+        if not math.isclose(v, py[k], rel_tol=1e-12, abs_tol=1e-12):
+            fail(f"{k}: downstream {v!r}, installed Python module {py[k]!r}")
+    print("downstream: the same energies as the installed Python module")
+
+
+def cmd_python(a):
+    out = installed_python(a.prefix, a.pythondir, "import rubble, rubble._rubble as m; "
+                           "print(rubble.__file__); print(m.__file__); print(rubble.__version__)")
+    init, ext, version = out.split("\n")[:3]
+    root = os.path.realpath(os.path.join(a.prefix, a.pythondir))
+    for f in (init, ext):
+        if not os.path.realpath(f).startswith(root + os.sep):
+            fail(f"imported {f}, not from {root}")
+    print(f"import rubble {version}: {init}")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("what", choices=["install", "downstream", "python"])
+    ap.add_argument("--build")
+    ap.add_argument("--prefix", required=True)
+    ap.add_argument("--pythondir", default="")
+    ap.add_argument("--work")
+    ap.add_argument("--generator")
+    ap.add_argument("--cxx")
+    ap.add_argument("--cc")
+    ap.add_argument("--python")
+    a = ap.parse_args()
+    global PYTHON
+    PYTHON = a.python or PYTHON
+    {"install": cmd_install, "downstream": cmd_downstream, "python": cmd_python}[a.what](a)
+
+
+if __name__ == "__main__":
+    main()
