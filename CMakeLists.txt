@@ -81,24 +81,33 @@ if(RUBBLE_WITH_PYTHON)
     # Installed into the prefix's site-packages layout of that interpreter: Debian's python3
     # (its sysconfig scheme posix_local) looks in PREFIX/lib/python3.X/dist-packages for
     # /usr and /usr/local, a venv or another Python in PREFIX/lib/python3.X/site-packages.
-    execute_process(COMMAND ${Python3_EXECUTABLE} -c
-      "import sysconfig; print('dist' if sysconfig.get_default_scheme() == 'posix_local' else 'site')"
-      OUTPUT_VARIABLE _py_kind OUTPUT_STRIP_TRAILING_WHITESPACE)
-    set(RUBBLE_INSTALL_PYTHONDIR
-      "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/${_py_kind}-packages"
-      CACHE STRING "Where `import rubble` is installed, relative to the prefix")
+    # Worked out at each configure (for the interpreter of now) unless given:
+    # -DRUBBLE_INSTALL_PYTHONDIR=... (relative to the prefix).
+    if(NOT RUBBLE_INSTALL_PYTHONDIR)
+      execute_process(COMMAND ${Python3_EXECUTABLE} -c
+        "import sysconfig; print('dist' if sysconfig.get_default_scheme() == 'posix_local' else 'site')"
+        OUTPUT_VARIABLE _py_kind OUTPUT_STRIP_TRAILING_WHITESPACE)
+      set(RUBBLE_INSTALL_PYTHONDIR
+        "lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/${_py_kind}-packages")
+    endif()
     message(STATUS "Python module: ${Python3_EXECUTABLE} ${Python3_VERSION}, "
                    "pybind11 ${pybind11_VERSION} (PYTHONPATH=${RUBBLE_PYTHON_DIR})")
-    # The engine and the analysis are linked into the module, a shared object: position-
-    # independent code, without semantic interposition so that calls inside the libraries are
-    # inlined and bound locally as in the default PIE build.
-    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-    add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
   else()
     message(STATUS "Python module: skipped (needs Python 3 development files and pybind11: "
                    "python3-dev pybind11-dev, scripts/install-deps.sh)")
   endif()
 endif()
+
+# The libraries are shared (librubble_engine.so.0.1, cmake/install.cmake versions them):
+# position-independent code everywhere, without semantic interposition so that calls inside a
+# library are inlined and bound locally as in a PIE executable (-Bsymbolic-functions at link
+# time binds the calls between its files); docs/install.md.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
+function(rubble_add_library name)
+  add_library(${name} SHARED ${ARGN})
+  target_link_options(${name} PRIVATE LINKER:-Bsymbolic-functions)
+endfunction()
 
 add_subdirectory(engine)
 add_subdirectory(analysis)

@@ -3,7 +3,7 @@
 # through rubble::RunReader (the engine owns the HDF5 layout).
 file(GLOB RUBBLE_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(RUBBLE_ANALYSIS_SOURCES)
-  add_library(rubble_analysis STATIC ${RUBBLE_ANALYSIS_SOURCES})
+  rubble_add_library(rubble_analysis ${RUBBLE_ANALYSIS_SOURCES})
 else()
   add_library(rubble_analysis INTERFACE)
 endif()

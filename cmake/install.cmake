@@ -18,7 +18,21 @@ add_custom_command(OUTPUT ${_man}
 add_custom_target(rubble_man ALL DEPENDS ${_man})
 install(FILES ${_man} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
 
-# The libraries, their headers and the package that finds them. Two export sets: the engine
+# The libraries: SONAME librubble_X.so.MAJOR.MINOR (below 1.0 a minor version may change the
+# ABI), file librubble_X.so.VERSION. The CLI and the Python module find them relative to
+# themselves ($ORIGIN), and each library the others beside it (the renderer needs the analysis,
+# which an executable linking only rubble::render does not name), so that any prefix works
+# without LD_LIBRARY_PATH.
+foreach(_lib rubble_engine rubble_analysis rubble_render)
+  if(TARGET ${_lib})
+    set_target_properties(${_lib} PROPERTIES VERSION ${PROJECT_VERSION}
+      SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR} INSTALL_RPATH "$ORIGIN")
+  endif()
+endforeach()
+file(RELATIVE_PATH _bin_to_lib /p/${CMAKE_INSTALL_BINDIR} /p/${CMAKE_INSTALL_LIBDIR})
+set_target_properties(rubble PROPERTIES INSTALL_RPATH "$ORIGIN/${_bin_to_lib}")
+
+# Their headers and the package that finds them. Two export sets: the engine
 # and the analysis (rubbleTargets.cmake), the renderer (rubbleRenderTargets.cmake), so that a
 # project that does not ask for the renderer does not need VTK (rubbleConfig.cmake.in).
 set_target_properties(rubble_engine PROPERTIES EXPORT_NAME engine)
@@ -63,6 +77,8 @@ install(FILES ${CMAKE_BINARY_DIR}/cmake/rubbleConfig.cmake
 
 # The Python package (python/CMakeLists.txt sets RUBBLE_INSTALL_PYTHONDIR).
 if(RUBBLE_PYTHON)
+  file(RELATIVE_PATH _py_to_lib /p/${RUBBLE_INSTALL_PYTHONDIR}/rubble /p/${CMAKE_INSTALL_LIBDIR})
+  set_target_properties(rubble_python PROPERTIES INSTALL_RPATH "$ORIGIN/${_py_to_lib}")
   install(TARGETS rubble_python LIBRARY DESTINATION ${RUBBLE_INSTALL_PYTHONDIR}/rubble)
   install(DIRECTORY ${RUBBLE_PYTHON_DIR}/rubble/ DESTINATION ${RUBBLE_INSTALL_PYTHONDIR}/rubble
     FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)

@@ -1,7 +1,7 @@
 # rubble::engine — model, element laws, integrators, scene input, HDF5 run files.
 # Depends on no other rubble module.
 file(GLOB RUBBLE_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(rubble_engine STATIC ${RUBBLE_ENGINE_SOURCES})
+rubble_add_library(rubble_engine ${RUBBLE_ENGINE_SOURCES})
 add_library(rubble::engine ALIAS rubble_engine)
 target_include_directories(rubble_engine PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -38,7 +38,7 @@ if(NOT TARGET rubble_analysis)
 endif()
 
 file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(rubble_render STATIC ${RUBBLE_RENDER_SOURCES})
+rubble_add_library(rubble_render ${RUBBLE_RENDER_SOURCES})
 add_library(rubble::render ALIAS rubble_render)
 target_include_directories(rubble_render PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

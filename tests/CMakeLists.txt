@@ -127,6 +127,10 @@ if(RUBBLE_SANITIZE)
   target_link_libraries(rubble_engine_sanitize_tests PRIVATE rubble::engine
     nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main rubble_warnings)
   target_include_directories(rubble_engine_sanitize_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # As the ordinary suite: the HDF5 C API directly (the shared engine links it privately).
+  target_include_directories(rubble_engine_sanitize_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+  target_compile_definitions(rubble_engine_sanitize_tests PRIVATE ${HDF5_C_DEFINITIONS})
+  target_link_libraries(rubble_engine_sanitize_tests PRIVATE ${HDF5_C_LIBRARIES})
   # No rubble binary in this tree: the one test that runs it is filtered out (build-sanitize.sh).
   target_compile_definitions(rubble_engine_sanitize_tests PRIVATE
     RUBBLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RUBBLE_BINARY="/nonexistent/rubble")

@@ -3,6 +3,7 @@
 
 #include <GL/osmesa.h>
 #include <dlfcn.h>
+#include <link.h>
 #include <vtkCallbackCommand.h>
 #include <vtkGenericOpenGLRenderWindow.h>
 #include <vtkImageData.h>
@@ -42,12 +43,20 @@ void OffscreenContext::CheckLinkSetup() {
         "renderer: OpenGL calls bind to '" + (gl_lib.empty() ? "nothing" : gl_lib) +
         "' instead of libOSMesa; link the executable with rubble_link_render() (OSMesa first)");
   }
+  // The symbol must come from the main program (the shim's object code, exported), not from
+  // libGLX, whichever object this renderer is in (the executable or librubble_render.so):
+  // the link maps of the object defining it and of the main program (dlopen(nullptr)).
   const void* shim = dlsym(RTLD_DEFAULT, "glXGetProcAddressARB");
-  Dl_info shim_info{}, self_info{};
+  Dl_info shim_info{};
+  link_map* shim_map = nullptr;
+  link_map* main_map = nullptr;
+  void* main_program = dlopen(nullptr, RTLD_LAZY);
   const bool shim_ok =
-      shim != nullptr && dladdr(shim, &shim_info) != 0 &&
-      dladdr(reinterpret_cast<const void*>(&OffscreenContext::CheckLinkSetup), &self_info) != 0 &&
-      shim_info.dli_fbase == self_info.dli_fbase;
+      shim != nullptr && main_program != nullptr &&
+      dladdr1(shim, &shim_info, reinterpret_cast<void**>(&shim_map), RTLD_DL_LINKMAP) != 0 &&
+      dlinfo(main_program, RTLD_DI_LINKMAP, &main_map) == 0 && shim_map != nullptr &&
+      shim_map == main_map;
+  if (main_program != nullptr) dlclose(main_program);
   if (!shim_ok) {
     throw std::runtime_error(
         "renderer: the GLX shim (glXGetProcAddressARB) is not exported by the executable; link it "
