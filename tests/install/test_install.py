@@ -10,7 +10,7 @@ install: `cmake --install BUILD --prefix PREFIX` into an emptied PREFIX; the lay
 there, none names the build folder, the installed CLI runs. downstream: examples/downstream as
 installed, configured against PREFIX alone (find_package(rubble)), built and run on the
 installed demo scene for 100 steps; its energies equal those of the installed Python module
-after the same 100 steps. python: `import rubble` from PREFIX with the user's site-packages
+after the same 100 steps; its renderer (rubble_link_render) draws a frame of a short run. python: `import rubble` from PREFIX with the user's site-packages
 (where scripts/setup.sh puts its .pth into the build) and the build folder off the path.
 The last two need the first (ctest fixture rubble_installed).
 """
@@ -110,6 +110,21 @@ def cmd_downstream(a):
     energy = {k: float(v) for k, v in (ln.split() for ln in lines[1:] if ln)}
     if not all(math.isfinite(v) for v in energy.values()) or energy["kinetic"] <= 0:
         fail(f"energies not finite, or nothing moving after 100 steps: {energy}")
+    render = os.path.join(a.work, "downstream_render")
+    if glob.glob(os.path.join(a.prefix, "lib*/cmake/rubble/rubbleRenderTargets.cmake")):
+        # rubble_link_render() from the package: a frame of a short run of the installed CLI.
+        if not os.path.exists(render):
+            fail("the installation has rubble::render but downstream_render was not built")
+        with tempfile.TemporaryDirectory() as d:
+            run = os.path.join(d, "short.h5")
+            subprocess.run([os.path.join(a.prefix, "bin/rubble"), "run",
+                            os.path.join(a.prefix, SCENE), "-o", run, "--t-end", "0.01", "-q"],
+                           check=True)
+            r = subprocess.run([render, run, d, "0"], text=True, capture_output=True)
+            print(r.stdout, end="")
+            pngs = glob.glob(os.path.join(d, "*.png"))
+            if r.returncode != 0 or len(pngs) != 1 or os.path.getsize(pngs[0]) < 1000:
+                fail(f"downstream_render: exit {r.returncode}, {pngs}: {r.stderr}")
     if not a.pythondir:
         return
     code = ("import json, sys, rubble; s = rubble.Simulation(rubble.load_scene(sys.argv[1]), 1)"
