@@ -2,15 +2,9 @@
 # Depends on rubble::engine and Boost (Boost.Graph, header-only). It reads run files only
 # through rubble::RunReader (the engine owns the HDF5 layout).
 file(GLOB RUBBLE_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-if(RUBBLE_ANALYSIS_SOURCES)
-  rubble_add_library(rubble_analysis ${RUBBLE_ANALYSIS_SOURCES})
-else()
-  add_library(rubble_analysis INTERFACE)
-endif()
+rubble_add_library(rubble_analysis ${RUBBLE_ANALYSIS_SOURCES})
 add_library(rubble::analysis ALIAS rubble_analysis)
-if(RUBBLE_ANALYSIS_SOURCES)
-  target_include_directories(rubble_analysis PUBLIC
-    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-  target_link_libraries(rubble_analysis PUBLIC rubble::engine Boost::boost
-                        PRIVATE $<BUILD_INTERFACE:rubble_warnings> nlohmann_json::nlohmann_json)
-endif()
+target_include_directories(rubble_analysis PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(rubble_analysis PUBLIC rubble::engine Boost::boost
+                      PRIVATE $<BUILD_INTERFACE:rubble_warnings> nlohmann_json::nlohmann_json)

@@ -1,49 +1,30 @@
-# The `rubble` command-line tool: one source file per subcommand.
+# The `rubble` command-line tool: one source file per subcommand. The renderer is optional
+# (RUBBLE_WITH_RENDER); the analysis, the sweep and the study always build.
 set(RUBBLE_APP_SOURCES
-  rubble/main.cpp rubble/cmd_run.cpp rubble/outputs.cpp rubble/progress.cpp)
-# `rubble sweep` needs the analysis (its table) and nlohmann-json; MPI is optional.
-if(TARGET rubble_analysis)
-  list(APPEND RUBBLE_APP_SOURCES rubble/cmd_sweep.cpp rubble/sweep.cpp rubble/sweep_plots.cpp
-    rubble/cmd_study.cpp)
-  set(RUBBLE_APP_HAVE_SWEEP 1)
-endif()
-list(APPEND RUBBLE_APP_SOURCES rubble/cmd_info.cpp)
-set(RUBBLE_APP_HAVE_INFO 1)
-if(TARGET rubble_analysis)
-  list(APPEND RUBBLE_APP_SOURCES rubble/cmd_analyze.cpp)
-  set(RUBBLE_APP_HAVE_ANALYZE 1)
-endif()
+  rubble/main.cpp rubble/cmd_run.cpp rubble/outputs.cpp rubble/progress.cpp rubble/cmd_info.cpp
+  rubble/cmd_analyze.cpp rubble/cmd_sweep.cpp rubble/sweep.cpp rubble/sweep_plots.cpp
+  rubble/cmd_study.cpp)
 if(TARGET rubble_render)
   list(APPEND RUBBLE_APP_SOURCES rubble/cmd_render.cpp)
   set(RUBBLE_APP_HAVE_RENDER 1)
 endif()
 add_executable(rubble ${RUBBLE_APP_SOURCES})
-target_link_libraries(rubble PRIVATE rubble::engine CLI11::CLI11 nlohmann_json::nlohmann_json
-  rubble_warnings)
+target_link_libraries(rubble PRIVATE rubble::engine rubble::analysis CLI11::CLI11
+  nlohmann_json::nlohmann_json rubble_warnings)
 target_compile_definitions(rubble PRIVATE RUBBLE_APP_VERSION="${PROJECT_VERSION}")
-if(RUBBLE_APP_HAVE_INFO)
-  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_INFO=1)
-endif()
-if(RUBBLE_APP_HAVE_ANALYZE)
-  target_link_libraries(rubble PRIVATE rubble::analysis)
-  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_ANALYZE=1)
-endif()
 if(RUBBLE_APP_HAVE_RENDER)
   # rubble_link_render() is defined by render/CMakeLists.txt: it links the renderer with the
   # OSMesa-first link order and the exported GLX shim symbols an executable needs.
   rubble_link_render(rubble)
   target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_RENDER=1)
 endif()
-if(RUBBLE_APP_HAVE_SWEEP)
-  target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_SWEEP=1)
-  if(RUBBLE_WITH_MPI)
-    find_package(MPI COMPONENTS CXX)
-    if(MPI_CXX_FOUND)
-      target_link_libraries(rubble PRIVATE MPI::MPI_CXX)
-      target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_MPI=1)
-      message(STATUS "rubble sweep: MPI ${MPI_CXX_VERSION} (mpirun -n K rubble sweep ...)")
-    else()
-      message(STATUS "rubble sweep: no MPI found (local jobs only)")
-    endif()
+if(RUBBLE_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    target_link_libraries(rubble PRIVATE MPI::MPI_CXX)
+    target_compile_definitions(rubble PRIVATE RUBBLE_HAVE_MPI=1)
+    message(STATUS "rubble sweep: MPI ${MPI_CXX_VERSION} (mpirun -n K rubble sweep ...)")
+  else()
+    message(STATUS "rubble sweep: no MPI found (local jobs only)")
   endif()
 endif()

@@ -32,11 +32,6 @@ if(NOT VTK_FOUND OR NOT OSMESA_FOUND)
   return()
 endif()
 
-if(NOT TARGET rubble_analysis)
-  message(WARNING "rubble: the renderer needs rubble::analysis; `rubble render` is not built.")
-  return()
-endif()
-
 file(GLOB RUBBLE_RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 rubble_add_library(rubble_render ${RUBBLE_RENDER_SOURCES})
 add_library(rubble::render ALIAS rubble_render)

@@ -22,23 +22,15 @@ rubble_add_test_suite(rubble_engine_tests engine rubble::engine nlohmann_json::n
 target_include_directories(rubble_engine_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(rubble_engine_tests PRIVATE ${HDF5_C_DEFINITIONS})
 target_link_libraries(rubble_engine_tests PRIVATE ${HDF5_C_LIBRARIES})
-if(TARGET rubble_analysis)
-  get_target_property(_analysis_type rubble_analysis TYPE)
-  if(NOT _analysis_type STREQUAL "INTERFACE_LIBRARY")
-    rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis
-      nlohmann_json::nlohmann_json)
-    # test_runs.hpp damages run files (deletes links, adds a malformed failure_cause) through
-    # the HDF5 C API.
-    target_include_directories(rubble_analysis_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
-    target_compile_definitions(rubble_analysis_tests PRIVATE ${HDF5_C_DEFINITIONS})
-    target_link_libraries(rubble_analysis_tests PRIVATE ${HDF5_C_LIBRARIES})
-  endif()
-endif()
-if(TARGET rubble_analysis)
-  # The CLI through the binary: `rubble sweep`, `rubble study`, and the collapse system test
-  # (`rubble run` + `rubble analyze`; it reads the run file's masses with RunReader).
-  rubble_add_test_suite(rubble_apps_tests apps nlohmann_json::nlohmann_json rubble::engine)
-endif()
+rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis nlohmann_json::nlohmann_json)
+# test_runs.hpp damages run files (deletes links, adds a malformed failure_cause) through the
+# HDF5 C API.
+target_include_directories(rubble_analysis_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(rubble_analysis_tests PRIVATE ${HDF5_C_DEFINITIONS})
+target_link_libraries(rubble_analysis_tests PRIVATE ${HDF5_C_LIBRARIES})
+# The CLI through the binary: `rubble sweep`, `rubble study`, and the collapse system test
+# (`rubble run` + `rubble analyze`; it reads the run file's masses with RunReader).
+rubble_add_test_suite(rubble_apps_tests apps nlohmann_json::nlohmann_json rubble::engine)
 if(TARGET rubble_render)
   rubble_add_test_suite(rubble_render_tests render rubble::render nlohmann_json::nlohmann_json)
   if(TARGET rubble_render_tests)

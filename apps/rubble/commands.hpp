@@ -8,16 +8,10 @@
 namespace rubble::app {
 
 void AddRunCommand(CLI::App& app, int& exit_code);
-#ifdef RUBBLE_HAVE_INFO
 void AddInfoCommand(CLI::App& app, int& exit_code);
-#endif
-#ifdef RUBBLE_HAVE_ANALYZE
 void AddAnalyzeCommand(CLI::App& app, int& exit_code);
-#endif
-#ifdef RUBBLE_HAVE_SWEEP
 void AddSweepCommand(CLI::App& app, int& exit_code);
 void AddStudyCommand(CLI::App& app, int& exit_code);
-#endif
 #ifdef RUBBLE_HAVE_RENDER
 void AddRenderCommand(CLI::App& app, int& exit_code);
 #endif

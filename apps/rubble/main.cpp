@@ -50,19 +50,13 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("rubble ") + RUBBLE_APP_VERSION);
   int exit_code = 0;
   rubble::app::AddRunCommand(app, exit_code);
-#ifdef RUBBLE_HAVE_INFO
   rubble::app::AddInfoCommand(app, exit_code);
-#endif
-#ifdef RUBBLE_HAVE_ANALYZE
   rubble::app::AddAnalyzeCommand(app, exit_code);
-#endif
 #ifdef RUBBLE_HAVE_RENDER
   rubble::app::AddRenderCommand(app, exit_code);
 #endif
-#ifdef RUBBLE_HAVE_SWEEP
   rubble::app::AddSweepCommand(app, exit_code);
   rubble::app::AddStudyCommand(app, exit_code);
-#endif
   // Usage errors on one line, naming the option and the value (CLI11's default adds a second
   // line, "Run with --help for more information.").
   app.failure_message([](const CLI::App*, const CLI::Error& e) {
