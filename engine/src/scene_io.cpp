@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -473,6 +474,78 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
   return p;
 }
 
+// A named column-removal scenario of the US alternate-path guidelines (GSA 2016,
+// UFC 4-023-03), resolved on the frame's nx x ny bays (docs/scene-format.md, "Removal
+// scenarios"). The long side is the x side (the y = 0 facade) when nx >= ny, else the y side
+// (the x = 0 facade); the short side is the other one. A side of n bays has its middle column
+// at index n / 2 (integer division: the middle for even n, the one just before the middle for
+// odd n); a side of 1 bay has no column other than its two corners.
+//   corner            (0, 0)
+//   long-side-middle  (nx / 2, 0) when nx >= ny, else (0, ny / 2)
+//   short-side-middle (0, ny / 2) when nx >= ny, else (nx / 2, 0)
+//   interior          (nx / 2, ny / 2): of the interior columns (1 <= i <= nx - 1,
+//                     1 <= j <= ny - 1) the one nearest the plan centre (nx L / 2, ny L / 2),
+//                     ties to the smaller index; needs nx >= 2 and ny >= 2
+// The storey (1 = ground storey) must be in [1, storeys]. `refusal` says why a name cannot be
+// resolved (empty when it was).
+struct RemovalScenario {
+  ColumnRef column;
+  std::string refusal;
+};
+
+RemovalScenario ResolveRemovalScenario(const FrameParams& f, std::string_view name, int storey) {
+  static constexpr std::string_view kNames[] = {"corner", "long-side-middle", "short-side-middle",
+                                                "interior"};
+  RemovalScenario out;
+  if (std::find(std::begin(kNames), std::end(kNames), name) == std::end(kNames)) {
+    out.refusal = "unknown removal scenario";
+    std::string_view best;
+    std::size_t best_distance = std::numeric_limits<std::size_t>::max();
+    for (std::string_view candidate : kNames) {
+      const std::size_t d = EditDistance(name, candidate);
+      if (d < best_distance) {
+        best_distance = d;
+        best = candidate;
+      }
+    }
+    if (best_distance <= std::max<std::size_t>(2, best.size() / 3)) {
+      out.refusal += "; did you mean '" + std::string(best) + "'?";
+    }
+    out.refusal +=
+        " (expected \"corner\", \"long-side-middle\", \"short-side-middle\" or \"interior\")";
+    return out;
+  }
+  if (storey < 1 || storey > f.storeys) {
+    out.refusal = "storey " + std::to_string(storey) +
+                  " outside the frame (1 <= storey <= " + std::to_string(f.storeys) + ")";
+    return out;
+  }
+  const int nx = f.cells_x, ny = f.cells_y;
+  const bool x_long = nx >= ny;
+  const auto side = [&](bool along_x, const char* which) {
+    const int n = along_x ? nx : ny;
+    if (n < 2) {
+      out.refusal = std::string(which) + " side (" + (along_x ? "x" : "y") + ", " +
+                    std::to_string(n) + " bay) has no column other than its corners";
+      return;
+    }
+    out.column = along_x ? ColumnRef{nx / 2, 0, storey} : ColumnRef{0, ny / 2, storey};
+  };
+  if (name == "corner") {
+    out.column = ColumnRef{0, 0, storey};
+  } else if (name == "long-side-middle") {
+    side(x_long, "the long");
+  } else if (name == "short-side-middle") {
+    side(!x_long, "the short");
+  } else if (nx < 2 || ny < 2) {
+    out.refusal = "no interior column on a frame of " + std::to_string(nx) + " x " +
+                  std::to_string(ny) + " bays (needs 2 or more in x and y)";
+  } else {
+    out.column = ColumnRef{nx / 2, ny / 2, storey};
+  }
+  return out;
+}
+
 ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
                              const std::optional<FrameParams>& frame) {
   const std::string path = "protocol";
@@ -510,21 +583,58 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   if (const toml::node* node = t.get("remove")) {
     const std::string key = Join(path, "remove");
     const auto* list = node->as_array();
-    if (!list) r.Fail(key, *node, "expected an array of [i, j, storey] triples");
-    if (!frame) r.Fail(key, *node, "column removal by grid index needs a [frame] scene");
+    if (!list && node->is_string()) {
+      r.Fail(key, *node, "expected an array, e.g. remove = [" + Render(*node) + "]");
+    }
+    if (!list) {
+      r.Fail(key, *node, "expected an array of [i, j, storey] triples or scenario names");
+    }
+    if (!frame) {
+      r.Fail(key, *node, "column removal (by [i, j, storey] or scenario) needs a [frame] scene");
+    }
     for (std::size_t k = 0; k < list->size(); ++k) {
       const toml::node& item = *list->get(k);
-      const auto* triple = item.as_array();
       const std::string ikey = Item(key, k);
-      if (!triple || triple->size() != 3) r.Fail(ikey, item, "expected [i, j, storey]");
-      ColumnRef c{r.IntValue(*triple->get(0), ikey), r.IntValue(*triple->get(1), ikey),
-                  r.IntValue(*triple->get(2), ikey)};
+      ColumnRef c;
+      if (const auto* triple = item.as_array()) {
+        if (triple->size() != 3) r.Fail(ikey, item, "expected [i, j, storey]");
+        c = ColumnRef{r.IntValue(*triple->get(0), ikey), r.IntValue(*triple->get(1), ikey),
+                      r.IntValue(*triple->get(2), ikey)};
+      } else if (item.is_string() || item.is_table()) {
+        // A named scenario: "corner" (ground storey) or { scenario = "corner", storey = 2 }.
+        std::string name;
+        int storey = 1;
+        if (const auto* s = item.as_string()) {
+          name = s->get();
+        } else {
+          const toml::table& spec = *item.as_table();
+          r.CheckKeys(spec, ikey, {"scenario", "storey"});
+          name = r.RequiredString(spec, ikey, "scenario");
+          if (const toml::node* n = spec.get("storey"))
+            storey = r.IntValue(*n, Join(ikey, "storey"));
+        }
+        const RemovalScenario resolved = ResolveRemovalScenario(*frame, name, storey);
+        if (!resolved.refusal.empty()) r.Fail(ikey, item, resolved.refusal);
+        c = resolved.column;
+      } else {
+        r.Fail(ikey, item,
+               "expected [i, j, storey], a scenario name (\"corner\", \"long-side-middle\", "
+               "\"short-side-middle\", \"interior\") or { scenario = NAME, storey = S }");
+      }
       if (c.i < 0 || c.i > frame->cells_x || c.j < 0 || c.j > frame->cells_y || c.storey < 1 ||
           c.storey > frame->storeys) {
         r.Fail(ikey, item,
                "outside the frame (0 <= i <= " + std::to_string(frame->cells_x) +
                    ", 0 <= j <= " + std::to_string(frame->cells_y) +
                    ", 1 <= storey <= " + std::to_string(frame->storeys) + ")");
+      }
+      for (std::size_t m = 0; m < p.remove.size(); ++m) {
+        const ColumnRef& o = p.remove[m];
+        if (o.i == c.i && o.j == c.j && o.storey == c.storey) {
+          r.Fail(ikey, item,
+                 "the same column as " + Item(key, m) + " ([" + std::to_string(c.i) + ", " +
+                     std::to_string(c.j) + ", " + std::to_string(c.storey) + "])");
+        }
       }
       p.remove.push_back(c);
     }

@@ -478,6 +478,46 @@ std::vector<BadCase> BadCases() {
        "\"cells\"", "expected \"portions\" or \"elements\""},
       {"negative quiet duration", kSim + "[frame]\n[protocol]\nquiet_duration = -1\n",
        "protocol.quiet_duration", "-1", ">= 0"},
+      {"unknown removal scenario", kSim + "[frame]\n[protocol]\nremove = [\"centre\"]\n",
+       "protocol.remove[0]", "\"centre\"", "unknown removal scenario (expected \"corner\""},
+      {"misspelt removal scenario",
+       kSim + "[frame]\n[protocol]\nremove = [[1, 1, 1], \"long-side-midle\"]\n",
+       "protocol.remove[1]", "\"long-side-midle\"", "did you mean 'long-side-middle'"},
+      {"interior on one bay",
+       kSim + "[frame]\ncells = [3, 1, 2]\n[protocol]\nremove = [\"interior\"]\n",
+       "protocol.remove[0]", "\"interior\"", "no interior column on a frame of 3 x 1 bays"},
+      {"interior on one bay in x",
+       kSim + "[frame]\ncells = [1, 4, 2]\n[protocol]\nremove = [{ scenario = \"interior\" }]\n",
+       "protocol.remove[0]", "{ scenario = \"interior\" }", "no interior column"},
+      {"side middle on one bay",
+       kSim + "[frame]\ncells = [3, 1, 2]\n[protocol]\nremove = [\"short-side-middle\"]\n",
+       "protocol.remove[0]", "\"short-side-middle\"",
+       "the short side (y, 1 bay) has no column other than its corners"},
+      {"scenario storey above the frame",
+       kSim + "[frame]\n[protocol]\nremove = [{ scenario = \"corner\", storey = 5 }]\n",
+       "protocol.remove[0]", "{ scenario = \"corner\", storey = 5 }",
+       "storey 5 outside the frame (1 <= storey <= 4)"},
+      {"scenario storey zero",
+       kSim + "[frame]\ncells = [4, 4, 2]\n[protocol]\nremove = [{ scenario = \"interior\", storey "
+              "= 0 }]\n",
+       "protocol.remove[0]", "{ scenario = \"interior\", storey = 0 }", "(1 <= storey <= 2)"},
+      {"scenario storey not an integer",
+       kSim + "[frame]\n[protocol]\nremove = [{ scenario = \"corner\", storey = 1.5 }]\n",
+       "protocol.remove[0].storey", "1.5", "expected an integer"},
+      {"scenario table without a name", kSim + "[frame]\n[protocol]\nremove = [{ storey = 2 }]\n",
+       "protocol.remove[0].scenario", "(missing)", "missing required key"},
+      {"misspelt scenario table key",
+       kSim + "[frame]\n[protocol]\nremove = [{ scenario = \"corner\", storeys = 2 }]\n",
+       "protocol.remove[0].storeys", "2", "did you mean 'storey'"},
+      {"scenario not in an array", kSim + "[frame]\n[protocol]\nremove = \"corner\"\n",
+       "protocol.remove", "\"corner\"", "expected an array, e.g. remove = [\"corner\"]"},
+      {"removal item of another type", kSim + "[frame]\n[protocol]\nremove = [true]\n",
+       "protocol.remove[0]", "true", "a scenario name"},
+      {"scenario and triple on the same column",
+       kSim + "[frame]\n[protocol]\nremove = [\"long-side-middle\", [2, 0, 1]]\n",
+       "protocol.remove[1]", "[2, 0, 1]", "the same column as protocol.remove[0] ([2, 0, 1])"},
+      {"scenario without a frame", kGood + "[protocol]\nremove = [\"corner\"]\n", "protocol.remove",
+       "[\"corner\"]", "needs a [frame] scene"},
   };
 }
 
@@ -498,6 +538,117 @@ TEST(ParseScene, BadInputGivesOneLineNamingFileKeyAndValue) {
       EXPECT_EQ(message.find('\n'), std::string::npos) << message;
     }
   }
+}
+
+// ---- Named removal scenarios (GSA 2016, UFC 4-023-03): docs/scene-format.md ------------
+
+Scene FrameWithRemoval(int nx, int ny, int nz, const std::string& remove) {
+  return ParseScene(kSim + "[frame]\ncells = [" + std::to_string(nx) + ", " + std::to_string(ny) +
+                        ", " + std::to_string(nz) + "]\n[protocol]\nremove = " + remove + "\n",
+                    "scenarios.toml");
+}
+
+struct ScenarioCase {
+  int nx, ny, nz;
+  const char* name;
+  int i, j;
+};
+
+TEST(ParseScene, RemovalScenariosResolveOnFramesOfSeveralSizes) {
+  const std::vector<ScenarioCase> cases = {
+      // Square, even: the long side is the x side (y = 0 facade), middles exact.
+      {4, 4, 4, "corner", 0, 0},
+      {4, 4, 4, "long-side-middle", 2, 0},
+      {4, 4, 4, "short-side-middle", 0, 2},
+      {4, 4, 4, "interior", 2, 2},
+      // Longer in x, odd bays: the column just before the middle; the centre (2.5, 1.5) ties
+      // four interior columns, the smaller indices win.
+      {5, 3, 2, "corner", 0, 0},
+      {5, 3, 2, "long-side-middle", 2, 0},
+      {5, 3, 2, "short-side-middle", 0, 1},
+      {5, 3, 2, "interior", 2, 1},
+      // Longer in y: the long side is the x = 0 facade.
+      {2, 6, 3, "corner", 0, 0},
+      {2, 6, 3, "long-side-middle", 0, 3},
+      {2, 6, 3, "short-side-middle", 1, 0},
+      {2, 6, 3, "interior", 1, 3},
+      // Square, odd.
+      {3, 3, 1, "long-side-middle", 1, 0},
+      {3, 3, 1, "short-side-middle", 0, 1},
+      {3, 3, 1, "interior", 1, 1},
+      // One bay in a direction still has a corner and middles of the other side.
+      {1, 1, 1, "corner", 0, 0},
+      {3, 1, 1, "long-side-middle", 1, 0},
+      {1, 4, 2, "long-side-middle", 0, 2},
+  };
+  for (const ScenarioCase& c : cases) {
+    SCOPED_TRACE(std::to_string(c.nx) + "x" + std::to_string(c.ny) + "x" + std::to_string(c.nz) +
+                 " " + c.name);
+    for (const std::string& form : {"[\"" + std::string(c.name) + "\"]",
+                                    "[{ scenario = \"" + std::string(c.name) + "\" }]"}) {
+      const Scene s = FrameWithRemoval(c.nx, c.ny, c.nz, form);
+      ASSERT_EQ(s.protocol.remove.size(), 1u) << form;
+      EXPECT_EQ(s.protocol.remove[0].i, c.i) << form;
+      EXPECT_EQ(s.protocol.remove[0].j, c.j) << form;
+      EXPECT_EQ(s.protocol.remove[0].storey, 1) << form;  // the ground storey by default
+      EXPECT_FALSE(ColumnElements(s, c.i, c.j, 1).empty()) << form;
+    }
+    // Every storey of the frame, by the table form.
+    for (int storey = 1; storey <= c.nz; ++storey) {
+      const Scene s = FrameWithRemoval(c.nx, c.ny, c.nz,
+                                       "[{ scenario = \"" + std::string(c.name) +
+                                           "\", storey = " + std::to_string(storey) + " }]");
+      ASSERT_EQ(s.protocol.remove.size(), 1u);
+      EXPECT_EQ(s.protocol.remove[0].i, c.i);
+      EXPECT_EQ(s.protocol.remove[0].j, c.j);
+      EXPECT_EQ(s.protocol.remove[0].storey, storey);
+    }
+  }
+}
+
+TEST(ParseScene, RemovalScenariosMixWithTriplesInOrder) {
+  const Scene s = FrameWithRemoval(
+      5, 3, 2,
+      "[\"corner\", [4, 3, 2], { scenario = \"interior\", storey = 2 }, \"short-side-middle\"]");
+  ASSERT_EQ(s.protocol.remove.size(), 4u);
+  const int expected[4][3] = {{0, 0, 1}, {4, 3, 2}, {2, 1, 2}, {0, 1, 1}};
+  for (int k = 0; k < 4; ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_EQ(s.protocol.remove[k].i, expected[k][0]);
+    EXPECT_EQ(s.protocol.remove[k].j, expected[k][1]);
+    EXPECT_EQ(s.protocol.remove[k].storey, expected[k][2]);
+  }
+  // The same scenario at two storeys is two columns.
+  const Scene two =
+      FrameWithRemoval(4, 4, 4, "[\"corner\", { scenario = \"corner\", storey = 2 }]");
+  ASSERT_EQ(two.protocol.remove.size(), 2u);
+  EXPECT_EQ(two.protocol.remove[1].storey, 2);
+  // An empty list still removes nothing, and no key still means the paper's column.
+  EXPECT_TRUE(FrameWithRemoval(4, 4, 4, "[]").protocol.remove.empty());
+  const Scene paper = ParseScene(kSim + "[frame]\ncells = [5, 3, 2]\n[protocol]\n", "p.toml");
+  ASSERT_EQ(paper.protocol.remove.size(), 1u);
+  EXPECT_EQ(paper.protocol.remove[0].i, 2);
+  EXPECT_EQ(paper.protocol.remove[0].j, 0);
+}
+
+TEST(ApplySceneOverrides, SetsANamedRemovalScenario) {
+  const std::string base = kSim + "[frame]\ncells = [5, 3, 2]\n[protocol]\nremove = [[1, 0, 1]]\n";
+  const Scene s = ParseScene(
+      ApplySceneOverrides(base, "s.toml", {"protocol.remove=[\"long-side-middle\"]"}, "--set"),
+      "s.toml");
+  ASSERT_EQ(s.protocol.remove.size(), 1u);
+  EXPECT_EQ(s.protocol.remove[0].i, 2);
+  EXPECT_EQ(s.protocol.remove[0].j, 0);
+  const Scene t = ParseScene(
+      ApplySceneOverrides(base, "s.toml",
+                          {"protocol.remove=[{scenario=\"interior\",storey=2}, [0,0,1]]"}, "--set"),
+      "s.toml");
+  ASSERT_EQ(t.protocol.remove.size(), 2u);
+  EXPECT_EQ(t.protocol.remove[0].i, 2);
+  EXPECT_EQ(t.protocol.remove[0].j, 1);
+  EXPECT_EQ(t.protocol.remove[0].storey, 2);
+  EXPECT_EQ(t.protocol.remove[1].i, 0);
+  EXPECT_EQ(t.protocol.remove[1].storey, 1);
 }
 
 TEST(ParseScene, LongValuesAreCutToOneShortLine) {
