@@ -170,6 +170,22 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
   return row[b.size()];
 }
 
+// "; did you mean 'X'?" when one of `candidates` is near `name` (the nearest), else "".
+template <typename Names>
+std::string NearMiss(std::string_view name, const Names& candidates) {
+  std::string_view best;
+  std::size_t best_distance = std::numeric_limits<std::size_t>::max();
+  for (std::string_view candidate : candidates) {
+    const std::size_t d = EditDistance(name, candidate);
+    if (d < best_distance) {
+      best_distance = d;
+      best = candidate;
+    }
+  }
+  if (best_distance > std::max<std::size_t>(2, best.size() / 3)) return "";
+  return "; did you mean '" + std::string(best) + "'?";
+}
+
 // Allowed ranges of numbers. Every number must also be finite.
 enum class Range {
   kAny,
@@ -221,19 +237,7 @@ class Reader {
     for (auto&& [key, value] : table) {
       const std::string_view name = key.str();
       if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) continue;
-      std::string what = "unknown key";
-      std::string_view best;
-      std::size_t best_distance = std::numeric_limits<std::size_t>::max();
-      for (std::string_view candidate : allowed) {
-        const std::size_t d = EditDistance(name, candidate);
-        if (d < best_distance) {
-          best_distance = d;
-          best = candidate;
-        }
-      }
-      if (best_distance <= std::max<std::size_t>(2, best.size() / 3)) {
-        what += "; did you mean '" + std::string(best) + "'?";
-      }
+      std::string what = "unknown key" + NearMiss(name, allowed);
       what += " (allowed here:";
       bool first = true;
       for (std::string_view candidate : allowed) {
@@ -498,21 +502,9 @@ RemovalScenario ResolveRemovalScenario(const FrameParams& f, std::string_view na
                                                 "interior"};
   RemovalScenario out;
   if (std::find(std::begin(kNames), std::end(kNames), name) == std::end(kNames)) {
-    out.refusal = "unknown removal scenario";
-    std::string_view best;
-    std::size_t best_distance = std::numeric_limits<std::size_t>::max();
-    for (std::string_view candidate : kNames) {
-      const std::size_t d = EditDistance(name, candidate);
-      if (d < best_distance) {
-        best_distance = d;
-        best = candidate;
-      }
-    }
-    if (best_distance <= std::max<std::size_t>(2, best.size() / 3)) {
-      out.refusal += "; did you mean '" + std::string(best) + "'?";
-    }
-    out.refusal +=
-        " (expected \"corner\", \"long-side-middle\", \"short-side-middle\" or \"interior\")";
+    out.refusal = "unknown removal scenario" + NearMiss(name, kNames) +
+                  " (expected \"corner\", \"long-side-middle\", \"short-side-middle\" or "
+                  "\"interior\")";
     return out;
   }
   if (storey < 1 || storey > f.storeys) {
@@ -610,8 +602,9 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
           const toml::table& spec = *item.as_table();
           r.CheckKeys(spec, ikey, {"scenario", "storey"});
           name = r.RequiredString(spec, ikey, "scenario");
-          if (const toml::node* n = spec.get("storey"))
+          if (const toml::node* n = spec.get("storey")) {
             storey = r.IntValue(*n, Join(ikey, "storey"));
+          }
         }
         const RemovalScenario resolved = ResolveRemovalScenario(*frame, name, storey);
         if (!resolved.refusal.empty()) r.Fail(ikey, item, resolved.refusal);
