@@ -169,6 +169,7 @@ StaticSolver::Outcome StaticSolver::Newton(Model& model, Linear linear, StaticRe
     if (!increment_.allFinite()) return Outcome::kSingular;
     ApplyIncrement(model);
     ComputeResidual(model);
+    if (options_.stop_at_yield) step_yielding_ = std::max(step_yielding_, model.NumYieldingNow());
     r = residual_.norm();
     // Far outside the basin (elements yielding in the trial state make the tangent nearly
     // singular): a smaller load increment, not more iterations.
@@ -216,6 +217,7 @@ StaticResult StaticSolver::Solve(Model& model) {
     const Eigen::VectorXd displacement_saved = displacement_;
     model.set_load_factor(target);
     const int iterations_before = result.iterations;
+    step_yielding_ = 0;
     Outcome outcome = Newton(model, Linear::kLDLT, result);
     if (outcome == Outcome::kSingular) {
       // Symmetrising drops the non-symmetric part of the tangent (corotational moments about
@@ -230,17 +232,18 @@ StaticResult StaticSolver::Solve(Model& model) {
     }
     if (outcome != Outcome::kConverged) {
       // Asked for the first yield: Newton stalls on the non-smooth return once elements yield
-      // within the step, so elements beyond their yield surface where it stopped, after an
-      // elastic last converged step, place the first yield within this increment.
-      const std::size_t yielding = options_.stop_at_yield ? model.NumYieldingNow() : 0;
+      // within the step, so elements beyond their yield surface at any of its iterates, after
+      // an elastic last converged step, place the first yield within this increment.
+      const std::size_t yielding = step_yielding_;
       s.x = x_saved_;
       s.q = q_saved_;
       displacement_ = displacement_saved;
       if (yielding > 0 && increment <= options_.min_increment) {
         result.element_yielded = true;
         std::ostringstream os;
-        os << yielding << " element(s) beyond the yield surface at load factor " << target
-           << ", where Newton stopped converging (last converged " << factor << ", elastic)";
+        os << "up to " << yielding << " element(s) beyond the yield surface at load factor "
+           << target << ", where Newton stopped converging (last converged " << factor
+           << ", elastic)";
         result.message = os.str();
         break;
       }

@@ -92,6 +92,9 @@ class StaticSolver {
   Eigen::SimplicialLDLT<SparseMatrix> ldlt_;
   Eigen::SparseLU<SparseMatrix> lu_;
   bool ldlt_analysed_ = false, lu_analysed_ = false;
+  // stop_at_yield: the most elements beyond their yield surface at any Newton iterate of the
+  // current load step (the trial states Newton stalls on).
+  std::size_t step_yielding_ = 0;
   Eigen::VectorXd residual_, increment_, displacement_;
   double external_norm_ = 0;
   double position_scale_ = 0;  // largest coordinate or element length [m]
