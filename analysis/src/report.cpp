@@ -559,11 +559,10 @@ void WriteFragmentsCsv(const AnalysisReport& r, std::ostream& out) {
     auto flag = [](bool b) { return csv::Integer(b ? 1 : 0); };
     out << csv::Line({csv::Integer(static_cast<std::int64_t>(k)), csv::Integer(f.component),
                       csv::Integer(static_cast<std::int64_t>(f.node_count)), csv::Number(f.mass),
-                      csv::Number(total > 0 ? f.mass / total : kNaN),
-                      csv::Number(f.centroid.x()), csv::Number(f.centroid.y()),
-                      csv::Number(f.centroid.z()), csv::Number(f.lowest_gap),
-                      csv::Number(f.rms_speed), flag(f.touches_ground), flag(f.at_rest),
-                      flag(f.Resting())});
+                      csv::Number(total > 0 ? f.mass / total : kNaN), csv::Number(f.centroid.x()),
+                      csv::Number(f.centroid.y()), csv::Number(f.centroid.z()),
+                      csv::Number(f.lowest_gap), csv::Number(f.rms_speed), flag(f.touches_ground),
+                      flag(f.at_rest), flag(f.Resting())});
   }
 }
 

@@ -46,20 +46,21 @@ struct RunArgs {
 // --element-lanes / --contact-lanes: the batch widths of the element and contact kernels (the
 // speed changes, never the trajectory). 0 keeps the widest this CPU runs.
 void SetLanes(const RunArgs& a, Model& model) {
-  if (a.element_lanes > 0) {
+  const struct {
+    int width;
+    void (Model::*set)(int);
+    const char* option;
+    const char* what;
+  } lanes[] = {{a.element_lanes, &Model::SetBeamBatchWidth, "--element-lanes", "element kernel"},
+               {a.contact_lanes, &Model::SetContactPairLanes, "--contact-lanes", "contact lanes"}};
+  for (const auto& l : lanes) {
+    if (l.width <= 0) continue;
     try {
-      model.SetBeamBatchWidth(a.element_lanes);
+      (model.*l.set)(l.width);
     } catch (const std::invalid_argument&) {
-      throw InputError("--element-lanes: value '" + std::to_string(a.element_lanes) +
-                       "': this build or CPU has no element kernel of that width (2, or 4 with AVX)");
-    }
-  }
-  if (a.contact_lanes > 0) {
-    try {
-      model.SetContactPairLanes(a.contact_lanes);
-    } catch (const std::invalid_argument&) {
-      throw InputError("--contact-lanes: value '" + std::to_string(a.contact_lanes) +
-                       "': this build or CPU has no contact lanes of that width (2, or 4 with AVX)");
+      throw InputError(std::string(l.option) + ": value '" + std::to_string(l.width) +
+                       "': this build or CPU has no " + l.what +
+                       " of that width (2, or 4 with AVX)");
     }
   }
 }

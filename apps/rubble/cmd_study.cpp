@@ -436,8 +436,8 @@ int Study(const StudyArgs& a) {
 
   std::ostringstream text;  // accuracy.csv
   text << "problem,measure,integrator,dt,dt_fraction,inertia_scale,elements_per_member,contacts,"
-         "output_interval,value,reference,error,spread,wall_s,cpu_s,steps,runs,is_default,pareto,"
-         "choice\n";
+          "output_interval,value,reference,error,spread,wall_s,cpu_s,steps,runs,is_default,pareto,"
+          "choice\n";
   sweep::InstallStopSignals();
   std::ostringstream summary;
   int exit_code = 0;
@@ -591,13 +591,14 @@ int Study(const StudyArgs& a) {
       }
       for (const Result& r : results) {
         auto flag = [](bool b) { return std::string(b ? "true" : "false"); };
-        text << csv::Line({csv::Text(r.problem), csv::Text(r.measure), csv::Text(r.integrator),
-                           csv::Number(r.dt), csv::Number(r.dt_fraction), csv::Text(r.inertia),
-                           csv::Text(r.elements), flag(r.contacts), csv::Text(r.output_interval),
-                           csv::Number(r.value), csv::Number(mean), csv::Number(r.error),
-                           csv::Number(r.spread), csv::Number(r.wall), csv::Number(r.cpu),
-                           csv::Integer(r.steps), csv::Integer(r.runs), flag(r.is_default),
-                           flag(r.pareto), csv::Text(r.label)});
+        text << csv::Line(
+            {csv::Text(r.problem),  csv::Text(r.measure),       csv::Text(r.integrator),
+             csv::Number(r.dt),     csv::Number(r.dt_fraction), csv::Text(r.inertia),
+             csv::Text(r.elements), flag(r.contacts),           csv::Text(r.output_interval),
+             csv::Number(r.value),  csv::Number(mean),          csv::Number(r.error),
+             csv::Number(r.spread), csv::Number(r.wall),        csv::Number(r.cpu),
+             csv::Integer(r.steps), csv::Integer(r.runs),       flag(r.is_default),
+             flag(r.pareto),        csv::Text(r.label)});
       }
 #ifdef RUBBLE_HAVE_RENDER
       Chart(ptrs,

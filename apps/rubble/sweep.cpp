@@ -257,10 +257,9 @@ class BisectionChain : public Chain {
     }
     if (!fails) {
       finished_ = true;
-      note_ = unrelaxed
-                  ? "undecided: point " + p.id +
-                        " did not reach its service equilibrium by protocol.relax_t_max"
-                  : "undecided: point " + p.id + " " + row.value("status", std::string("?"));
+      note_ = unrelaxed ? "undecided: point " + p.id +
+                              " did not reach its service equilibrium by protocol.relax_t_max"
+                        : "undecided: point " + p.id + " " + row.value("status", std::string("?"));
       return;
     }
     if (p.step == 0) {

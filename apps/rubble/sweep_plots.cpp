@@ -88,6 +88,22 @@ struct BeamLaw {
 };
 
 #ifdef RUBBLE_HAVE_RENDER
+// The paper's Table DYN_omega: DYN / varpi at beta = 0, 0.2, 0.4, 0.6, 0.8.
+constexpr double kPaperDynOverVarpi[][2] = {
+    {0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
+
+// The base scene's frame with the sweep's fixed settings; nullopt when it has none (or does
+// not load: the figures that need it are left out).
+std::optional<FrameParams> BaseFrame(const SweepSpec& spec) {
+  try {
+    std::vector<std::string> set;
+    for (const Setting& s : spec.set) set.push_back(s.key + "=" + s.toml);
+    return LoadScene(spec.base, set, spec.path).frame;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 // DR against alpha, one series per beta: (mean, sd) per alpha; sd = 0 draws no error bar.
 void WriteDrPlot(const std::string& title,
                  const std::map<double, std::map<double, std::pair<double, double>>>& by_beta,
@@ -155,7 +171,7 @@ void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::
 // A bisection of alpha_c_D over the reinforcement asymmetry (grid axis plasticity.psi): the
 // bisected transition to no collapse against Psi with its brackets, over the paper's analytic
 // Eq. alfac at the base scene's beta (its Table DYN_omega), as the paper's Fig. figLoad b.
-void WritePsiPlot(const SweepSpec& spec, const fs::path& d, const std::optional<FrameParams>& fp) {
+void WritePsiPlot(const fs::path& d, const std::optional<FrameParams>& fp) {
   const Json bounds = Load(d / "boundaries.json");
   if (bounds.is_null() || !fp) return;
   render::PlotSeries runs{"rubble: alpha_c,D by bisection (bracket)", {}, {}, true};
@@ -168,15 +184,13 @@ void WritePsiPlot(const SweepSpec& spec, const fs::path& d, const std::optional<
     runs.y_err.push_back(0.5 * (hi - lo));
   }
   if (runs.x.empty()) return;
-  const double dyn_omega[][2] = {{0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
   double dyn = NAN;
-  for (const auto& [b, v] : dyn_omega) {
+  for (const auto& [b, v] : kPaperDynOverVarpi) {
     if (std::abs(b - fp->beta) < 1e-9) dyn = v;
   }
   render::PlotSpec plot;
   char title[96];
-  std::snprintf(title, sizeof title, "Transition to no collapse against Psi, beta = %g",
-                fp->beta);
+  std::snprintf(title, sizeof title, "Transition to no collapse against Psi, beta = %g", fp->beta);
   plot.title = title;
   plot.x_label = "Psi";
   plot.y_label = "alpha";
@@ -191,7 +205,6 @@ void WritePsiPlot(const SweepSpec& spec, const fs::path& d, const std::optional<
     plot.series.push_back(paper);
   }
   render::WritePlotPng(plot, (d / "psi_runs.png").string());
-  (void)spec;
 }
 #endif
 
@@ -215,14 +228,7 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   if (spec.boundary && std::any_of(spec.grid.begin(), spec.grid.end(), [](const auto& axis) {
         return axis.first == "plasticity.psi";
       })) {
-    std::optional<FrameParams> base;
-    try {
-      std::vector<std::string> set;
-      for (const Setting& s : spec.set) set.push_back(s.key + "=" + s.toml);
-      base = LoadScene(spec.base, set, spec.path).frame;
-    } catch (const std::exception&) {
-    }
-    WritePsiPlot(spec, d, base);
+    WritePsiPlot(d, BaseFrame(spec));
   }
   if (rows.empty()) return;
 
@@ -259,19 +265,12 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
       if (s.x.size() >= 2) phase.series.push_back(s);
     }
   }
-  std::optional<FrameParams> fp;
-  try {
-    std::vector<std::string> set;
-    for (const Setting& s : spec.set) set.push_back(s.key + "=" + s.toml);
-    fp = LoadScene(spec.base, set, spec.path).frame;
-  } catch (const std::exception&) {
-  }
+  const std::optional<FrameParams> fp = BaseFrame(spec);
   if (fp) {
     // The paper's alpha_c,D: Eq. alfac_sym solved with its Table DYN_omega.
     const BeamLaw law{*fp};
     render::PlotSeries paper{"paper alpha_c,D (Table DYN_omega)", {}, {}, false};
-    const double dyn_omega[][2] = {{0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
-    for (const auto& [b, dyn] : dyn_omega) {
+    for (const auto& [b, dyn] : kPaperDynOverVarpi) {
       paper.x.push_back(b);
       paper.y.push_back(law.AlphaC(dyn, 1.0));
     }

@@ -114,9 +114,9 @@ std::optional<ContactOptions::Violation> ContactOptions::FirstViolation() const 
                       : rule == Rule::kNonNegative ? "must be >= 0"
                                                    : "must be in (0, 1]"};
   };
-  for (const auto& [c, suffix] : {std::pair<const ContactCoefficients*, std::string>{
-                                      &sphere_sphere, ""},
-                                  {&sphere_ground, "_ground"}}) {
+  for (const auto& [c, suffix] :
+       {std::pair<const ContactCoefficients*, std::string>{&sphere_sphere, ""},
+        {&sphere_ground, "_ground"}}) {
     check(c->Y, Rule::kPositive, "Y" + suffix);
     check(c->gamma_n, Rule::kNonNegative, "gamma_n" + suffix);
     check(c->mu, Rule::kNonNegative, "mu" + suffix);
@@ -134,7 +134,8 @@ std::optional<ContactOptions::Violation> ContactOptions::FirstViolation() const 
 
 void ContactOptions::Validate(std::string_view source) const {
   if (const std::optional<Violation> v = FirstViolation()) {
-    throw InputError(InputErrorMessage(source, "contact." + v->key, FormatNumber(v->value), v->what));
+    throw InputError(
+        InputErrorMessage(source, "contact." + v->key, FormatNumber(v->value), v->what));
   }
 }
 

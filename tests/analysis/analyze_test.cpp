@@ -15,9 +15,9 @@
 namespace rubble::analysis {
 namespace {
 
+using rubble::test::ScopedDir;
 using testing::SceneA;
 using testing::SceneB;
-using rubble::test::ScopedDir;
 
 constexpr double kTol = 1e-12;
 

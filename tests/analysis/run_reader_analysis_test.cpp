@@ -16,8 +16,8 @@
 namespace rubble::analysis {
 namespace {
 
-using testing::SceneB;
 using rubble::test::ScopedDir;
+using testing::SceneB;
 
 // Scene B as a run of the plastic law: RunWriter writes the failure causes (final ones at every
 // frame), damage and plastic itself.

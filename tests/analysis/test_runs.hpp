@@ -10,12 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "common/test_files.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
-#include "common/test_files.hpp"
 
 namespace rubble::analysis::testing {
-
 
 // A RunStatic builder: nodes and elements added one by one.
 class RunBuilder {

@@ -449,7 +449,8 @@ TEST_F(Sweep, UnrelaxedPointsRunAgainRelaxedLonger) {
     const std::string file =
         Write(name + ".toml", "[grid]\n\"frame.beta\" = [0.0]\n[set]\n" + SmallFrame(2.0, 0.05) +
                                   "[boundary]\nkey = \"frame.alpha\"\nlow = 0.3\nhigh = 2.0\n"
-                                  "tolerance = 0.1\nfind = [\"alpha_u_I\"]\n" + retries);
+                                  "tolerance = 0.1\nfind = [\"alpha_u_I\"]\n" +
+                                  retries);
     const fs::path out = dir_ / name;
     std::string err;
     EXPECT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;

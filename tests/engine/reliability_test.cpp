@@ -401,8 +401,8 @@ TEST(LaneOptions, NarrowLanesGiveTheDefaultRunBitForBit) {
   struct Case {
     std::string scene, t_end, option;
   };
-  for (const Case& c : {Case{Cantilever(), "0.05", "--element-lanes"},
-                        Case{pile, "0.3", "--contact-lanes"}}) {
+  for (const Case& c :
+       {Case{Cantilever(), "0.05", "--element-lanes"}, Case{pile, "0.3", "--contact-lanes"}}) {
     Frame last[2];
     for (int k = 0; k < 2; ++k) {
       const std::string out = scoped.File(c.option.substr(2) + std::to_string(k) + ".h5");
