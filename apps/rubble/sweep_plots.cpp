@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -206,6 +207,65 @@ void WritePsiPlot(const fs::path& d, const std::optional<FrameParams>& fp) {
   }
   render::WritePlotPng(plot, (d / "psi_runs.png").string());
 }
+
+// A tick label from a grid value's TOML text: "[ 'corner' ]" -> "corner", "'dynamic'" -> "dynamic".
+std::string TickLabel(const std::string& toml) {
+  std::string out;
+  for (const char c : toml) {
+    if (c != '[' && c != ']' && c != '\'' && c != '"') out += c;
+  }
+  const std::size_t a = out.find_first_not_of(' '), b = out.find_last_not_of(' ');
+  return a == std::string::npos ? toml : out.substr(a, b - a + 1);
+}
+
+// A grid over one key whose values are not numbers (removal scenarios, an integrator, a
+// reading): DR per value, with the members' mean +- sd for an ensemble, one labelled tick per
+// value in the grid's order, as DIR/dr_by_KEY.png.
+void WriteCategoryPlot(const SweepSpec& spec, const fs::path& d, const Json& table) {
+  std::vector<const std::pair<std::string, std::vector<std::string>>*> axes;
+  for (const auto& axis : spec.grid) {
+    if (axis.first != "protocol.seed") axes.push_back(&axis);
+  }
+  if (axes.size() != 1) return;
+  const std::string& key = axes[0]->first;
+  const bool numeric =
+      std::all_of(axes[0]->second.begin(), axes[0]->second.end(), [](const std::string& v) {
+        char* end = nullptr;
+        std::strtod(v.c_str(), &end);
+        return end != v.c_str() && *end == '\0';
+      });
+  if (numeric) return;
+  std::vector<std::string> order;
+  std::map<std::string, std::vector<double>> dr;
+  for (const Json& r : table["rows"]) {
+    if (!r.contains(key) || !r[key].is_string()) continue;
+    const double v = Number(r, "dr");
+    const std::optional<EndPhase> end = RowEndPhase(r);
+    if (std::isnan(v) || end == EndPhase::kFailure || end == EndPhase::kEquilibrium) continue;
+    const std::string value = r[key].get<std::string>();
+    if (!dr.count(value)) order.push_back(value);
+    dr[value].push_back(v);
+  }
+  if (order.empty()) return;
+  render::PlotSpec plot;
+  plot.title = "Demolition ratio per " + key + (spec.members > 0 ? ": members' mean +- sd" : "");
+  plot.x_label = key;
+  plot.y_label = "DR";
+  plot.y_range = std::pair{-0.02, 1.02};
+  render::PlotSeries s{spec.members > 0 ? "DR, mean +- sd" : "DR", {}, {}, true};
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const std::vector<double>& v = dr[order[i]];
+    double mean = 0, var = 0;
+    for (const double x : v) mean += x / v.size();
+    for (const double x : v) var += v.size() > 1 ? (x - mean) * (x - mean) / (v.size() - 1) : 0;
+    s.x.push_back(i);
+    s.y.push_back(mean);
+    s.y_err.push_back(std::sqrt(var));
+    plot.x_ticks.push_back({double(i), TickLabel(order[i])});
+  }
+  plot.series.push_back(s);
+  render::WritePlotPng(plot, (d / ("dr_by_" + key + ".png")).string());
+}
 #endif
 
 }  // namespace
@@ -221,6 +281,7 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
   if (table.is_null()) return;
   const std::string alpha = spec.boundary ? spec.boundary->key : std::string("frame.alpha");
   const std::string beta = "frame.beta";
+  WriteCategoryPlot(spec, d, table);
   std::vector<Json> rows;
   for (const Json& r : table["rows"]) {
     if (!std::isnan(Number(r, alpha)) && !std::isnan(Number(r, beta))) rows.push_back(r);

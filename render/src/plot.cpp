@@ -14,9 +14,11 @@
 #include <vtkPlotPoints.h>
 #include <vtkRenderer.h>
 #include <vtkSmartPointer.h>
+#include <vtkStringArray.h>
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <stdexcept>
@@ -76,6 +78,25 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
   for (vtkAxis* axis : {x_axis, y_axis}) {
     detail::StyleText(axis->GetTitleProperties(), 15, true);
     detail::StyleText(axis->GetLabelProperties(), 13);
+  }
+  if (!spec.x_ticks.empty()) {
+    vtkNew<vtkDoubleArray> positions;
+    vtkNew<vtkStringArray> labels;
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& [x, label] : spec.x_ticks) {
+      if (!std::isfinite(x)) {
+        throw std::runtime_error("plot " + path + ": x tick '" + label + "' at a non-finite x");
+      }
+      positions->InsertNextValue(x);
+      labels->InsertNextValue(label);
+      lo = std::min(lo, x), hi = std::max(hi, x);
+    }
+    x_axis->SetCustomTickPositions(positions, labels);
+    // Half a tick's spacing of margin, so that the first and last markers are not on the frame.
+    const double margin =
+        spec.x_ticks.size() > 1 ? 0.5 * (hi - lo) / (spec.x_ticks.size() - 1) : 0.5;
+    x_axis->SetBehavior(vtkAxis::FIXED);
+    x_axis->SetRange(lo - margin, hi + margin);
   }
   if (spec.y_range) {
     y_axis->SetBehavior(vtkAxis::FIXED);

@@ -231,6 +231,29 @@ TEST_F(Sweep, EnsembleRunsMembersAndSummarisesThem) {
   }
 }
 
+// A grid over one key whose values are not numbers (here removal scenarios): a row per value
+// with the value's TOML text, and DIR/dr_by_KEY.png, DR per value on labelled ticks.
+TEST_F(Sweep, GridOverRemovalScenariosDrawsDrPerScenario) {
+  const std::string file = Write(
+      "s.toml",
+      "[grid]\n\"protocol.remove\" = [[\"corner\"], [[1, 0, 1]]]\n[set]\n"
+      "\"frame.cells\" = [2, 1, 1]\n\"protocol.relax_t_max\" = 0.05\n\"simulation.t_end\" = 0.3\n");
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  ASSERT_EQ(table["rows"].size(), 2u);
+  EXPECT_NE(table["rows"][0]["protocol.remove"].get<std::string>().find("corner"),
+            std::string::npos);
+  for (const Json& r : table["rows"]) EXPECT_TRUE(r["dr"].is_number()) << r.dump();
+  if (err.find("built without the renderer") == std::string::npos) {
+    const std::string bytes = ReadText(out / "dr_by_protocol.remove.png");
+    ASSERT_GT(bytes.size(), 8u);
+    EXPECT_EQ(bytes.substr(1, 3), "PNG");
+    EXPECT_FALSE(fs::exists(out / "phase_diagram.png"));  // no alpha and beta axes
+  }
+}
+
 // An ensemble grows by resuming with more members: the members run before are kept (their
 // files untouched), only the new ones run, and the summary counts them all.
 TEST_F(Sweep, EnsembleGrowsWhenResumedWithMoreMembers) {

@@ -96,6 +96,25 @@ TEST_F(PlotTest, RejectsBadInput) {
   EXPECT_THROW(WritePlotPng(Decay(false), Path("no/such/dir/x.png")), std::runtime_error);
 }
 
+// A categorical x axis: labelled ticks replace the numbers (the plot differs from the same one
+// with automatic ticks, and its markers are drawn); a tick at a non-finite x is refused.
+TEST_F(PlotTest, LabelledTicksMakeACategoricalAxis) {
+  PlotSpec spec;
+  spec.title = "scenarios";
+  spec.y_label = "DR";
+  spec.width = 400;
+  spec.height = 300;
+  spec.series.push_back({"DR", {0, 1, 2, 3}, {0.14, 0.16, 0.5, 0.9}, true, {0, 0.02, 0.05, 0}});
+  WritePlotPng(spec, Path("auto.png"));
+  spec.x_ticks = {{0, "corner"}, {1, "long side"}, {2, "short side"}, {3, "interior"}};
+  WritePlotPng(spec, Path("ticks.png"));
+  const Image im = ReadPng(Path("ticks.png"));
+  EXPECT_GT(BluePixels(im), 20);
+  EXPECT_FALSE(ReadPng(Path("auto.png")).rgb == im.rgb);
+  spec.x_ticks.push_back({NAN, "nowhere"});
+  EXPECT_THROW(WritePlotPng(spec, Path("bad.png")), std::runtime_error);
+}
+
 TEST_F(PlotTest, SeveralPlotsInOneProcess) {
   const std::string names[] = {"p0.png", "p1.png", "p2.png"};
   for (int i = 0; i < 3; ++i) WritePlotPng(Decay(i % 2 == 1), Path(names[i]));

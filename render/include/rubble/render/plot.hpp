@@ -28,6 +28,9 @@ struct PlotSpec {
   std::vector<PlotSeries> series;
   // Fixed y-axis range [first, second] (e.g. a fraction on [0, 1]); automatic when absent.
   std::optional<std::pair<double, double>> y_range;
+  // Labelled x ticks (value, label) in place of the automatic numbers: a categorical axis, e.g.
+  // one tick per removal scenario at x = 0, 1, 2, ... Empty = automatic ticks.
+  std::vector<std::pair<double, std::string>> x_ticks = {};
   int width = 900, height = 600;
   LegendCorner legend = LegendCorner::kTopRight;
 };
