@@ -11,7 +11,8 @@ namespace rubble::app::sweep {
 // Writes DIR/phase_diagram.png, DIR/dr_alpha.png, DIR/mass_distribution.png and (with an
 // alpha_c_D boundary at two betas or more of a [frame] scene) DIR/psi_transition.png where the
 // table has what they need (an alpha and a beta axis, runs with a DR, runs with fragments). Without
-// the renderer (RUBBLE_WITH_RENDER=OFF) it writes nothing and says so once.
+// the renderer (RUBBLE_WITH_RENDER=OFF) it writes nothing and says so once. A grid over one
+// non-numeric key draws DIR/dr_by_KEY.png instead of the (beta, alpha) figures.
 void WritePlots(const SweepSpec& spec, const std::string& dir);
 
 }  // namespace rubble::app::sweep
