@@ -18,6 +18,7 @@ constexpr double kEpsilon = std::numeric_limits<double>::epsilon();
 constexpr double kFloorUlps = 16;    // increments below this many ulps of the coordinates
 constexpr int kEasySteps = 4;        // a load step this fast doubles the next increment
 constexpr double kDivergence = 1e3;  // ||R|| / ||F_ext|| beyond which Newton is diverging
+constexpr double kStagnation = 0.5;  // an iterate that keeps more of ||R|| than this: stagnant
 
 // Loads of one element on its 12 degrees of freedom: force and moment on node 0, then node 1.
 using Vec12 = Eigen::Matrix<double, 12, 1>;
@@ -133,7 +134,7 @@ void StaticSolver::ApplyIncrement(Model& model) {
 
 StaticSolver::Outcome StaticSolver::Newton(Model& model, Linear linear, StaticResult& result) {
   ComputeResidual(model);
-  double r = residual_.norm();
+  double r = residual_.norm(), r_before = r;
   bool have_increment = false;
   for (int it = 0;; ++it) {
     if (!std::isfinite(r)) return Outcome::kDiverged;
@@ -147,8 +148,13 @@ StaticSolver::Outcome StaticSolver::Newton(Model& model, Linear linear, StaticRe
     // elements turn into forces (EA / L0 |x| 1e-16: ~1e-8 ||F_ext|| for the paper's frame).
     // An increment that moves no node by more than a few ulps of its coordinates is Newton at
     // that floor; accepted below floor_tolerance.
+    // Soft modes (slender members: bending against axial stiffness) turn that noise into
+    // increments far above the ulps, so the residual's no longer falling is the other sign.
     const bool at_floor = have_increment && du <= kFloorUlps * kEpsilon * position_scale_;
-    if (at_floor && r <= options_.floor_tolerance * external_norm_) return Outcome::kConverged;
+    const bool stagnant = have_increment && r > kStagnation * r_before;
+    if ((at_floor || stagnant) && r <= options_.floor_tolerance * external_norm_) {
+      return Outcome::kConverged;
+    }
     if (it == options_.max_iterations) return Outcome::kStalled;
     ++result.iterations;
     AssembleTangent(model, linear == Linear::kLDLT);
@@ -168,6 +174,7 @@ StaticSolver::Outcome StaticSolver::Newton(Model& model, Linear linear, StaticRe
     }
     if (!increment_.allFinite()) return Outcome::kSingular;
     ApplyIncrement(model);
+    r_before = r;
     ComputeResidual(model);
     if (options_.stop_at_yield) step_yielding_ = std::max(step_yielding_, model.NumYieldingNow());
     r = residual_.norm();

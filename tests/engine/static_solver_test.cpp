@@ -47,6 +47,11 @@ TEST(StaticSolver, ElasticCantileverTipDeflectionAndRotation) {
   }
 }
 
+// Asked for a residual below its round-off floor (coordinates carry ~1e-16 |x|, which stiff
+// axial springs turn into forces), Newton stops once the residual no longer falls and lies
+// below floor_tolerance: a slender cantilever, whose soft bending modes turn that noise into
+// increments far above the coordinates' ulps, converges to the closed form instead of
+// stalling until the load steps run out.
 // Largest |a_i - b_i| over two sets of vectors, and the largest |b_i|.
 template <typename F>
 std::pair<double, double> MaxDifference(std::size_t n, F pair) {
@@ -107,6 +112,35 @@ Scene SmallFrame(bool plastic) {
   GenerateFrame(fp, sc);
   sc.plasticity.enabled = plastic;
   return sc;
+}
+
+// Asked for a residual below its round-off floor (coordinates carry ~1e-16 |x|, which stiff
+// axial springs turn into forces), Newton ends converged at that floor, in one load step, once
+// the increment is at round-off or the residual no longer falls (static_solver.cpp): the
+// cantilever keeps its closed form, the frame its state at the default tolerance.
+TEST(StaticSolver, ResidualAtItsRoundOffFloorEndsNewton) {
+  constexpr double kTol = 1e-6;  // relative, as ElasticCantileverTipDeflectionAndRotation
+  StaticOptions floor_only;
+  floor_only.tolerance = 1e-15;  // unreachable: only the floor rules can end Newton
+  const double length = 4, a = 0.3, ei = 30e9 * a * a * a * a / 12;
+  const double p = 3 * ei * 4e-5 / (length * length * length);  // tip deflection 1e-5 L
+  const double w = p * length * length * length / (3 * ei);
+  for (int n : {10, 20, 40}) {
+    Model model(Cantilever(n, length, a, p));
+    const StaticResult r = StaticSolver(floor_only).Solve(model);
+    std::printf("cantilever, n = %d: %d iterations, residual %.3g\n", n, r.iterations, r.residual);
+    ASSERT_TRUE(r.converged) << n << ": " << r.message;
+    EXPECT_EQ(r.load_steps, 1) << n;
+    EXPECT_LE(r.residual, floor_only.floor_tolerance) << n;
+    EXPECT_NEAR(-model.nodes().x[n].z(), w, kTol * w) << n << " elements";
+  }
+  const Scene sc = SmallFrame(false);
+  Model at_floor(sc), at_default(sc);
+  const StaticResult r = StaticSolver(floor_only).Solve(at_floor);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_EQ(r.load_steps, 1);
+  ASSERT_TRUE(StaticSolver().Solve(at_default).converged);
+  ExpectSameState(at_floor, at_default, sc, 1e-6);
 }
 
 TEST(StaticSolver, ElasticFrameMatchesDynamicRelaxation) {
