@@ -615,13 +615,9 @@ void Model::SaveState(Checkpoint& cp) const {
     cp.PutBytes("model/plastic/service_sign", StateType::kI8, m, 2, sign.data());
     cp.Put("model/plastic/damage", damage);
   }
-  // The accounts, the clock and what the protocol changes.
-  // plastic work, damping, removed, moment work, contact dissipated, time, global damping,
-  // load factor
-  const double scalars[8] = {plastic_work_,   dissipated_damping_, removed_energy_,
-                             moment_work_,    contact_dissipated_, time_,
-                             global_damping_, load_factor_};
-  cp.PutBytes("model/scalars", StateType::kF64, 8, 1, scalars);
+  ForEachCheckpointScalar(*this, [&cp](const char* name, const double& v) {
+    cp.PutScalar(std::string("model/scalar/") + name, v);
+  });
   contacts_.SaveState(cp);
 }
 
@@ -675,16 +671,18 @@ void Model::RestoreState(const Checkpoint& cp) {
       pending_failure_[e] = 0;
     }
   }
-  double scalars[8];
-  cp.GetBytes("model/scalars", StateType::kF64, 1, 8, nullptr, scalars);
-  plastic_work_ = scalars[0];
-  dissipated_damping_ = scalars[1];
-  removed_energy_ = scalars[2];
-  moment_work_ = scalars[3];
-  contact_dissipated_ = scalars[4];
-  time_ = scalars[5];
-  global_damping_ = scalars[6];
-  load_factor_ = scalars[7];
+  if (cp.Find("model/scalars") != nullptr) {
+    // The layout before the named scalars: the same eight values in ForEachCheckpointScalar's
+    // order, one array (checkpoints of runs started by an older rubble resume as before).
+    double scalars[8];
+    cp.GetBytes("model/scalars", StateType::kF64, 1, 8, nullptr, scalars);
+    int k = 0;
+    ForEachCheckpointScalar(*this, [&](const char*, double& v) { v = scalars[k++]; });
+  } else {
+    ForEachCheckpointScalar(*this, [&cp](const char* name, double& v) {
+      v = cp.GetScalar<double>(std::string("model/scalar/") + name);
+    });
+  }
   // Failed elements carry no load into the node gather; the element list is rebuilt.
   for (std::int64_t e = 0; e < m; ++e) {
     if (!intact_[e]) element_loads_[e] = BeamLoads{};

@@ -413,6 +413,41 @@ TEST(SimulationState, RestoredSpringFrictionCopyStepsAlike) {
   RestoredCopyStepsAlike("verlet", 2.5, 200, {"contact.friction=\"spring\""});
 }
 
+// The energy accounts, the clock, the damping and the load factor are stored by name
+// ("model/scalar/NAME"); a checkpoint of the former layout (one array "model/scalars" of the
+// eight in order) restores to the same state.
+TEST(SimulationState, ScalarsByNameAndTheFormerLayoutRestoreAlike) {
+  const Scene scene = LoadScene(
+      ScenePath(), {"frame.cells=[2,1,1]", "frame.n_column=3", "frame.n_beam=3", "frame.beta=0.2"});
+  Simulation a(scene, 1);
+  a.model().set_global_damping(7.5);
+  a.Advance(300);
+  Checkpoint named;
+  a.SaveState(named);
+  const char* names[] = {"plastic_work",   "dissipated_damping", "removed_energy",
+                         "moment_work",    "contact_dissipated", "time",
+                         "global_damping", "load_factor"};
+  Checkpoint former = named;
+  double scalars[8];
+  for (int k = 0; k < 8; ++k) {
+    const std::string name = std::string("model/scalar/") + names[k];
+    ASSERT_NE(named.Find(name), nullptr) << name;
+    scalars[k] = named.GetScalar<double>(name);
+    std::erase_if(former.arrays, [&](const StateArray& a) { return a.name == name; });
+  }
+  EXPECT_EQ(scalars[5], a.time());
+  EXPECT_EQ(scalars[6], 7.5);
+  EXPECT_GT(scalars[1], 0);  // damping dissipated something
+  former.PutBytes("model/scalars", StateType::kF64, 8, 1, scalars);
+  for (const Checkpoint* cp : {&named, &former}) {
+    Simulation b(scene, 1);
+    b.RestoreState(*cp);
+    Checkpoint got;
+    b.SaveState(got);
+    ExpectSameState(named, got, cp == &named ? "named" : "former layout");
+  }
+}
+
 // ---- refusals ------------------------------------------------------------------------------
 
 std::string Bytes(const fs::path& p) { return ReadText(p); }

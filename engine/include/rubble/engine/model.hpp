@@ -178,6 +178,20 @@ class Model {
   // checkpoint does not fit it.
   void SaveState(Checkpoint& cp) const;
   void RestoreState(const Checkpoint& cp);
+  // The checkpointed scalars, each under "model/scalar/NAME": the energy accounts, the clock
+  // and what the protocol changes. The one list SaveState and RestoreState share: a new
+  // account is one line here.
+  template <class Self, class F>
+  static void ForEachCheckpointScalar(Self& self, F&& f) {
+    f("plastic_work", self.plastic_work_);
+    f("dissipated_damping", self.dissipated_damping_);
+    f("removed_energy", self.removed_energy_);
+    f("moment_work", self.moment_work_);
+    f("contact_dissipated", self.contact_dissipated_);
+    f("time", self.time_);
+    f("global_damping", self.global_damping_);
+    f("load_factor", self.load_factor_);
+  }
   // Contacts between spheres and with the ground (contact.hpp).
   const ContactModel& contacts() const { return contacts_; }
   // Sphere pairs per batch of the contact law's lanes (ContactModel::SetPairLanes: the speed,
