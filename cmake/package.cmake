@@ -35,6 +35,6 @@ list(JOIN _deps ", " CPACK_DEBIAN_PACKAGE_DEPENDS)
 # (find_package(rubble)) needs the headers of the libraries' public interface.
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "ffmpeg")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS
-  "cmake, g++, libeigen3-dev, libboost-dev, libvtk9-dev, libosmesa6-dev")
+  "cmake, g++, libeigen3-dev, libvtk9-dev, libosmesa6-dev")
 set(CPACK_GENERATOR DEB)
 include(CPack)
