@@ -15,27 +15,6 @@ std::optional<E> ParseName(std::string_view s, const std::array<E, N>& values) {
   return std::nullopt;
 }
 
-constexpr std::array kRunStatuses{RunStatus::kRunning, RunStatus::kCompleted,
-                                  RunStatus::kInterrupted, RunStatus::kFailed};
-constexpr std::array kEndPhases{
-    EndPhase::kTEnd,    EndPhase::kRest,           EndPhase::kQuiet,         EndPhase::kEquilibrium,
-    EndPhase::kFailure, EndPhase::kServiceFailure, EndPhase::kNoEquilibrium, EndPhase::kYield,
-    EndPhase::kBlowUp,  EndPhase::kInterrupted,    EndPhase::kWriteError};
-constexpr std::array kServiceStatuses{ServiceStatus::kNone,         ServiceStatus::kIntact,
-                                      ServiceStatus::kPlasticised,  ServiceStatus::kFailed,
-                                      ServiceStatus::kNotConverged, ServiceStatus::kNotChecked,
-                                      ServiceStatus::kUndetermined};
-constexpr std::array kCollapseClasses{CollapseClass::kUnknown, CollapseClass::kNone,
-                                      CollapseClass::kPartial, CollapseClass::kTotal};
-constexpr std::array kFailureCauses{FailureCause::kIntact, FailureCause::kTension,
-                                    FailureCause::kCompression, FailureCause::kRotation,
-                                    FailureCause::kRemoved};
-constexpr std::array kMemberKinds{MemberKind::kNone, MemberKind::kColumn, MemberKind::kBeam,
-                                  MemberKind::kSlab};
-constexpr std::array kStabilityModes{StabilityMode::kNone,           StabilityMode::kTranslational,
-                                     StabilityMode::kRotational,     StabilityMode::kContact,
-                                     StabilityMode::kContactDamping, StabilityMode::kGlobalDamping};
-
 }  // namespace
 
 const char* ToString(RunStatus s) {

@@ -4,6 +4,7 @@
 // analysis, render and the apps compare these enums, never the words.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string_view>
@@ -90,5 +91,28 @@ enum class StabilityMode {
 };
 const char* ToString(StabilityMode m);
 std::optional<StabilityMode> ParseStabilityMode(std::string_view s);
+
+// Every value of each enum, in declaration order: what Parse* search and what lists the
+// words (the Python module's rubble.words).
+inline constexpr std::array kRunStatuses{RunStatus::kRunning, RunStatus::kCompleted,
+                                         RunStatus::kInterrupted, RunStatus::kFailed};
+inline constexpr std::array kEndPhases{
+    EndPhase::kTEnd,    EndPhase::kRest,           EndPhase::kQuiet,         EndPhase::kEquilibrium,
+    EndPhase::kFailure, EndPhase::kServiceFailure, EndPhase::kNoEquilibrium, EndPhase::kYield,
+    EndPhase::kBlowUp,  EndPhase::kInterrupted,    EndPhase::kWriteError};
+inline constexpr std::array kServiceStatuses{
+    ServiceStatus::kNone,        ServiceStatus::kIntact,       ServiceStatus::kPlasticised,
+    ServiceStatus::kFailed,      ServiceStatus::kNotConverged, ServiceStatus::kNotChecked,
+    ServiceStatus::kUndetermined};
+inline constexpr std::array kCollapseClasses{CollapseClass::kUnknown, CollapseClass::kNone,
+                                             CollapseClass::kPartial, CollapseClass::kTotal};
+inline constexpr std::array kFailureCauses{FailureCause::kIntact, FailureCause::kTension,
+                                           FailureCause::kCompression, FailureCause::kRotation,
+                                           FailureCause::kRemoved};
+inline constexpr std::array kMemberKinds{MemberKind::kNone, MemberKind::kColumn, MemberKind::kBeam,
+                                         MemberKind::kSlab};
+inline constexpr std::array kStabilityModes{
+    StabilityMode::kNone,    StabilityMode::kTranslational,  StabilityMode::kRotational,
+    StabilityMode::kContact, StabilityMode::kContactDamping, StabilityMode::kGlobalDamping};
 
 }  // namespace rubble
