@@ -11,6 +11,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -21,6 +22,7 @@
 #include <vector>
 
 #include "rubble/analysis/report.hpp"
+#include "rubble/engine/outcomes.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/scene_io.hpp"
@@ -233,9 +235,11 @@ struct PyRunWriter {
   }
 };
 
-std::string AnalyzeJson(const std::string& path, std::int64_t frame, bool history,
+// `rubble analyze`'s report of a run file as its JSON text (`json`) or its fragment list's
+// CSV (`--csv`), with the CLI's options.
+std::string AnalyzeText(const std::string& path, std::int64_t frame, bool history,
                         std::optional<double> drop_threshold, std::optional<double> rest_speed,
-                        std::optional<double> ground_tolerance, int bins_per_decade) {
+                        std::optional<double> ground_tolerance, int bins_per_decade, bool json) {
   analysis::AnalyzeOptions options;
   options.frame = frame;
   options.history = history;
@@ -246,8 +250,30 @@ std::string AnalyzeJson(const std::string& path, std::int64_t frame, bool histor
   py::gil_scoped_release release;
   const analysis::AnalysisReport report = analysis::AnalyzeRun(path, options);
   std::ostringstream out;
-  analysis::WriteReportJson(report, out);
+  if (json) {
+    analysis::WriteReportJson(report, out);
+  } else {
+    analysis::WriteFragmentsCsv(report, out);
+  }
   return out.str();
+}
+
+// The words of an enum (outcomes.hpp's ToString of every value), empty ones left out.
+template <typename E, std::size_t N>
+py::tuple Words(const std::array<E, N>& values) {
+  py::list out;
+  for (const E v : values) {
+    const std::string w = ToString(v);
+    if (!w.empty()) out.append(w);
+  }
+  return py::tuple(out);
+}
+// {code: word} of an enum stored as a code in run files (failure_cause, member_kind).
+template <typename E, std::size_t N>
+py::dict CodeWords(const std::array<E, N>& values) {
+  py::dict out;
+  for (const E v : values) out[py::int_(static_cast<int>(v))] = ToString(v);
+  return out;
 }
 
 }  // namespace
@@ -509,9 +535,37 @@ PYBIND11_MODULE(_rubble, m) {
               for (std::size_t k = 0; k < e.size(); ++k) r(k) = e[k].*field;
               d[name] = a;
             }
+            py::array_t<double> total(static_cast<py::ssize_t>(e.size()));
+            auto r = total.mutable_unchecked<1>();
+            for (std::size_t k = 0; k < e.size(); ++k) r(k) = e[k].Total();
+            d["total"] = total;
             return d;
           },
-          "Every frame's energies [J], one array per term")
+          "Every frame's energies [J], one array per term and their total, as /energy/*")
+      // The plastic law's final /elements/failure_cause (codes: rubble.words["failure_cause"]);
+      // None for files of the elastic law.
+      .def_property_readonly("failure_cause",
+                             [](const PyRunFile& f) -> py::object {
+                               if (!f.get().HasFailureCause()) return py::none();
+                               const std::vector<std::int8_t> c = f.get().ReadFailureCause();
+                               return py::array_t<std::int8_t>(static_cast<py::ssize_t>(c.size()),
+                                                               c.data());
+                             })
+      // The frame generator's classification of the elements (/elements/member_kind, codes as
+      // rubble.words["member_kind"], and /elements/storey); None for explicit scenes.
+      .def_property_readonly("element_kind",
+                             [](const PyRunFile& f) -> py::object {
+                               const RunStatic& s = f.get().Static();
+                               if (!s.has_frame) return py::none();
+                               return VectorView(s.element_kind, py::none(), false).attr("copy")();
+                             })
+      .def_property_readonly(
+          "element_storey",
+          [](const PyRunFile& f) -> py::object {
+            const RunStatic& s = f.get().Static();
+            if (!s.has_frame) return py::none();
+            return VectorView(s.element_storey, py::none(), false).attr("copy")();
+          })
       // The static part: copies (the reader's buffers go with close()).
       .def_property_readonly("num_nodes",
                              [](const PyRunFile& f) { return f.get().Static().NumNodes(); })
@@ -589,7 +643,15 @@ PYBIND11_MODULE(_rubble, m) {
         w.writer.reset();
       });
 
-  m.def("_analyze_json", &AnalyzeJson, "path"_a, "frame"_a = -1, "history"_a = true,
+  m.def("_analyze_text", &AnalyzeText, "path"_a, "frame"_a = -1, "history"_a = true,
         "drop_threshold"_a = py::none(), "rest_speed"_a = py::none(),
-        "ground_tolerance"_a = py::none(), "bins_per_decade"_a = 5);
+        "ground_tolerance"_a = py::none(), "bins_per_decade"_a = 5, "json"_a = true);
+
+  // The words the engine writes for its outcomes and codes (outcomes.hpp), for the tables'
+  // categorical columns (rubble/tables.py) and for looking codes up.
+  m.attr("_words") = py::dict(
+      "run_status"_a = Words(kRunStatuses), "end_phase"_a = Words(kEndPhases),
+      "service_status"_a = Words(kServiceStatuses), "collapse_class"_a = Words(kCollapseClasses),
+      "stability_mode"_a = Words(kStabilityModes), "failure_cause"_a = CodeWords(kFailureCauses),
+      "member_kind"_a = CodeWords(kMemberKinds));
 }

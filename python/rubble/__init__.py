@@ -120,6 +120,6 @@ def analyze(path, frame=-1, history=True, drop_threshold=None, rest_speed=None,
     """The analysis of a run file at `frame` (negative: from the end), as `rubble analyze
     --json` writes it (docs/analysis.md, "JSON report"), parsed into a dict. history=False
     analyses the one frame only (no DR(t), no mechanisms), like --no-history."""
-    text = _rubble._analyze_json(str(path), frame, history, drop_threshold, rest_speed,
-                                 ground_tolerance, bins_per_decade)
+    text = _rubble._analyze_text(str(path), frame, history, drop_threshold, rest_speed,
+                                 ground_tolerance, bins_per_decade, True)
     return _json.loads(text)
