@@ -11,6 +11,7 @@ The engine, run files and analysis of the C++ toolkit (docs/python.md):
     sim.run("out.h5")                # what `rubble run` does, with the scene's [protocol]
     with rubble.RunFile("out.h5") as run:
         last = run[-1]               # dict: time, positions, velocities, ... as numpy arrays
+        table = run.series_frame()   # DR(t), failures, energies per frame: a pandas DataFrame
     report = rubble.analyze("out.h5")  # the JSON report of `rubble analyze --json`, as a dict
 """
 
@@ -43,7 +44,6 @@ except ImportError:
 
 from ._rubble import (  # noqa: F401  (re-exported)
     InputError,
-    RunFile,
     RunWriter,
     Scene,
     Simulation,
@@ -52,6 +52,16 @@ from ._rubble import (  # noqa: F401  (re-exported)
     run_file_format_version,
 )
 from . import _rubble
+# RunFile: the engine's reader with its DataFrames (pandas optional); the other tables.
+from .tables import (  # noqa: F401  (re-exported)
+    RunFile,
+    dr_frame,
+    fragments_frame,
+    mass_distribution_frame,
+    read_table,
+    sweep_table,
+    words,
+)
 
 __all__ = [
     "InputError",
@@ -62,10 +72,16 @@ __all__ = [
     "WriteError",
     "__version__",
     "analyze",
+    "dr_frame",
+    "fragments_frame",
     "load_scene",
+    "mass_distribution_frame",
     "parse_scene",
+    "read_table",
     "run_file_format_version",
+    "sweep_table",
     "toml_value",
+    "words",
 ]
 
 
