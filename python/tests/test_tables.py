@@ -1,7 +1,7 @@
 """The tables for pandas (python/rubble/tables.py, docs/python.md "Tables for pandas"): the
 DataFrames of a run file against h5py's reading of the same file, of the analysis against its
-report, the CSV reader against tables of known cells and a real sweep's table.json. Tests that
-need pandas are skipped without it."""
+report, the CSV reader against tables of known cells and a real sweep's table.json, and
+examples/analysis.py. Tests that need pandas or matplotlib are skipped without them."""
 
 import json
 import math
@@ -264,3 +264,23 @@ def test_without_pandas_one_line_names_the_package():
     assert r.stdout.startswith("rubble.read_table needs pandas, which ")
     assert "python3-pandas" in r.stdout
 
+
+def test_analysis_example_writes_its_plots(demo_run, pd, tmp_path):
+    """examples/analysis.py on the short demo run and a sweep table: the tables printed, the
+    four PNG files written."""
+    pytest.importorskip("matplotlib", reason="python3-matplotlib is not installed")
+    path, _ = demo_run
+    (tmp_path / "table.csv").write_text(KNOWN_TABLE)
+    out = tmp_path / "plots"
+    r = subprocess.run([sys.executable, str(EXAMPLES / "analysis.py"), str(path), "--out",
+                        str(out), "--sweep", str(tmp_path / "table.csv")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with rubble.RunFile(path) as run:
+        frames, gone = len(run), len(run.failures_frame())
+    assert f"{frames} frames" in r.stdout and f"{gone} elements gone" in r.stdout
+    assert "removed" in r.stdout and "fragments; heaviest" in r.stdout
+    assert "4 points" in r.stdout
+    for name in ("dr.png", "energies.png", "mass_distribution.png", "sweep_dr.png"):
+        data = (out / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000, name
