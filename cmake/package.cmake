@@ -34,7 +34,11 @@ list(JOIN _deps ", " CPACK_DEBIAN_PACKAGE_DEPENDS)
 # Movies (rubble render --movie) pipe into ffmpeg; building against the package
 # (find_package(rubble)) needs the headers of the libraries' public interface.
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "ffmpeg")
-set(CPACK_DEBIAN_PACKAGE_SUGGESTS
-  "cmake, g++, libeigen3-dev, libboost-dev, libvtk9-dev, libosmesa6-dev")
+set(_suggests cmake g++ libeigen3-dev libboost-dev libvtk9-dev libosmesa6-dev)
+if(RUBBLE_PYTHON)
+  # The module's tables for pandas and the examples' plots (docs/python.md).
+  list(APPEND _suggests python3-pandas python3-matplotlib)
+endif()
+list(JOIN _suggests ", " CPACK_DEBIAN_PACKAGE_SUGGESTS)
 set(CPACK_GENERATOR DEB)
 include(CPack)

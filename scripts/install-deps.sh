@@ -13,7 +13,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libxdmf-dev
   ffmpeg python3 python3-h5py python3-numpy
-  python3-dev pybind11-dev python3-pytest python3-meshio
+  python3-dev pybind11-dev python3-pytest python3-meshio python3-pandas python3-matplotlib
   # The instrumented tree of the sanitize and fuzz checks (docs/RELIABILITY.md 7): clang with
   # its sanitizer and libFuzzer runtimes and its OpenMP library.
   clang-14 libclang-rt-14-dev libomp-14-dev
