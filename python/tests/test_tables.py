@@ -173,12 +173,13 @@ def test_fragments_frame_equals_the_cli_csv(demo_run, pd, tmp_path):
 
 # A table in rubble's CSV format (csv.hpp) with every kind of cell: NaN as an empty cell,
 # infinities, flags with and without missing cells, the engine's words ("none" among them: a
-# word, not a missing value), a word the engine does not know, a quoted text with a comma.
+# word, not a missing value), a word the engine does not know, a quoted text with a comma, a
+# text that pandas would take for a missing value by default ("NA").
 KNOWN_TABLE = """\
 id,frame.alpha,frame.beta,status,service_status,end_phase,equilibrium_converged,collapse_class,robust,dr,failed,ml_exponent,energy_closure,error
 p000,0.6,0,completed,intact,rest,true,total,true,1,120,1.75,0.0125,
 p001,0.8,0,completed,plasticised,quiet,false,partial,,0.5,40,,inf,
-p002,1,0,completed,intact,t_end,true,none,false,0,0,,-inf,
+p002,1,0,completed,intact,t_end,true,none,false,0,0,,-inf,NA
 p003,1.2,0,"failed: blow-up, dt too large",not converged,future-phase,true,unknown,,,,,,"one, two"
 """
 
@@ -211,8 +212,8 @@ def test_read_table_known_cells(pd, tmp_path):
     assert df["service_status"].dtype == "category"
     # Text: as written (quotes undone), a missing cell NaN.
     assert df.loc["p003", "status"] == "failed: blow-up, dt too large"
-    assert df["error"].isna().tolist() == [True, True, True, False]
-    assert df.loc["p003", "error"] == "one, two"
+    assert df["error"].isna().tolist() == [True, True, False, False]
+    assert df.loc["p002", "error"] == "NA" and df.loc["p003", "error"] == "one, two"
     # A table without ids keeps its row numbers; read_table indexes by any column.
     (tmp_path / "boundaries.csv").write_text("beta,alpha_u_I,alpha_u_I_low,alpha_u_I_high\n"
                                              "0,0.41,0.4,0.42\n0.2,,0.3,\n")
