@@ -149,14 +149,16 @@ py::dict Run(PySimulation& self, const py::object& output_arg, std::optional<dou
   }
   if (interrupted) throw py::error_already_set();
   auto number = [](double v) { return std::isfinite(v) ? py::object(py::float_(v)) : py::none(); };
+  py::list removal_times;  // one per removal group
+  for (double t : r.removal_times) removal_times.append(number(t));
   return py::dict(
       "status"_a = r.status, "exit_code"_a = r.exit_code, "steps"_a = r.steps,
       "frames"_a = r.frames, "wall_s"_a = r.wall_s, "time"_a = r.time,
       "end_phase"_a = ToString(r.end_phase), "service_status"_a = ToString(r.service_status),
       "equilibrium_converged"_a = r.equilibrium_converged,
       "equilibrium_time"_a = number(r.equilibrium_time), "removal_time"_a = number(r.removal_time),
-      "failed_elements"_a = r.failed_elements, "peak_kinetic_energy"_a = r.peak_kinetic_energy,
-      "output"_a = output);
+      "removal_times"_a = removal_times, "failed_elements"_a = r.failed_elements,
+      "peak_kinetic_energy"_a = r.peak_kinetic_energy, "output"_a = output);
 }
 
 // A run file opened for reading; close() releases the HDF5 file.

@@ -1,6 +1,7 @@
 // `rubble run SCENE.toml -o OUT.h5`: simulate a scene and write its run file.
 #include <omp.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cmath>
@@ -272,13 +273,25 @@ int RunScene(const RunArgs& a, Scene& scene) {
   if (sim.protocol().enabled) {
     // A run stopped while equilibrating has neither time (its service status says so): no
     // "nan" in the line.
-    char equilibrium[96] = "", removal[64] = "no column removed";
+    char equilibrium[96] = "", removal[96] = "no column removed";
     if (std::isfinite(result.equilibrium_time)) {
       std::snprintf(equilibrium, sizeof equilibrium, " (equilibrium %s at t = %.4g s)",
                     result.equilibrium_converged ? "reached" : "NOT reached by relax_t_max",
                     result.equilibrium_time);
     }
-    if (std::isfinite(result.removal_time)) {
+    const std::size_t groups = result.removal_times.size();
+    const std::size_t removed = static_cast<std::size_t>(
+        std::count_if(result.removal_times.begin(), result.removal_times.end(),
+                      [](double t) { return std::isfinite(t); }));
+    if (!sim.protocol().sequence.empty()) {
+      std::snprintf(removal, sizeof removal, "%zu of %zu removal groups removed%s", removed, groups,
+                    removed > 0 ? " from t = " : "");
+      if (removed > 0) {
+        std::snprintf(removal + std::strlen(removal), sizeof removal - std::strlen(removal),
+                      "%.4g s to %.4g s", result.removal_times.front(),
+                      result.removal_times[removed - 1]);
+      }
+    } else if (std::isfinite(result.removal_time)) {
       std::snprintf(removal, sizeof removal, "columns removed at t = %.4g s", result.removal_time);
     }
     std::fprintf(stderr, "rubble: service load: %s%s; %s; %zu elements failed; run ended by: %s\n",
@@ -300,6 +313,8 @@ int RunScene(const RunArgs& a, Scene& scene) {
       return 1;
     }
     auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+    nlohmann::json removal_times = nlohmann::json::array();  // one per removal group
+    for (double t : result.removal_times) removal_times.push_back(number(t));
     const nlohmann::ordered_json summary = {
         {"status", result.status},
         {"end_phase", ToString(result.end_phase)},
@@ -307,6 +322,7 @@ int RunScene(const RunArgs& a, Scene& scene) {
         {"equilibrium_converged", result.equilibrium_converged},
         {"equilibrium_time", number(result.equilibrium_time)},
         {"removal_time", number(result.removal_time)},
+        {"removal_times", removal_times},
         {"failed_elements", result.failed_elements},
         {"peak_kinetic_energy", number(result.peak_kinetic_energy)},
         {"exit_code", result.exit_code},

@@ -330,6 +330,20 @@ void CheckColumnQuery(const Scene& scene, int i, int j, int storey) {
   }
 }
 
+// A beam span or slab panel query: a frame, and (i, j, storey) in [0, ni) x [0, nj) x [1, nz].
+void CheckFloorQuery(const Scene& scene, const char* what, int i, int j, int storey, int ni,
+                     int nj) {
+  if (!scene.frame) {
+    Fail(scene.source_path, what, "", "the scene was not made by the frame generator");
+  }
+  const FrameParams& p = *scene.frame;
+  if (i < 0 || i >= ni || j < 0 || j >= nj || storey < 1 || storey > p.storeys) {
+    Fail(scene.source_path, what, IntList({i, j, storey}),
+         "outside the frame (i in 0.." + std::to_string(ni - 1) + ", j in 0.." +
+             std::to_string(nj - 1) + ", storey in 1.." + std::to_string(p.storeys) + ")");
+  }
+}
+
 bool OnColumnLine(const Vec3& x, const FrameParams& p, int i, int j) {
   const double tol = kLookupTolerance * p.L;
   return std::abs(x.x() - i * p.L) <= tol && std::abs(x.y() - j * p.L) <= tol;
@@ -354,6 +368,52 @@ std::vector<int> ColumnElements(const Scene& scene, int i, int j, int storey) {
   std::vector<int> result;
   result.reserve(found.size());
   for (const auto& f : found) result.push_back(f.second);
+  return result;
+}
+
+std::vector<int> BeamElements(const Scene& scene, const BeamRef& beam) {
+  const bool along_x = beam.axis == BeamRef::Axis::kX;
+  const FrameParams* f = scene.frame ? &*scene.frame : nullptr;
+  CheckFloorQuery(scene, along_x ? "beam x" : "beam y", beam.i, beam.j, beam.storey,
+                  f ? f->cells_x + (along_x ? 0 : 1) : 0, f ? f->cells_y + (along_x ? 1 : 0) : 0);
+  const FrameParams& p = *scene.frame;
+  const double tol = kLookupTolerance * p.L;
+  const int a = along_x ? 0 : 1, b = along_x ? 1 : 0;  // along the span, across it
+  const double start = (along_x ? beam.i : beam.j) * p.L, line = (along_x ? beam.j : beam.i) * p.L;
+  const auto on_span = [&](const Vec3& x) {
+    return std::abs(x[b] - line) <= tol && x[a] >= start - tol && x[a] <= start + p.L + tol;
+  };
+  std::vector<std::pair<double, int>> found;
+  for (std::size_t e = 0; e < scene.elements.size(); ++e) {
+    const ElementRecord& el = scene.elements[e];
+    if (el.kind != MemberKind::kBeam || el.storey != beam.storey) continue;
+    const Vec3& x0 = scene.nodes[el.n0].x;
+    const Vec3& x1 = scene.nodes[el.n1].x;
+    if (on_span(x0) && on_span(x1)) found.emplace_back(std::min(x0[a], x1[a]), static_cast<int>(e));
+  }
+  std::sort(found.begin(), found.end());
+  std::vector<int> result;
+  result.reserve(found.size());
+  for (const auto& item : found) result.push_back(item.second);
+  return result;
+}
+
+std::vector<int> PanelElements(const Scene& scene, const PanelRef& panel) {
+  const FrameParams* f = scene.frame ? &*scene.frame : nullptr;
+  CheckFloorQuery(scene, "slab", panel.i, panel.j, panel.storey, f ? f->cells_x : 0,
+                  f ? f->cells_y : 0);
+  const FrameParams& p = *scene.frame;
+  const double x0 = panel.i * p.L, y0 = panel.j * p.L;
+  std::vector<int> result;
+  for (std::size_t e = 0; e < scene.elements.size(); ++e) {
+    const ElementRecord& el = scene.elements[e];
+    if (el.kind != MemberKind::kSlab || el.storey != panel.storey) continue;
+    // A slab element lies inside one bay (its ends may be on the bay's beams): its midpoint.
+    const Vec3 mid = 0.5 * (scene.nodes[el.n0].x + scene.nodes[el.n1].x);
+    if (mid.x() > x0 && mid.x() < x0 + p.L && mid.y() > y0 && mid.y() < y0 + p.L) {
+      result.push_back(static_cast<int>(e));
+    }
+  }
   return result;
 }
 

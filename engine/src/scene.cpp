@@ -6,6 +6,8 @@
 #include <cmath>
 #include <utility>
 
+#include "rubble/engine/frame.hpp"
+
 namespace rubble {
 
 const char* ToString(IntegratorKind k) {
@@ -76,6 +78,39 @@ std::optional<Support> ParseSupport(std::string_view s) {
     if (s == ToString(k)) return k;
   }
   return std::nullopt;
+}
+
+void ForEachRemovalItem(const Scene& scene, const RemovalGroup& group,
+                        const std::function<void(std::string_view list, std::size_t k,
+                                                 const std::vector<int>&)>& item) {
+  for (std::size_t k = 0; k < group.columns.size(); ++k) {
+    const ColumnRef& c = group.columns[k];
+    item("columns", k, ColumnElements(scene, c.i, c.j, c.storey));
+  }
+  for (std::size_t k = 0; k < group.beams.size(); ++k) {
+    item("beams", k, BeamElements(scene, group.beams[k]));
+  }
+  for (std::size_t k = 0; k < group.slabs.size(); ++k) {
+    item("slabs", k, PanelElements(scene, group.slabs[k]));
+  }
+  std::vector<int> found;
+  for (std::size_t k = 0; k < group.elements.size(); ++k) {
+    const std::int64_t e = group.elements[k];
+    if (e < 0 || e >= static_cast<std::int64_t>(scene.elements.size())) {
+      throw InputError(InputErrorMessage(
+          scene.source_path, "protocol.sequence.elements", std::to_string(e),
+          "no such element (0 <= index < " + std::to_string(scene.elements.size()) + ")"));
+    }
+    found.assign(1, static_cast<int>(e));
+    item("elements", k, found);
+  }
+  for (std::size_t k = 0; k < group.tags.size(); ++k) {
+    found.clear();
+    for (std::size_t e = 0; e < scene.elements.size(); ++e) {
+      if (scene.elements[e].tag == group.tags[k]) found.push_back(static_cast<int>(e));
+    }
+    item("tags", k, found);
+  }
 }
 
 std::string InputErrorMessage(std::string_view file, std::string_view key, std::string_view value,

@@ -21,6 +21,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <unordered_map>
 #include <utility>
 #include <vector>
@@ -538,14 +539,200 @@ RemovalScenario ResolveRemovalScenario(const FrameParams& f, std::string_view na
   return out;
 }
 
-ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
-                             const std::optional<FrameParams>& frame) {
+// A column of `remove` or of a group's `columns`: [i, j, storey], a scenario name ("corner",
+// the ground storey) or { scenario = "corner", storey = 2 }, inside the frame.
+ColumnRef ReadColumnItem(const Reader& r, const toml::node& item, const std::string& ikey,
+                         const FrameParams& frame) {
+  ColumnRef c;
+  if (const auto* triple = item.as_array()) {
+    if (triple->size() != 3) r.Fail(ikey, item, "expected [i, j, storey]");
+    c = ColumnRef{r.IntValue(*triple->get(0), ikey), r.IntValue(*triple->get(1), ikey),
+                  r.IntValue(*triple->get(2), ikey)};
+  } else if (item.is_string() || item.is_table()) {
+    std::string name;
+    int storey = 1;
+    if (const auto* s = item.as_string()) {
+      name = s->get();
+    } else {
+      const toml::table& spec = *item.as_table();
+      r.CheckKeys(spec, ikey, {"scenario", "storey"});
+      name = r.RequiredString(spec, ikey, "scenario");
+      if (const toml::node* n = spec.get("storey")) storey = r.IntValue(*n, Join(ikey, "storey"));
+    }
+    const RemovalScenario resolved = ResolveRemovalScenario(frame, name, storey);
+    if (!resolved.refusal.empty()) r.Fail(ikey, item, resolved.refusal);
+    c = resolved.column;
+  } else {
+    r.Fail(ikey, item,
+           "expected [i, j, storey], a scenario name (\"corner\", \"long-side-middle\", "
+           "\"short-side-middle\", \"interior\") or { scenario = NAME, storey = S }");
+  }
+  if (c.i < 0 || c.i > frame.cells_x || c.j < 0 || c.j > frame.cells_y || c.storey < 1 ||
+      c.storey > frame.storeys) {
+    r.Fail(ikey, item,
+           "outside the frame (0 <= i <= " + std::to_string(frame.cells_x) +
+               ", 0 <= j <= " + std::to_string(frame.cells_y) +
+               ", 1 <= storey <= " + std::to_string(frame.storeys) + ")");
+  }
+  return c;
+}
+
+// A beam span { axis = "x" | "y", i, j, storey } or a slab panel { i, j, storey } of a group,
+// inside the frame (a span along x ends at column line i + 1, one along y at j + 1).
+template <typename Ref>
+Ref ReadFloorItem(const Reader& r, const toml::node& item, const std::string& ikey,
+                  const FrameParams& frame) {
+  constexpr bool kBeam = std::is_same_v<Ref, BeamRef>;
+  const auto* spec = item.as_table();
+  if (!spec) {
+    r.Fail(ikey, item,
+           kBeam ? "expected { axis = \"x\" or \"y\", i = I, j = J, storey = S }"
+                 : "expected { i = I, j = J, storey = S }");
+  }
+  if constexpr (kBeam) {
+    r.CheckKeys(*spec, ikey, {"axis", "i", "j", "storey"});
+  } else {
+    r.CheckKeys(*spec, ikey, {"i", "j", "storey"});
+  }
+  Ref ref;
+  int ni = frame.cells_x, nj = frame.cells_y;
+  if constexpr (kBeam) {
+    const std::string axis = r.RequiredString(*spec, ikey, "axis");
+    if (axis != "x" && axis != "y")
+      r.Fail(Join(ikey, "axis"), *spec->get("axis"), "expected \"x\" or \"y\"");
+    ref.axis = axis == "x" ? BeamRef::Axis::kX : BeamRef::Axis::kY;
+    (axis == "x" ? nj : ni) += 1;
+  }
+  for (const auto& [key, target] :
+       {std::pair<const char*, int*>{"i", &ref.i}, {"j", &ref.j}, {"storey", &ref.storey}}) {
+    const toml::node* n = spec->get(key);
+    if (!n) r.Fail(Join(ikey, key), kMissing, "missing required key");
+    *target = r.IntValue(*n, Join(ikey, key));
+  }
+  if (ref.i < 0 || ref.i >= ni || ref.j < 0 || ref.j >= nj || ref.storey < 1 ||
+      ref.storey > frame.storeys) {
+    r.Fail(ikey, item,
+           "outside the frame (0 <= i <= " + std::to_string(ni - 1) + ", 0 <= j <= " +
+               std::to_string(nj - 1) + ", 1 <= storey <= " + std::to_string(frame.storeys) + ")");
+  }
+  return ref;
+}
+
+// [[protocol.sequence]]: removal groups by strictly increasing time, each with at least one
+// item, each item matching at least one element and no element in two items (of any group).
+std::vector<RemovalGroup> ReadSequence(const Reader& r, const toml::node& node,
+                                       const Scene& scene) {
+  const std::string key = "protocol.sequence";
+  const auto* list = node.as_array();
+  if (!list || list->empty() || !list->is_array_of_tables()) {
+    r.Fail(key, node,
+           "expected one or more [[protocol.sequence]] tables (time = T and columns, beams, "
+           "slabs, elements or tags)");
+  }
+  const std::optional<FrameParams>& frame = scene.frame;
+  std::vector<RemovalGroup> groups;
+  std::unordered_map<int, std::string> removed_by;  // element -> the item that removes it
+  for (std::size_t k = 0; k < list->size(); ++k) {
+    const toml::table& t = *list->get(k)->as_table();
+    const std::string gkey = Item(key, k);
+    r.CheckKeys(t, gkey, {"time", "columns", "beams", "slabs", "elements", "tags"});
+    RemovalGroup g;
+    g.time = r.RequiredNumber(t, gkey, "time", Range::kNonNegative);
+    if (k > 0 && !(g.time > groups.back().time)) {
+      r.Fail(Join(gkey, "time"), *t.get("time"),
+             "must be later than " + Item(key, k - 1) + ".time = " +
+                 FormatNumber(groups.back().time) + " (groups at one time are one group)");
+    }
+    // The list `name` of the group: an array, of frame items only in a [frame] scene.
+    const auto items = [&](const char* name, bool frame_only) -> const toml::array* {
+      const toml::node* n = t.get(name);
+      if (!n) return nullptr;
+      const auto* a = n->as_array();
+      if (!a) {
+        r.Fail(Join(gkey, name), *n,
+               std::string("expected an array, e.g. ") + name + " = [" + Render(*n) + "]");
+      }
+      if (frame_only && !frame) {
+        r.Fail(Join(gkey, name), *n,
+               std::string(name) + " need a [frame] scene (explicit scenes: elements or tags)");
+      }
+      return a;
+    };
+    if (const toml::array* a = items("columns", true)) {
+      for (std::size_t m = 0; m < a->size(); ++m) {
+        g.columns.push_back(ReadColumnItem(r, *a->get(m), Item(Join(gkey, "columns"), m), *frame));
+      }
+    }
+    if (const toml::array* a = items("beams", true)) {
+      for (std::size_t m = 0; m < a->size(); ++m) {
+        g.beams.push_back(
+            ReadFloorItem<BeamRef>(r, *a->get(m), Item(Join(gkey, "beams"), m), *frame));
+      }
+    }
+    if (const toml::array* a = items("slabs", true)) {
+      for (std::size_t m = 0; m < a->size(); ++m) {
+        g.slabs.push_back(
+            ReadFloorItem<PanelRef>(r, *a->get(m), Item(Join(gkey, "slabs"), m), *frame));
+      }
+    }
+    if (const toml::array* a = items("elements", false)) {
+      for (std::size_t m = 0; m < a->size(); ++m) {
+        const std::string ikey = Item(Join(gkey, "elements"), m);
+        const std::int64_t e = r.IntegerValue(*a->get(m), ikey);
+        if (e < 0 || e >= static_cast<std::int64_t>(scene.elements.size())) {
+          r.Fail(ikey, *a->get(m),
+                 "no such element (the scene has " + std::to_string(scene.elements.size()) +
+                     ", indices 0 to " + std::to_string(scene.elements.size()) +
+                     " - 1 in the order of [[element]])");
+        }
+        g.elements.push_back(e);
+      }
+    }
+    if (const toml::array* a = items("tags", false)) {
+      for (std::size_t m = 0; m < a->size(); ++m) {
+        const std::string ikey = Item(Join(gkey, "tags"), m);
+        const auto* s = a->get(m)->as_string();
+        if (!s || s->get().empty()) r.Fail(ikey, *a->get(m), "expected a tag name (a string)");
+        g.tags.push_back(s->get());
+      }
+    }
+    if (g.columns.empty() && g.beams.empty() && g.slabs.empty() && g.elements.empty() &&
+        g.tags.empty()) {
+      r.Fail(gkey, t, "removes nothing: give columns, beams, slabs, elements or tags");
+    }
+    ForEachRemovalItem(
+        scene, g, [&](std::string_view name, std::size_t m, const std::vector<int>& found) {
+          const std::string ikey = Item(Join(gkey, name), m);
+          const toml::node& value = *t.get(name)->as_array()->get(m);
+          if (found.empty()) {
+            r.Fail(ikey, value,
+                   name == "tags" ? (frame ? "no element has this tag (a [frame] scene has "
+                                             "no tags)"
+                                           : "no [[element]] has this tag")
+                                  : "no element there");
+          }
+          for (int e : found) {
+            const auto [it, first] = removed_by.emplace(e, ikey);
+            if (!first) {
+              r.Fail(ikey, value,
+                     "element " + std::to_string(e) + " is also removed by " + it->second +
+                         " (each element in one group, once)");
+            }
+          }
+        });
+    groups.push_back(std::move(g));
+  }
+  return groups;
+}
+
+ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t, const Scene& scene) {
   const std::string path = "protocol";
+  const std::optional<FrameParams>& frame = scene.frame;
   r.CheckKeys(t, path,
               {"equilibrate", "equilibrium", "relax_damping", "relax_t_max", "rest_kinetic_energy",
-               "rest_duration", "remove", "removal_delay", "stop_at_rest", "rest_relative",
-               "perturbation", "seed", "static_fallback", "stop_at_equilibrium", "stop_at_failure",
-               "quiet_duration", "quiet_margin", "static_stop_at_yield"});
+               "rest_duration", "remove", "removal_delay", "sequence", "stop_at_rest",
+               "rest_relative", "perturbation", "seed", "static_fallback", "stop_at_equilibrium",
+               "stop_at_failure", "quiet_duration", "quiet_margin", "static_stop_at_yield"});
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
@@ -572,7 +759,15 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
   if (const auto b = r.Bool(t, path, "static_stop_at_yield")) p.static_stop_at_yield = *b;
   if (const auto b = r.Bool(t, path, "stop_at_equilibrium")) p.stop_at_equilibrium = *b;
   if (const auto b = r.Bool(t, path, "stop_at_failure")) p.stop_at_failure = *b;
-  if (const toml::node* node = t.get("remove")) {
+  if (const toml::node* sequence = t.get("sequence")) {
+    for (const char* single : {"remove", "removal_delay"}) {
+      if (const toml::node* n = t.get(single)) {
+        r.Fail(Join(path, single), *n,
+               "[[protocol.sequence]] replaces remove and removal_delay: give one or the other");
+      }
+    }
+    p.sequence = ReadSequence(r, *sequence, scene);
+  } else if (const toml::node* node = t.get("remove")) {
     const std::string key = Join(path, "remove");
     const auto* list = node->as_array();
     if (!list && node->is_string()) {
@@ -587,40 +782,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t,
     for (std::size_t k = 0; k < list->size(); ++k) {
       const toml::node& item = *list->get(k);
       const std::string ikey = Item(key, k);
-      ColumnRef c;
-      if (const auto* triple = item.as_array()) {
-        if (triple->size() != 3) r.Fail(ikey, item, "expected [i, j, storey]");
-        c = ColumnRef{r.IntValue(*triple->get(0), ikey), r.IntValue(*triple->get(1), ikey),
-                      r.IntValue(*triple->get(2), ikey)};
-      } else if (item.is_string() || item.is_table()) {
-        // A named scenario: "corner" (ground storey) or { scenario = "corner", storey = 2 }.
-        std::string name;
-        int storey = 1;
-        if (const auto* s = item.as_string()) {
-          name = s->get();
-        } else {
-          const toml::table& spec = *item.as_table();
-          r.CheckKeys(spec, ikey, {"scenario", "storey"});
-          name = r.RequiredString(spec, ikey, "scenario");
-          if (const toml::node* n = spec.get("storey")) {
-            storey = r.IntValue(*n, Join(ikey, "storey"));
-          }
-        }
-        const RemovalScenario resolved = ResolveRemovalScenario(*frame, name, storey);
-        if (!resolved.refusal.empty()) r.Fail(ikey, item, resolved.refusal);
-        c = resolved.column;
-      } else {
-        r.Fail(ikey, item,
-               "expected [i, j, storey], a scenario name (\"corner\", \"long-side-middle\", "
-               "\"short-side-middle\", \"interior\") or { scenario = NAME, storey = S }");
-      }
-      if (c.i < 0 || c.i > frame->cells_x || c.j < 0 || c.j > frame->cells_y || c.storey < 1 ||
-          c.storey > frame->storeys) {
-        r.Fail(ikey, item,
-               "outside the frame (0 <= i <= " + std::to_string(frame->cells_x) +
-                   ", 0 <= j <= " + std::to_string(frame->cells_y) +
-                   ", 1 <= storey <= " + std::to_string(frame->storeys) + ")");
-      }
+      const ColumnRef c = ReadColumnItem(r, item, ikey, *frame);
       for (std::size_t m = 0; m < p.remove.size(); ++m) {
         const ColumnRef& o = p.remove[m];
         if (o.i == c.i && o.j == c.j && o.storey == c.storey) {
@@ -896,7 +1058,7 @@ void ReadElements(const Reader& r, const toml::array& list,
   for (std::size_t k = 0; k < list.size(); ++k) {
     const toml::table& t = *list.get(k)->as_table();
     const std::string path = Item("element", k);
-    r.CheckKeys(t, path, {"nodes", "material", "section", "kind"});
+    r.CheckKeys(t, path, {"nodes", "material", "section", "kind", "tag"});
     ElementRecord e;
     const std::string nodes_key = Join(path, "nodes");
     const toml::node* nodes = t.get("nodes");
@@ -921,6 +1083,10 @@ void ReadElements(const Reader& r, const toml::array& list,
         r.Fail(Join(path, "kind"), *t.get("kind"), "expected \"column\", \"beam\" or \"slab\"");
       }
       e.kind = *member;
+    }
+    if (const auto tag = r.String(t, path, "tag")) {
+      if (tag->empty()) r.Fail(Join(path, "tag"), "\"\"", "must not be empty");
+      e.tag = *tag;
     }
     scene.elements.push_back(e);
   }
@@ -1057,7 +1223,7 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
     scene.plasticity = ReadPlasticity(r, *t, scene.frame);
   }
   if (const toml::table* t = r.Table(root, "", "protocol")) {
-    scene.protocol = ReadProtocol(r, *t, scene.frame);
+    scene.protocol = ReadProtocol(r, *t, scene);
   }
   scene.contact = ReadContact(r, r.Table(root, "", "contact"), scene);
   return scene;

@@ -54,7 +54,7 @@ Simulation::Simulation(const Scene& scene, int threads)
   CheckRunIsMeaningful(scene.source_path);
   integrator_->Initialize(*model_, dt_);
   protocol_ = scene.protocol;
-  if (protocol_.enabled) {
+  if (protocol_.enabled && protocol_.sequence.empty()) {
     for (const ColumnRef& c : protocol_.remove) {
       const std::vector<int> elements = ColumnElements(scene, c.i, c.j, c.storey);
       if (elements.empty()) {
@@ -63,6 +63,26 @@ Simulation::Simulation(const Scene& scene, int threads)
                          std::to_string(c.storey) + "]': no column there");
       }
       removal_elements_.insert(removal_elements_.end(), elements.begin(), elements.end());
+    }
+    removal_group_end_.push_back(removal_elements_.size());
+    removal_group_time_.push_back(protocol_.removal_delay);
+  } else if (protocol_.enabled) {
+    // The scene reader refused items that match nothing and elements in two items.
+    for (std::size_t k = 0; k < protocol_.sequence.size(); ++k) {
+      ForEachRemovalItem(
+          scene, protocol_.sequence[k],
+          [&](std::string_view list, std::size_t m, const std::vector<int>& found) {
+            if (found.empty()) {
+              throw InputError(InputErrorMessage(scene.source_path,
+                                                 "protocol.sequence[" + std::to_string(k) + "]." +
+                                                     std::string(list) + "[" + std::to_string(m) +
+                                                     "]",
+                                                 "", "matches no element"));
+            }
+            removal_elements_.insert(removal_elements_.end(), found.begin(), found.end());
+          });
+      removal_group_end_.push_back(removal_elements_.size());
+      removal_group_time_.push_back(protocol_.sequence[k].time);
     }
   }
 }
@@ -128,9 +148,22 @@ void Simulation::CheckRunIsMeaningful(const std::string& file) const {
   }
 }
 
+void Simulation::RemoveGroup(std::size_t k) {
+  const std::size_t begin = k == 0 ? 0 : removal_group_end_[k - 1];
+  for (std::size_t n = begin; n < removal_group_end_[k]; ++n) {
+    model_->RemoveElement(removal_elements_[n], time_, FailureCause::kRemoved);
+  }
+  AfterRemoval(k == 0);
+}
+
 void Simulation::RemoveColumns() {
   for (int e : removal_elements_) model_->RemoveElement(e, time_, FailureCause::kRemoved);
-  if (protocol_.perturbation > 0) {
+  AfterRemoval(true);
+}
+
+// The perturbation of the first removal, and the integrator's restart after any.
+void Simulation::AfterRemoval(bool first_removal) {
+  if (first_removal && protocol_.perturbation > 0) {
     // Isotropic directions by rejection from the unit ball (the same draws for a seed and a
     // standard library, whatever the thread count).
     std::mt19937_64 rng(static_cast<std::uint64_t>(protocol_.seed));
@@ -341,7 +374,7 @@ class QuietDetector {
 // ---- The protocol's phases (docs/model.md, "Protocol") ----------------------------------------
 //
 //   equilibrate --equilibrium--> wait --removal--> collapse --rest, quiet, failure--> end
-//        \--service failure--> end
+//        \--service failure--> end                    ^--removal (a sequence's later groups)
 //
 // An equilibrium ends the run with stop_at_equilibrium, a rest with stop_at_rest, a failure
 // with stop_at_failure, quiet with quiet_duration > 0. Without equilibrate the run starts waiting;
@@ -354,17 +387,21 @@ enum class PhaseEvent {
   kNone,
   kEquilibrium,     // equilibrate: at rest, or relax_t_max reached (or the static solve)
   kServiceFailure,  // equilibrate: an element failed under the service load
-  kRemoval,         // wait: removal_delay after the equilibrium
-  kFailure,         // collapse: an element failed after the removal (stop_at_failure)
-  kRest,            // collapse: at rest (stop_at_rest)
-  kQuiet,           // collapse: quiet (quiet_duration)
+  kRemoval,         // wait, collapse: a removal group's time after the equilibrium
+  kFailure,         // collapse: an element failed after the last removal (stop_at_failure)
+  kRest,            // collapse: at rest after the last removal (stop_at_rest)
+  kQuiet,           // collapse: quiet after the last removal (quiet_duration)
 };
 
 // The protocol's own state between checks.
 struct ProtocolState {
   Phase phase = Phase::kRun;
-  double removal_at = 0;              // [s] when the columns go (wait phase)
-  std::size_t events_at_removal = 0;  // failure events (removals included) after the removal
+  double removal_at = 0;              // [s] when the next removal group goes
+  std::size_t events_at_removal = 0;  // failure events (removals included) after the last removal
+  // Removal groups (Simulation::NumRemovalGroups), those removed, and the time their times
+  // count from (the equilibrium, or the start without equilibration).
+  std::size_t groups = 0, next_group = 0;
+  double removal_base = 0;
 };
 
 // What a check between batches of steps sees.
@@ -398,6 +435,11 @@ Transition NextPhase(const ProtocolState& st, const ProtocolOptions& proto, cons
       if (c.t >= st.removal_at - 0.5 * dt) return {PhaseEvent::kRemoval, Phase::kCollapse, false};
       break;
     case Phase::kCollapse:
+      // A removal sequence's later groups at their times; the ends only after the last one.
+      if (st.next_group < st.groups) {
+        if (c.t >= st.removal_at - 0.5 * dt) return {PhaseEvent::kRemoval, st.phase, false};
+        break;
+      }
       if (proto.stop_at_failure && c.failures > st.events_at_removal) {
         return {PhaseEvent::kFailure, st.phase, true};
       }
@@ -446,6 +488,13 @@ struct LoopState {
   std::array<double, kEnergyFields.size()> energy_start{};  // run/energy_start
 };
 
+// Removal groups go in order: those removed have a finite time, the first ones.
+std::size_t RemovedGroups(const std::vector<double>& times) {
+  std::size_t k = 0;
+  while (k < times.size() && std::isfinite(times[k])) ++k;
+  return k;
+}
+
 void PutLoopState(Checkpoint& cp, const LoopState& l) {
   cp.PutBytes("run/counters", StateType::kI64, l.counters.size(), 1, l.counters.data());
   cp.PutBytes("run/values", StateType::kF64, l.values.size(), 1, l.values.data());
@@ -490,6 +539,25 @@ void CheckRunCheckpoint(const Checkpoint& cp, const Simulation& sim, const RunCo
       l.counters[1] > cp.step || l.counters[2] <= cp.step) {
     throw InputError("the checkpoint's run state is inconsistent (damaged?)");
   }
+  const std::size_t groups = sim.NumRemovalGroups();
+  if (const StateArray* a = cp.Find("run/removal_times")) {
+    if (a->rows != groups) {
+      throw InputError("the checkpoint is of a run with " + std::to_string(a->rows) +
+                       " removal group(s), this one has " + std::to_string(groups));
+    }
+    std::vector<double> times(groups);
+    cp.GetBytes("run/removal_times", StateType::kF64, 1, static_cast<std::int64_t>(groups), nullptr,
+                times.data());
+    const std::size_t removed = RemovedGroups(times);
+    const bool collapse = l.counters[0] == static_cast<std::int64_t>(Phase::kCollapse);
+    if ((removed > 0) != collapse || !cp.Find("run/removal_base")) {
+      throw InputError("the checkpoint's run state is inconsistent (damaged?)");
+    }
+  } else if (groups > 1) {
+    throw InputError(
+        "the checkpoint holds no removal sequence state (written by a rubble before "
+        "[[protocol.sequence]])");
+  }
 }
 
 namespace {
@@ -520,7 +588,7 @@ class RunLoop {
   void CheckProtocol(bool& frame_now);
   void Apply(const Transition& tr, double t, bool at_rest, bool& frame_now);
   void AtEquilibrium(double t, bool converged);
-  void RemoveColumns(double t);
+  void RemoveGroup(double t);
   void ServiceFailure(double t);
   // The energy budget watch (blow-up by slow growth).
   void EnergyBaseline();
@@ -601,6 +669,8 @@ RunLoop::RunLoop(Simulation& sim, RunWriter* writer, const RunControl& control)
       quiet_(proto_.quiet_duration, proto_.quiet_margin),
       collapse_damping_(sim.options().global_damping) {
   rest_.Reset(sim.time());
+  protocol_.groups = sim.NumRemovalGroups();
+  result_.removal_times.assign(protocol_.groups, std::numeric_limits<double>::quiet_NaN());
   result_.status = "completed";
   result_.end_phase = EndPhase::kTEnd;
 }
@@ -671,8 +741,19 @@ void RunLoop::ReportProgress() {
 // ---- The start ---------------------------------------------------------------------------------
 
 void RunLoop::Resume() {
-  CheckRunCheckpoint(*control_.resume, sim_, control_);
-  RestoreLoop(GetLoopState(*control_.resume));
+  const Checkpoint& cp = *control_.resume;
+  CheckRunCheckpoint(cp, sim_, control_);
+  RestoreLoop(GetLoopState(cp));
+  if (cp.Find("run/removal_times")) {
+    cp.GetBytes("run/removal_times", StateType::kF64, 1,
+                static_cast<std::int64_t>(protocol_.groups), nullptr, result_.removal_times.data());
+    cp.GetBytes("run/removal_base", StateType::kF64, 1, 1, nullptr, &protocol_.removal_base);
+    protocol_.next_group = RemovedGroups(result_.removal_times);
+  } else if (protocol_.phase == Phase::kCollapse) {
+    // Written before removal sequences: one group, removed once the collapse began.
+    protocol_.next_group = 1;
+    result_.removal_times[0] = result_.removal_time;
+  }
   checkpoint_step_ = sim_.steps();  // that checkpoint is in the file
   result_.resumed_at_step = sim_.steps();
 }
@@ -680,7 +761,8 @@ void RunLoop::Resume() {
 void RunLoop::StartProtocol() {
   if (!proto_.equilibrate) {
     protocol_.phase = Phase::kWaitRemoval;
-    protocol_.removal_at = sim_.time() + proto_.removal_delay;
+    protocol_.removal_base = sim_.time();
+    protocol_.removal_at = sim_.time() + sim_.RemovalGroupTime(0);
     result_.service_status = ServiceStatus::kNotChecked;
     return;
   }
@@ -733,10 +815,11 @@ void RunLoop::SolveStaticEquilibrium() {
     sim_.integrator().Restart(model_);  // the history from the equilibrium
     Apply(Transition{PhaseEvent::kEquilibrium, Phase::kWaitRemoval, proto_.stop_at_equilibrium}, t,
           true, frame_now);
-    // The removal too, when due at once; nothing else can end a phase yet.
-    if (!stop_) {
+    // The removals too, those due at once; nothing else can end a phase yet.
+    while (!stop_) {
       const Transition tr = NextPhase(protocol_, proto_, PhaseCheck{t, false, 0}, dt_);
-      if (tr.event == PhaseEvent::kRemoval) Apply(tr, t, false, frame_now);
+      if (tr.event != PhaseEvent::kRemoval) break;
+      Apply(tr, t, false, frame_now);
     }
   }
 }
@@ -753,7 +836,8 @@ void RunLoop::CheckProtocol(bool& frame_now) {
                quiet_.Update(t, kinetic, model_.MaxFailureIndex(), model_.failures().size(),
                              model_.plastic_work());
   // A phase's events until none fires: an equilibrium may be followed by the removal at the
-  // same check (removal_delay = 0). A phase just begun has seen no state yet (not at rest).
+  // same check (removal_delay = 0), a removal by the next group's. A phase just begun has seen
+  // no state yet (not at rest).
   for (;;) {
     const Transition tr =
         NextPhase(protocol_, proto_, PhaseCheck{t, at_rest, model_.failures().size(), quiet}, dt_);
@@ -779,7 +863,7 @@ void RunLoop::Apply(const Transition& tr, double t, bool at_rest, bool& frame_no
       break;
     case PhaseEvent::kRemoval:
       if (!frame_now) WriteFrame();  // the state just before the removal
-      RemoveColumns(t);
+      RemoveGroup(t);
       break;
     case PhaseEvent::kFailure:
       result_.end_phase = EndPhase::kFailure;
@@ -805,14 +889,21 @@ void RunLoop::AtEquilibrium(double t, bool converged) {
       model_.NumPlasticised() > 0 ? ServiceStatus::kPlasticised : ServiceStatus::kIntact;
   RecordProtocol();
   model_.RecordServiceMoments();
-  protocol_.removal_at = t + proto_.removal_delay;
+  protocol_.removal_base = t;
+  protocol_.removal_at = t + sim_.RemovalGroupTime(0);
   if (proto_.stop_at_equilibrium) result_.end_phase = EndPhase::kEquilibrium;
 }
 
-void RunLoop::RemoveColumns(double t) {
-  sim_.RemoveColumns();
+// The next removal group at time t. The collapse's detectors count from the last one.
+void RunLoop::RemoveGroup(double t) {
+  const std::size_t k = protocol_.next_group++;
+  sim_.RemoveGroup(k);
   protocol_.events_at_removal = model_.failures().size();
-  result_.removal_time = t;
+  result_.removal_times[k] = t;
+  if (k == 0) result_.removal_time = t;
+  if (protocol_.next_group < protocol_.groups) {
+    protocol_.removal_at = protocol_.removal_base + sim_.RemovalGroupTime(protocol_.next_group);
+  }
   collapse_rest_.Reset(t);
   quiet_.Reset(t, model_.failures().size(), model_.plastic_work());
   SetAttribute("phase", "collapse");
@@ -903,6 +994,11 @@ void RunLoop::RecordProtocol() {
   SetAttribute("equilibrium_converged", result_.equilibrium_converged ? 1.0 : 0.0);
   SetAttribute("equilibrium_time", result_.equilibrium_time);
   SetAttribute("removal_time", result_.removal_time);
+  if (!proto_.sequence.empty()) {
+    for (std::size_t k = 0; k < result_.removal_times.size(); ++k) {
+      SetAttribute(("removal_time_" + std::to_string(k)).c_str(), result_.removal_times[k]);
+    }
+  }
   SetAttribute("plasticised_elements", static_cast<double>(model_.NumPlasticised()));
 }
 
@@ -968,6 +1064,11 @@ void RunLoop::WriteCheckpoint(std::int64_t frames) {
   sim_.SaveState(checkpoint_);
   checkpoint_.frames = frames;
   PutLoopState(checkpoint_, SaveLoop(frames));
+  if (protocol_.groups > 0) {
+    checkpoint_.PutBytes("run/removal_times", StateType::kF64, protocol_.groups, 1,
+                         result_.removal_times.data());
+    checkpoint_.PutBytes("run/removal_base", StateType::kF64, 1, 1, &protocol_.removal_base);
+  }
   try {
     writer_->WriteCheckpoint(checkpoint_);
     ++result_.checkpoints;

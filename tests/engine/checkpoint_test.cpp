@@ -14,13 +14,17 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -301,6 +305,94 @@ TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
   }
   const Exit done = RunRubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "1.5"), dir);
   ASSERT_EQ(done.code, 0) << done.err;
+  ExpectSameRun(ref, cut);
+}
+
+// A removal sequence stopped between its groups (at the end of a chunk of steps, after the
+// first group, before the second) and resumed in process: the run of one never stopped, bit
+// for bit, and the checkpoint says which groups went.
+TEST(Resume, SequenceStoppedBetweenGroupsContinuesBitForBit) {
+  const ScopedDir scoped;
+  const std::string ref = scoped.File("ref.h5"), cut = scoped.File("cut.h5");
+  const Scene scene = ParseScene(R"(
+[simulation]
+t_end = 0.8
+integrator = "verlet"
+dt_safety = 1.6
+output_interval = 0.01
+[plasticity]
+[protocol]
+relax_damping = 40.0
+relax_t_max = 0.3
+[[protocol.sequence]]
+time = 0.0
+columns = [[0, 0, 2]]
+[[protocol.sequence]]
+time = 0.15
+columns = [[1, 0, 2], [0, 1, 2]]
+[contact]
+[frame]
+cells = [2, 2, 2]
+n_column = 3
+n_beam = 3
+alpha = 0.6
+beta = 0.2
+)",
+                                 "seq.toml");
+  RunControl control;
+  control.t_end = scene.simulation.t_end;
+  control.output_interval = scene.simulation.output_interval;
+  const auto run = [&](const std::string& path, const RunControl& c, const Checkpoint* from) {
+    Simulation sim(scene, 1);
+    if (from) {
+      sim.RestoreState(*from);
+      CheckRunCheckpoint(*from, sim, c);
+    }
+    RunStatic st;
+    sim.FillRunStatic(st);
+    const auto writer =
+        from ? std::make_unique<RunWriter>(path, st, *from) : std::make_unique<RunWriter>(path, st);
+    const RunResult r = RunSimulation(sim, writer.get(), c);
+    writer->Close(r.status);
+    return r;
+  };
+  const RunResult want = run(ref, control, nullptr);
+  ASSERT_EQ(want.exit_code, 0) << want.status;
+  ASSERT_EQ(want.removal_times.size(), 2u);
+  ASSERT_TRUE(std::isfinite(want.removal_times[1])) << "the second group never went";
+
+  std::atomic<bool> stop{false};
+  RunControl c = control;
+  c.stop = &stop;
+  c.progress_interval_s = 0;  // a callback after every chunk of steps
+  const double stop_at = want.removal_times[0] + 0.07;
+  c.progress = [&](const RunProgress& p) {
+    if (p.time >= stop_at) stop.store(true);
+  };
+  const RunResult stopped = run(cut, c, nullptr);
+  ASSERT_EQ(stopped.end_phase, EndPhase::kInterrupted) << stopped.status;
+  EXPECT_EQ(stopped.removal_times[0], want.removal_times[0]);
+  EXPECT_TRUE(std::isnan(stopped.removal_times[1]));
+  std::optional<Checkpoint> cp;
+  {
+    RunReader reader(cut);
+    cp = reader.ReadCheckpoint();
+  }
+  ASSERT_TRUE(cp);
+  EXPECT_GT(cp->time, want.removal_times[0]);
+  EXPECT_LT(cp->time, want.removal_times[1]);
+  double times[2] = {0, 0};
+  cp->GetBytes("run/removal_times", StateType::kF64, 1, 2, nullptr, times);
+  EXPECT_EQ(times[0], want.removal_times[0]);
+  EXPECT_TRUE(std::isnan(times[1]));
+
+  RunControl resume = control;
+  resume.resume = &*cp;
+  const RunResult got = run(cut, resume, &*cp);
+  ASSERT_EQ(got.exit_code, 0) << got.status;
+  EXPECT_EQ(got.removal_times, want.removal_times);
+  EXPECT_EQ(got.end_phase, want.end_phase);
+  EXPECT_EQ(got.failed_elements, want.failed_elements);
   ExpectSameRun(ref, cut);
 }
 

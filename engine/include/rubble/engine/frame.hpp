@@ -52,6 +52,13 @@ void GenerateFrame(const FrameParams& params, Scene& scene);
 // or (i, j, storey) is outside it.
 std::vector<int> ColumnElements(const Scene& scene, int i, int j, int storey);
 
+// Element indices of a principal beam span (BeamRef: floor `storey` in 1..nz; along x,
+// 0 <= i < nx and 0 <= j <= ny; along y, 0 <= i <= nx and 0 <= j < ny), in order along it, and
+// of a slab panel (PanelRef: 0 <= i < nx, 0 <= j < ny), by index. Found by kind, storey and
+// position like ColumnElements; InputError outside the frame or without one.
+std::vector<int> BeamElements(const Scene& scene, const BeamRef& beam);
+std::vector<int> PanelElements(const Scene& scene, const PanelRef& panel);
+
 // Node indices of the same column segment, bottom to top, both end joints included (n_c + 1
 // nodes); the interior ones are [1, size - 1). Found by kind and position like ColumnElements.
 std::vector<int> ColumnNodes(const Scene& scene, int i, int j, int storey);

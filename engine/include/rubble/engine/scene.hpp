@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <stdexcept>
@@ -118,6 +119,7 @@ struct ElementRecord {
   std::int32_t section = 0;     // index into Scene::sections
   MemberKind kind = MemberKind::kNone;
   std::int32_t storey = -1;
+  std::string tag;  // [[element]] tag: a name for removal groups ([[protocol.sequence]] tags)
 };
 
 struct LoadRecord {
@@ -176,6 +178,31 @@ struct ColumnRef {
   int i = 0, j = 0, storey = 1;
 };
 
+// A principal beam span of a frame's floor `storey` (z = storey H): from column line (i, j) to
+// (i + 1, j) along x, or to (i, j + 1) along y.
+struct BeamRef {
+  enum class Axis { kX, kY } axis = Axis::kX;
+  int i = 0, j = 0, storey = 1;
+};
+
+// A slab panel of a frame's floor `storey`: the slab elements of the bay x in (i L, (i + 1) L),
+// y in (j L, (j + 1) L).
+struct PanelRef {
+  int i = 0, j = 0, storey = 1;
+};
+
+// One group of a timed removal sequence ([[protocol.sequence]]): elements removed together,
+// `time` after the service equilibrium (after t = 0 without equilibration). Its items resolve
+// to element indices with ForEachRemovalItem.
+struct RemovalGroup {
+  double time = 0.0;                   // [s]
+  std::vector<ColumnRef> columns;      // frame column segments
+  std::vector<BeamRef> beams;          // frame beam spans
+  std::vector<PanelRef> slabs;         // frame slab panels
+  std::vector<std::int64_t> elements;  // element indices (the order of [[element]], from 0)
+  std::vector<std::string> tags;       // every element of each [[element]] tag
+};
+
 // The simulation protocol (paper Sec. "Simulating Progressive Collapse"): (i) equilibrate the
 // intact structure under its service load (a static solve, or damped dynamic relaxation),
 // (ii) remove columns, (iii) run until at rest or t_end.
@@ -212,7 +239,10 @@ struct ProtocolOptions {
   std::int64_t seed = 1;
   std::vector<ColumnRef> remove;  // default: central column of the y = 0 facade, storey 1
   double removal_delay = 0.0;     // [s] after the equilibrium
-  bool stop_at_rest = true;       // end the collapse phase once at rest
+  // A timed removal sequence instead of `remove` at `removal_delay` (the scene reader refuses
+  // both at once): groups by increasing time, each element in one group at most.
+  std::vector<RemovalGroup> sequence;
+  bool stop_at_rest = true;  // end the collapse phase once at rest
   // Runs that decide a boundary (`rubble sweep`): end once the service equilibrium is reached
   // (end_phase "equilibrium"), or at the first element failure after the removal
   // (end_phase "failure").
@@ -278,6 +308,16 @@ struct Scene {
   std::vector<ElementRecord> elements;
   std::vector<LoadRecord> loads;
 };
+
+// The items of a removal group and their elements, in the group's order: columns (each bottom
+// to top), beams (along their axis), slab panels, element indices, tags (the last three by
+// element index): item(list, k, elements) for item k of list "columns", "beams", "slabs",
+// "elements" or "tags". An item that matches nothing gives no elements; an item outside the
+// frame or the element range throws InputError (the scene reader refuses both with the
+// item's key). The one resolution of removals: the reader's checks and Simulation's lists.
+void ForEachRemovalItem(
+    const Scene& scene, const RemovalGroup& group,
+    const std::function<void(std::string_view list, std::size_t k, const std::vector<int>&)>& item);
 
 // ---- Helpers shared by the scene parser, the frame generator and other input readers ----
 

@@ -46,8 +46,19 @@ class Simulation {
   const ProtocolOptions& protocol() const { return protocol_; }
   // The checks of the constructor (its comment); `file` names the scene in messages.
   void CheckRunIsMeaningful(const std::string& file) const;
-  // Removes the protocol's columns (their elements, cause "removed") at the current time.
+  // The protocol's removal groups, resolved to elements at construction: the groups of
+  // [[protocol.sequence]], or one group of the `remove` columns at `removal_delay`; none
+  // without a [protocol].
+  std::size_t NumRemovalGroups() const { return removal_group_time_.size(); }
+  // Group k's time [s] after the equilibrium (the sequence's `time`, or removal_delay).
+  double RemovalGroupTime(std::size_t k) const { return removal_group_time_[k]; }
+  // Removes group k's elements (cause "removed"; an element that failed already stays as it
+  // is) at the current time; the first group also perturbs the velocities
+  // (protocol.perturbation). The integrator restarts from the new state.
+  void RemoveGroup(std::size_t k);
+  // Removes every group at once (the first one's perturbation included).
   void RemoveColumns();
+  // Every group's elements, in group order.
   const std::vector<int>& removal_elements() const { return removal_elements_; }
 
   // Advances n steps. Allocation-free.
@@ -67,6 +78,8 @@ class Simulation {
   void RestoreState(const Checkpoint& cp);
 
  private:
+  void AfterRemoval(bool first_removal);
+
   SimulationOptions options_;
   std::unique_ptr<Model> model_;
   std::unique_ptr<Integrator> integrator_;
@@ -76,6 +89,8 @@ class Simulation {
   std::string scene_text_, scene_path_;
   ProtocolOptions protocol_;
   std::vector<int> removal_elements_;
+  std::vector<std::size_t> removal_group_end_;  // group k: [end[k - 1], end[k]) of the above
+  std::vector<double> removal_group_time_;
 };
 
 struct RunProgress {
@@ -117,7 +132,9 @@ struct RunResult {
   ServiceStatus service_status = ServiceStatus::kNone;
   bool equilibrium_converged = false;
   double equilibrium_time = std::numeric_limits<double>::quiet_NaN();
-  double removal_time = std::numeric_limits<double>::quiet_NaN();
+  double removal_time = std::numeric_limits<double>::quiet_NaN();  // the first group's
+  // Each removal group's time (Simulation::NumRemovalGroups; NaN until removed).
+  std::vector<double> removal_times;
   std::size_t failed_elements = 0;  // failures, not counting removed columns
   double peak_kinetic_energy = 0;   // [J] largest kinetic energy after the removal (at checks)
   // The static solve, when the protocol equilibrated statically (not after a resume).
@@ -138,8 +155,9 @@ void CheckRunCheckpoint(const Checkpoint& cp, const Simulation& sim, const RunCo
 // the start (StaticSolver; without convergence the run ends, "no-equilibrium", exit code 1)
 // or by damped dynamic relaxation until at rest (kinetic energy below rest_kinetic_energy for
 // rest_duration) or relax_t_max; a failure then ends the run ("service-failure"); (ii) the
-// columns are removed after removal_delay;
-// (iii) the run goes on without the relaxation damping until at rest or t_end. The phases
+// columns are removed after removal_delay, or each group of a removal sequence at its time;
+// (iii) the run goes on without the relaxation damping until at rest (after the last group) or
+// t_end. The phases
 // are recorded as root attributes of the run file (docs/hdf5-schema.md). Checkpoints and
 // resumption: RunControl::checkpoint_interval_s and RunControl::resume.
 RunResult RunSimulation(Simulation& sim, RunWriter* writer, const RunControl& control);
