@@ -2,6 +2,7 @@
 // Used by `rubble analyze --plots DIR`.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <string>
 #include <utility>
@@ -38,5 +39,34 @@ struct PlotSpec {
 // Renders `spec` and writes it to `path` (PNG). Throws std::runtime_error on invalid input
 // (x and y of different lengths, size out of range, nothing plottable) or I/O failure.
 void WritePlotPng(const PlotSpec& spec, const std::string& path);
+
+// A plan-view heat map (vtkChartHistogram2D): non-negative values on square cells in a
+// sequential colour map, white for zero, with a colour bar and polylines drawn on top.
+struct HeatMapSpec {
+  std::string title, x_label = "x [m]", y_label = "y [m]";
+  std::string scale_label;            // the colour bar's title (the values' unit)
+  double origin_x = 0, origin_y = 0;  // corner of cell (0, 0)
+  double cell = 1;                    // side of the square cells
+  int nx = 0, ny = 0;
+  // nx * ny values, cell (i, j) at j * nx + i (rows along y from origin_y); finite, >= 0.
+  std::vector<double> values;
+  // Polylines in plot coordinates, drawn in black over the cells (e.g. a closed outline: the
+  // first point repeated at the end).
+  std::vector<std::vector<std::pair<double, double>>> lines = {};
+  // The longer side of the plot area in pixels; the other follows the cells' aspect (one metre
+  // is as long in x as in y), at least 120 pixels. The image adds margins for the axes, the
+  // title and the colour bar: it is (plot width + 260) x (plot height + 120) pixels, the plot
+  // area's lower left corner 90 pixels from the left and 70 from the bottom.
+  int plot_size = 640;
+};
+
+// The colour of `value` on the scale [0, max] that WriteHeatMapPng uses (white for 0, pale
+// yellow just above, through orange and red to dark red at max and beyond).
+std::array<unsigned char, 3> HeatMapColor(double value, double max);
+
+// Renders `spec` and writes it to `path` (PNG). Throws std::runtime_error on invalid input (no
+// cells, values of the wrong count, negative or not finite, cell not > 0, plot_size out of
+// 64..4096) or I/O failure.
+void WriteHeatMapPng(const HeatMapSpec& spec, const std::string& path);
 
 }  // namespace rubble::render
