@@ -40,5 +40,5 @@ print(c["classification"]["collapse"], "collapse, DR =", c["demolition"]["dr"])'
 
 echo "demo: done in $(($(date +%s) - start)) s: $collapse"
 echo "  movie:  $OUT_DIR/collapse.mp4"
-echo "  plots:  $OUT_DIR/plots/ (demolition_ratio.png, energy.png, mass_distribution.png)"
+echo "  plots:  $OUT_DIR/plots/ (demolition_ratio.png, energy.png, mass_distribution.png, debris_map.png)"
 echo "  report: $OUT_DIR/report.json (run summary: $OUT_DIR/run.json; run file: $OUT_DIR/demo.h5)"

@@ -32,7 +32,7 @@ std::string Fmt(double x, int digits = 4) {
 void AnalyzeOptions::Validate() const {
   std::string error;
   if (!fragments.IsValid(&error) || !demolition.IsValid(&error) || !power_law.IsValid(&error) ||
-      !mechanisms.IsValid(&error)) {
+      !mechanisms.IsValid(&error) || !debris.IsValid(&error)) {
     throw InputError("analyze: " + error);
   }
   if (bins_per_decade < 1 || bins_per_decade > 100) {
@@ -155,6 +155,9 @@ AnalysisReport AnalyzeRun(const std::string& path, const AnalyzeOptions& options
   r.classification = Classify(r.failures, r.dr_available ? r.dr.total : kNaN,
                               r.extras.service_status, r.extras.end_phase, r.extras.removal_time);
 
+  // Where the rubble lies.
+  r.debris = ComputeDebrisField(run, frame.position, r.fragments, options.debris);
+
   // Over time.
   r.energy = ComputeEnergyBudget(reader.Times(), reader.ReadEnergies());
   if (options.history) {
@@ -251,6 +254,7 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"tilt_max_drop", Number(r.options.mechanisms.tilt_max_drop)},
       {"tilt_angle", Number(r.options.mechanisms.tilt_angle)},
       {"exclude_removed_nodes", r.options.exclude_removed_nodes},
+      {"debris_cell", Number(r.options.debris.cell)},
   };
 
   const Json frame = {
@@ -331,6 +335,43 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"panels_per_storey", r.panels_per_storey},
       {"lost_per_storey", r.dr.lost_per_storey},
       {"dr_per_storey", Numbers(r.dr.per_storey)},
+  };
+
+  const DebrisField& d = r.debris;
+  const auto node_or_null = [](int node) { return node < 0 ? Json(nullptr) : Json(node); };
+  const Json debris = {
+      {"spheres", d.spheres},
+      {"mass_kg", Number(d.mass)},
+      {"total_mass_kg", Number(d.total_mass)},
+      {"footprint",
+       {{"basis", d.footprint.basis},
+        {"x_min_m", Number(d.footprint.x_min)},
+        {"y_min_m", Number(d.footprint.y_min)},
+        {"x_max_m", Number(d.footprint.x_max)},
+        {"y_max_m", Number(d.footprint.y_max)}}},
+      {"spheres_outside", d.spheres_outside},
+      {"mass_outside_kg", Number(d.mass_outside)},
+      {"mass_outside_fraction_of_total",
+       Number(d.total_mass > 0 ? d.mass_outside / d.total_mass : kNaN)},
+      {"mass_outside_fraction_of_debris", Number(d.mass > 0 ? d.mass_outside / d.mass : kNaN)},
+      {"max_distance_outside_m", Number(d.max_distance_outside)},
+      {"farthest_node", node_or_null(d.farthest_node)},
+      {"pile_height_m", Number(d.pile_height)},
+      {"pile_top_node", node_or_null(d.pile_top_node)},
+      {"rest_pile_height_m", Number(d.rest_pile_height)},
+      {"rest_pile_top_node", node_or_null(d.rest_pile_top_node)},
+      {"moving_fragments", d.moving_fragments},
+      {"moving_mass_kg", Number(d.moving_mass)},
+      {"grid",
+       {{"origin_x_m", Number(d.grid.origin_x)},
+        {"origin_y_m", Number(d.grid.origin_y)},
+        {"cell_m", Number(d.grid.cell)},
+        {"requested_cell_m", Number(d.requested_cell)},
+        {"nx", d.grid.nx},
+        {"ny", d.grid.ny},
+        {"layout", "row-major: value of cell (i, j) at index j * nx + i, j along y"},
+        {"max_mass_per_m2", Number(d.grid.MaxValue())},
+        {"mass_per_m2", Numbers(d.grid.mass_per_area)}}},
   };
 
   const FailureSummary& s = r.failures;
@@ -540,6 +581,7 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"fragments", fragments},
       {"mass_distribution", mass_distribution},
       {"demolition", demolition},
+      {"debris", debris},
       {"failures", failures},
       {"classification", classification},
       {"mechanisms", mechanisms},
@@ -598,6 +640,19 @@ std::string FormatSummary(const AnalysisReport& r) {
   } else {
     s << "n/a (the run has no slab panels)\n";
   }
+  const DebrisField& d = r.debris;
+  s << "  debris: " << d.spheres << " spheres, " << Fmt(d.mass) << " kg";
+  if (d.spheres > 0) {
+    s << "; outside the footprint " << Fmt(d.mass_outside) << " kg ("
+      << Fmt(d.total_mass > 0 ? 100 * d.mass_outside / d.total_mass : kNaN, 3)
+      << " % of M_tot), farthest " << Fmt(d.max_distance_outside, 3) << " m; pile height "
+      << Fmt(d.pile_height, 3) << " m";
+    if (d.moving_fragments > 0) {
+      s << "; " << d.moving_fragments << " fragments not at rest (" << Fmt(d.moving_mass)
+        << " kg; pile height at rest " << Fmt(d.rest_pile_height, 3) << " m)";
+    }
+  }
+  s << '\n';
   const Classification& c = r.classification;
   s << "  collapse: " << ToString(c.extent) << (c.robust ? " (no failure after removal)" : "")
     << "; intact under service: "

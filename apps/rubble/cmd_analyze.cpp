@@ -25,6 +25,7 @@ struct AnalyzeArgs {
   double rest_speed = analysis::FragmentOptions{}.rest_speed;
   double ground_tolerance = analysis::FragmentOptions{}.ground_tolerance;
   int bins_per_decade = 5;
+  double debris_cell = analysis::DebrisOptions{}.cell;
   bool no_history = false;
 };
 
@@ -117,6 +118,28 @@ void WritePlots(const analysis::AnalysisReport& r, const std::string& dir) {
     }
     render::WritePlotPng(en, (fs::path(dir) / "energy.png").string());
   }
+
+  // Debris field: mass per square metre in plan over the footprint's outline.
+  const analysis::DebrisField& d = r.debris;
+  render::HeatMapSpec map;
+  std::snprintf(label, sizeof label, "Debris, frame %lld: %.4g kg outside, farthest %.3g m",
+                static_cast<long long>(r.frame), d.mass_outside, d.max_distance_outside);
+  map.title = label;
+  std::snprintf(label, sizeof label, "kg/m^2 (%.3g m cells)", d.grid.cell);
+  map.scale_label = label;
+  map.origin_x = d.grid.origin_x;
+  map.origin_y = d.grid.origin_y;
+  map.cell = d.grid.cell;
+  map.nx = d.grid.nx;
+  map.ny = d.grid.ny;
+  map.values = d.grid.mass_per_area;
+  const analysis::Footprint& fp = d.footprint;
+  map.lines.push_back({{fp.x_min, fp.y_min},
+                       {fp.x_max, fp.y_min},
+                       {fp.x_max, fp.y_max},
+                       {fp.x_min, fp.y_max},
+                       {fp.x_min, fp.y_min}});
+  render::WriteHeatMapPng(map, (fs::path(dir) / "debris_map.png").string());
 }
 #endif
 
@@ -138,6 +161,8 @@ int Analyze(const AnalyzeArgs& a) {
     bad("--rest-speed", a.rest_speed, "must be finite and >= 0");
   if (!(std::isfinite(a.ground_tolerance) && a.ground_tolerance >= 0))
     bad("--ground-tolerance", a.ground_tolerance, "must be finite and >= 0");
+  if (!(std::isfinite(a.debris_cell) && a.debris_cell > 0))
+    bad("--debris-cell", a.debris_cell, "must be finite and > 0");
   if (a.drop_threshold != 0 && !(std::isfinite(a.drop_threshold) && a.drop_threshold > 0))
     bad("--drop-threshold", a.drop_threshold, "must be finite and > 0");
   // The outputs before the analysis (minutes on a large run): each one line if unusable.
@@ -150,6 +175,7 @@ int Analyze(const AnalyzeArgs& a) {
   options.fragments.rest_speed = a.rest_speed;
   options.fragments.ground_tolerance = a.ground_tolerance;
   options.bins_per_decade = a.bins_per_decade;
+  options.debris.cell = a.debris_cell;
   options.history = !a.no_history;
   const analysis::AnalysisReport report = analysis::AnalyzeRun(a.run_file, options);
 
@@ -182,7 +208,8 @@ void AddAnalyzeCommand(CLI::App& app, int& exit_code) {
   sub->add_option("--json", args->json, "Write the full report as JSON");
   sub->add_option("--csv", args->csv, "Write one CSV row per fragment");
   sub->add_option("--plots", args->plots,
-                  "Write mass_distribution.png, demolition_ratio.png and energy.png to DIR");
+                  "Write mass_distribution.png, demolition_ratio.png, energy.png and "
+                  "debris_map.png to DIR");
   sub->add_option("--drop-threshold", args->drop_threshold,
                   "Drop [m] beyond which a slab node counts as lost (default: H/6)")
       ->check(CLI::PositiveNumber);
@@ -195,6 +222,9 @@ void AddAnalyzeCommand(CLI::App& app, int& exit_code) {
       ->capture_default_str();
   sub->add_option("--bins-per-decade", args->bins_per_decade,
                   "Logarithmic bins per decade of the mass distribution")
+      ->capture_default_str();
+  sub->add_option("--debris-cell", args->debris_cell,
+                  "Cell size [m] of the debris map (mass per square metre in plan)")
       ->capture_default_str();
   sub->add_flag("--no-history", args->no_history,
                 "Analyse the one frame only (no DR(t), no mechanism detection)");

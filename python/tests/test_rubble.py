@@ -279,8 +279,8 @@ def test_analysis_dict_is_the_json_report(demo_run, tmp_path):
     path, _ = demo_run
     report = rubble.analyze(path)
     assert set(report) == {"format", "format_version", "run", "options", "frame", "fragments",
-                           "mass_distribution", "demolition", "failures", "classification",
-                           "mechanisms", "dr_history", "energy"}
+                           "mass_distribution", "demolition", "debris", "failures",
+                           "classification", "mechanisms", "dr_history", "energy"}
     assert report["format"] == "rubble-analysis"
     assert len(report["dr_history"]["time"]) == len(report["dr_history"]["dr"]) > 0
     assert report["run"]["path"] == str(path)

@@ -152,9 +152,9 @@ TEST(AnalyzeRun, JsonAndCsvHoldTheNumbers) {
   std::vector<std::string> keys;
   for (const auto& [key, value] : j.items()) keys.push_back(key);
   const std::vector<std::string> want{
-      "format",     "format_version",    "run",        "options",  "frame",
-      "fragments",  "mass_distribution", "demolition", "failures", "classification",
-      "mechanisms", "dr_history",        "energy"};
+      "format",         "format_version",    "run",        "options", "frame",
+      "fragments",      "mass_distribution", "demolition", "debris",  "failures",
+      "classification", "mechanisms",        "dr_history", "energy"};
   EXPECT_EQ(keys, want);
   // Non-finite numbers are null (JSON has no NaN): SceneB has too few fragments for a fit.
   EXPECT_FALSE(j.at("mass_distribution").at("ml_fit").at("valid").get<bool>());

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "rubble/analysis/components.hpp"
+#include "rubble/analysis/debris.hpp"
 #include "rubble/analysis/demolition.hpp"
 #include "rubble/analysis/energy.hpp"
 #include "rubble/analysis/failures.hpp"
@@ -28,6 +29,7 @@ struct AnalyzeOptions {
   PowerLawOptions power_law;
   int bins_per_decade = 5;  // log bins of p(m / M_tot)
   MechanismOptions mechanisms;
+  DebrisOptions debris;
   bool history = true;  // scan all frames for DR(t) and the mechanism detectors
   // Leave out nodes whose every element was removed by the damage protocol (the removed
   // column's interior spheres): they are neither structure nor rubble.
@@ -84,6 +86,7 @@ struct AnalysisReport {
   double panel_area = 0;  // [m^2], NaN without frame parameters
   FailureSummary failures;
   Classification classification;
+  DebrisField debris;  // the debris field at the analysed frame
 
   // Over all frames (when options.history)
   bool has_history = false;
