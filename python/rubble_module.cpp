@@ -241,7 +241,8 @@ struct PyRunWriter {
 // CSV (`--csv`), with the CLI's options.
 std::string AnalyzeText(const std::string& path, std::int64_t frame, bool history,
                         std::optional<double> drop_threshold, std::optional<double> rest_speed,
-                        std::optional<double> ground_tolerance, int bins_per_decade, bool json) {
+                        std::optional<double> ground_tolerance, int bins_per_decade, bool json,
+                        double debris_cell) {
   analysis::AnalyzeOptions options;
   options.frame = frame;
   options.history = history;
@@ -249,6 +250,7 @@ std::string AnalyzeText(const std::string& path, std::int64_t frame, bool histor
   if (rest_speed) options.fragments.rest_speed = *rest_speed;
   if (ground_tolerance) options.fragments.ground_tolerance = *ground_tolerance;
   options.bins_per_decade = bins_per_decade;
+  options.debris.cell = debris_cell;
   py::gil_scoped_release release;
   const analysis::AnalysisReport report = analysis::AnalyzeRun(path, options);
   std::ostringstream out;
@@ -647,7 +649,8 @@ PYBIND11_MODULE(_rubble, m) {
 
   m.def("_analyze_text", &AnalyzeText, "path"_a, "frame"_a = -1, "history"_a = true,
         "drop_threshold"_a = py::none(), "rest_speed"_a = py::none(),
-        "ground_tolerance"_a = py::none(), "bins_per_decade"_a = 5, "json"_a = true);
+        "ground_tolerance"_a = py::none(), "bins_per_decade"_a = 5, "json"_a = true,
+        "debris_cell"_a = analysis::DebrisOptions{}.cell);
 
   // The words the engine writes for its outcomes and codes (outcomes.hpp), for the tables'
   // categorical columns (rubble/tables.py) and for looking codes up.

@@ -132,10 +132,10 @@ def parse_scene(text, overrides=None, name="<string>"):
 
 
 def analyze(path, frame=-1, history=True, drop_threshold=None, rest_speed=None,
-            ground_tolerance=None, bins_per_decade=5):
+            ground_tolerance=None, bins_per_decade=5, debris_cell=0.5):
     """The analysis of a run file at `frame` (negative: from the end), as `rubble analyze
     --json` writes it (docs/analysis.md, "JSON report"), parsed into a dict. history=False
     analyses the one frame only (no DR(t), no mechanisms), like --no-history."""
     text = _rubble._analyze_text(str(path), frame, history, drop_threshold, rest_speed,
-                                 ground_tolerance, bins_per_decade, True)
+                                 ground_tolerance, bins_per_decade, True, debris_cell)
     return _json.loads(text)

@@ -285,6 +285,10 @@ def test_analysis_dict_is_the_json_report(demo_run, tmp_path):
     assert len(report["dr_history"]["time"]) == len(report["dr_history"]["dr"]) > 0
     assert report["run"]["path"] == str(path)
     assert rubble.analyze(path, frame=0, history=False)["frame"]["index"] == 0
+    assert report["debris"]["grid"]["cell_m"] == 0.5
+    assert rubble.analyze(path, history=False, debris_cell=2.0)["debris"]["grid"]["cell_m"] == 2.0
+    with pytest.raises(rubble.InputError):
+        rubble.analyze(path, debris_cell=0.0)
     binary = rubble_binary()
     if binary is None:
         pytest.skip("no rubble binary (RUBBLE_BINARY) to compare with")
