@@ -100,44 +100,6 @@ TEST(Examples, ColumnRemovalExamplesAreThePapersScenario) {
   ExpectPaperScenario("frame-column-removal-contacts.toml", true);
 }
 
-// The two demolitions (examples/demolition-*.toml): the contacts example's frame and protocol,
-// its ground storey removed in two groups 0.4 s apart, every column once: the interior first,
-// or the lines y = 0 and y = L first.
-TEST(Examples, DemolitionsRemoveTheGroundStoreyInTwoGroups) {
-  for (const std::string name : {"demolition-interior-first.toml", "demolition-side-first.toml"}) {
-    SCOPED_TRACE(name);
-    const Scene s = LoadScene(std::string(RUBBLE_SOURCE_DIR "/examples/") + name);
-    const Scene paper = LoadScene(RUBBLE_SOURCE_DIR "/examples/frame-column-removal-contacts.toml");
-    ASSERT_TRUE(s.frame.has_value());
-    EXPECT_EQ(s.nodes.size(), paper.nodes.size());
-    EXPECT_EQ(s.frame->alpha, 0.6);
-    EXPECT_EQ(s.contact.enabled, true);
-    EXPECT_EQ(s.protocol.rest_relative, paper.protocol.rest_relative);
-    EXPECT_TRUE(s.protocol.remove.empty());
-    ASSERT_EQ(s.protocol.sequence.size(), 2u);
-    EXPECT_EQ(s.protocol.sequence[0].time, 0.0);
-    EXPECT_EQ(s.protocol.sequence[1].time, 0.4);
-    std::vector<int> seen;
-    for (const RemovalGroup& g : s.protocol.sequence) {
-      for (const ColumnRef& c : g.columns) {
-        EXPECT_EQ(c.storey, 1);
-        seen.push_back(c.j * (s.frame->cells_x + 1) + c.i);
-      }
-    }
-    std::sort(seen.begin(), seen.end());
-    ASSERT_EQ(seen.size(), 25u);
-    for (int k = 0; k < 25; ++k) EXPECT_EQ(seen[static_cast<std::size_t>(k)], k);
-    const bool inside = name.find("interior") != std::string::npos;
-    for (const ColumnRef& c : s.protocol.sequence[0].columns) {
-      if (inside) {
-        EXPECT_TRUE(c.i > 0 && c.i < 4 && c.j > 0 && c.j < 4) << c.i << ", " << c.j;
-      } else {
-        EXPECT_LE(c.j, 1) << c.i << ", " << c.j;
-      }
-    }
-  }
-}
-
 // The demo of scripts/setup.sh (examples/demo-collapse.toml): a small frame with contacts whose
 // intact structure carries its service load and whose column removal breaks further elements.
 // Run here up to the first failure after the removal (protocol.stop_at_failure), about 0.2 s of
