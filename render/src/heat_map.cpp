@@ -155,21 +155,12 @@ void WriteHeatMapPng(const HeatMapSpec& spec, const std::string& path) {
     line->SetLegendVisibility(false);
   }
 
-  chart->SetTitle(spec.title);
-  detail::StyleText(chart->GetTitleProperties(), 18, true);
-  vtkAxis* x_axis = chart->GetAxis(vtkAxis::BOTTOM);
-  vtkAxis* y_axis = chart->GetAxis(vtkAxis::LEFT);
-  x_axis->SetTitle(spec.x_label);
-  y_axis->SetTitle(spec.y_label);
+  const auto [x_axis, y_axis] = detail::StyleChart(chart, spec.title, spec.x_label, spec.y_label);
   x_axis->SetBehavior(vtkAxis::FIXED);
   y_axis->SetBehavior(vtkAxis::FIXED);
   x_axis->SetRange(spec.origin_x, spec.origin_x + ex);
   y_axis->SetRange(spec.origin_y, spec.origin_y + ey);
-  for (vtkAxis* axis : {x_axis, y_axis}) {
-    detail::StyleText(axis->GetTitleProperties(), 15, true);
-    detail::StyleText(axis->GetLabelProperties(), 13);
-    axis->SetGridVisible(false);
-  }
+  for (vtkAxis* axis : {x_axis, y_axis}) axis->SetGridVisible(false);
 
   Image image;
   context.RenderTo(image);

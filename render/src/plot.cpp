@@ -67,18 +67,9 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
   renderer->AddActor(actor);
   scene->SetRenderer(renderer);
 
-  chart->SetTitle(spec.title);
-  detail::StyleText(chart->GetTitleProperties(), 18, true);
-  vtkAxis* x_axis = chart->GetAxis(vtkAxis::BOTTOM);
-  vtkAxis* y_axis = chart->GetAxis(vtkAxis::LEFT);
-  x_axis->SetTitle(spec.x_label);
-  y_axis->SetTitle(spec.y_label);
+  const auto [x_axis, y_axis] = detail::StyleChart(chart, spec.title, spec.x_label, spec.y_label);
   x_axis->SetLogScale(spec.log_x);
   y_axis->SetLogScale(spec.log_y);
-  for (vtkAxis* axis : {x_axis, y_axis}) {
-    detail::StyleText(axis->GetTitleProperties(), 15, true);
-    detail::StyleText(axis->GetLabelProperties(), 13);
-  }
   if (!spec.x_ticks.empty()) {
     vtkNew<vtkDoubleArray> positions;
     vtkNew<vtkStringArray> labels;
