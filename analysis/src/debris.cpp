@@ -98,6 +98,9 @@ DebrisField ComputeDebrisField(const RunStatic& run, const std::vector<Vec3>& po
         d.max_distance_outside = distance;
         d.farthest_node = static_cast<int>(i);
       }
+      for (std::size_t k = 0; k < kNumDebrisMargins; ++k) {
+        if (distance > kDebrisMargins[k]) d.mass_beyond[k] += run.mass[i];
+      }
     }
     const double top = x.z() + run.radius[i];
     if (d.pile_top_node < 0 || top > d.pile_height) {

@@ -339,6 +339,13 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
 
   const DebrisField& d = r.debris;
   const auto node_or_null = [](int node) { return node < 0 ? Json(nullptr) : Json(node); };
+  Json beyond = Json::array();
+  for (std::size_t k = 0; k < kNumDebrisMargins; ++k) {
+    beyond.push_back(
+        {{"margin_m", kDebrisMargins[k]},
+         {"mass_kg", Number(d.mass_beyond[k])},
+         {"fraction_of_total", Number(d.total_mass > 0 ? d.mass_beyond[k] / d.total_mass : kNaN)}});
+  }
   const Json debris = {
       {"spheres", d.spheres},
       {"mass_kg", Number(d.mass)},
@@ -356,6 +363,7 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"mass_outside_fraction_of_debris", Number(d.mass > 0 ? d.mass_outside / d.mass : kNaN)},
       {"max_distance_outside_m", Number(d.max_distance_outside)},
       {"farthest_node", node_or_null(d.farthest_node)},
+      {"mass_beyond", beyond},
       {"pile_height_m", Number(d.pile_height)},
       {"pile_top_node", node_or_null(d.pile_top_node)},
       {"rest_pile_height_m", Number(d.rest_pile_height)},

@@ -121,6 +121,11 @@ TEST(DebrisField, KnownMassOutsideReachPileAndGrid) {
   EXPECT_NEAR(d.mass_outside, 7, kTol);
   EXPECT_NEAR(d.max_distance_outside, 3, kTol);
   EXPECT_EQ(d.farthest_node, scene.d);
+  // Exclusion zones of 0.5, 1, 2 and 5 m: D (5 kg, 3 m out) and E (2 kg, sqrt 5 m out).
+  const double beyond[] = {7, 7, 7, 0};
+  for (std::size_t k = 0; k < kNumDebrisMargins; ++k) {
+    EXPECT_NEAR(d.mass_beyond[k], beyond[k], kTol) << kDebrisMargins[k] << " m";
+  }
   EXPECT_NEAR(d.pile_height, 0.8, kTol);  // C's top; the standing sphere at 9 m is no debris
   EXPECT_EQ(d.pile_top_node, scene.c);
   EXPECT_EQ(d.moving_fragments, 0);
@@ -153,6 +158,7 @@ TEST(DebrisField, NothingOutsideTheFootprint) {
   EXPECT_EQ(d.spheres_outside, 0);
   EXPECT_EQ(d.mass_outside, 0);
   EXPECT_EQ(d.max_distance_outside, 0);
+  for (const double m : d.mass_beyond) EXPECT_EQ(m, 0);
   EXPECT_EQ(d.farthest_node, -1);
   EXPECT_NEAR(d.pile_height, 0.8, kTol);
   // The grid is the footprint's: 16 x 8 cells from the origin.

@@ -18,25 +18,14 @@ namespace {
 
 using Json = nlohmann::json;
 
-// The share of the total mass whose cell centre lies more than `margin` [m] outside the
-// footprint, from the report's debris grid.
+// The share of the total mass farther than `margin` [m] outside the footprint (the report's
+// exclusion-zone masses).
 double MassBeyond(const Json& debris, double margin) {
-  const Json& g = debris["grid"];
-  const Json& f = debris["footprint"];
-  const int nx = g["nx"], ny = g["ny"];
-  const double c = g["cell_m"], x0 = g["origin_x_m"], y0 = g["origin_y_m"];
-  double mass = 0;
-  for (int j = 0; j < ny; ++j) {
-    for (int i = 0; i < nx; ++i) {
-      const double x = x0 + (i + 0.5) * c, y = y0 + (j + 0.5) * c;
-      const double dx =
-          std::max({f["x_min_m"].get<double>() - x, 0.0, x - f["x_max_m"].get<double>()});
-      const double dy =
-          std::max({f["y_min_m"].get<double>() - y, 0.0, y - f["y_max_m"].get<double>()});
-      if (std::hypot(dx, dy) > margin) mass += g["mass_per_m2"][j * nx + i].get<double>() * c * c;
-    }
+  for (const Json& b : debris["mass_beyond"]) {
+    if (b["margin_m"].get<double>() == margin) return b["fraction_of_total"].get<double>();
   }
-  return mass / debris["total_mass_kg"].get<double>();
+  ADD_FAILURE() << "no margin " << margin;
+  return NAN;
 }
 
 // Runs the example on the coarse mesh and returns its report's debris object.

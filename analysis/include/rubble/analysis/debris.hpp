@@ -7,6 +7,7 @@
 // debris, however damaged.
 #pragma once
 
+#include <iterator>
 #include <limits>
 #include <string>
 #include <vector>
@@ -26,6 +27,10 @@ struct DebrisOptions {
 };
 
 inline constexpr long kMaxDebrisCells = 1'000'000;
+
+// The margins [m] around the footprint of the exclusion-zone masses (DebrisField::mass_beyond).
+inline constexpr double kDebrisMargins[] = {0.5, 1.0, 2.0, 5.0};
+inline constexpr std::size_t kNumDebrisMargins = std::size(kDebrisMargins);
 
 // The building's plan outline, an axis-aligned rectangle [x_min, x_max] x [y_min, y_max].
 struct Footprint {
@@ -72,6 +77,9 @@ struct DebrisField {
   // none lies outside. farthest_node: that sphere (-1 when none).
   double max_distance_outside = 0;
   int farthest_node = -1;
+  // Debris mass whose centre lies farther than kDebrisMargins[k] outside the footprint [kg]:
+  // what an exclusion zone of that width would have to hold.
+  double mass_beyond[kNumDebrisMargins] = {};
   // Pile height: the highest point of the debris, max(z + r) over debris spheres [m]; NaN
   // without debris. pile_top_node: that sphere (-1 without debris).
   double pile_height = std::numeric_limits<double>::quiet_NaN();
