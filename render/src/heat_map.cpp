@@ -136,23 +136,11 @@ void WriteHeatMapPng(const HeatMapSpec& spec, const std::string& path) {
   std::vector<vtkSmartPointer<vtkTable>> tables;
   for (std::size_t k = 0; k < spec.lines.size(); ++k) {
     if (spec.lines[k].size() < 2) continue;
-    vtkNew<vtkDoubleArray> xs, ys;
-    xs->SetName("x");
-    ys->SetName(("line " + std::to_string(k)).c_str());
     for (const auto& [x, y] : spec.lines[k]) {
       if (!std::isfinite(x) || !std::isfinite(y)) fail("a line point is not finite");
-      xs->InsertNextValue(x);
-      ys->InsertNextValue(y);
     }
-    auto table = vtkSmartPointer<vtkTable>::New();
-    table->AddColumn(xs);
-    table->AddColumn(ys);
-    tables.push_back(table);
-    vtkPlot* line = chart->AddPlot(vtkChart::LINE);
-    line->SetInputData(table, 0, 1);
-    line->SetColor(0, 0, 0, 255);
-    line->SetWidth(2.0f);
-    line->SetLegendVisibility(false);
+    constexpr unsigned char kBlack[3] = {0, 0, 0};
+    detail::AddPolyline(chart, tables, spec.lines[k], "line " + std::to_string(k), kBlack, 2.0f);
   }
 
   const auto [x_axis, y_axis] = detail::StyleChart(chart, spec.title, spec.x_label, spec.y_label);

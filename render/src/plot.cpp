@@ -144,22 +144,9 @@ void WritePlotPng(const PlotSpec& spec, const std::string& path) {
           !Plottable(hi, spec.log_y)) {
         continue;
       }
-      vtkNew<vtkDoubleArray> bx, by;
-      bx->SetName("x");
-      by->SetName((column + " error " + std::to_string(k)).c_str());
-      bx->InsertNextValue(s.x[k]);
-      bx->InsertNextValue(s.x[k]);
-      by->InsertNextValue(lo);
-      by->InsertNextValue(hi);
-      auto bar = vtkSmartPointer<vtkTable>::New();
-      bar->AddColumn(bx);
-      bar->AddColumn(by);
-      tables.push_back(bar);
-      vtkPlot* segment = chart->AddPlot(vtkChart::LINE);
-      segment->SetInputData(bar, 0, 1);
-      segment->SetColor(c[0], c[1], c[2], 255);
-      segment->SetWidth(1.5f);
-      segment->SetLegendVisibility(false);
+      const unsigned char rgb[3] = {c[0], c[1], c[2]};
+      detail::AddPolyline(chart, tables, {{s.x[k], lo}, {s.x[k], hi}},
+                          column + " error " + std::to_string(k), rgb, 1.5f);
     }
   }
   if (plotted == 0) {

@@ -4,10 +4,17 @@
 
 #include <vtkAxis.h>
 #include <vtkChartXY.h>
+#include <vtkDoubleArray.h>
+#include <vtkNew.h>
+#include <vtkPlot.h>
+#include <vtkSmartPointer.h>
+#include <vtkTable.h>
 #include <vtkTextProperty.h>
 
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace rubble::render::detail {
 
@@ -53,6 +60,29 @@ inline ChartAxes StyleChart(vtkChartXY* chart, const std::string& title, const s
     StyleText(axis->GetLabelProperties(), 13);
   }
   return axes;
+}
+
+// A polyline through `points` in colour `rgb` without a legend entry (error bars, outlines):
+// its table goes to `tables`, which must outlive the rendering.
+inline void AddPolyline(vtkChartXY* chart, std::vector<vtkSmartPointer<vtkTable>>& tables,
+                        const std::vector<std::pair<double, double>>& points,
+                        const std::string& name, const unsigned char (&rgb)[3], float width) {
+  vtkNew<vtkDoubleArray> xs, ys;
+  xs->SetName("x");
+  ys->SetName(name.c_str());
+  for (const auto& [x, y] : points) {
+    xs->InsertNextValue(x);
+    ys->InsertNextValue(y);
+  }
+  auto table = vtkSmartPointer<vtkTable>::New();
+  table->AddColumn(xs);
+  table->AddColumn(ys);
+  tables.push_back(table);
+  vtkPlot* line = chart->AddPlot(vtkChart::LINE);
+  line->SetInputData(table, 0, 1);
+  line->SetColor(rgb[0], rgb[1], rgb[2], 255);
+  line->SetWidth(width);
+  line->SetLegendVisibility(false);
 }
 
 }  // namespace rubble::render::detail
