@@ -926,7 +926,9 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
   Outcome out;
   int finished = 0;
 
-  // A point whose row exists with the same settings is not run again.
+  // A point whose row exists with the same settings is not run again, unless its run ended
+  // because its file could not be written (a full disk, say): that says nothing about the
+  // point, so the resume redoes it.
   auto stored_row = [&](const Point& p) -> Json {
     const std::string path = (runs / (p.id + ".row.json")).string();
     Json row = ReadJson(path);
@@ -934,6 +936,13 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     if (row.value("overrides", Json::array()) != Json(p.Overrides(spec))) {
       throw InputError(path + ": holds point " + p.id +
                        " of another sweep (other settings): use a new -o directory");
+    }
+    const Json& end = row.contains("end_phase") ? row["end_phase"] : Json();
+    if (end.is_string() && ParseEndPhase(end.get<std::string>()) == EndPhase::kWriteError) {
+      if (!options.quiet) {
+        std::fprintf(stderr, "sweep: %s ended by a write error before: run again\n", p.id.c_str());
+      }
+      return nullptr;
     }
     return row;
   };

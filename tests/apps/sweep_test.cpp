@@ -287,6 +287,35 @@ TEST_F(Sweep, EnsembleGrowsWhenResumedWithMoreMembers) {
   EXPECT_NE(err.find("holds another sweep"), std::string::npos) << err;
 }
 
+// A run that ended because its file could not be written (a full disk) says nothing about its
+// point: the resume runs it again and keeps the others.
+TEST_F(Sweep, ResumeRedoesARunThatEndedByAWriteError) {
+  const std::string file =
+      Write("s.toml", "[grid]\n\"frame.alpha\" = [0.6, 1.2]\n[set]\n" + SmallFrame(0.2));
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  const fs::path row = out / "runs" / "p001.row.json";
+  const Json done = Json::parse(ReadText(row));
+  ASSERT_EQ(done["status"], "completed");
+  Json broken = done;
+  broken["status"] = "failed: write error: p001.h5: No space left on device";
+  broken["exit_code"] = 1;
+  broken["end_phase"] = "write-error";
+  std::ofstream(row) << broken.dump(1) << "\n";
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  EXPECT_NE(err.find("p001 ended by a write error before: run again"), std::string::npos) << err;
+  EXPECT_NE(err.find("p000 frame.alpha=0.6: completed"), std::string::npos) << err;
+  EXPECT_NE(err.find("(done before)"), std::string::npos) << err;
+  const Json again = Json::parse(ReadText(row));
+  EXPECT_EQ(again["status"], "completed");
+  EXPECT_EQ(again["end_phase"], done["end_phase"]);
+  EXPECT_EQ(again["failed"], done["failed"]);
+  const Json table = Json::parse(ReadText(out / "table.json"));
+  ASSERT_EQ(table["rows"].size(), 2u);
+  EXPECT_EQ(table["rows"][1]["status"], "completed");
+}
+
 TEST_F(Sweep, BadEnsembleFailsWithOneLine) {
   for (const std::string& body :
        {std::string("[ensemble]\nmembers = 0\nperturbation = 1e-3\n"),
