@@ -204,9 +204,8 @@ const char* CauseName(int code) {
   return c ? ToString(*c) : "unknown";
 }
 
-}  // namespace
-
-void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
+// The run file: its path, size, how it ended, the frame parameters.
+Json RunJson(const AnalysisReport& r) {
   Json run = {
       {"path", r.path},
       {"status", r.status},
@@ -228,7 +227,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
   } else {
     run["frame_params"] = nullptr;
   }
+  return run;
+}
 
+// The options the analysis ran with.
+Json OptionsJson(const AnalysisReport& r) {
   const Json options = {
       {"drop_threshold", Number(r.drop_threshold)},
       {"lost_fraction", Number(r.options.demolition.lost_fraction)},
@@ -256,14 +259,22 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"exclude_removed_nodes", r.options.exclude_removed_nodes},
       {"debris_cell", Number(r.options.debris.cell)},
   };
+  return options;
+}
 
+// The analysed frame.
+Json FrameJson(const AnalysisReport& r) {
   const Json frame = {
       {"index", r.frame},
       {"time", Number(r.time)},
       {"components", r.components},
       {"standing_components", r.standing_components},
   };
+  return frame;
+}
 
+// Fragment counts and masses.
+Json FragmentsJson(const AnalysisReport& r) {
   const FragmentSet& f = r.fragments;
   int resting = 0, single = 0;
   for (const Fragment& fr : f.fragments) {
@@ -286,7 +297,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
                                            ? kNaN
                                            : f.fragments.front().mass / f.total_mass)},
   };
+  return fragments;
+}
 
+// The fragment mass distribution and its fits.
+Json MassDistributionJson(const AnalysisReport& r) {
   const PowerLawFit& pl = r.power_law;
   const Json mass_distribution = {
       {"variable", "m / M_tot"},
@@ -322,7 +337,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
            {"points", r.window_density_line.points},
        }},
   };
+  return mass_distribution;
+}
 
+// The demolition ratio (lost floor area).
+Json DemolitionJson(const AnalysisReport& r) {
   const Json demolition = {
       {"available", r.dr_available},
       {"drop_threshold", Number(r.drop_threshold)},
@@ -336,7 +355,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"lost_per_storey", r.dr.lost_per_storey},
       {"dr_per_storey", Numbers(r.dr.per_storey)},
   };
+  return demolition;
+}
 
+// Where the rubble lies: footprint, distances, the mass-per-area grid.
+Json DebrisJson(const AnalysisReport& r) {
   const DebrisField& d = r.debris;
   const auto node_or_null = [](int node) { return node < 0 ? Json(nullptr) : Json(node); };
   Json beyond = Json::array();
@@ -381,7 +404,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
         {"max_mass_per_m2", Number(d.grid.MaxValue())},
         {"mass_per_m2", Numbers(d.grid.mass_per_area)}}},
   };
+  return debris;
+}
 
+// Failed elements by kind, storey and cause.
+Json FailuresJson(const AnalysisReport& r) {
   const FailureSummary& s = r.failures;
   Json by_kind = Json::object();
   for (int kind = -1; kind <= 2; ++kind) {
@@ -410,7 +437,12 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"by_cause", by_cause},
       {"by_kind_storey_cause", by_kind_storey_cause},
   };
+  return failures;
+}
 
+// Service state and collapse class.
+Json ClassificationJson(const AnalysisReport& r) {
+  const FailureSummary& s = r.failures;
   const Classification& c = r.classification;
   const Json classification = {
       {"intact_under_service", Optional(c.intact_under_service)},
@@ -419,30 +451,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"robust", c.robust},
       {"first_failure_after_removal", Number(s.first_failure_after_removal)},
   };
+  return classification;
+}
 
-  Json base_cutting = Json::array();
-  for (const BaseCuttingEvent& e : r.mechanisms.base_cutting) {
-    base_cutting.push_back({{"element", e.element},
-                            {"time", Number(e.time)},
-                            {"frame_time", Number(e.frame_time)},
-                            {"rubble_node", e.rubble_node},
-                            {"rubble_fragment_nodes", e.rubble_fragment_nodes},
-                            {"contact_height", Number(e.contact_height)}});
-  }
-  Json hammer = Json::array();
-  for (const HammerEvent& e : r.mechanisms.hammer) {
-    hammer.push_back({{"floor_from", e.floor_from},
-                      {"floor_hit", e.floor_hit},
-                      {"time", Number(e.time)},
-                      {"falling_node", e.falling_node},
-                      {"hit_node", e.hit_node},
-                      {"floor_failures_after", e.floor_failures_after},
-                      {"hit_nodes", e.hit_nodes},
-                      {"elastic_wave", e.wave},
-                      {"wave_correlation", Number(e.wave_correlation)},
-                      {"wave_reach", Number(e.wave_reach)},
-                      {"wave_reach_time", Number(e.wave_reach_time)}});
-  }
+// The local primary collapse: where and when the first failures began, local or global.
+Json PrimaryCollapseJson(const AnalysisReport& r) {
   const auto placed = [](const PlacedFailure& pf) {
     const Json j = {
         {"element", pf.element},        {"kind", ToString(static_cast<MemberKind>(pf.kind))},
@@ -479,6 +492,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"outside_failures", pc.outside_failures},
       {"first_outside", pc.first_outside ? placed(*pc.first_outside) : Json(nullptr)},
   };
+  return primary;
+}
+
+// The catastrophic wave and its panels (null without one).
+Json CatastrophicWaveJson(const AnalysisReport& r) {
   Json wave = nullptr;
   if (r.mechanisms.wave) {
     const CatastrophicWave& w = *r.mechanisms.wave;
@@ -498,6 +516,36 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
             {"failures", w.failures},
             {"panels", panels}};
   }
+  return wave;
+}
+
+// The mechanisms found in the frame history, with their events.
+Json MechanismsJson(const AnalysisReport& r) {
+  Json base_cutting = Json::array();
+  for (const BaseCuttingEvent& e : r.mechanisms.base_cutting) {
+    base_cutting.push_back({{"element", e.element},
+                            {"time", Number(e.time)},
+                            {"frame_time", Number(e.frame_time)},
+                            {"rubble_node", e.rubble_node},
+                            {"rubble_fragment_nodes", e.rubble_fragment_nodes},
+                            {"contact_height", Number(e.contact_height)}});
+  }
+  Json hammer = Json::array();
+  for (const HammerEvent& e : r.mechanisms.hammer) {
+    hammer.push_back({{"floor_from", e.floor_from},
+                      {"floor_hit", e.floor_hit},
+                      {"time", Number(e.time)},
+                      {"falling_node", e.falling_node},
+                      {"hit_node", e.hit_node},
+                      {"floor_failures_after", e.floor_failures_after},
+                      {"hit_nodes", e.hit_nodes},
+                      {"elastic_wave", e.wave},
+                      {"wave_correlation", Number(e.wave_correlation)},
+                      {"wave_reach", Number(e.wave_reach)},
+                      {"wave_reach_time", Number(e.wave_reach_time)}});
+  }
+  const Json primary = PrimaryCollapseJson(r);
+  const Json wave = CatastrophicWaveJson(r);
   Json punched = Json::array();
   for (const PunchedFloor& pf : r.mechanisms.punched_floors) {
     punched.push_back({{"floor", pf.floor},
@@ -556,7 +604,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
         {"median_tilt_deg", Number(r.mechanisms.median_tilt_deg)},
         {"panels", falling}}},
   };
+  return mechanisms;
+}
 
+// DR over time, in total and per storey.
+Json DrHistoryJson(const AnalysisReport& r) {
   Json dr_per_storey = Json::array();
   for (const auto& series : r.history.per_storey) dr_per_storey.push_back(Numbers(series));
   const Json dr_history = {
@@ -566,7 +618,11 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"storeys", std::vector<int>(r.history.storeys.begin(), r.history.storeys.end())},
       {"dr_per_storey", dr_per_storey},
   };
+  return dr_history;
+}
 
+// The energy budget over time.
+Json EnergyJson(const AnalysisReport& r) {
   const EnergyBudget& e = r.energy;
   Json energy = {
       {"scale", Number(e.scale)},
@@ -579,22 +635,27 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
     energy[kEnergyComponentNames[i]] = Numbers(e.series[i]);
   }
   energy["closure_error"] = Numbers(e.closure_error);
+  return energy;
+}
 
+}  // namespace
+
+void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
   const Json report = {
       {"format", "rubble-analysis"},
       {"format_version", 1},
-      {"run", run},
-      {"options", options},
-      {"frame", frame},
-      {"fragments", fragments},
-      {"mass_distribution", mass_distribution},
-      {"demolition", demolition},
-      {"debris", debris},
-      {"failures", failures},
-      {"classification", classification},
-      {"mechanisms", mechanisms},
-      {"dr_history", dr_history},
-      {"energy", energy},
+      {"run", RunJson(r)},
+      {"options", OptionsJson(r)},
+      {"frame", FrameJson(r)},
+      {"fragments", FragmentsJson(r)},
+      {"mass_distribution", MassDistributionJson(r)},
+      {"demolition", DemolitionJson(r)},
+      {"debris", DebrisJson(r)},
+      {"failures", FailuresJson(r)},
+      {"classification", ClassificationJson(r)},
+      {"mechanisms", MechanismsJson(r)},
+      {"dr_history", DrHistoryJson(r)},
+      {"energy", EnergyJson(r)},
   };
   // Invalid UTF-8 (a path) is replaced, not a reason to lose the report.
   out << report.dump(2, ' ', false, Json::error_handler_t::replace) << '\n';
