@@ -371,20 +371,14 @@ void Chart(const std::vector<Result*>& rs, const std::string& title, const std::
 }
 #endif
 
-int Study(const StudyArgs& a) {
-  if (a.kind != "accuracy")
-    throw InputError("study: value '" + a.kind + "': unknown study (expected accuracy)");
-  const std::string& file = a.file;
-  if (!fs::is_regular_file(file)) throw InputError("STUDY: value '" + file + "': no such file");
-  const std::vector<Problem> problems = LoadStudy(file, a.quick);
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int jobs = a.jobs > 0 ? a.jobs : cores;
+// The sweeps of one problem: its choices and its reference ensemble.
+struct Plan {
+  const Problem* p;
+  sweep::SweepSpec choices, reference;
+};
 
-  // The sweeps: every problem's choices and its reference ensemble, all checked first.
-  struct Plan {
-    const Problem* p;
-    sweep::SweepSpec choices, reference;
-  };
+// Every problem's sweeps, all checked before anything runs.
+std::vector<Plan> PlanStudy(const std::string& file, const std::vector<Problem>& problems) {
   std::vector<Plan> plans;
   for (const Problem& p : problems) {
     Plan plan{&p, {}, {}};
@@ -421,6 +415,167 @@ int Study(const StudyArgs& a) {
     }
     plans.push_back(std::move(plan));
   }
+  return plans;
+}
+
+// The reference value of measure m and the spread it is judged by: its closed form, or the
+// reference ensemble's mean and sample standard deviation. False, with a line in `summary`,
+// when fewer than two reference runs finished.
+bool Reference(const Problem& p, const Measure& m, const std::vector<Json>& ref_rows,
+               const std::string& ref_dir, double& mean, double& spread, std::ostream& summary) {
+  mean = spread = NAN;
+  if (m.exact) {
+    mean = *m.exact;
+  } else {
+    std::vector<double> v;
+    for (const Json& r : ref_rows) {
+      const double x = Value(m, r, ref_dir);
+      if (std::isfinite(x)) v.push_back(x);
+    }
+    if (v.size() < 2) {
+      summary << p.name << " " << m.name << ": no reference: " << v.size() << " of "
+              << ref_rows.size() << " reference runs finished (see " << ref_dir << "/table.csv)\n";
+      return false;
+    }
+    double s = 0, ss = 0;
+    for (double x : v) s += x;
+    mean = s / v.size();
+    for (double x : v) ss += (x - mean) * (x - mean);
+    spread = std::sqrt(ss / (v.size() - 1));
+  }
+  return true;
+}
+
+// The choices' rows grouped by choice (one row each, or an ensemble by protocol.seed).
+std::vector<std::vector<const Json*>> GroupByChoice(const Problem& p,
+                                                    const std::vector<Json>& choice_rows) {
+  std::vector<std::vector<const Json*>> groups;
+  std::map<std::string, std::size_t> index;
+  for (const Json& r : choice_rows) {
+    std::string key;
+    for (const auto& choice : p.choices)
+      key += choice.first + "=" + SettingOf(r, choice.first) + " ";
+    const auto [it, added] = index.emplace(key, groups.size());
+    if (added) groups.emplace_back();
+    groups[it->second].push_back(&r);
+  }
+  return groups;
+}
+
+// One choice's result for measure m: the mean outcome and cost of its runs (an ensemble's
+// members), its error against the reference, whether it is the default.
+Result ChoiceResult(const Problem& p, const Measure& m, const std::vector<const Json*>& group,
+                    const std::string& choice_dir, double mean, double spread) {
+  const Json& r = *group.front();
+  // The ensemble's mean outcome and mean cost of one run; a member that failed (blew up)
+  // leaves the choice without an answer.
+  auto mean_of = [&](const char* column) {
+    double sum = 0;
+    for (const Json* g : group) {
+      if (!g->contains(column) || !(*g)[column].is_number()) return double{NAN};
+      sum += (*g)[column].get<double>();
+    }
+    return sum / static_cast<double>(group.size());
+  };
+  Result res;
+  res.runs = static_cast<int>(group.size());
+  res.problem = p.name;
+  res.measure = m.name;
+  res.integrator = r["integrator"].is_string() ? r["integrator"].get<std::string>() : "?";
+  res.dt = r["dt"].is_number() ? r["dt"].get<double>() : NAN;
+  const double est = r["dt_estimate"].is_number() ? r["dt_estimate"].get<double>() : NAN;
+  // omega_max dt: the estimate is dt_safety / omega_max at the scene's dt_safety.
+  const std::string safety = ChoiceValue(p, r, "simulation.dt_safety", "");
+  res.dt_fraction =
+      std::isfinite(est) && !safety.empty() && est > 0 ? std::stod(safety) * res.dt / est : NAN;
+  res.inertia = ChoiceValue(p, r, "simulation.inertia_scale", "1");
+  if (SameValue(res.inertia, "auto") && r.contains("inertia_scale") &&
+      r["inertia_scale"].is_number()) {  // the factor "auto" chose
+    char applied[32];
+    std::snprintf(applied, sizeof applied, "auto:%.3g", r["inertia_scale"].get<double>());
+    res.inertia = applied;
+  }
+  res.elements = ChoiceValue(p, r, "frame.n_column", "h/L~1");
+  if (res.elements == "0") res.elements = "h/L~1";  // 0: the generator's h/L ~ 1 rule
+  res.output_interval = ChoiceValue(p, r, "simulation.output_interval", "scene");
+  res.contacts = p.contacts;
+  res.wall = mean_of("wall_s");
+  res.cpu = mean_of("cpu_s");
+  res.cost = std::isfinite(res.cpu) ? res.cpu : res.wall;
+  const double steps = mean_of("steps");
+  res.steps = std::isfinite(steps) ? std::llround(steps) : 0;
+  res.value = 0;
+  for (const Json* g : group) res.value += Value(m, *g, choice_dir) / group.size();
+  if (!std::isfinite(res.value)) {
+    res.error = INFINITY;  // the run failed (blow-up): no answer at any cost
+  } else if (m.exact) {
+    // Relative to the closed form; absolute where it is 0 (an energy balance).
+    res.error = std::abs(res.value - mean) / (mean != 0 ? std::abs(mean) : 1.0);
+  } else {
+    res.spread = spread;
+    res.error = std::abs(res.value - mean) / std::max({spread, 0.01 * std::abs(mean), 1e-12});
+  }
+  res.is_default = !p.defaults.empty();
+  for (const Setting& d : p.defaults) {
+    // A default on a key this grid does not vary is the base scene's own value.
+    const std::string v = ChoiceValue(p, r, d.key, "");
+    if (!v.empty() && !SameValue(v, d.toml)) res.is_default = false;
+  }
+  for (const auto& choice : p.choices) {
+    res.label += (res.label.empty() ? "" : " ") + choice.first + "=" + SettingOf(r, choice.first);
+  }
+  return res;
+}
+
+// One summary line per default choice: does any choice beat it on both error and cost?
+void SummariseDefaults(const Problem& p, const Measure& m, const std::vector<Result>& results,
+                       std::ostream& summary) {
+  // Does any choice beat the default on both error and cost (CPU time), beyond the noise:
+  // cost and error lower by more than 10 %, the cost also by more than kCostNoise (what
+  // starting a process costs varies by that much: the head-on pair's short runs, 12-453
+  // steps, took 0.21-0.33 CPU s), and for an ensemble measure the error lower by more than
+  // half a reference spread (a 5-member ensemble tells no finer)?
+  constexpr double kCostNoise = 0.15;  // [CPU s]
+  for (const Result& d : results) {
+    if (!d.is_default) continue;
+    std::string by;
+    for (const Result& r : results) {
+      const bool better = r.error < 0.9 * d.error && (m.exact || d.error - r.error > 0.5);
+      const bool cheaper = r.cost < 0.9 * d.cost && d.cost - r.cost > kCostNoise;
+      if (&r != &d && better && cheaper) by += " [" + r.label + "]";
+    }
+    summary << p.name << " " << m.name << ": default error " << Cell(d.error) << ", "
+            << Cell(d.cost) << " CPU s: "
+            << (by.empty() ? "no choice beats it on both error and time" : "beaten on both by" + by)
+            << "\n";
+  }
+}
+
+// accuracy.csv's row of one result.
+void WriteAccuracyRows(const std::vector<Result>& results, double mean, std::ostream& text) {
+  for (const Result& r : results) {
+    auto flag = [](bool b) { return std::string(b ? "true" : "false"); };
+    text << csv::Line(
+        {csv::Text(r.problem),  csv::Text(r.measure),       csv::Text(r.integrator),
+         csv::Number(r.dt),     csv::Number(r.dt_fraction), csv::Text(r.inertia),
+         csv::Text(r.elements), flag(r.contacts),           csv::Text(r.output_interval),
+         csv::Number(r.value),  csv::Number(mean),          csv::Number(r.error),
+         csv::Number(r.spread), csv::Number(r.wall),        csv::Number(r.cpu),
+         csv::Integer(r.steps), csv::Integer(r.runs),       flag(r.is_default),
+         flag(r.pareto),        csv::Text(r.label)});
+  }
+}
+
+int Study(const StudyArgs& a) {
+  if (a.kind != "accuracy")
+    throw InputError("study: value '" + a.kind + "': unknown study (expected accuracy)");
+  const std::string& file = a.file;
+  if (!fs::is_regular_file(file)) throw InputError("STUDY: value '" + file + "': no such file");
+  const std::vector<Problem> problems = LoadStudy(file, a.quick);
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = a.jobs > 0 ? a.jobs : cores;
+
+  const std::vector<Plan> plans = PlanStudy(file, problems);
   if (a.dry_run) {
     for (const Plan& plan : plans) {
       std::printf("%s: %zu choice(s) x %zu measure(s), reference ensemble of %zu\n",
@@ -468,138 +623,15 @@ int Study(const StudyArgs& a) {
 
     for (const Measure& m : p.measures) {
       double mean = NAN, spread = NAN;
-      if (m.exact) {
-        mean = *m.exact;
-      } else {
-        std::vector<double> v;
-        for (const Json& r : ref_rows) {
-          const double x = Value(m, r, ref_dir);
-          if (std::isfinite(x)) v.push_back(x);
-        }
-        if (v.size() < 2) {
-          summary << p.name << " " << m.name << ": no reference: " << v.size() << " of "
-                  << ref_rows.size() << " reference runs finished (see " << ref_dir
-                  << "/table.csv)\n";
-          exit_code = 1;
-        } else {
-          double s = 0, ss = 0;
-          for (double x : v) s += x;
-          mean = s / v.size();
-          for (double x : v) ss += (x - mean) * (x - mean);
-          spread = std::sqrt(ss / (v.size() - 1));
-        }
-      }
-      // The choices' rows grouped by choice (one row each, or an ensemble by protocol.seed).
-      std::vector<std::vector<const Json*>> groups;
-      {
-        std::map<std::string, std::size_t> index;
-        for (const Json& r : choice_rows) {
-          std::string key;
-          for (const auto& choice : p.choices)
-            key += choice.first + "=" + SettingOf(r, choice.first) + " ";
-          const auto [it, added] = index.emplace(key, groups.size());
-          if (added) groups.emplace_back();
-          groups[it->second].push_back(&r);
-        }
-      }
+      if (!Reference(p, m, ref_rows, ref_dir, mean, spread, summary)) exit_code = 1;
       std::vector<Result> results;
-      for (const std::vector<const Json*>& group : groups) {
-        const Json& r = *group.front();
-        // The ensemble's mean outcome and mean cost of one run; a member that failed (blew up)
-        // leaves the choice without an answer.
-        auto mean_of = [&](const char* column) {
-          double sum = 0;
-          for (const Json* g : group) {
-            if (!g->contains(column) || !(*g)[column].is_number()) return double{NAN};
-            sum += (*g)[column].get<double>();
-          }
-          return sum / static_cast<double>(group.size());
-        };
-        Result res;
-        res.runs = static_cast<int>(group.size());
-        res.problem = p.name;
-        res.measure = m.name;
-        res.integrator = r["integrator"].is_string() ? r["integrator"].get<std::string>() : "?";
-        res.dt = r["dt"].is_number() ? r["dt"].get<double>() : NAN;
-        const double est = r["dt_estimate"].is_number() ? r["dt_estimate"].get<double>() : NAN;
-        // omega_max dt: the estimate is dt_safety / omega_max at the scene's dt_safety.
-        const std::string safety = ChoiceValue(p, r, "simulation.dt_safety", "");
-        res.dt_fraction = std::isfinite(est) && !safety.empty() && est > 0
-                              ? std::stod(safety) * res.dt / est
-                              : NAN;
-        res.inertia = ChoiceValue(p, r, "simulation.inertia_scale", "1");
-        if (SameValue(res.inertia, "auto") && r.contains("inertia_scale") &&
-            r["inertia_scale"].is_number()) {  // the factor "auto" chose
-          char applied[32];
-          std::snprintf(applied, sizeof applied, "auto:%.3g", r["inertia_scale"].get<double>());
-          res.inertia = applied;
-        }
-        res.elements = ChoiceValue(p, r, "frame.n_column", "h/L~1");
-        if (res.elements == "0") res.elements = "h/L~1";  // 0: the generator's h/L ~ 1 rule
-        res.output_interval = ChoiceValue(p, r, "simulation.output_interval", "scene");
-        res.contacts = p.contacts;
-        res.wall = mean_of("wall_s");
-        res.cpu = mean_of("cpu_s");
-        res.cost = std::isfinite(res.cpu) ? res.cpu : res.wall;
-        const double steps = mean_of("steps");
-        res.steps = std::isfinite(steps) ? std::llround(steps) : 0;
-        res.value = 0;
-        for (const Json* g : group) res.value += Value(m, *g, choice_dir) / group.size();
-        if (!std::isfinite(res.value)) {
-          res.error = INFINITY;  // the run failed (blow-up): no answer at any cost
-        } else if (m.exact) {
-          // Relative to the closed form; absolute where it is 0 (an energy balance).
-          res.error = std::abs(res.value - mean) / (mean != 0 ? std::abs(mean) : 1.0);
-        } else {
-          res.spread = spread;
-          res.error = std::abs(res.value - mean) / std::max({spread, 0.01 * std::abs(mean), 1e-12});
-        }
-        res.is_default = !p.defaults.empty();
-        for (const Setting& d : p.defaults) {
-          // A default on a key this grid does not vary is the base scene's own value.
-          const std::string v = ChoiceValue(p, r, d.key, "");
-          if (!v.empty() && !SameValue(v, d.toml)) res.is_default = false;
-        }
-        for (const auto& choice : p.choices) {
-          res.label +=
-              (res.label.empty() ? "" : " ") + choice.first + "=" + SettingOf(r, choice.first);
-        }
-        results.push_back(res);
-      }
+      for (const std::vector<const Json*>& group : GroupByChoice(p, choice_rows))
+        results.push_back(ChoiceResult(p, m, group, choice_dir, mean, spread));
       std::vector<Result*> ptrs;
       for (Result& r : results) ptrs.push_back(&r);
       MarkPareto(ptrs);
-      // Does any choice beat the default on both error and cost (CPU time), beyond the noise:
-      // cost and error lower by more than 10 %, the cost also by more than kCostNoise (what
-      // starting a process costs varies by that much: the head-on pair's short runs, 12-453
-      // steps, took 0.21-0.33 CPU s), and for an ensemble measure the error lower by more than
-      // half a reference spread (a 5-member ensemble tells no finer)?
-      constexpr double kCostNoise = 0.15;  // [CPU s]
-      for (const Result& d : results) {
-        if (!d.is_default) continue;
-        std::string by;
-        for (const Result& r : results) {
-          const bool better = r.error < 0.9 * d.error && (m.exact || d.error - r.error > 0.5);
-          const bool cheaper = r.cost < 0.9 * d.cost && d.cost - r.cost > kCostNoise;
-          if (&r != &d && better && cheaper) by += " [" + r.label + "]";
-        }
-        summary << p.name << " " << m.name << ": default error " << Cell(d.error) << ", "
-                << Cell(d.cost) << " CPU s: "
-                << (by.empty() ? "no choice beats it on both error and time"
-                               : "beaten on both by" + by)
-                << "\n";
-      }
-      for (const Result& r : results) {
-        auto flag = [](bool b) { return std::string(b ? "true" : "false"); };
-        text << csv::Line(
-            {csv::Text(r.problem),  csv::Text(r.measure),       csv::Text(r.integrator),
-             csv::Number(r.dt),     csv::Number(r.dt_fraction), csv::Text(r.inertia),
-             csv::Text(r.elements), flag(r.contacts),           csv::Text(r.output_interval),
-             csv::Number(r.value),  csv::Number(mean),          csv::Number(r.error),
-             csv::Number(r.spread), csv::Number(r.wall),        csv::Number(r.cpu),
-             csv::Integer(r.steps), csv::Integer(r.runs),       flag(r.is_default),
-             flag(r.pareto),        csv::Text(r.label)});
-      }
+      SummariseDefaults(p, m, results, summary);
+      WriteAccuracyRows(results, mean, text);
 #ifdef RUBBLE_HAVE_RENDER
       Chart(ptrs,
             p.name + ": " + m.name +
