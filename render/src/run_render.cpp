@@ -133,12 +133,10 @@ CollapseModel MakeCollapseModel(const RunStatic& run) {
   return model;
 }
 
-RunRenderResult RenderRun(const RunRenderOptions& opt) {
-  const auto t_start = std::chrono::steady_clock::now();
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::exists(opt.input, ec)) throw InputError(opt.input + ": no such file");
-  if (fs::is_directory(opt.input, ec)) throw InputError(opt.input + ": is a directory");
+namespace {
+
+// The options that need no run file: something to write, a valid step and movie format.
+void CheckOptions(const RunRenderOptions& opt) {
   if (opt.out_dir.empty() && opt.movie.empty()) {
     throw InputError("render: nothing to write (give --out DIR and/or --movie FILE)");
   }
@@ -155,12 +153,10 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
                        std::to_string(opt.width) + "x" + std::to_string(opt.height));
     }
   }
+}
 
-  RunReader reader(opt.input);  // one-line InputError for missing, non-HDF5 or broken files
-  const RunStatic& run = reader.Static();
-  const std::int64_t num_frames = reader.NumFrames();
-  if (num_frames == 0) throw InputError(opt.input + ": the run file has no frames");
-
+// The frames to draw: --frames, or every --every-th frame.
+std::vector<std::int64_t> SelectFrames(const RunRenderOptions& opt, std::int64_t num_frames) {
   std::vector<std::int64_t> selection = opt.frames;
   for (std::int64_t k : selection) {
     if (k < 0 || k >= num_frames) {
@@ -171,7 +167,11 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
   if (selection.empty()) {
     for (std::int64_t k = 0; k < num_frames; k += opt.every) selection.push_back(k);
   }
+  return selection;
+}
 
+// The datasets the colouring needs are in the run file.
+void CheckColorData(const RunRenderOptions& opt, const RunReader& reader, const RunStatic& run) {
   if (opt.color == ColorBy::kDamage && !reader.HasDamage()) {
     throw InputError(opt.input +
                      ": --color damage needs the dataset /elements/damage, which this "
@@ -192,16 +192,17 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
                      ": --color member needs a generated frame (no member kinds in "
                      "this run file)");
   }
+}
 
-  // Static model
-  CollapseModel model = MakeCollapseModel(run);
+// The elements the protocol removed (drawn as gaps), or empty when none was.
+std::vector<std::uint8_t> RemovedElements(RunReader& reader, const RunStatic& run, Frame& frame) {
   const std::size_t ne = run.connectivity.size() / 2;
-  Frame frame;
+  std::vector<std::uint8_t> removed;
   if (reader.HasFailureCause()) {
     const auto cause = reader.ReadFailureCause();
-    model.removed.assign(ne, 0);
+    removed.assign(ne, 0);
     for (std::size_t e = 0; e < ne && e < cause.size(); ++e) {
-      model.removed[e] = cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved) ? 1 : 0;
+      removed[e] = cause[e] == static_cast<std::int8_t>(FailureCause::kRemoved) ? 1 : 0;
     }
   } else {
     // Without /elements/failure_cause (elastic law): the elements that failed at or before the
@@ -212,47 +213,44 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
       removal_time = *t;
     }
     reader.ReadFrame(0, frame);
-    model.removed.assign(ne, 0);
+    removed.assign(ne, 0);
     const double eps = 1e-12 * std::max(1.0, std::abs(removal_time));
     for (std::size_t e = 0; e < ne; ++e) {
-      model.removed[e] = frame.failure_time[e] <= removal_time + eps ? 1 : 0;
+      removed[e] = frame.failure_time[e] <= removal_time + eps ? 1 : 0;
     }
   }
-  if (std::none_of(model.removed.begin(), model.removed.end(), [](auto r) { return r != 0; })) {
-    model.removed.clear();
+  if (std::none_of(removed.begin(), removed.end(), [](auto r) { return r != 0; })) {
+    removed.clear();
   }
-  if (opt.color == ColorBy::kCause) model.element_cause = reader.ReadFailureCause();
+  return removed;
+}
 
-  // The whole run in view: the bounding box of every frame's spheres (and the initial ones).
-  if (opt.camera != CameraView::kFollow) {
-    std::array<double, 6> box = {kInf, -kInf, kInf, -kInf, kInf, -kInf};
-    auto add = [&](const std::vector<Vec3>& position) {
-      for (std::size_t i = 0; i < position.size(); ++i) {
-        const Vec3& p = position[i];
-        if (!p.allFinite()) continue;
-        for (int k = 0; k < 3; ++k) {
-          box[2 * k] = std::min(box[2 * k], p[k] - run.radius[i]);
-          box[2 * k + 1] = std::max(box[2 * k + 1], p[k] + run.radius[i]);
-        }
+// The whole run in view: the bounding box of every frame's spheres (and the initial ones).
+std::optional<std::array<double, 6>> RunBounds(RunReader& reader, const RunStatic& run) {
+  const std::int64_t num_frames = reader.NumFrames();
+  std::array<double, 6> box = {kInf, -kInf, kInf, -kInf, kInf, -kInf};
+  auto add = [&](const std::vector<Vec3>& position) {
+    for (std::size_t i = 0; i < position.size(); ++i) {
+      const Vec3& p = position[i];
+      if (!p.allFinite()) continue;
+      for (int k = 0; k < 3; ++k) {
+        box[2 * k] = std::min(box[2 * k], p[k] - run.radius[i]);
+        box[2 * k + 1] = std::max(box[2 * k + 1], p[k] + run.radius[i]);
       }
-    };
-    add(run.initial_position);
-    std::vector<Vec3> p;
-    for (std::int64_t k = 0; k < num_frames; ++k) {
-      reader.ReadPositions(k, p);
-      add(p);
     }
-    if (box[0] <= box[1]) model.view_bounds = box;
+  };
+  add(run.initial_position);
+  std::vector<Vec3> p;
+  for (std::int64_t k = 0; k < num_frames; ++k) {
+    reader.ReadPositions(k, p);
+    add(p);
   }
+  if (box[0] <= box[1]) return box;
+  return std::nullopt;
+}
 
-  // The fragments as `rubble analyze` finds them (same function, same defaults).
-  const analysis::RunExtras extras = analysis::ReadRunExtras(reader);
-  analysis::FailureData failures;
-  failures.cause = extras.failure_cause;
-  failures.removal_time = extras.removal_time;
-  const analysis::FragmentOptions fragment_options = analysis::AnalyzeOptions{}.fragments;
-  const bool exclude_removed = analysis::AnalyzeOptions{}.exclude_removed_nodes;
-
+// The style of the whole movie; the velocity and plastic colour scales are fixed for it.
+CollapseStyle StyleFor(const RunRenderOptions& opt, const RunReader& reader, const RunStatic& run) {
   CollapseStyle style;
   style.width = opt.width;
   style.height = opt.height;
@@ -274,7 +272,76 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     const float m = MaxPlastic(reader);
     style.value_max = m > 0 ? m : 1.0;
   }
-  CollapseRenderer renderer(std::move(model), style);
+  return style;
+}
+
+// The fragments of each frame as `rubble analyze` finds them (same function, same defaults),
+// in buffers that the frame's spans point into.
+class FragmentColouring {
+ public:
+  FragmentColouring(const RunStatic& run, const analysis::RunExtras& extras) : run_(run) {
+    failures_.cause = extras.failure_cause;
+    failures_.removal_time = extras.removal_time;
+  }
+  // Labels the frame's nodes by fragment into cf (and its caption); returns the fragment count.
+  int Fill(const Frame& frame, CollapseFrame& cf) {
+    failures_.failure_time = frame.failure_time;
+    const analysis::FrameFragments found =
+        analysis::FindFrameFragments(run_, frame, failures_, options_, exclude_removed_);
+    const analysis::Components& c = found.components;
+    label_ = c.label;
+    for (std::size_t n = 0; n < label_.size() && !found.excluded.empty(); ++n) {
+      if (found.excluded[n]) label_[n] = -1;
+    }
+    standing_.assign(static_cast<std::size_t>(c.count), 0);
+    for (int sc : c.standing) standing_[static_cast<std::size_t>(sc)] = 1;
+    component_mass_.assign(static_cast<std::size_t>(c.count), 0.0);
+    for (const analysis::Fragment& fr : found.fragments.fragments) {
+      component_mass_[static_cast<std::size_t>(fr.component)] = fr.mass;
+    }
+    cf.fragment = label_;
+    cf.standing = standing_;
+    cf.component_mass = component_mass_;
+    const int count = static_cast<int>(found.fragments.fragments.size());
+    cf.caption = std::to_string(count) + (count == 1 ? " fragment" : " fragments");
+    return count;
+  }
+
+ private:
+  const RunStatic& run_;
+  analysis::FailureData failures_;
+  const analysis::FragmentOptions options_ = analysis::AnalyzeOptions{}.fragments;
+  const bool exclude_removed_ = analysis::AnalyzeOptions{}.exclude_removed_nodes;
+  std::vector<int> label_;
+  std::vector<std::uint8_t> standing_;
+  std::vector<double> component_mass_;
+};
+
+}  // namespace
+
+RunRenderResult RenderRun(const RunRenderOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::exists(opt.input, ec)) throw InputError(opt.input + ": no such file");
+  if (fs::is_directory(opt.input, ec)) throw InputError(opt.input + ": is a directory");
+  CheckOptions(opt);
+
+  RunReader reader(opt.input);  // one-line InputError for missing, non-HDF5 or broken files
+  const RunStatic& run = reader.Static();
+  const std::int64_t num_frames = reader.NumFrames();
+  if (num_frames == 0) throw InputError(opt.input + ": the run file has no frames");
+  const std::vector<std::int64_t> selection = SelectFrames(opt, num_frames);
+  CheckColorData(opt, reader, run);
+
+  // Static model
+  CollapseModel model = MakeCollapseModel(run);
+  Frame frame;
+  model.removed = RemovedElements(reader, run, frame);
+  if (opt.color == ColorBy::kCause) model.element_cause = reader.ReadFailureCause();
+  if (opt.camera != CameraView::kFollow) model.view_bounds = RunBounds(reader, run);
+  FragmentColouring fragments(run, analysis::ReadRunExtras(reader));
+  CollapseRenderer renderer(std::move(model), StyleFor(opt, reader, run));
 
   if (!opt.out_dir.empty()) {
     fs::create_directories(opt.out_dir, ec);
@@ -288,9 +355,6 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     movie = std::make_unique<MovieWriter>(opt.movie, opt.width, opt.height, opt.fps);
   }
 
-  std::vector<int> label;
-  std::vector<std::uint8_t> standing;
-  std::vector<double> component_mass;
   int fragment_count = 0;
   std::vector<float> values;
   Image image;
@@ -305,26 +369,7 @@ RunRenderResult RenderRun(const RunRenderOptions& opt) {
     cf.failure_time = frame.failure_time;
     cf.velocity = frame.velocity;
     if (opt.color == ColorBy::kFragment) {
-      failures.failure_time = frame.failure_time;
-      const analysis::FrameFragments found =
-          analysis::FindFrameFragments(run, frame, failures, fragment_options, exclude_removed);
-      const analysis::Components& c = found.components;
-      label = c.label;
-      for (std::size_t n = 0; n < label.size() && !found.excluded.empty(); ++n) {
-        if (found.excluded[n]) label[n] = -1;
-      }
-      standing.assign(static_cast<std::size_t>(c.count), 0);
-      for (int sc : c.standing) standing[static_cast<std::size_t>(sc)] = 1;
-      component_mass.assign(static_cast<std::size_t>(c.count), 0.0);
-      for (const analysis::Fragment& fr : found.fragments.fragments) {
-        component_mass[static_cast<std::size_t>(fr.component)] = fr.mass;
-      }
-      cf.fragment = label;
-      cf.standing = standing;
-      cf.component_mass = component_mass;
-      fragment_count = static_cast<int>(found.fragments.fragments.size());
-      cf.caption =
-          std::to_string(fragment_count) + (fragment_count == 1 ? " fragment" : " fragments");
+      fragment_count = fragments.Fill(frame, cf);
     } else if (opt.color == ColorBy::kDamage) {
       values.assign(frame.damage.begin(), frame.damage.end());
       cf.element_value = values;
