@@ -164,8 +164,8 @@ Checkpoint ReadCheckpointToResume(const RunArgs& a, const Scene& scene, Simulati
   return std::move(*cp);
 }
 
-int RunScene(const RunArgs& a, Scene& scene) {
-  SimulationOptions& opt = scene.simulation;
+// The command line's --t-end, --dt and --integrator over the scene's.
+void ApplyRunOptions(const RunArgs& a, SimulationOptions& opt) {
   if (a.t_end_given) {
     opt.t_end = a.t_end;
     opt.t_end_key = "--t-end";
@@ -177,42 +177,12 @@ int RunScene(const RunArgs& a, Scene& scene) {
   if (!a.integrator.empty()) {
     opt.integrator = a.integrator == "verlet" ? IntegratorKind::kVerlet : IntegratorKind::kGear5;
   }
-  // Default: all cores, except for small models, where a step (~0.15 us per node) is
-  // shorter than what the threads' barriers cost: a 9-node cantilever took 74 s on 2 threads
-  // beside another process, 1.6 s on 1.
-  constexpr std::size_t kNodesPerExtraThread = 1000;
-  const int threads = a.threads > 0
-                          ? a.threads
-                          : (scene.nodes.size() < kNodesPerExtraThread ? 1 : omp_get_max_threads());
+}
 
-  Simulation sim(scene, threads);
-  SetLanes(a, sim.model());
+// The run's header: the model, the step and its stability, warnings about the scene's choices.
+void PrintRunHeader(const RunArgs& a, const SimulationOptions& opt, Simulation& sim, int threads,
+                    const Checkpoint* checkpoint) {
   const Model& model = sim.model();
-  RunControl control;
-  control.t_end = opt.t_end;
-  control.output_interval = opt.output_interval;
-  control.checkpoint_interval_s = a.checkpoint_interval;
-  std::optional<Checkpoint> checkpoint;
-  if (a.resume) {  // refused before anything is printed
-    checkpoint = ReadCheckpointToResume(a, scene, sim, control);
-    control.resume = &*checkpoint;
-  }
-
-  RunStatic run;
-  sim.FillRunStatic(run);
-  std::unique_ptr<RunWriter> writer_ptr;
-  RunWriterOptions writer_options;
-  writer_options.threads = threads;  // the frames' rows packed on the run's threads
-  try {
-    writer_ptr = checkpoint
-                     ? std::make_unique<RunWriter>(a.output, run, *checkpoint, writer_options)
-                     : std::make_unique<RunWriter>(a.output, run, writer_options);
-  } catch (const WriteError& e) {
-    std::fprintf(stderr, "rubble: error: %s\n", e.what());
-    return 1;
-  }
-  RunWriter& writer = *writer_ptr;
-  // The run's header only once the run file is open: a bad output path is one line alone.
   std::fprintf(stderr,
                "rubble: %zu nodes, %zu elements, %s, %d thread(s)\n"
                "rubble: dt = %.4g s (%s); stability estimate %.4g s (omega_max = %.4g rad/s, "
@@ -220,9 +190,9 @@ int RunScene(const RunArgs& a, Scene& scene) {
                model.NumNodes(), model.NumElements(), sim.integrator().Name(), threads, sim.dt(),
                opt.dt ? "from the scene" : "derived", sim.dt_estimate(), sim.stability().omega_max,
                model.DescribeStability(sim.stability()).c_str());
-  if (scene.simulation.inertia_scale_auto || model.inertia_scale() != 1.0) {
+  if (opt.inertia_scale_auto || model.inertia_scale() != 1.0) {
     std::fprintf(stderr, "rubble: rotational inertia x %.4g (%s)\n", model.inertia_scale(),
-                 scene.simulation.inertia_scale_auto ? "inertia_scale = \"auto\"" : "the scene's");
+                 opt.inertia_scale_auto ? "inertia_scale = \"auto\"" : "the scene's");
   }
   if (opt.dt && *opt.dt > sim.dt_estimate()) {
     std::fprintf(stderr, "rubble: warning: dt %.4g s exceeds the stability estimate %.4g s\n",
@@ -239,29 +209,11 @@ int RunScene(const RunArgs& a, Scene& scene) {
                  a.output.c_str(), static_cast<long long>(checkpoint->frames), checkpoint->time,
                  static_cast<long long>(checkpoint->step));
   }
+}
 
-  ProgressPrinter progress(a.quiet);
-  control.progress = [&progress](const RunProgress& p) { progress(p); };
-  control.stop = &g_stop;
-  g_stop.store(false);
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
-  const RunResult result = RunSimulation(sim, &writer, control);
-  progress.Finish();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
-  try {
-    writer.Close(result.status);
-  } catch (const WriteError& e) {
-    std::fprintf(stderr, "rubble: error: %s\n", e.what());
-    return 1;
-  }
-
-  // The steps of this process (after the checkpoint when resumed).
-  const std::int64_t steps_now =
-      result.resumed_at_step >= 0 ? sim.steps() - result.resumed_at_step : result.steps;
-  const double node_steps = static_cast<double>(steps_now) * static_cast<double>(model.NumNodes());
-  const double rate = result.wall_s > 0 ? node_steps / result.wall_s : 0.0;
+// How the run went: the static equilibrium, the service load and removals, its end.
+void PrintRunEnd(const RunArgs& a, const Simulation& sim, const RunResult& result, double rate) {
+  const Model& model = sim.model();
   if (const auto& st = result.static_equilibrium) {
     std::fprintf(stderr,
                  "rubble: static equilibrium: %s after %d Newton iterations in %d load step(s), "
@@ -305,56 +257,129 @@ int RunScene(const RunArgs& a, Scene& scene) {
                "rubble: %s: %lld steps, %lld frames, %.3f s wall, %.3g node-steps/s -> %s\n",
                result.status.c_str(), static_cast<long long>(result.steps),
                static_cast<long long>(result.frames), result.wall_s, rate, a.output.c_str());
-  if (!a.summary_json.empty()) {
-    std::ofstream js(a.summary_json);
-    if (!js) {
-      std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write (%s)\n",
-                   a.summary_json.c_str(), std::strerror(errno));
-      return 1;
-    }
-    auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
-    nlohmann::json removal_times = nlohmann::json::array();  // one per removal group
-    for (double t : result.removal_times) removal_times.push_back(number(t));
-    const nlohmann::ordered_json summary = {
-        {"status", result.status},
-        {"end_phase", ToString(result.end_phase)},
-        {"service_status", ToString(result.service_status)},
-        {"equilibrium_converged", result.equilibrium_converged},
-        {"equilibrium_time", number(result.equilibrium_time)},
-        {"removal_time", number(result.removal_time)},
-        {"removal_times", removal_times},
-        {"failed_elements", result.failed_elements},
-        {"peak_kinetic_energy", number(result.peak_kinetic_energy)},
-        {"exit_code", result.exit_code},
-        {"scene", a.scene},
-        {"output", a.output},
-        {"integrator", sim.integrator().Name()},
-        {"dt", number(sim.dt())},
-        {"dt_estimate", number(sim.dt_estimate())},
-        {"inertia_scale", number(model.inertia_scale())},
-        {"t_end", number(opt.t_end)},
-        {"time", number(result.time)},
-        {"steps", result.steps},
-        {"frames", result.frames},
-        {"nodes", model.NumNodes()},
-        {"elements", model.NumElements()},
-        {"spheres_asleep", model.contacts().asleep()},  // at the end ([contact] sleep_velocity)
-        {"threads", threads},
-        {"wall_time_s", number(result.wall_s)},
-        {"node_steps_per_s", number(rate)},
-        {"resumed_at_step",
-         result.resumed_at_step >= 0 ? nlohmann::json(result.resumed_at_step) : nlohmann::json()},
-        {"checkpoints", result.checkpoints},
-        {"checkpoint_wall_time_s", number(result.checkpoint_wall_s)},
-    };
-    // Invalid UTF-8 in a path is replaced, not a reason to lose the summary.
-    js << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
-    if (!js.flush()) {
-      std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write\n",
-                   a.summary_json.c_str());
-      return 1;
-    }
+}
+
+// --summary-json: the run's outcome and cost as one JSON object. False (and a message) when
+// it cannot be written.
+bool WriteRunSummary(const RunArgs& a, const SimulationOptions& opt, Simulation& sim,
+                     const RunResult& result, int threads, double rate) {
+  const Model& model = sim.model();
+  std::ofstream js(a.summary_json);
+  if (!js) {
+    std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write (%s)\n",
+                 a.summary_json.c_str(), std::strerror(errno));
+    return false;
   }
+  auto number = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  nlohmann::json removal_times = nlohmann::json::array();  // one per removal group
+  for (double t : result.removal_times) removal_times.push_back(number(t));
+  const nlohmann::ordered_json summary = {
+      {"status", result.status},
+      {"end_phase", ToString(result.end_phase)},
+      {"service_status", ToString(result.service_status)},
+      {"equilibrium_converged", result.equilibrium_converged},
+      {"equilibrium_time", number(result.equilibrium_time)},
+      {"removal_time", number(result.removal_time)},
+      {"removal_times", removal_times},
+      {"failed_elements", result.failed_elements},
+      {"peak_kinetic_energy", number(result.peak_kinetic_energy)},
+      {"exit_code", result.exit_code},
+      {"scene", a.scene},
+      {"output", a.output},
+      {"integrator", sim.integrator().Name()},
+      {"dt", number(sim.dt())},
+      {"dt_estimate", number(sim.dt_estimate())},
+      {"inertia_scale", number(model.inertia_scale())},
+      {"t_end", number(opt.t_end)},
+      {"time", number(result.time)},
+      {"steps", result.steps},
+      {"frames", result.frames},
+      {"nodes", model.NumNodes()},
+      {"elements", model.NumElements()},
+      {"spheres_asleep", model.contacts().asleep()},  // at the end ([contact] sleep_velocity)
+      {"threads", threads},
+      {"wall_time_s", number(result.wall_s)},
+      {"node_steps_per_s", number(rate)},
+      {"resumed_at_step",
+       result.resumed_at_step >= 0 ? nlohmann::json(result.resumed_at_step) : nlohmann::json()},
+      {"checkpoints", result.checkpoints},
+      {"checkpoint_wall_time_s", number(result.checkpoint_wall_s)},
+  };
+  // Invalid UTF-8 in a path is replaced, not a reason to lose the summary.
+  js << summary.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << '\n';
+  if (!js.flush()) {
+    std::fprintf(stderr, "rubble: error: --summary-json: value '%s': cannot write\n",
+                 a.summary_json.c_str());
+    return false;
+  }
+  return true;
+}
+
+int RunScene(const RunArgs& a, Scene& scene) {
+  SimulationOptions& opt = scene.simulation;
+  ApplyRunOptions(a, opt);
+  // Default: all cores, except for small models, where a step (~0.15 us per node) is
+  // shorter than what the threads' barriers cost: a 9-node cantilever took 74 s on 2 threads
+  // beside another process, 1.6 s on 1.
+  constexpr std::size_t kNodesPerExtraThread = 1000;
+  const int threads = a.threads > 0
+                          ? a.threads
+                          : (scene.nodes.size() < kNodesPerExtraThread ? 1 : omp_get_max_threads());
+
+  Simulation sim(scene, threads);
+  SetLanes(a, sim.model());
+  const Model& model = sim.model();
+  RunControl control;
+  control.t_end = opt.t_end;
+  control.output_interval = opt.output_interval;
+  control.checkpoint_interval_s = a.checkpoint_interval;
+  std::optional<Checkpoint> checkpoint;
+  if (a.resume) {  // refused before anything is printed
+    checkpoint = ReadCheckpointToResume(a, scene, sim, control);
+    control.resume = &*checkpoint;
+  }
+
+  RunStatic run;
+  sim.FillRunStatic(run);
+  std::unique_ptr<RunWriter> writer_ptr;
+  RunWriterOptions writer_options;
+  writer_options.threads = threads;  // the frames' rows packed on the run's threads
+  try {
+    writer_ptr = checkpoint
+                     ? std::make_unique<RunWriter>(a.output, run, *checkpoint, writer_options)
+                     : std::make_unique<RunWriter>(a.output, run, writer_options);
+  } catch (const WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;
+  }
+  RunWriter& writer = *writer_ptr;
+  // The run's header only once the run file is open: a bad output path is one line alone.
+  PrintRunHeader(a, opt, sim, threads, checkpoint ? &*checkpoint : nullptr);
+
+  ProgressPrinter progress(a.quiet);
+  control.progress = [&progress](const RunProgress& p) { progress(p); };
+  control.stop = &g_stop;
+  g_stop.store(false);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const RunResult result = RunSimulation(sim, &writer, control);
+  progress.Finish();
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  try {
+    writer.Close(result.status);
+  } catch (const WriteError& e) {
+    std::fprintf(stderr, "rubble: error: %s\n", e.what());
+    return 1;
+  }
+
+  // The steps of this process (after the checkpoint when resumed).
+  const std::int64_t steps_now =
+      result.resumed_at_step >= 0 ? sim.steps() - result.resumed_at_step : result.steps;
+  const double node_steps = static_cast<double>(steps_now) * static_cast<double>(model.NumNodes());
+  const double rate = result.wall_s > 0 ? node_steps / result.wall_s : 0.0;
+  PrintRunEnd(a, sim, result, rate);
+  if (!a.summary_json.empty() && !WriteRunSummary(a, opt, sim, result, threads, rate)) return 1;
   if (result.exit_code != 0) {
     std::fprintf(stderr, "rubble: error: run %s\n", result.status.c_str());
   }
