@@ -905,6 +905,100 @@ std::vector<std::string> TableColumns(const SweepSpec& spec) {
   return cols;
 }
 
+namespace {
+
+// A point whose row exists with the same settings is not run again, unless its run ended
+// because its file could not be written (a full disk, say): that says nothing about the
+// point, so the resume redoes it. Null when the point is to run.
+Json StoredRow(const fs::path& runs, const SweepSpec& spec, const Point& p, bool quiet) {
+  const std::string path = (runs / (p.id + ".row.json")).string();
+  Json row = ReadJson(path);
+  if (row.is_null()) return nullptr;
+  if (row.value("overrides", Json::array()) != Json(p.Overrides(spec))) {
+    throw InputError(path + ": holds point " + p.id +
+                     " of another sweep (other settings): use a new -o directory");
+  }
+  const Json& end = row.contains("end_phase") ? row["end_phase"] : Json();
+  if (end.is_string() && ParseEndPhase(end.get<std::string>()) == EndPhase::kWriteError) {
+    if (!quiet) {
+      std::fprintf(stderr, "sweep: %s ended by a write error before: run again\n", p.id.c_str());
+    }
+    return nullptr;
+  }
+  return row;
+}
+
+// How a finished point's run went, for the progress line: status, end, failures, DR, time.
+std::string DescribeRow(const Json& row) {
+  std::string what = row.value("status", std::string("?"));
+  if (row.contains("end_phase") && row["end_phase"].is_string())
+    what += ", " + row["end_phase"].get<std::string>();
+  if (row.contains("failed_after_removal") && row["failed_after_removal"].is_number())
+    what += ", " + row["failed_after_removal"].dump() + " failed after removal";
+  if (row.contains("dr") && row["dr"].is_number())
+    what += ", DR " + FormatValue(row["dr"].get<double>());
+  if (row.contains("wall_s") && row["wall_s"].is_number())
+    what += ", " + FormatValue(row["wall_s"].get<double>()) + " s";
+  return what;
+}
+
+// The `rubble run` command line of one point.
+std::vector<std::string> RunArguments(const SweepSpec& spec, const Point& p,
+                                      const std::string& stem) {
+  std::vector<std::string> args = {"run",        spec.base,        "-o",
+                                   stem + ".h5", "--summary-json", stem + ".run.json",
+                                   "-q",         "--threads",      std::to_string(spec.threads)};
+  for (const std::string& o : p.Overrides(spec)) {
+    args.push_back("--set");
+    args.push_back(o);
+  }
+  return args;
+}
+
+// The table row of a finished run: the point, the run's summary (or how it died), the
+// analysis of its run file, and what it cost.
+Json RowOfRun(const SweepSpec& spec, const Point& p, const std::string& stem, double wall_s,
+              int wstatus, const struct rusage& usage) {
+  Json row;
+  row["id"] = p.id;
+  for (const Setting& s : p.grid) row[s.key] = SettingJson(s.toml);
+  if (spec.boundary) row["boundary"] = p.boundary;
+  for (const std::string& c : kResultColumns) row[c] = nullptr;
+  row["run_file"] = "runs/" + p.id + ".h5";
+  row["wall_s"] = wall_s;
+  // CPU seconds of the run process (user + system): unlike wall_s, not inflated when other
+  // processes share the cores.
+  row["cpu_s"] = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+                 1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+  const Json summary = ReadJson(stem + ".run.json");
+  const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
+  row["exit_code"] = code;
+  if (!summary.is_null()) {
+    for (const char* k :
+         {"status", "end_phase", "equilibrium_converged", "service_status", "integrator", "dt",
+          "dt_estimate", "inertia_scale", "time", "steps", "node_steps_per_s"}) {
+      if (summary.contains(k)) row[k] = summary[k];
+    }
+  } else if (WIFSIGNALED(wstatus)) {
+    row["status"] = "crashed: signal " + std::to_string(WTERMSIG(wstatus));
+    row["error"] = LastLine(stem + ".log");
+  } else {
+    row["status"] = "error";
+    row["error"] = LastLine(stem + ".log");
+  }
+  if (fs::exists(stem + ".h5") && code != 2) {
+    try {
+      AddAnalysis(stem + ".h5", row);
+    } catch (const std::exception& e) {
+      row["error"] = std::string("analysis: ") + e.what();
+    }
+  }
+  row["overrides"] = p.Overrides(spec);
+  return row;
+}
+
+}  // namespace
+
 Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
   const fs::path runs = fs::path(options.dir) / "runs";
   std::error_code ec;
@@ -926,38 +1020,10 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
   Outcome out;
   int finished = 0;
 
-  // A point whose row exists with the same settings is not run again, unless its run ended
-  // because its file could not be written (a full disk, say): that says nothing about the
-  // point, so the resume redoes it.
-  auto stored_row = [&](const Point& p) -> Json {
-    const std::string path = (runs / (p.id + ".row.json")).string();
-    Json row = ReadJson(path);
-    if (row.is_null()) return nullptr;
-    if (row.value("overrides", Json::array()) != Json(p.Overrides(spec))) {
-      throw InputError(path + ": holds point " + p.id +
-                       " of another sweep (other settings): use a new -o directory");
-    }
-    const Json& end = row.contains("end_phase") ? row["end_phase"] : Json();
-    if (end.is_string() && ParseEndPhase(end.get<std::string>()) == EndPhase::kWriteError) {
-      if (!options.quiet) {
-        std::fprintf(stderr, "sweep: %s ended by a write error before: run again\n", p.id.c_str());
-      }
-      return nullptr;
-    }
-    return row;
-  };
   auto finish = [&](const Point& p, Json row, bool resumed) {
     ++finished;
     if (!options.quiet) {
-      std::string what = row.value("status", std::string("?"));
-      if (row.contains("end_phase") && row["end_phase"].is_string())
-        what += ", " + row["end_phase"].get<std::string>();
-      if (row.contains("failed_after_removal") && row["failed_after_removal"].is_number())
-        what += ", " + row["failed_after_removal"].dump() + " failed after removal";
-      if (row.contains("dr") && row["dr"].is_number())
-        what += ", DR " + FormatValue(row["dr"].get<double>());
-      if (row.contains("wall_s") && row["wall_s"].is_number())
-        what += ", " + FormatValue(row["wall_s"].get<double>()) + " s";
+      const std::string what = DescribeRow(row);
       std::fprintf(stderr, "sweep: [%d] %s %s: %s%s\n", finished, p.id.c_str(),
                    Describe(p.grid).c_str(), what.c_str(), resumed ? " (done before)" : "");
     }
@@ -968,55 +1034,16 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const std::string stem = (runs / p.id).string();
     // A point without its row was killed (or never ran): its files are redone.
     for (const char* ext : {".h5", ".xmf", ".run.json", ".log"}) fs::remove(stem + ext, ec);
-    std::vector<std::string> args = {"run",        spec.base,        "-o",
-                                     stem + ".h5", "--summary-json", stem + ".run.json",
-                                     "-q",         "--threads",      std::to_string(spec.threads)};
-    for (const std::string& o : p.Overrides(spec)) {
-      args.push_back("--set");
-      args.push_back(o);
-    }
+    const std::vector<std::string> args = RunArguments(spec, p, stem);
     const pid_t pid = Launch(exe, args, stem + ".log");
     running.emplace(pid, Running{p, std::chrono::steady_clock::now()});
   };
   auto complete = [&](const Running& r, int wstatus, const struct rusage& usage) {
     const Point& p = r.point;
     const std::string stem = (runs / p.id).string();
-    Json row;
-    row["id"] = p.id;
-    for (const Setting& s : p.grid) row[s.key] = SettingJson(s.toml);
-    if (spec.boundary) row["boundary"] = p.boundary;
-    for (const std::string& c : kResultColumns) row[c] = nullptr;
-    row["run_file"] = "runs/" + p.id + ".h5";
-    row["wall_s"] =
+    const double wall_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
-    // CPU seconds of the run process (user + system): unlike wall_s, not inflated when other
-    // processes share the cores.
-    row["cpu_s"] = static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
-                   1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-    const Json summary = ReadJson(stem + ".run.json");
-    const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
-    row["exit_code"] = code;
-    if (!summary.is_null()) {
-      for (const char* k :
-           {"status", "end_phase", "equilibrium_converged", "service_status", "integrator", "dt",
-            "dt_estimate", "inertia_scale", "time", "steps", "node_steps_per_s"}) {
-        if (summary.contains(k)) row[k] = summary[k];
-      }
-    } else if (WIFSIGNALED(wstatus)) {
-      row["status"] = "crashed: signal " + std::to_string(WTERMSIG(wstatus));
-      row["error"] = LastLine(stem + ".log");
-    } else {
-      row["status"] = "error";
-      row["error"] = LastLine(stem + ".log");
-    }
-    if (fs::exists(stem + ".h5") && code != 2) {
-      try {
-        AddAnalysis(stem + ".h5", row);
-      } catch (const std::exception& e) {
-        row["error"] = std::string("analysis: ") + e.what();
-      }
-    }
-    row["overrides"] = p.Overrides(spec);
+    Json row = RowOfRun(spec, p, stem, wall_s, wstatus, usage);
     WriteAtomically(stem + ".row.json", row.dump(1) + "\n");
     finish(p, std::move(row), false);
     if (options.live_tables && options.stride == 1) {
@@ -1039,7 +1066,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     // Resumed points complete at once, and may make their chains ready again.
     bool resumed = false;
     for (auto it = ready.begin(); it != ready.end();) {
-      Json row = stored_row(*it);
+      Json row = StoredRow(runs, spec, *it, options.quiet);
       if (row.is_null()) {
         ++it;
         continue;
