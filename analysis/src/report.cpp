@@ -731,11 +731,12 @@ std::string FormatSummary(const AnalysisReport& r) {
   s << '\n';
   const FailureSummary& fs = r.failures;
   s << "  failures: " << fs.failed << " by t = " << Fmt(fs.up_to) << " s (column "
-    << fs.failed_by_kind[1] << ", beam " << fs.failed_by_kind[2] << ", slab "
-    << fs.failed_by_kind[3];
+    << fs.Failed(MemberKind::kColumn) << ", beam " << fs.Failed(MemberKind::kBeam) << ", slab "
+    << fs.Failed(MemberKind::kSlab);
   if (!r.extras.failure_cause.empty()) {
-    s << "; tension " << fs.failed_by_cause[2] << ", compression " << fs.failed_by_cause[3]
-      << ", rotation " << fs.failed_by_cause[4];
+    s << "; tension " << fs.Failed(FailureCause::kTension) << ", compression "
+      << fs.Failed(FailureCause::kCompression) << ", rotation "
+      << fs.Failed(FailureCause::kRotation);
   }
   s << "), " << fs.removed << " removed; ";
   const char* after = r.extras.removal_time ? " after the removal" : "";

@@ -451,13 +451,12 @@ void AddAnalysis(const std::string& h5, Json& row) {
   row["failed"] = f.failed;
   row["failed_before_removal"] = f.failed_before_removal;
   row["failed_after_removal"] = f.failed_after_removal;
-  auto at = [](const std::vector<int>& v, std::size_t i) { return i < v.size() ? v[i] : 0; };
-  row["failed_column"] = at(f.failed_by_kind, 1);
-  row["failed_beam"] = at(f.failed_by_kind, 2);
-  row["failed_slab"] = at(f.failed_by_kind, 3);
-  row["failed_tension"] = at(f.failed_by_cause, 2);
-  row["failed_compression"] = at(f.failed_by_cause, 3);
-  row["failed_rotation"] = at(f.failed_by_cause, 4);
+  row["failed_column"] = f.Failed(MemberKind::kColumn);
+  row["failed_beam"] = f.Failed(MemberKind::kBeam);
+  row["failed_slab"] = f.Failed(MemberKind::kSlab);
+  row["failed_tension"] = f.Failed(FailureCause::kTension);
+  row["failed_compression"] = f.Failed(FailureCause::kCompression);
+  row["failed_rotation"] = f.Failed(FailureCause::kRotation);
   row["first_failure_after_removal"] = NumberOrNull(f.first_failure_after_removal);
   row["fragments"] = r.fragments.fragments.size();
   row["ml_exponent"] = r.power_law.valid ? Json(r.power_law.alpha) : Json(nullptr);
@@ -471,6 +470,13 @@ void AddAnalysis(const std::string& h5, Json& row) {
   row["energy_closure"] = NumberOrNull(r.energy.max_relative_closure_error);
   row["m1_over_mf"] =
       r.fragments.fragment_mass > 0 ? NumberOrNull(r.fragments.SingleSphereShare()) : Json(nullptr);
+  // Where the debris lies (docs/analysis.md, "Debris field"): its share of the structure's mass
+  // outside the footprint, the farthest sphere from it, the pile of the fragments at rest.
+  const analysis::DebrisField& d = r.debris;
+  row["debris_outside_fraction"] =
+      d.total_mass > 0 ? NumberOrNull(d.mass_outside / d.total_mass) : Json(nullptr);
+  row["debris_max_distance"] = NumberOrNull(d.max_distance_outside);
+  row["debris_pile_height"] = NumberOrNull(d.rest_pile_height);
   // p(m / M_tot), for the fragment-mass figure and the ensembles' pooled fits (table.json only).
   Json centre = Json::array(), density = Json::array(), count = Json::array();
   for (std::size_t b = 0; b < r.mass_density.count.size(); ++b) {
@@ -513,6 +519,9 @@ const std::vector<std::string> kResultColumns = {
     "window_density_slope",
     "window_fraction_slope",
     "m1_over_mf",
+    "debris_outside_fraction",
+    "debris_max_distance",
+    "debris_pile_height",
     "energy_closure",
     "integrator",
     "dt",
@@ -1192,6 +1201,9 @@ const char* const kEnsembleFields[] = {"dr",
                                        "m1_over_mf",
                                        "window_density_slope",
                                        "window_fraction_slope",
+                                       "debris_outside_fraction",
+                                       "debris_max_distance",
+                                       "debris_pile_height",
                                        "time"};
 
 // DIR/ensemble.csv and .json: per grid point (every axis but protocol.seed), the members that

@@ -316,6 +316,32 @@ TEST_F(Sweep, ResumeRedoesARunThatEndedByAWriteError) {
   EXPECT_EQ(table["rows"][1]["status"], "completed");
 }
 
+// The debris columns are `rubble analyze`'s debris field of the run's last frame.
+TEST_F(Sweep, DebrisColumnsAreTheAnalysisOfTheRunFile) {
+  const std::string file = Write(
+      "s.toml", "[grid]\n\"frame.alpha\" = [0.6]\n[set]\n\"frame.beta\" = 0.2\n" + SmallFrame(0.6));
+  const fs::path out = dir_ / "out";
+  std::string err;
+  ASSERT_EQ(Run("'" + file + "' -o '" + out.string() + "'", &err), 0) << err;
+  const Json row = Json::parse(ReadText(out / "runs" / "p000.row.json"));
+  const fs::path report = dir_ / "report.json";
+  const std::string cmd = std::string("'") + RUBBLE_BINARY + "' analyze --no-history '" +
+                          (out / "runs" / "p000.h5").string() + "' --json '" + report.string() +
+                          "' >/dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const Json debris = Json::parse(ReadText(report))["debris"];
+  EXPECT_EQ(row["debris_outside_fraction"], debris["mass_outside_fraction_of_total"]) << row;
+  EXPECT_EQ(row["debris_max_distance"], debris["max_distance_outside_m"]) << row;
+  EXPECT_EQ(row["debris_pile_height"], debris["rest_pile_height_m"]) << row;
+  EXPECT_TRUE(row["debris_outside_fraction"].is_number() && row["debris_max_distance"].is_number())
+      << row;
+  const std::string csv = ReadText(out / "table.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_NE(header.find(",debris_outside_fraction,debris_max_distance,debris_pile_height,"),
+            std::string::npos)
+      << header;
+}
+
 TEST_F(Sweep, BadEnsembleFailsWithOneLine) {
   for (const std::string& body :
        {std::string("[ensemble]\nmembers = 0\nperturbation = 1e-3\n"),

@@ -46,6 +46,15 @@ struct FailureSummary {
   std::vector<FailureCount> counts;        // by (kind, storey, cause), sorted, failed ones only
   std::vector<int> failed_by_kind;         // index kind + 1 (none, column, beam, slab)
   std::vector<int> failed_by_cause;        // index cause + 1 (unknown, intact, tension, ...)
+
+  // The counts by name (0 when the summary has none of that kind or cause).
+  int Failed(MemberKind kind) const { return At(failed_by_kind, static_cast<int>(kind) + 1); }
+  int Failed(FailureCause cause) const { return At(failed_by_cause, static_cast<int>(cause) + 1); }
+
+ private:
+  static int At(const std::vector<int>& v, int i) {
+    return i >= 0 && i < static_cast<int>(v.size()) ? v[static_cast<std::size_t>(i)] : 0;
+  }
 };
 
 // Throws InputError when failure_time or cause do not have one entry per element.
