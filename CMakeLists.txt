@@ -52,7 +52,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 # libdeflate (Debian's libdeflate-dev): the run writer deflates the frames' rows with it
-# (engine/src/row_packer.hpp); no CMake package of its own in Debian 12, a pkg-config one.
+# (engine/runfile/src/row_packer.hpp); no CMake package of its own in Debian 12, a pkg-config one.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -98,7 +98,7 @@ if(RUBBLE_WITH_PYTHON)
   endif()
 endif()
 
-# The libraries are shared (librubble_engine.so.0.1, cmake/install.cmake versions them):
+# The libraries are shared (librubble_physics.so.0.1, ...; cmake/install.cmake versions them):
 # position-independent code everywhere, without semantic interposition so that calls inside a
 # library are inlined and bound locally as in a PIE executable (-Bsymbolic-functions at link
 # time binds the calls between its files); docs/install.md.

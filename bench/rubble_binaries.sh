@@ -11,12 +11,12 @@ rubble_binaries() {
     bins+=("$b")
   done
   # The libraries are shared: a binary copied out of a build folder still loads that folder's
-  # librubble_engine.so (its RUNPATH), which a rebuild replaced. Two binaries that load the same
+  # librubble_physics.so (its RUNPATH), which a rebuild replaced. Two binaries that load the same
   # one run the same engine (docs/PERFORMANCE.md, "How to benchmark": install the baseline).
   local -A seen=()
   local lib
   for b in "${bins[@]}"; do
-    lib=$(ldd "$b" 2>/dev/null | awk '/librubble_engine/ {print $3}')
+    lib=$(ldd "$b" 2>/dev/null | awk '/librubble_physics/ {print $3}')
     [[ -n $lib ]] || continue  # a static build
     lib=$(readlink -f "$lib")
     if [[ -n ${seen[$lib]:-} ]]; then

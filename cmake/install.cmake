@@ -23,7 +23,9 @@ install(FILES ${_man} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
 # themselves ($ORIGIN), and each library the others beside it (the renderer needs the analysis,
 # which an executable linking only rubble::render does not name), so that any prefix works
 # without LD_LIBRARY_PATH.
-foreach(_lib rubble_engine rubble_analysis rubble_render)
+set(_rubble_engine_libs ${RUBBLE_ENGINE_PARTS})
+list(TRANSFORM _rubble_engine_libs PREPEND rubble_)
+foreach(_lib ${_rubble_engine_libs} rubble_analysis rubble_render)
   if(TARGET ${_lib})
     set_target_properties(${_lib} PROPERTIES VERSION ${PROJECT_VERSION}
       SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR} INSTALL_RPATH "$ORIGIN")
@@ -32,14 +34,20 @@ endforeach()
 file(RELATIVE_PATH _bin_to_lib /p/${CMAKE_INSTALL_BINDIR} /p/${CMAKE_INSTALL_LIBDIR})
 set_target_properties(rubble PROPERTIES INSTALL_RPATH "$ORIGIN/${_bin_to_lib}")
 
-# Their headers and the package that finds them. Two export sets: the engine
-# and the analysis (rubbleTargets.cmake), the renderer (rubbleRenderTargets.cmake), so that a
-# project that does not ask for the renderer does not need VTK (rubbleConfig.cmake.in).
+# Their headers and the package that finds them. Two export sets: the engine's parts, its
+# umbrella and the analysis (rubbleTargets.cmake), the renderer (rubbleRenderTargets.cmake), so
+# that a project that does not ask for the renderer does not need VTK (rubbleConfig.cmake.in).
+# The engine's parts are rubble::records, rubble::physics, ... (engine/CMakeLists.txt), their
+# headers all in include/rubble/engine/ as in one tree.
+foreach(_part ${RUBBLE_ENGINE_PARTS})
+  set_target_properties(rubble_${_part} PROPERTIES EXPORT_NAME ${_part})
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/engine/${_part}/include/
+    DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+endforeach()
 set_target_properties(rubble_engine PROPERTIES EXPORT_NAME engine)
 set_target_properties(rubble_options PROPERTIES EXPORT_NAME options)
-install(TARGETS rubble_engine rubble_options EXPORT rubbleTargets
+install(TARGETS ${_rubble_engine_libs} rubble_engine rubble_options EXPORT rubbleTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/engine/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 set(RUBBLE_HAVE_ANALYSIS OFF)
 if(TARGET rubble_analysis)
   set(RUBBLE_HAVE_ANALYSIS ON)

@@ -493,7 +493,7 @@ PYBIND11_MODULE(_rubble, m) {
       .def(
           "energies",
           [](const PySimulation& s) { return EnergiesDict(s.sim.model().ComputeEnergies()); },
-          "Energies of the current state [J] (run_file.hpp's Energies, and their total)")
+          "Energies of the current state [J] (run_records.hpp's Energies, and their total)")
       .def("__repr__", [](const PySimulation& s) {
         std::ostringstream os;
         os << "<rubble.Simulation " << s.sim.model().NumNodes() << " nodes, "

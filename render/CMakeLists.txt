@@ -1,6 +1,7 @@
 # rubble::render — headless VTK over OSMesa: collapse frames, movies, analysis plots.
-# Depends on rubble::engine and rubble::analysis (its fragment labelling, so that the fragments
-# drawn are those `rubble analyze` reports); neither depends on it. See docs/rendering.md and
+# Depends on the engine's run files (rubble::runfile), the node-element adjacency of its physics
+# (rubble::physics, a header) and rubble::analysis (its fragment labelling, so that the
+# fragments drawn are those `rubble analyze` reports); none depends on it. See docs/rendering.md and
 # /work/shared/notes/vtk-osmesa.md for why the pieces below are needed.
 #
 # Executables that use the renderer must call rubble_link_render(<target>)
@@ -38,8 +39,9 @@ add_library(rubble::render ALIAS rubble_render)
 target_include_directories(rubble_render PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(rubble_render
-  PUBLIC rubble::engine rubble::analysis
-  PRIVATE $<BUILD_INTERFACE:rubble_warnings> PkgConfig::OSMESA ${VTK_LIBRARIES} ${CMAKE_DL_LIBS})
+  PUBLIC rubble::runfile rubble::analysis
+  PRIVATE rubble::physics $<BUILD_INTERFACE:rubble_warnings> PkgConfig::OSMESA ${VTK_LIBRARIES}
+          ${CMAKE_DL_LIBS})
 # The VTK object factories are registered from the translation units of rubble_render, which
 # are the only ones that include VTK headers.
 vtk_module_autoinit(TARGETS rubble_render MODULES ${VTK_LIBRARIES})

@@ -15,7 +15,7 @@ Usage: scripts/paper_boundaries.py [--psi 1,0.5,0.25] [--csv OUT.csv]
 import argparse
 import sys
 
-# The paper's values (rubble's FrameParams defaults, engine/include/rubble/engine/scene.hpp).
+# The paper's values (rubble's FrameParams defaults, rubble/engine/scene.hpp in engine/records).
 Q = 667.0          # live load [N/m^2]
 G_D = 285.0        # dead load [kg/m^2]
 LAMBDA_S = 0.02    # slab thickness / L / alpha

@@ -6,7 +6,7 @@ For each run file of a collapse run to t_end (or to rest), applies the engine's 
 the frames: after the removal, the first time from which, for D seconds, no element has failed,
 the plastic work has not changed, the largest failure index of the intact elements (the frames'
 `damage`) stayed below the margin, and neither it nor the kinetic energy grew (peaks over the
-last half of those D seconds at most those over the half before; engine/src/simulation.cpp,
+last half of those D seconds at most those over the half before; engine/run/src/simulation.cpp,
 QuietDetector). `--margin 1` leaves the index out (the kinetic energy alone).
 Prints, per run and per D, the time the rule fires (or "-"), the failures after it, and the
 failures and plastic work at the run's end against those at the stop. A rule that is safe on

@@ -22,7 +22,9 @@ rubble_add_test_suite(rubble_engine_tests engine rubble::engine nlohmann_json::n
 target_include_directories(rubble_engine_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 target_compile_definitions(rubble_engine_tests PRIVATE ${HDF5_C_DEFINITIONS})
 target_link_libraries(rubble_engine_tests PRIVATE ${HDF5_C_LIBRARIES})
-rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis nlohmann_json::nlohmann_json)
+# The analysis tests run simulations too (rubble::engine).
+rubble_add_test_suite(rubble_analysis_tests analysis rubble::analysis rubble::engine
+  nlohmann_json::nlohmann_json)
 # test_runs.hpp damages run files (deletes links, adds a malformed failure_cause) through the
 # HDF5 C API.
 target_include_directories(rubble_analysis_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})

@@ -65,7 +65,7 @@ def _typed(pd, df):
 
 def read_table(path, index=None):
     """One of rubble's CSV tables (the sweep's table, ensemble and boundaries, `rubble analyze
-    --csv`'s fragments, the accuracy study: engine/include/rubble/engine/csv.hpp) as a
+    --csv`'s fragments, the accuracy study: engine/runfile/include/rubble/engine/csv.hpp) as a
     DataFrame: an empty cell is NaN (only that: a word like "none" stays a word), inf and -inf
     are floats, true/false flags bool (pandas' nullable "boolean" when some are missing), and
     end_phase, service_status, collapse_class, cause and kind categoricals of the engine's

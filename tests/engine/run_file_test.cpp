@@ -1,4 +1,4 @@
-// Run files (engine/src/run_writer.cpp, run_reader.cpp, xdmf.cpp): round trip, schema checks on
+// Run files (engine/runfile: run_writer, run_reader, xdmf): round trip, schema checks on
 // bad files, survival of a SIGKILL mid-run, an independent h5py read, the XDMF sidecar and
 // `rubble info`.
 #include "rubble/engine/run_file.hpp"
@@ -786,7 +786,7 @@ TEST_F(RunFileTest, PlasticLawDataRoundTrip) {
 }
 
 // The writer packs the frames' compressed rows itself (shuffle and deflate, on its threads,
-// engine/src/row_packer.hpp) and writes them as chunks: the datasets still declare HDF5's
+// engine/runfile/src/row_packer.hpp) and writes them as chunks: the datasets still declare HDF5's
 // shuffle and deflate filters with one frame per chunk, and HDF5's reader, unshuffling and
 // inflating with its own code, gives back every value bit for bit at any thread count.
 TEST_F(RunFileTest, PackedFramesDecodeThroughHdf5sOwnFilters) {

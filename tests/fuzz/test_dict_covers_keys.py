@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Every key the scene reader accepts, and every enumerated string value it names in an
 error, is in the scene fuzzer's dictionary (tests/fuzz/scene.dict), so the fuzzer reaches the
-code behind each key. Reads engine/src/scene_io.cpp: the brace lists of its CheckKeys calls
-(with RUBBLE_MATERIAL_KEYS expanded) and its `expected "a" or "b"` messages.
+code behind each key. Reads engine/scenefile/src/scene_io.cpp: the brace lists of its
+CheckKeys calls (with RUBBLE_MATERIAL_KEYS expanded) and its `expected "a" or "b"` messages.
 
     test_dict_covers_keys.py --source REPO
 """
@@ -17,7 +17,7 @@ def main():
     ap.add_argument("--source", required=True, help="repository root")
     a = ap.parse_args()
     root = pathlib.Path(a.source)
-    code = (root / "engine/src/scene_io.cpp").read_text()
+    code = (root / "engine/scenefile/src/scene_io.cpp").read_text()
     macro = re.search(r"#define RUBBLE_MATERIAL_KEYS\s*\\\s*\n(.*)\n", code)
     if not macro:
         sys.exit("scene_io.cpp: no RUBBLE_MATERIAL_KEYS definition")

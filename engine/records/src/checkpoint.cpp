@@ -1,10 +1,9 @@
-// Checkpoint: the named state arrays of a run (run_file.hpp); stored in the run file by
+// Checkpoint: the named state arrays of a run (run_records.hpp); stored in the run file by
 // RunWriter::WriteCheckpoint and read back by RunReader::ReadCheckpoint.
 #include <cstring>
 #include <stdexcept>
 
-#include "rubble/engine/run_file.hpp"
-#include "run_layout.hpp"
+#include "rubble/engine/run_records.hpp"
 
 namespace rubble {
 
@@ -22,7 +21,22 @@ std::size_t StateTypeSize(StateType type) {
   return 1;
 }
 
-const char* ToString(StateType type) { return h5::ToString(runfile::KindOf(type)); }
+// The names of the run file's element types (h5::ToString in runfile/src/hdf5_util.cpp).
+const char* ToString(StateType type) {
+  switch (type) {
+    case StateType::kF64:
+      return "float64";
+    case StateType::kI64:
+      return "int64";
+    case StateType::kI32:
+      return "int32";
+    case StateType::kI8:
+      return "int8";
+    case StateType::kU8:
+      return "uint8";
+  }
+  return "?";
+}
 
 void Checkpoint::PutBytes(const std::string& name, StateType type, std::uint64_t rows,
                           std::uint64_t cols, const void* data) {

@@ -1,4 +1,4 @@
-// The run writer's compressed frame rows, packed outside HDF5 (engine/src/run_writer.cpp).
+// The run writer's compressed frame rows, packed outside HDF5 (run_writer.cpp).
 //
 // A compressed series of the run file (docs/hdf5-schema.md) stores one frame per chunk through
 // HDF5's shuffle and deflate filters. Through H5Dwrite HDF5 applies them on the calling thread,

@@ -20,7 +20,7 @@
 
 namespace rubble::analysis {
 
-// The budget's components: the engine's accounts (kEnergyFields, run_file.hpp: a new account
+// The budget's components: the engine's accounts (kEnergyFields, run_records.hpp: a new account
 // appears here by itself), then their sum "total".
 inline constexpr std::size_t kEnergyComponents = kEnergyFields.size() + 1;
 inline constexpr std::array<const char*, kEnergyComponents> kEnergyComponentNames = [] {

@@ -10,7 +10,7 @@
 #include "rubble/engine/beam_batch.hpp"
 #include "rubble/engine/contact.hpp"
 #include "rubble/engine/plastic.hpp"
-#include "rubble/engine/run_file.hpp"
+#include "rubble/engine/run_records.hpp"
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/types.hpp"
 #include "rubble/engine/work_split.hpp"
