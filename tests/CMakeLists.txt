@@ -17,6 +17,23 @@ function(rubble_add_test_suite name dir)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endfunction()
 
+# The physics alone (tests/physics/): linked with rubble::physics and nothing else of rubble,
+# which must link without the scene reader and the run files, and so without toml++, HDF5 and
+# libdeflate; physics_needs_no_file_formats reads the NEEDED entries of the physics, its records
+# and that executable (readelf).
+add_executable(rubble_physics_tests physics/physics_only_test.cpp)
+target_link_libraries(rubble_physics_tests PRIVATE rubble::physics GTest::gtest GTest::gtest_main
+  rubble_warnings)
+target_include_directories(rubble_physics_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+gtest_discover_tests(rubble_physics_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+set(_physics_files $<TARGET_FILE:rubble_records> $<TARGET_FILE:rubble_physics>
+  $<TARGET_FILE:rubble_physics_tests>)
+add_test(NAME physics_needs_no_file_formats
+  COMMAND ${CMAKE_COMMAND} "-DFILES=${_physics_files}" "-DFORBIDDEN=hdf5|toml|deflate"
+          "-DRUBBLE_ALLOWED=records;physics"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/physics/check_needed.cmake)
+set_tests_properties(physics_needs_no_file_formats PROPERTIES TIMEOUT 60)
+
 rubble_add_test_suite(rubble_engine_tests engine rubble::engine nlohmann_json::nlohmann_json)
 # checkpoint_test.cpp compares run files dataset by dataset through the HDF5 C API.
 target_include_directories(rubble_engine_tests SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
