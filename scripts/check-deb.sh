@@ -5,7 +5,8 @@
 #   3. `apt-get install ./rubble_*.deb`; then, with no build tree on any path: `rubble --version`,
 #      `python3 -c "import rubble"` (from /usr/lib/python3*), the demo from
 #      /usr/share/rubble/examples (run to rest, analyze, render a frame) and the downstream
-#      project built against /usr (find_package with no CMAKE_PREFIX_PATH) and run;
+#      project built against /usr (find_package with no CMAKE_PREFIX_PATH) and run, its
+#      physics-only program (rubble::physics) loading no library of the scene or run files;
 #   4. `apt-get remove rubble`, and none of its files is left.
 #   scripts/check-deb.sh [BUILD]          # BUILD: build (default); needs root or sudo
 # It refuses to start when a package named rubble is installed already (step 4 would remove it).
@@ -76,6 +77,11 @@ cmake -S $examples/downstream -B downstream -DCMAKE_BUILD_TYPE=Release > downstr
   && cmake --build downstream >> downstream.log || { cat downstream.log; fail "downstream build"; }
 grep -q "^rubble_DIR:PATH=/usr/lib" downstream/CMakeCache.txt || fail "downstream found another rubble"
 downstream/downstream $examples/demo-collapse.toml | grep '^total '
+# The physics alone (rubble::physics): it loads nothing of the scene or run files.
+downstream/downstream_physics
+if ldd downstream/downstream_physics | grep -E 'hdf5|toml|deflate|rubble_(scene|run)'; then
+  fail "downstream_physics loads the libraries above, which the physics must not need"
+fi
 
 echo "check-deb: 4/4 apt-get remove"
 files=$(dpkg -L rubble | while read -r f; do [ -f "$f" ] && echo "$f"; done)

@@ -10,7 +10,9 @@ install: `cmake --install BUILD --prefix PREFIX` into an emptied PREFIX; the lay
 there, none names the build folder, the installed CLI runs. downstream: examples/downstream as
 installed, configured against PREFIX alone (find_package(rubble)), built and run on the
 installed demo scene for 100 steps; its energies equal those of the installed Python module
-after the same 100 steps; its renderer (rubble_link_render) draws a frame of a short run. python: `import rubble` from PREFIX with the user's site-packages
+after the same 100 steps; its renderer (rubble_link_render) draws a frame of a short run; its
+physics-only program (rubble::physics) matches the cantilever's closed form and loads no library
+of the scene or run files (ldd). python: `import rubble` from PREFIX with the user's site-packages
 (where scripts/setup.sh puts its .pth into the build) and the build folder off the path.
 The last two need the first (ctest fixture rubble_installed).
 """
@@ -25,6 +27,12 @@ import sys
 import tempfile
 
 SCENE = "share/rubble/examples/demo-collapse.toml"
+# The engine's parts (engine/CMakeLists.txt), each a shared library librubble_PART.so.0.1.
+ENGINE_PARTS = ["records", "physics", "scenefile", "runfile", "run"]
+SONAME_VERSION = "0.1"
+# Relative, the damped cantilever at rest against P L^3 / (3 E I) (examples/downstream/physics.cpp;
+# tests/physics/physics_only_test.cpp holds the same scene to the same tolerance).
+CANTILEVER_TOL = 1e-3
 PYTHON = sys.executable  # --python: the interpreter the module was built for
 
 
@@ -57,15 +65,23 @@ def cmd_install(a):
                    stdout=subprocess.DEVNULL)
     expect = ["bin/rubble", "share/man/man1/rubble.1", "include/rubble/engine/simulation.hpp",
               "lib*/cmake/rubble/rubbleConfig.cmake", "lib*/cmake/rubble/rubbleConfigVersion.cmake",
-              "lib*/cmake/rubble/rubbleTargets.cmake", "lib*/librubble_engine.*", SCENE,
+              "lib*/cmake/rubble/rubbleTargets.cmake", SCENE,
               "share/rubble/examples/downstream/CMakeLists.txt", "share/rubble/docs/install.md",
               "share/rubble/README.md"]
     if a.pythondir:
         expect += [a.pythondir + "/rubble/__init__.py", a.pythondir + "/rubble/_build_info.py",
                    a.pythondir + "/rubble/_rubble*.so"]
+    expect += [f"lib*/librubble_{p}.so.{SONAME_VERSION}" for p in ENGINE_PARTS + ["analysis"]]
+    expect += [f"include/rubble/engine/{h}.hpp" for h in
+               ["run_records", "model", "scene_io", "run_file", "simulation"]]
     for pattern in expect:
         if not glob.glob(os.path.join(a.prefix, pattern)):
             fail(f"not installed: {pattern}")
+    for p in ENGINE_PARTS:
+        lib = glob.glob(os.path.join(a.prefix, f"lib*/librubble_{p}.so.{SONAME_VERSION}"))[0]
+        r = subprocess.run(["readelf", "-d", lib], text=True, capture_output=True, check=True)
+        if f"[librubble_{p}.so.{SONAME_VERSION}]" not in r.stdout:
+            fail(f"{lib}: SONAME is not librubble_{p}.so.{SONAME_VERSION}")
     build = os.path.realpath(a.build).encode()
     size, named = 0, []
     for root, _, files in os.walk(a.prefix):
@@ -110,6 +126,7 @@ def cmd_downstream(a):
     energy = {k: float(v) for k, v in (ln.split() for ln in lines[1:] if ln)}
     if not all(math.isfinite(v) for v in energy.values()) or energy["kinetic"] <= 0:
         fail(f"energies not finite, or nothing moving after 100 steps: {energy}")
+    check_physics_only(a.prefix, os.path.join(a.work, "downstream_physics"))
     render = os.path.join(a.work, "downstream_render")
     if glob.glob(os.path.join(a.prefix, "lib*/cmake/rubble/rubbleRenderTargets.cmake")):
         # rubble_link_render() from the package: a frame of a short run of the installed CLI.
@@ -135,6 +152,34 @@ def cmd_downstream(a):
         if not math.isclose(v, py[k], rel_tol=1e-12, abs_tol=1e-12):
             fail(f"{k}: downstream {v!r}, installed Python module {py[k]!r}")
     print("downstream: the same energies as the installed Python module")
+
+
+def check_physics_only(prefix, program):
+    """The program linked with rubble::physics alone: it loads the physics and its records from
+    the prefix, nothing of the scene or run files, and its cantilever meets the closed form."""
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    r = subprocess.run(["ldd", program], text=True, capture_output=True, env=env)
+    if r.returncode != 0:
+        fail(f"ldd {program}: exit {r.returncode}: {r.stderr}")
+    loaded = {ln.split()[0]: ln for ln in r.stdout.splitlines() if ln.strip()}
+    for p in ["records", "physics"]:
+        ln = loaded.get(f"librubble_{p}.so.{SONAME_VERSION}", "")
+        if os.path.realpath(prefix) not in ln and prefix not in ln:
+            fail(f"downstream_physics does not load librubble_{p} from the prefix: {ln!r}")
+    forbidden = ["hdf5", "toml", "deflate", "rubble_scenefile", "rubble_runfile", "rubble_run.",
+                 "rubble_analysis"]
+    bad = [n for n in loaded if any(w in n for w in forbidden)]
+    if bad:
+        fail(f"downstream_physics loads {bad}, which the physics must not need")
+    r = subprocess.run([program], text=True, capture_output=True, env=env)
+    print(r.stdout, end="")
+    if r.returncode != 0:
+        fail(f"downstream_physics: exit {r.returncode}: {r.stderr}")
+    words = r.stdout.split()
+    tip, exact = float(words[3]), float(words[5])
+    if not math.isclose(tip, exact, rel_tol=CANTILEVER_TOL):
+        fail(f"downstream_physics: tip {tip!r}, closed form {exact!r}")
+    print("downstream_physics: the physics alone, no scene or run file libraries")
 
 
 def cmd_python(a):
