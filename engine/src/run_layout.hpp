@@ -77,6 +77,27 @@ inline constexpr std::array<FrameDoubleField, 14> kFrameDoubleFields{{
     {"dead_load", &FrameParams::dead_load},
     {"live_load", &FrameParams::live_load},
 }};
+// An irregular frame's per-bay widths and per-storey heights, as f64 datasets /frame/NAME
+// (present only when the list is not empty).
+struct FrameListField {
+  const char* name;
+  std::vector<double> FrameParams::*member;
+};
+inline constexpr std::array<FrameListField, 3> kFrameListFields{{
+    {"bays_x", &FrameParams::bays_x},
+    {"bays_y", &FrameParams::bays_y},
+    {"storeys", &FrameParams::storey_heights},
+}};
+// FrameParams::setbacks as the rows [from_storey, i0, i1, j0, j1] of the i32 dataset
+// /frame/setbacks (present only with setbacks).
+inline std::vector<std::int32_t> SetbackRows(const std::vector<FrameSetback>& setbacks) {
+  std::vector<std::int32_t> rows;
+  for (const FrameSetback& s : setbacks) {
+    rows.insert(rows.end(), {s.from_storey, s.block.i0, s.block.i1, s.block.j0, s.block.j1});
+  }
+  return rows;
+}
+
 // FrameParams::concrete, as attributes "concrete_<field>".
 struct MaterialField {
   const char* name;

@@ -433,6 +433,22 @@ void RunReader::Impl::Open() {
     for (const auto& f : kConcreteFields) {
       run.frame.concrete.*f.member = NumberAttr(frame.get(), "/frame/", f.name);
     }
+    // An irregular frame's lists: one entry per bay or storey, and setbacks rows of 5.
+    const int counts[] = {run.frame.cells_x, run.frame.cells_y, run.frame.storeys};
+    for (std::size_t k = 0; k < kFrameListFields.size(); ++k) {
+      const std::string name = std::string("/frame/") + kFrameListFields[k].name;
+      if (H5Lexists(root, name.c_str(), H5P_DEFAULT) <= 0) continue;
+      ReadAll(name, Kind::kF64, {std::max(counts[k], 0)}, run.frame.*kFrameListFields[k].member);
+    }
+    if (H5Lexists(root, "/frame/setbacks", H5P_DEFAULT) > 0) {
+      std::vector<std::int32_t> rows;
+      ReadAll("/frame/setbacks", Kind::kI32, {kAnyFrames, 5}, rows);
+      for (std::size_t k = 0; k + 4 < rows.size(); k += 5) {
+        run.frame.setbacks.push_back(
+            FrameSetback{rows[k], FrameBlock{rows[k + 1], rows[k + 2], rows[k + 3], rows[k + 4]}});
+      }
+    }
+    H5Eclear2(H5E_DEFAULT);
   }
 
   // Time series: the frame count is the smallest extent along the frame axis, and no more

@@ -504,6 +504,15 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
     for (const auto& f : kConcreteFields) {
       h5::WriteAttribute(frame.get(), f.name, run.frame.concrete.*f.member);
     }
+    // An irregular frame's lists (docs/frame.md), each only when given.
+    for (const auto& f : kFrameListFields) {
+      const std::vector<double>& list = run.frame.*f.member;
+      if (!list.empty()) WriteArray(frame.get(), f.name, Kind::kF64, {list.size()}, list.data());
+    }
+    if (!run.frame.setbacks.empty()) {
+      const std::vector<std::int32_t> rows = SetbackRows(run.frame.setbacks);
+      WriteArray(frame.get(), "setbacks", Kind::kI32, {run.frame.setbacks.size(), 5}, rows.data());
+    }
   }
 
   const std::int64_t no_step = -1;

@@ -21,6 +21,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <type_traits>
 #include <unordered_map>
 #include <utility>
@@ -491,6 +492,8 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
 //   interior          (nx / 2, ny / 2): of the interior columns (1 <= i <= nx - 1,
 //                     1 <= j <= ny - 1) the one nearest the plan centre (nx L / 2, ny L / 2),
 //                     ties to the smaller index; needs nx >= 2 and ny >= 2
+// by bay index, on an irregular frame too. Above a setback, nx x ny are the storey's block of
+// bays and the indices count from its first column lines (i0, j0).
 // The storey (1 = ground storey) must be in [1, storeys]. `refusal` says why a name cannot be
 // resolved (empty when it was).
 struct RemovalScenario {
@@ -513,7 +516,8 @@ RemovalScenario ResolveRemovalScenario(const FrameParams& f, std::string_view na
                   " outside the frame (1 <= storey <= " + std::to_string(f.storeys) + ")";
     return out;
   }
-  const int nx = f.cells_x, ny = f.cells_y;
+  const FrameBlock b = ComputeFrameGeometry(f).block[static_cast<std::size_t>(storey) - 1];
+  const int nx = b.i1 - b.i0, ny = b.j1 - b.j0, i0 = b.i0, j0 = b.j0;
   const bool x_long = nx >= ny;
   const auto side = [&](bool along_x, const char* which) {
     const int n = along_x ? nx : ny;
@@ -522,10 +526,10 @@ RemovalScenario ResolveRemovalScenario(const FrameParams& f, std::string_view na
                     std::to_string(n) + " bay) has no column other than its corners";
       return;
     }
-    out.column = along_x ? ColumnRef{nx / 2, 0, storey} : ColumnRef{0, ny / 2, storey};
+    out.column = along_x ? ColumnRef{i0 + nx / 2, j0, storey} : ColumnRef{i0, j0 + ny / 2, storey};
   };
   if (name == "corner") {
-    out.column = ColumnRef{0, 0, storey};
+    out.column = ColumnRef{i0, j0, storey};
   } else if (name == "long-side-middle") {
     side(x_long, "the long");
   } else if (name == "short-side-middle") {
@@ -534,7 +538,7 @@ RemovalScenario ResolveRemovalScenario(const FrameParams& f, std::string_view na
     out.refusal = "no interior column on a frame of " + std::to_string(nx) + " x " +
                   std::to_string(ny) + " bays (needs 2 or more in x and y)";
   } else {
-    out.column = ColumnRef{nx / 2, ny / 2, storey};
+    out.column = ColumnRef{i0 + nx / 2, j0 + ny / 2, storey};
   }
   return out;
 }
@@ -573,6 +577,13 @@ ColumnRef ReadColumnItem(const Reader& r, const toml::node& item, const std::str
            "outside the frame (0 <= i <= " + std::to_string(frame.cells_x) +
                ", 0 <= j <= " + std::to_string(frame.cells_y) +
                ", 1 <= storey <= " + std::to_string(frame.storeys) + ")");
+  }
+  const FrameBlock b = ComputeFrameGeometry(frame).block[static_cast<std::size_t>(c.storey) - 1];
+  if (c.i < b.i0 || c.i > b.i1 || c.j < b.j0 || c.j > b.j1) {
+    r.Fail(ikey, item,
+           "no column there: storey " + std::to_string(c.storey) + " is set back to column lines " +
+               std::to_string(b.i0) + " <= i <= " + std::to_string(b.i1) + ", " +
+               std::to_string(b.j0) + " <= j <= " + std::to_string(b.j1));
   }
   return c;
 }
@@ -614,6 +625,17 @@ Ref ReadFloorItem(const Reader& r, const toml::node& item, const std::string& ik
     r.Fail(ikey, item,
            "outside the frame (0 <= i <= " + std::to_string(ni - 1) + ", 0 <= j <= " +
                std::to_string(nj - 1) + ", 1 <= storey <= " + std::to_string(frame.storeys) + ")");
+  }
+  // Above a setback: inside the storey's block (a span along x ends at i + 1 <= i1, ...).
+  const FrameBlock b = ComputeFrameGeometry(frame).block[static_cast<std::size_t>(ref.storey) - 1];
+  int i1 = b.i1 - 1, j1 = b.j1 - 1;
+  if constexpr (kBeam) (ref.axis == BeamRef::Axis::kX ? j1 : i1) += 1;
+  if (ref.i < b.i0 || ref.i > i1 || ref.j < b.j0 || ref.j > j1) {
+    r.Fail(ikey, item,
+           std::string(kBeam ? "no beam span there" : "no slab panel there") + ": storey " +
+               std::to_string(ref.storey) + " is set back to " + std::to_string(b.i0) +
+               " <= i <= " + std::to_string(i1) + ", " + std::to_string(b.j0) +
+               " <= j <= " + std::to_string(j1));
   }
   return ref;
 }
@@ -874,10 +896,10 @@ void ReadMaterialFields(const Reader& r, const toml::table& t, std::string_view 
 
 FrameParams ReadFrame(const Reader& r, const toml::table& t) {
   const std::string path = "frame";
-  r.CheckKeys(t, path,
-              {"cells", "L", "H", "alpha", "beta", "lambda_c", "lambda_b", "lambda_s", "delta_c",
-               "delta_b", "rho_c", "rho_b", "rho_s", "dead_load", "live_load", "n_column", "n_beam",
-               "concrete", "slab_mass"});
+  r.CheckKeys(t, path, {"cells",     "L",        "H",      "bays_x",   "bays_y",   "storeys",
+                        "setback",   "alpha",    "beta",   "lambda_c", "lambda_b", "lambda_s",
+                        "delta_c",   "delta_b",  "rho_c",  "rho_b",    "rho_s",    "dead_load",
+                        "live_load", "n_column", "n_beam", "concrete", "slab_mass"});
   FrameParams p;
   if (const toml::node* cells = t.get("cells")) {
     const auto* array = cells->as_array();
@@ -897,9 +919,81 @@ FrameParams ReadFrame(const Reader& r, const toml::table& t) {
     p.cells_y = n[1];
     p.storeys = n[2];
   }
+  // Irregular frames: a list of widths (heights) replaces the axis' cell count and L (H).
+  const struct {
+    const char* key;
+    std::vector<double>& list;
+    int& count;
+    int cells_index;
+  } lists[] = {{"bays_x", p.bays_x, p.cells_x, 0},
+               {"bays_y", p.bays_y, p.cells_y, 1},
+               {"storeys", p.storey_heights, p.storeys, 2}};
+  for (const auto& l : lists) {
+    const toml::node* node = t.get(l.key);
+    if (!node) continue;
+    const std::string key = Join(path, l.key);
+    const auto* array = node->as_array();
+    if (!array || array->empty()) r.Fail(key, *node, "expected a non-empty array of numbers [m]");
+    for (std::size_t k = 0; k < array->size(); ++k) {
+      const toml::node& item = *array->get(k);
+      if (!item.is_number()) r.Fail(Item(key, k), item, "expected a number [m]");
+      l.list.push_back(item.is_integer() ? static_cast<double>(*item.value<std::int64_t>())
+                                         : *item.value<double>());
+    }
+    const int n = static_cast<int>(std::min<std::size_t>(array->size(), 1'000'000'000));
+    if (const toml::node* cells = t.get("cells"); cells && n != l.count) {
+      r.Fail("frame.cells", *cells,
+             std::string("conflicts with ") + key + " (" + std::to_string(n) +
+                 (l.cells_index == 2 ? " storeys)" : " bays)"));
+    }
+    l.count = n;
+  }
+  if (const toml::node* L = t.get("L"); L && !p.bays_x.empty() && !p.bays_y.empty()) {
+    r.Fail("frame.L", *L, "conflicts with bays_x and bays_y (every bay has its width)");
+  }
+  if (const toml::node* H = t.get("H"); H && !p.storey_heights.empty()) {
+    r.Fail("frame.H", *H, "conflicts with storeys (every storey has its height)");
+  }
   // Ranges are checked once, by ValidateFrameParams (called by GenerateFrame).
   r.ReadNumber(t, path, "L", Range::kAny, p.L);
   r.ReadNumber(t, path, "H", Range::kAny, p.H);
+  // Setbacks: [[frame.setback]] from_storey = S, lines_x = [i0, i1], lines_y = [j0, j1] (each
+  // line pair defaulting to the storey below's); ranges and nesting by ValidateFrameParams.
+  if (const toml::node* node = t.get("setback")) {
+    const std::string key = Join(path, "setback");
+    const auto* list = node->as_array();
+    if (!list || list->empty() || !list->is_array_of_tables()) {
+      r.Fail(key, *node,
+             "expected one or more [[frame.setback]] tables (from_storey = S, lines_x = [i0, "
+             "i1], lines_y = [j0, j1])");
+    }
+    FrameBlock below{0, p.cells_x, 0, p.cells_y};
+    for (std::size_t k = 0; k < list->size(); ++k) {
+      const std::string ikey = Item(key, k);
+      const toml::table& spec = *list->get(k)->as_table();
+      r.CheckKeys(spec, ikey, {"from_storey", "lines_x", "lines_y"});
+      FrameSetback sb;
+      const toml::node* from = spec.get("from_storey");
+      if (!from) r.Fail(Join(ikey, "from_storey"), kMissing, "missing required key");
+      sb.from_storey = r.IntValue(*from, Join(ikey, "from_storey"));
+      sb.block = below;
+      for (const auto& [name, lo, hi] :
+           {std::tuple<const char*, int*, int*>{"lines_x", &sb.block.i0, &sb.block.i1},
+            {"lines_y", &sb.block.j0, &sb.block.j1}}) {
+        const toml::node* pair = spec.get(name);
+        if (!pair) continue;
+        const std::string pkey = Join(ikey, name);
+        const auto* a = pair->as_array();
+        if (!a || a->size() != 2 || !a->get(0)->is_integer() || !a->get(1)->is_integer()) {
+          r.Fail(pkey, *pair, "expected [first, last] column line indices (integers)");
+        }
+        *lo = r.IntValue(*a->get(0), pkey);
+        *hi = r.IntValue(*a->get(1), pkey);
+      }
+      below = sb.block;
+      p.setbacks.push_back(sb);
+    }
+  }
   r.ReadNumber(t, path, "alpha", Range::kAny, p.alpha);
   r.ReadNumber(t, path, "beta", Range::kAny, p.beta);
   r.ReadNumber(t, path, "lambda_c", Range::kAny, p.lambda_c);

@@ -135,12 +135,31 @@ struct LoadRecord {
 // count the slab (x 2 (n_b - 1) / n_b of its mass).
 enum class SlabMass { kPortions, kElements };
 
-// Parameters of the paper's regular frame (Sec. "Construction of the framed structures").
+// A block of bays of a frame's plan: the bays between column lines i0 < i1 along x and
+// j0 < j1 along y (x in [x_i0, x_i1], y in [y_j0, y_j1]).
+struct FrameBlock {
+  int i0 = 0, i1 = 0, j0 = 0, j1 = 0;
+};
+
+// A setback ([[frame.setback]]): the storeys from `from_storey` up (up to the next setback) have
+// only the bays of `block`, which lies within the block of the storey below.
+struct FrameSetback {
+  int from_storey = 2;
+  FrameBlock block;
+};
+
+// Parameters of the paper's frame (Sec. "Construction of the framed structures"): cells_x x
+// cells_y bays of width L and storeys of height H, or, for an irregular frame, per-bay widths,
+// per-storey heights and setbacks (docs/frame.md).
 struct FrameParams {
   int cells_x = 4, cells_y = 4, storeys = 4;
   double L = 4.0, H = 3.0;
-  double alpha = 1.0;                                      // cross-sectional scale factor
-  double beta = 0.0;                                       // plastic capacity (plastic law)
+  // Irregular frames: when not empty, the width of each bay along x (cells_x entries), along y
+  // (cells_y) and the height of each storey (storeys), replacing L and H on that axis [m].
+  std::vector<double> bays_x, bays_y, storey_heights;
+  std::vector<FrameSetback> setbacks;  // by increasing from_storey, each within the one below
+  double alpha = 1.0;                  // cross-sectional scale factor
+  double beta = 0.0;                   // plastic capacity (plastic law)
   double lambda_c = 0.1, lambda_b = 0.1, lambda_s = 0.02;  // h = lambda * length * alpha
   double delta_c = 1.0, delta_b = 2.0 / 3.0;               // b = delta * h
   double rho_c = 0.0178, rho_b = 0.0058, rho_s = 0.0126;   // reinforcement ratios
