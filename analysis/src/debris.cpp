@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "rubble/engine/frame.hpp"
 #include "rubble/engine/scene.hpp"
 
 namespace rubble::analysis {
@@ -25,8 +26,9 @@ Footprint FindFootprint(const RunStatic& run) {
   Footprint f;
   if (run.has_frame) {
     f.basis = "frame";
-    f.x_max = run.frame.cells_x * run.frame.L;
-    f.y_max = run.frame.cells_y * run.frame.L;
+    const FrameGeometry g = ComputeFrameGeometry(run.frame);
+    f.x_max = g.x.back();
+    f.y_max = g.y.back();
     return f;
   }
   f.basis = "initial positions";

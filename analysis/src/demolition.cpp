@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 
+#include "rubble/engine/frame.hpp"
 #include "rubble/engine/scene.hpp"
 
 namespace rubble::analysis {
@@ -25,7 +26,14 @@ bool DemolitionOptions::IsValid(std::string* error) const {
 
 double DemolitionOptions::DropThreshold(const RunStatic& run) const {
   if (drop_threshold) return *drop_threshold;
-  if (run.has_frame && run.frame.H > 0) return kDefaultDropFractionOfH * run.frame.H;
+  if (run.has_frame && IsRegularFrame(run.frame) && run.frame.H > 0) {
+    return kDefaultDropFractionOfH * run.frame.H;
+  }
+  if (run.has_frame) {
+    const std::vector<double> h = ComputeFrameGeometry(run.frame).storey_height;
+    const double lowest = h.empty() ? 0.0 : *std::min_element(h.begin(), h.end());
+    if (lowest > 0) return kDefaultDropFractionOfH * lowest;
+  }
   return kDefaultDropThreshold;
 }
 
@@ -35,8 +43,9 @@ DemolitionCalculator::DemolitionCalculator(const RunStatic& run, const Demolitio
   drop_threshold_ = options.DropThreshold(run);
   lost_fraction_ = options.lost_fraction;
   num_nodes_ = run.NumNodes();
-  panel_area_ =
-      run.has_frame ? run.frame.L * run.frame.L : std::numeric_limits<double>::quiet_NaN();
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const bool regular = !run.has_frame || IsRegularFrame(run.frame);
+  panel_area_ = run.has_frame && regular ? run.frame.L * run.frame.L : kNaN;
   if (run.node_panel.empty()) return;
   if (run.node_panel.size() != num_nodes_ || run.node_storey.size() != num_nodes_ ||
       run.initial_position.size() != num_nodes_) {
@@ -66,15 +75,26 @@ DemolitionCalculator::DemolitionCalculator(const RunStatic& run, const Demolitio
     }
     panel_begin_.push_back(panel_nodes_.size());
   }
+  const FrameGeometry geometry = ComputeFrameGeometry(run.frame);
+  for (std::int32_t id : panel_ids_) {
+    panel_areas_.push_back(!run.has_frame ? kNaN
+                           : regular      ? panel_area_
+                                          : rubble::PanelArea(geometry, id));
+    panel_weight_.push_back(regular ? 1.0 : panel_areas_.back());
+  }
   storeys_ = panel_storey_;
   std::sort(storeys_.begin(), storeys_.end());
   storeys_.erase(std::unique(storeys_.begin(), storeys_.end()), storeys_.end());
   panels_per_storey_.assign(storeys_.size(), 0);
-  for (std::int32_t s : panel_storey_) {
+  storey_weight_.assign(storeys_.size(), 0.0);
+  for (std::size_t p = 0; p < panel_storey_.size(); ++p) {
+    const std::int32_t s = panel_storey_[p];
     const auto k =
         static_cast<int>(std::lower_bound(storeys_.begin(), storeys_.end(), s) - storeys_.begin());
     panel_storey_index_.push_back(k);
     ++panels_per_storey_[static_cast<std::size_t>(k)];
+    storey_weight_[static_cast<std::size_t>(k)] += panel_weight_[p];
+    total_weight_ += panel_weight_[p];
   }
 }
 
@@ -92,6 +112,7 @@ void DemolitionCalculator::Evaluate(const Components& components, const std::vec
   state.lost_per_storey.assign(storeys_.size(), 0);
   state.per_storey.assign(storeys_.size(), 0.0);
   state.lost_panels = 0;
+  double lost_weight = 0, lost_area = 0;
   for (std::size_t p = 0; p < num_panels; ++p) {
     int lost = 0;
     for (std::size_t k = panel_begin_[p]; k < panel_begin_[p + 1]; ++k) {
@@ -105,15 +126,16 @@ void DemolitionCalculator::Evaluate(const Components& components, const std::vec
       state.panel_lost[p] = 1;
       ++state.lost_panels;
       ++state.lost_per_storey[static_cast<std::size_t>(panel_storey_index_[p])];
+      state.per_storey[static_cast<std::size_t>(panel_storey_index_[p])] += panel_weight_[p];
+      lost_weight += panel_weight_[p];
+      lost_area += panel_areas_[p];
     }
   }
-  for (std::size_t s = 0; s < storeys_.size(); ++s) {
-    state.per_storey[s] =
-        static_cast<double>(state.lost_per_storey[s]) / static_cast<double>(panels_per_storey_[s]);
-  }
-  state.total = num_panels > 0
-                    ? static_cast<double>(state.lost_panels) / static_cast<double>(num_panels)
-                    : std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t s = 0; s < storeys_.size(); ++s) state.per_storey[s] /= storey_weight_[s];
+  state.total =
+      num_panels > 0 ? lost_weight / total_weight_ : std::numeric_limits<double>::quiet_NaN();
+  // A regular frame's lost area as the count times L^2.
+  state.lost_area = std::isnan(panel_area_) ? lost_area : state.lost_panels * panel_area_;
 }
 
 }  // namespace rubble::analysis

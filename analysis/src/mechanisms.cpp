@@ -11,6 +11,7 @@
 #include <set>
 #include <tuple>
 
+#include "rubble/engine/frame.hpp"
 #include "rubble/engine/scene.hpp"
 
 namespace rubble::analysis {
@@ -225,8 +226,10 @@ MechanismDetector::MechanismDetector(const RunStatic& run, const FailureData& fa
 void MechanismDetector::SetUpFrameGeometry() {
   const FrameParams& p = run_.frame;
   const std::size_t n = run_.NumNodes(), m = run_.NumElements();
-  geometry_ = run_.has_frame && std::isfinite(p.L) && p.L > 0 && std::isfinite(p.H) && p.H > 0 &&
-              p.cells_x >= 1 && p.cells_y >= 1 && run_.node_panel.size() == n;
+  // The grid of L x L x H cells: a regular frame only (an irregular one has no mechanisms).
+  geometry_ = run_.has_frame && IsRegularFrame(p) && std::isfinite(p.L) && p.L > 0 &&
+              std::isfinite(p.H) && p.H > 0 && p.cells_x >= 1 && p.cells_y >= 1 &&
+              run_.node_panel.size() == n;
   if (!geometry_) return;
   L_ = p.L;
   H_ = p.H;

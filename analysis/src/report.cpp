@@ -330,7 +330,7 @@ void WriteReportJson(const AnalysisReport& r, std::ostream& out) {
       {"dr", Number(r.dr_available ? r.dr.total : kNaN)},
       {"panels", r.dr.panel_lost.size()},
       {"lost_panels", r.dr.lost_panels},
-      {"lost_area", Number(r.dr.lost_panels * r.panel_area)},
+      {"lost_area", Number(r.dr_available ? r.dr.lost_area : r.dr.lost_panels * r.panel_area)},
       {"storeys", std::vector<int>(r.dr_storeys.begin(), r.dr_storeys.end())},
       {"panels_per_storey", r.panels_per_storey},
       {"lost_per_storey", r.dr.lost_per_storey},

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "analysis/scenes.hpp"
 
 namespace rubble::analysis {
@@ -41,6 +43,27 @@ TEST(Demolition, DetachedPanelIsLostBeforeItMoves) {
   EXPECT_DOUBLE_EQ(s.total, 0.25);
   EXPECT_EQ(s.panel_lost, (std::vector<char>{0, 1, 0, 0}));
   EXPECT_EQ(s.per_storey, (std::vector<double>{0.5, 0.0}));
+}
+
+// Scene B as an irregular frame: bays of 4 and 6 m, so panel 1 (and 3) has area 24 m^2 and DR
+// weighs the panels by area; the default drop threshold is the lowest storey's sixth.
+TEST(Demolition, IrregularFrameWeighsPanelsByArea) {
+  SceneB scene;
+  scene.run.frame.bays_x = {4.0, 6.0};
+  scene.run.frame.bays_y = {4.0};
+  scene.run.frame.storey_heights = {3.0, 3.0};
+  DemolitionCalculator calc(scene.run, {});
+  EXPECT_TRUE(std::isnan(calc.PanelArea()));
+  EXPECT_EQ(calc.PanelAreas(), (std::vector<double>{16.0, 24.0, 16.0, 24.0}));
+  const DemolitionState s = Evaluate(scene, scene.At(1));
+  EXPECT_EQ(s.panel_lost, (std::vector<char>{0, 1, 0, 0}));
+  EXPECT_DOUBLE_EQ(s.total, 24.0 / 80.0);
+  EXPECT_EQ(s.per_storey, (std::vector<double>{24.0 / 40.0, 0.0}));
+  EXPECT_DOUBLE_EQ(s.lost_area, 24.0);
+  scene.run.frame.storey_heights = {3.0, 2.4};
+  EXPECT_DOUBLE_EQ(DemolitionCalculator(scene.run, {}).DropThreshold(), 0.4);
+  // The regular scene's lost area: the lost panels times L^2.
+  EXPECT_DOUBLE_EQ(Evaluate(SceneB(), scene.At(1)).lost_area, 16.0);
 }
 
 TEST(Demolition, DroppedPanelIsLostAndHalfDroppedIsNot) {

@@ -35,8 +35,9 @@ inline constexpr std::size_t kNumDebrisMargins = std::size(kDebrisMargins);
 // The building's plan outline, an axis-aligned rectangle [x_min, x_max] x [y_min, y_max].
 struct Footprint {
   double x_min = 0, y_min = 0, x_max = 0, y_max = 0;  // [m]
-  // "frame": [0, cells_x L] x [0, cells_y L] of a generated frame (the column axes on its
-  // edges); "initial positions": the bounding rectangle of every node's initial centre.
+  // "frame": [0, x_nx] x [0, y_ny] of a generated frame, its outer column lines (cells_x L x
+  // cells_y L when regular); "initial positions": the bounding rectangle of every node's initial
+  // centre.
   std::string basis;
   // Horizontal distance from (x, y) to the rectangle; 0 inside and on its edges [m].
   double Distance(double x, double y) const;

@@ -2,7 +2,8 @@
 // frames of a run in time order and over its failure times. All are cues read from the output
 // frames and failure times, not proofs of causation; docs/analysis.md says what they can and
 // cannot see. They need a generated frame (member kinds, storeys, panels and FrameParams L, H,
-// cells); explicit scenes give `available` false.
+// cells); explicit scenes give `available` false. Only base-cutting and hammer run on an
+// irregular frame (per-bay widths, per-storey heights, setbacks: no L x L x H grid).
 //
 // Geometry used below. The removed columns are the column elements removed by the protocol
 // (FailureData::IsRemoved), each at grid point (i, j) = round((x, y) / L) of its initial
@@ -324,7 +325,7 @@ class MechanismDetector {
   std::map<std::pair<int, int>, std::set<std::int32_t>> hammer_hits_;  // in hammer_window
   std::vector<char> standing_scratch_;
   // Frame geometry for the primary collapse, wave and punching (SetUpFrameGeometry).
-  bool geometry_ = false;  // a frame with L, H > 0 and cells
+  bool geometry_ = false;  // a regular frame with L, H > 0 and cells
   double L_ = 0, H_ = 0;
   int nx_ = 0, ny_ = 0;
   std::vector<RemovedColumn> removed_;
