@@ -8,7 +8,7 @@
 namespace rubble::analysis {
 
 struct Components {
-  std::vector<int> label;  // per node: component id in [0, count)
+  std::vector<int> label;     // per node: component id in [0, count)
   int count = 0;
   std::vector<int> standing;  // ids of components that hold a clamped or pinned support
   bool IsStanding(int component) const;

@@ -158,8 +158,9 @@ struct FrameParams {
   // (cells_y) and the height of each storey (storeys), replacing L and H on that axis [m].
   std::vector<double> bays_x, bays_y, storey_heights;
   std::vector<FrameSetback> setbacks;  // by increasing from_storey, each within the one below
-  double alpha = 1.0;                  // cross-sectional scale factor
-  double beta = 0.0;                   // plastic capacity (plastic law)
+
+  double alpha = 1.0;                                      // cross-sectional scale factor
+  double beta = 0.0;                                       // plastic capacity (plastic law)
   double lambda_c = 0.1, lambda_b = 0.1, lambda_s = 0.02;  // h = lambda * length * alpha
   double delta_c = 1.0, delta_b = 2.0 / 3.0;               // b = delta * h
   double rho_c = 0.0178, rho_b = 0.0058, rho_s = 0.0126;   // reinforcement ratios
