@@ -103,16 +103,25 @@ FrameGeometry ComputeFrameGeometry(const FrameParams& p) {
   g.L_s = L1 / g.n_beam;
   // Each storey's block: the whole plan, then each setback's from its storey up.
   g.block.assign(static_cast<std::size_t>(nz), FrameBlock{0, nx, 0, ny});
-  for (const FrameSetback& sb : p.setbacks) {
-    for (int k = std::max(sb.from_storey, 1); k <= nz; ++k) g.block[k - 1] = sb.block;
-  }
-  // Counts per storey: its columns' interior nodes and elements, its floor grid.
-  const auto grid_lines = [](const std::vector<int>& counts, int b0, int b1) {
-    std::int64_t n = 1;
-    for (int i = std::max(b0, 0); i < b1 && i < static_cast<int>(counts.size()); ++i) {
-      n = SatAdd(n, counts[i]);
+  for (std::size_t s = 0; s < p.setbacks.size(); ++s) {
+    const int end = s + 1 < p.setbacks.size() ? p.setbacks[s + 1].from_storey : nz + 1;
+    for (int k = std::max(p.setbacks[s].from_storey, 1); k <= nz && k < end; ++k) {
+      g.block[k - 1] = p.setbacks[s].block;
     }
-    return n;
+  }
+  // Counts per storey: its columns' interior nodes and elements, its floor grid (grid lines of
+  // bays [b0, b1) from running sums of the per-bay counts, so O(1) per storey).
+  const auto running = [](const std::vector<int>& counts) {
+    std::vector<std::int64_t> sum(counts.size() + 1, 0);
+    for (std::size_t i = 0; i < counts.size(); ++i) sum[i + 1] = SatAdd(sum[i], counts[i]);
+    return sum;
+  };
+  const std::vector<std::int64_t> sum_x = running(g.n_beam_x), sum_y = running(g.n_beam_y);
+  const auto grid_lines = [](const std::vector<std::int64_t>& sum, int b0, int b1) {
+    const auto last = static_cast<int>(sum.size()) - 1;
+    b0 = std::clamp(b0, 0, last);
+    b1 = std::clamp(b1, b0, last);
+    return SatAdd(1, sum[b1] - sum[b0]);
   };
   g.node_count = (static_cast<std::int64_t>(nx) + 1) * (ny + 1);
   g.element_count = 0;
@@ -121,8 +130,8 @@ FrameGeometry ComputeFrameGeometry(const FrameParams& p) {
     const std::int64_t columns =
         (static_cast<std::int64_t>(b.i1) - b.i0 + 1) * (static_cast<std::int64_t>(b.j1) - b.j0 + 1);
     const std::int64_t nc = g.n_column_storey[k - 1];
-    const std::int64_t gx = grid_lines(g.n_beam_x, b.i0, b.i1);
-    const std::int64_t gy = grid_lines(g.n_beam_y, b.j0, b.j1);
+    const std::int64_t gx = grid_lines(sum_x, b.i0, b.i1);
+    const std::int64_t gy = grid_lines(sum_y, b.j0, b.j1);
     g.node_count = SatAdd(g.node_count, SatAdd(SatMul(columns, nc - 1), SatMul(gx, gy)));
     g.element_count =
         SatAdd(g.element_count,
@@ -249,17 +258,21 @@ void ValidateFrameParams(const FrameParams& p, std::string_view file) {
     }
     below = b;
   }
-  // Mesh size: guard the int32 indices and the memory before building anything.
-  const FrameGeometry g = ComputeFrameGeometry(p);
+  // Mesh size: guard the int32 indices and the memory before building anything. A regular frame
+  // in closed form; otherwise each storey's columns and floor, once the plan is known to be small
+  // enough for the per-bay lists (its base nodes and four joints per storey within the limit).
   double nodes_estimate = 0;
-  for (int k = 0; k < p.storeys; ++k) {
-    const FrameBlock& b = g.block[k];
-    double gx = 1, gy = 1;
-    for (int i = b.i0; i < b.i1; ++i) gx += g.n_beam_x[i];
-    for (int j = b.j0; j < b.j1; ++j) gy += g.n_beam_y[j];
-    nodes_estimate += (b.i1 - b.i0 + 1.0) * (b.j1 - b.j0 + 1.0) *
-                          (static_cast<double>(g.n_column_storey[k]) + 1.0) +
-                      gx * gy;
+  if (IsRegularFrame(p)) {
+    const double nc = MeshCount(p.n_column, p.H, p.alpha * p.lambda_c * p.H);
+    const double nb = MeshCount(p.n_beam, p.L, p.alpha * p.lambda_b * p.L);
+    nodes_estimate = (p.cells_x + 1.0) * (p.cells_y + 1.0) * p.storeys * (nc + 1.0) +
+                     p.storeys * (p.cells_x * nb + 1.0) * (p.cells_y * nb + 1.0);
+  } else {
+    nodes_estimate = (p.cells_x + 1.0) * (p.cells_y + 1.0) + 4.0 * p.storeys;
+    if (nodes_estimate <= static_cast<double>(kMaxFrameNodes)) {
+      const FrameGeometry g = ComputeFrameGeometry(p);
+      nodes_estimate = static_cast<double>(g.node_count);
+    }
   }
   if (nodes_estimate > static_cast<double>(kMaxFrameNodes)) {
     Fail(file, "frame", "alpha = " + FormatNumber(p.alpha) + ", cells = " + cells,
