@@ -283,6 +283,9 @@ TEST(IrregularFrame, BadInputGivesOneLineNamingFileKeyAndValue) {
        sb + "[[frame.setback]]\nfrom_storey = 3\nlines_x = [1, 3]\n"
             "[[frame.setback]]\nfrom_storey = 2\nlines_x = [1, 2]\n",
        "frame.setback[1].from_storey", "2", "above the previous setback's storey"},
+      {"huge plan with a setback",
+       f + "cells = [100000, 100000, 3]\n[[frame.setback]]\nfrom_storey = 2\nlines_x = [0, 1]\n",
+       "frame", "alpha = 1, cells = [100000, 100000, 3]", "more than the limit 50000000"},
       {"setback key", sb + "[[frame.setback]]\nfrom_storey = 2\nbays_x = [1, 3]\n",
        "frame.setback[0].bays_x", "[1, 3]", "unknown key"},
       {"setback without storey", sb + "[[frame.setback]]\nlines_x = [1, 3]\n",
