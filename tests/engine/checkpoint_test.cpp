@@ -525,7 +525,7 @@ TEST(SimulationState, ScalarsByNameAndTheFormerLayoutRestoreAlike) {
     const std::string name = std::string("model/scalar/") + names[k];
     ASSERT_NE(named.Find(name), nullptr) << name;
     scalars[k] = named.GetScalar<double>(name);
-    std::erase_if(former.arrays, [&](const StateArray& a) { return a.name == name; });
+    std::erase_if(former.arrays, [&](const StateArray& arr) { return arr.name == name; });
   }
   EXPECT_EQ(scalars[5], a.time());
   EXPECT_EQ(scalars[6], 7.5);
