@@ -119,6 +119,12 @@ def main():
         need(f, "nodes/initial_position", "f8", [n, 3])
         need(f, "elements/connectivity", "i4", [e, 2])
         need(f, "elements/failure_time", "f8", [e])
+        # [scatter]'s per-element strengths: all three or none.
+        strengths = [p for p in ["elements/f_y", "elements/f_c", "elements/eps_us"] if p in f]
+        if strengths and len(strengths) != 3:
+            fail(f"only {', '.join('/' + p for p in strengths)} of the scatter strengths")
+        for p in strengths:
+            need(f, p, "f8", [e])
         series = [need(f, "time", "f8", [None]), need(f, "step", "i8", [None]),
                   need(f, "nodes/position", "f8", [None, n, 3]),
                   need(f, "nodes/orientation", "f8", [None, n, 4]),

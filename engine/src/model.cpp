@@ -14,6 +14,7 @@
 
 #include "rubble/engine/adjacency.hpp"
 #include "rubble/engine/beam_batch.hpp"
+#include "rubble/engine/scatter.hpp"
 
 namespace rubble {
 
@@ -175,10 +176,28 @@ void Model::BuildPlasticity(const Scene& scene) {
   damage_.assign(m, 0.0f);
   pending_failure_.assign(m, 0);
   const PlasticityOptions& opt = scene.plasticity;
+  // Material scatter: each element's strengths, its material's times its multipliers (all
+  // elements of a material share its values without [scatter]).
+  const bool scatter = scene.scatter.enabled;
+  StrengthFactors factors;
+  if (scatter) {
+    factors = DrawStrengthFactors(scene);
+    strength_f_y_.resize(m);
+    strength_f_c_.resize(m);
+    strength_eps_us_.resize(m);
+  }
   for (std::size_t e = 0; e < m; ++e) {
     const ElementRecord& r = scene.elements[e];
-    const Material& mat = scene.materials.at(r.material);
+    Material mat = scene.materials.at(r.material);
     const Section& sec = scene.sections.at(r.section);
+    if (scatter) {
+      mat.f_y *= factors.f_y[e];
+      mat.f_c *= factors.f_c[e];
+      mat.eps_us *= factors.eps_us[e];
+      strength_f_y_[e] = mat.f_y;
+      strength_f_c_[e] = mat.f_c;
+      strength_eps_us_[e] = mat.eps_us;
+    }
     if (!(sec.h > 0) || !(sec.rho_s > 0)) {
       throw InputError(scene.source_path + ": section '" + sec.name + "': key '" +
                        (sec.h > 0 ? "rho_s" : "h") + "': value '" +
@@ -824,6 +843,9 @@ void Model::FillRunStatic(RunStatic& run) const {
     run.rest_length[e] = elements_[e].L0;
   }
   run.has_plasticity = plastic_;
+  run.strength_f_y = strength_f_y_;
+  run.strength_f_c = strength_f_c_;
+  run.strength_eps_us = strength_eps_us_;
   run.has_frame = has_frame_;
   if (has_frame_) {
     run.frame = frame_;

@@ -96,6 +96,18 @@ inline constexpr std::array<MaterialField, 11> kConcreteFields{{
     {"concrete_eps_us", &Material::eps_us},
 }};
 
+// [scatter]'s per-element strengths, /elements/NAME [E] f64, written only when the scene has
+// [scatter] (RunStatic's vectors are then non-empty): the one list of writer and reader.
+struct ElementStrengthField {
+  const char* name;
+  std::vector<double> RunStatic::*member;
+};
+inline constexpr std::array<ElementStrengthField, 3> kElementStrengthFields{{
+    {"f_y", &RunStatic::strength_f_y},
+    {"f_c", &RunStatic::strength_f_c},
+    {"eps_us", &RunStatic::strength_eps_us},
+}};
+
 // "[3,4]": dims in messages.
 inline std::string Dims(const std::vector<hsize_t>& d) {
   std::string s = "[";

@@ -408,6 +408,14 @@ void RunReader::Impl::Open() {
   }
   ReadAll("/elements/rest_length", Kind::kF64, {e}, run.rest_length);
   failure_time = Require("/elements/failure_time", Kind::kF64, {e});
+  for (const auto& f : kElementStrengthFields) {  // [scatter] only
+    const std::string name = std::string("/elements/") + f.name;
+    if (H5Lexists(root, "elements", H5P_DEFAULT) > 0 &&
+        H5Lexists(root, name.c_str(), H5P_DEFAULT) > 0) {
+      ReadAll(name.c_str(), Kind::kF64, {e}, run.*f.member);
+    }
+    H5Eclear2(H5E_DEFAULT);
+  }
 
   // Frame generator classification.
   H5O_info_t info;

@@ -486,6 +486,11 @@ void RunWriter::Impl::WriteStatic(const RunStatic& run) {
   WriteArray(elements.get(), "rest_length", Kind::kF64, {e}, run.rest_length.data());
   const std::vector<double> never(e, kInf);
   failure_time = WriteArray(elements.get(), "failure_time", Kind::kF64, {e}, never.data());
+  for (const auto& f : kElementStrengthFields) {
+    if (!(run.*f.member).empty()) {
+      WriteArray(elements.get(), f.name, Kind::kF64, {e}, (run.*f.member).data());
+    }
+  }
   if (run.has_frame) {
     WriteArray(nodes.get(), "member_kind", Kind::kI8, {n}, run.node_kind.data());
     WriteArray(nodes.get(), "storey", Kind::kI32, {n}, run.node_storey.data());
@@ -552,6 +557,9 @@ void RunWriter::Impl::Setup(const std::string& file_path, const RunStatic& run,
   CheckSize(run.support, n, "support");
   CheckSize(run.initial_position, n, "initial_position");
   CheckSize(run.connectivity, 2 * e, "connectivity");
+  for (const auto& f : kElementStrengthFields) {
+    if (!(run.*f.member).empty()) CheckSize(run.*f.member, e, f.name);
+  }
   if (run.has_frame) {
     CheckSize(run.node_kind, n, "node_kind");
     CheckSize(run.node_storey, n, "node_storey");
@@ -572,9 +580,11 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const RunWri
   Impl& w = *impl_;
   w.Setup(path, run, options);
   const std::size_t n = w.num_nodes, e = w.num_elements;
-  const std::uint64_t static_bytes = run.scene_text.size() + run.scene_path.size() +
-                                     (8 * 9 + 9) * static_cast<std::uint64_t>(n) +
-                                     (8 * 3 + 6) * static_cast<std::uint64_t>(e);
+  const std::uint64_t static_bytes =
+      run.scene_text.size() + run.scene_path.size() + (8 * 9 + 9) * static_cast<std::uint64_t>(n) +
+      (8 * 3 + 6) * static_cast<std::uint64_t>(e) +
+      8 * static_cast<std::uint64_t>(run.strength_f_y.size() + run.strength_f_c.size() +
+                                     run.strength_eps_us.size());
 
   // The lock first: a second run on this path must not truncate the file of the first.
   w.sidecar.Lock(w.xmf_path, path);

@@ -855,6 +855,49 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
 }
 
 // Material fields (all but the name), each optional over the defaults already in `m`.
+// [scatter]: per-element random strengths (scatter.hpp). Read after [protocol]: its seed is
+// the default.
+ScatterOptions ReadScatter(const Reader& r, const toml::table& t, const Scene& scene) {
+  const std::string path = "scatter";
+  r.CheckKeys(t, path, {"seed", "distribution", "f_y", "f_c", "eps_us", "correlation_length"});
+  ScatterOptions o;
+  o.enabled = true;
+  o.seed = scene.protocol.seed;
+  if (const auto seed = r.Integer(t, path, "seed")) o.seed = *seed;
+  if (const auto name = r.String(t, path, "distribution")) {
+    if (*name != "lognormal" && *name != "normal") {
+      r.Fail(Join(path, "distribution"), *t.get("distribution"),
+             "expected \"lognormal\" or \"normal\"");
+    }
+    o.distribution =
+        *name == "normal" ? ScatterDistribution::kNormal : ScatterDistribution::kLognormal;
+  }
+  r.ReadNumber(t, path, "f_y", Range::kNonNegative, o.cv_f_y);
+  r.ReadNumber(t, path, "f_c", Range::kNonNegative, o.cv_f_c);
+  r.ReadNumber(t, path, "eps_us", Range::kNonNegative, o.cv_eps_us);
+  r.ReadNumber(t, path, "correlation_length", Range::kNonNegative, o.correlation_length);
+  if (o.correlation_length > 0) {
+    if (o.distribution == ScatterDistribution::kNormal) {
+      r.Fail(Join(path, "distribution"), *t.get("distribution"),
+             "a truncated normal is drawn per element: needs correlation_length = 0 (use "
+             "\"lognormal\" for a correlated field)");
+    }
+    // The field's lattice (spacing correlation_length / 2) indexed from the world origin: its
+    // indices must stay integers far from overflow.
+    double extent = 0;
+    for (const NodeRecord& n : scene.nodes) extent = std::max(extent, n.x.cwiseAbs().maxCoeff());
+    if (!(extent / o.correlation_length < 1e12)) {
+      r.Fail(Join(path, "correlation_length"), *t.get("correlation_length"),
+             "must be 0 or at least 1e-12 of the structure's distance from the origin (" +
+                 FormatNumber(extent) + " m)");
+    }
+  }
+  if (!scene.plasticity.enabled) {
+    r.Fail(path, t, "the scattered strengths act through the plastic law: add [plasticity]");
+  }
+  return o;
+}
+
 void ReadMaterialFields(const Reader& r, const toml::table& t, std::string_view path, Material& m) {
   r.ReadNumber(t, path, "E", Range::kPositive, m.E);
   r.ReadNumber(t, path, "G", Range::kPositive, m.G);
@@ -1179,7 +1222,7 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
   const Reader r(path);
   r.CheckKeys(root, "",
               {"simulation", "frame", "material", "section", "node", "element", "load",
-               "plasticity", "protocol", "contact"});
+               "plasticity", "protocol", "contact", "scatter"});
 
   Scene scene;
   scene.source_path = path;
@@ -1224,6 +1267,9 @@ Scene ParseScene(std::string_view toml_text, const std::string& path) {
   }
   if (const toml::table* t = r.Table(root, "", "protocol")) {
     scene.protocol = ReadProtocol(r, *t, scene);
+  }
+  if (const toml::table* t = r.Table(root, "", "scatter")) {
+    scene.scatter = ReadScatter(r, *t, scene);
   }
   scene.contact = ReadContact(r, r.Table(root, "", "contact"), scene);
   return scene;

@@ -266,11 +266,13 @@ TEST(Resume, KilledGearRunContinuesBitForBit) { KillResumeCompare("gear5", 30, 7
 // and at the removal: the run is stopped between them, at the end of a 200-step chunk.)
 // `rubble run` of RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), stopped with
 // SIGTERM once its sidecar lists `frames` frames; its exit.
-Exit InterruptAfterFrames(const fs::path& out, const std::string& output_interval, int frames) {
+Exit InterruptAfterFrames(const fs::path& out, const std::string& output_interval, int frames,
+                          const std::vector<std::string>& extra = {}) {
   fs::path err = out, xmf = out;
   err.replace_extension(".err");
   xmf.replace_extension(".xmf");
-  const pid_t pid = SpawnRubble(RunArgs(out, "verlet", {"--t-end", "1.5"}, output_interval), err);
+  const pid_t pid =
+      SpawnRubble(RunArgs(out, "verlet", With({"--t-end", "1.5"}, extra), output_interval), err);
   // A deadline: a child that dies or stalls before the frame fails the test, never hangs it.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (SidecarFrames(xmf) < frames) {
@@ -306,6 +308,27 @@ TEST(Resume, InterruptedBetweenFramesContinuesBitForBit) {
   const Exit done = RunRubble(RunArgs(cut, "verlet", {"--t-end", "1.5", "--resume"}, "1.5"), dir);
   ASSERT_EQ(done.code, 0) << done.err;
   ExpectSameRun(ref, cut);
+}
+
+// Material scatter ([scatter]): the resumed run rebuilds the same strengths from the seed, so
+// it continues bit for bit (and keeps the strengths it wrote).
+TEST(Resume, ScatteredStrengthsContinueBitForBit) {
+  const ScopedDir scoped;
+  const fs::path& dir = scoped.path;
+  const fs::path ref = dir / "ref.h5", cut = dir / "cut.h5";
+  const std::vector<std::string> scatter = {
+      "--set", "scatter.seed=5", "--set", "scatter.f_y=0.2", "--set", "scatter.eps_us=0.2"};
+  const Exit r = RunRubble(RunArgs(ref, "verlet", With({"--t-end", "1.5"}, scatter), "1.5"), dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Exit e = InterruptAfterFrames(cut, "1.5", 1, scatter);
+  ASSERT_EQ(e.code, 1) << "the run was not interrupted: " << e.err;
+  const Exit done =
+      RunRubble(RunArgs(cut, "verlet", With({"--t-end", "1.5", "--resume"}, scatter), "1.5"), dir);
+  ASSERT_EQ(done.code, 0) << done.err;
+  ExpectSameRun(ref, cut);
+  const RunReader reader(cut.string());
+  ASSERT_EQ(reader.Static().strength_f_y.size(), reader.Static().NumElements());
+  EXPECT_NE(reader.Static().strength_f_y[0], reader.Static().strength_f_y[1]);
 }
 
 // A removal sequence stopped between its groups (at the end of a chunk of steps, after the

@@ -101,6 +101,10 @@ class Model {
                          const Quat& q1) const;
 
   bool plastic() const { return plastic_; }
+  // Each element's strengths with [scatter], in element order; empty without it.
+  const std::vector<double>& strength_f_y() const { return strength_f_y_; }
+  const std::vector<double>& strength_f_c() const { return strength_f_c_; }
+  const std::vector<double>& strength_eps_us() const { return strength_eps_us_; }
   // Element e's yield and failure thresholds (a scene with [plasticity] only).
   const PlasticParams& element_plastic_params(std::size_t e) const { return plastic_params(e); }
   const std::vector<FailureEvent>& failures() const { return failures_; }
@@ -250,6 +254,9 @@ class Model {
   const PlasticParams& plastic_params(std::size_t e) const {
     return plastic_table_[plastic_index_[e]];
   }
+  // Each element's f_y, f_c and eps_us with [scatter] (scatter.hpp), for the run file; empty
+  // without it (the materials' values then hold).
+  std::vector<double> strength_f_y_, strength_f_c_, strength_eps_us_;
   std::vector<PlasticState> plastic_state_;
   std::vector<float> damage_;
   std::vector<std::int8_t> pending_failure_;  // per element, set inside the parallel loop

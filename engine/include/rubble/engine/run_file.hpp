@@ -84,6 +84,9 @@ struct RunStatic {
   std::vector<double> rest_length;
   // Frame generator classification (empty vectors when the scene is explicit)
   bool has_plasticity = false;  // frames carry failure_cause, damage, plastic
+  // [scatter]: each element's f_y [Pa], f_c [Pa] and eps_us [-] (/elements/f_y, ...); empty
+  // vectors without it.
+  std::vector<double> strength_f_y, strength_f_c, strength_eps_us;
   bool has_frame = false;
   FrameParams frame;
   std::vector<std::int8_t> node_kind;  // MemberKind as int

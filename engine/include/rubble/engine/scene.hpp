@@ -250,6 +250,19 @@ struct ProtocolOptions {
   bool stop_at_failure = false;
 };
 
+// Material scatter ([scatter] table; docs/scene-format.md, construction in docs/model.md,
+// "Material scatter"): per-element random multipliers of the strengths f_y, f_c and eps_us,
+// drawn from `seed` (scatter.hpp). Acts through the plastic law only.
+enum class ScatterDistribution { kLognormal, kNormal };
+struct ScatterOptions {
+  bool enabled = false;  // true when the scene has a [scatter] table
+  ScatterDistribution distribution = ScatterDistribution::kLognormal;
+  std::int64_t seed = 1;  // [scatter] seed, else [protocol] seed (ensemble members vary it)
+  // Coefficients of variation of the multipliers (mean 1) [-]; 0 = that strength is exact.
+  double cv_f_y = 0.0, cv_f_c = 0.0, cv_eps_us = 0.0;
+  double correlation_length = 0.0;  // [m]; 0 = independent per element
+};
+
 // Coefficients of one kind of contact (paper Table "tabMDimpacts"; law in contact.hpp and
 // docs/contacts.md).
 struct ContactCoefficients {
@@ -301,6 +314,7 @@ struct Scene {
   PlasticityOptions plasticity;
   ProtocolOptions protocol;
   ContactOptions contact;
+  ScatterOptions scatter;
   std::optional<FrameParams> frame;  // set when the frame generator made the structure
   std::vector<Material> materials;
   std::vector<Section> sections;
