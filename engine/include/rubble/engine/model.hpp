@@ -248,7 +248,9 @@ class Model {
   bool plastic_ = false;
   // Yield and failure data are shared by every element of a member kind with the same length,
   // so they live in a small table (a few entries for a frame, in cache) indexed per element:
-  // the element loop then streams 4 bytes per element instead of the whole record.
+  // the element loop then streams 4 bytes per element instead of the whole record. With
+  // [scatter] each element has its own entry: examples/frame-scatter.toml at alpha = 0.9 to
+  // t = 1.5 s took 4.02-4.18 user CPU s, 3.91-4.04 s with its CVs at 0 (3 runs each).
   std::vector<PlasticParams> plastic_table_;
   std::vector<std::uint32_t> plastic_index_;
   const PlasticParams& plastic_params(std::size_t e) const {
