@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "bad_scenes.hpp"
 #include "common/test_files.hpp"
 #include "rubble/engine/frame.hpp"
 #include "rubble/engine/run_file.hpp"
@@ -242,13 +243,7 @@ TEST(IrregularFrame, SetbackStoreysHaveOnlyTheirColumnsAndPanels) {
   EXPECT_NEAR(live, -p.live_load * area, kSumRelTol * p.live_load * area);
 }
 
-struct BadCase {
-  const char* name;
-  std::string text;
-  std::string key;
-  std::string value;
-  std::string what;
-};
+using test::BadCase;
 
 TEST(IrregularFrame, BadInputGivesOneLineNamingFileKeyAndValue) {
   const std::string f = "[simulation]\nt_end = 1\n[frame]\n";
@@ -300,19 +295,7 @@ TEST(IrregularFrame, BadInputGivesOneLineNamingFileKeyAndValue) {
             "slabs = [{ i = 0, j = 0, storey = 3 }]\n",
        "protocol.sequence[0].slabs[0]", "{ i = 0, j = 0, storey = 3 }", "no slab panel there"},
   };
-  for (const BadCase& c : cases) {
-    SCOPED_TRACE(c.name);
-    try {
-      ParseScene(c.text, "bad.toml");
-      ADD_FAILURE() << "no InputError for: " << c.name;
-    } catch (const InputError& e) {
-      const std::string message = e.what();
-      const std::string head = "bad.toml: key '" + c.key + "': value '" + c.value;
-      EXPECT_EQ(message.rfind(head, 0), 0u) << message;
-      EXPECT_NE(message.find(c.what), std::string::npos) << message;
-      EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    }
-  }
+  test::ExpectRefusedInOneLine(cases);
 }
 
 TEST(IrregularFrame, NamedScenariosResolveOnTheStoreysBlock) {

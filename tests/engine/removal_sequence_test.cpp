@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "bad_scenes.hpp"
 #include "common/test_files.hpp"
 #include "rubble/engine/frame.hpp"
 #include "rubble/engine/run_file.hpp"
@@ -153,13 +154,7 @@ tags = ["mid"]
   EXPECT_EQ(t.protocol.sequence[1].time, 1.0);
 }
 
-struct BadCase {
-  const char* name;
-  std::string text;
-  std::string key;
-  std::string value;
-  std::string what;  // a piece of the explanation
-};
+using test::BadCase;
 
 std::string Group(const std::string& body, const std::string& time = "0.0") {
   return "[[protocol.sequence]]\ntime = " + time + "\n" + body + "\n";
@@ -257,19 +252,7 @@ TEST(RemovalSequence, BadGroupsGiveOneLineNamingFileKeyAndValue) {
   };
   ASSERT_NO_THROW(ParseScene(frame + Group("columns = [\"corner\"]"), "good.toml"));
   ASSERT_NO_THROW(ParseScene(line + Group("tags = [\"mid\"]"), "good.toml"));
-  for (const BadCase& c : cases) {
-    SCOPED_TRACE(c.name);
-    try {
-      ParseScene(c.text, "bad.toml");
-      ADD_FAILURE() << "no InputError for: " << c.name;
-    } catch (const InputError& e) {
-      const std::string message = e.what();
-      const std::string head = "bad.toml: key '" + c.key + "': value '" + c.value;
-      EXPECT_EQ(message.rfind(head, 0), 0u) << message;
-      EXPECT_NE(message.find(c.what), std::string::npos) << message;
-      EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    }
-  }
+  test::ExpectRefusedInOneLine(cases);
 }
 
 RunControl ControlOf(const Scene& s) {

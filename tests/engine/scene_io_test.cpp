@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "bad_scenes.hpp"
 #include "rubble/engine/frame.hpp"
 
 namespace rubble {
@@ -376,13 +377,7 @@ std::string Element(const std::string& nodes, const std::string& extra = "") {
 }
 const std::string kGood = kSim + kMat + kSec + kNodes + Element("[0, 1]");
 
-struct BadCase {
-  const char* name;
-  std::string text;
-  std::string key;
-  std::string value;
-  std::string what;  // a piece of the explanation
-};
+using test::BadCase;
 
 std::vector<BadCase> BadCases() {
   return {
@@ -525,19 +520,7 @@ TEST(ParseScene, BadInputGivesOneLineNamingFileKeyAndValue) {
   const std::vector<BadCase> cases = BadCases();
   ASSERT_GE(cases.size(), 15u);
   ASSERT_NO_THROW(ParseScene(kGood, "good.toml"));
-  for (const BadCase& c : cases) {
-    SCOPED_TRACE(c.name);
-    try {
-      ParseScene(c.text, "bad.toml");
-      ADD_FAILURE() << "no InputError for: " << c.name;
-    } catch (const InputError& e) {
-      const std::string message = e.what();
-      const std::string head = "bad.toml: key '" + c.key + "': value '" + c.value;
-      EXPECT_EQ(message.rfind(head, 0), 0u) << message;
-      EXPECT_NE(message.find(c.what), std::string::npos) << message;
-      EXPECT_EQ(message.find('\n'), std::string::npos) << message;
-    }
-  }
+  test::ExpectRefusedInOneLine(cases);
 }
 
 // ---- Named removal scenarios (GSA 2016, UFC 4-023-03): docs/scene-format.md ------------
