@@ -1,5 +1,5 @@
 // Contact speed on a settled block of loose spheres, and the same state for LAMMPS.
-// Numbers and commands in docs/PERFORMANCE.md ("Contacts"); bench/run_contact_comparison.sh
+// Numbers and commands in docs/performance/contacts.md; bench/run_contact_comparison.sh
 // runs this beside LAMMPS and prints the ratio.
 //
 // The state (PileScene): N spheres of radius 0.1 m and concrete density (10.47 kg), the

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Contact throughput of rubble and LAMMPS on the same spheres, run in the same session,
-# interleaved, with the ratio (docs/PERFORMANCE.md, "Contacts"). Two modes:
+# interleaved, with the ratio (docs/performance/contacts.md). Two modes:
 #   settled: the settled block of contact_bench, its inner loop against LAMMPS' loop time;
 #   lattice: an unsettled simple cubic lattice pile compressing under gravity
 #            (bench/make_lattice_pile.py), the whole `rubble run` process against the whole

@@ -2,12 +2,13 @@
 # What sleeping ([contact] sleep_velocity) buys on a heap that settles, and what it changes:
 # a loose, jittered lattice of spheres (bench/make_lattice_pile.py --gap --jitter) falls,
 # rearranges and comes to rest under the spring friction law; the whole `rubble run` process
-# with sleeping off and on, interleaved, the same scene, steps and threads (docs/PERFORMANCE.md,
-# "Sleeping spheres"). Prints each run's wall time, the medians and their ratio, and the
-# final states against each other (python/rubble's RunFile): the largest and mean distance of a
-# sphere between the two, the mean height, the contacts' elastic energy, the spheres asleep at
-# the end. A heap is chaotic, so the same distances are printed for a reference pair: the awake
-# run against itself at dt x (1 + 1e-6) (the spread of trajectories that differ by round-off).
+# with sleeping off and on, interleaved, the same scene, steps and threads
+# (docs/performance/contacts.md, "Sleeping spheres"). Prints each run's wall time, the medians
+# and their ratio, and the final states against each other (python/rubble's RunFile): the
+# largest and mean distance of a sphere between the two, the mean height, the contacts' elastic
+# energy, the spheres asleep at the end. A heap is chaotic, so the same distances are printed for
+# a reference pair: the awake run against itself at dt x (1 + 1e-6) (the spread of trajectories
+# that differ by round-off).
 #
 #   bench/run_sleeping.sh [BUILD_DIR]      (default build)
 #
