@@ -36,6 +36,188 @@ Mat3 RestFrame(const Vec3& d) {
 
 int MaxThreads() { return std::max(1, omp_get_max_threads()); }
 
+// ---- The force evaluation's parts (Model::ComputeForces) ----------------------------------
+
+// What the element pass reads and writes: the model's element arrays, so that the parts below
+// run inside the parallel region without the Model.
+struct ElementPass {
+  const BeamParams* elements = nullptr;
+  BeamLoads* loads = nullptr;  // per element, gathered per node
+  bool plastic = false;
+  bool commit = false;  // advance the plastic history and the failure rule (a real step)
+  const PlasticParams* plastic_table = nullptr;
+  const std::uint32_t* plastic_index = nullptr;
+  PlasticState* plastic_state = nullptr;
+  float* damage = nullptr;
+  std::int8_t* pending_failure = nullptr;  // set in the pass, applied after it
+  const std::int32_t* live = nullptr;      // the intact elements, in element order
+  std::int64_t live_count = 0;
+  BeamLoadsFn batch_loads = nullptr;  // the SIMD kernel of `width` lanes
+  int width = 1;
+};
+
+// What the node loop reads.
+struct NodeGather {
+  const double* mass;
+  const double* inertia;
+  const Vec3* v;
+  const Vec3* w;
+  const std::int32_t* adj_offset;  // CSR node -> (element << 1 | end)
+  const std::int32_t* adj;
+  const BeamLoads* element_loads;
+  const std::int32_t* load_offset;  // CSR node -> external load records
+  const std::int32_t* load_index;
+  const LoadRecord* loads;
+  double load_factor;
+  Vec3 gravity;  // load_factor x g
+  double global_damping;
+};
+
+// A chunk's damping power and plastic work, and whether an element failed in it.
+struct ChunkSums {
+  double power = 0.0, plastic_work = 0.0;
+  bool failed = false;
+};
+
+// A thread's lanes for the batch kernel.
+struct ElementScratch {
+  BeamKinematics kin[kMaxBeamBatch];
+  double lane_power[kMaxBeamBatch];
+  BeamLaneLaws laws;
+};
+
+// The intact elements, in element order.
+void CollectIntact(const std::vector<std::uint8_t>& intact, std::vector<std::int32_t>& live) {
+  live.clear();
+  for (std::size_t e = 0; e < intact.size(); ++e) {
+    if (intact[e]) live.push_back(static_cast<std::int32_t>(e));
+  }
+}
+
+// Thread `tid`'s chunks [begin, stop) of `chunks`: the split by time, or by count where OpenMP
+// gave another team than the split's.
+std::pair<std::int64_t, std::int64_t> ThreadChunks(const WorkSplit& split, int tid, int team,
+                                                   std::int64_t chunks) {
+  if (team != split.team()) return {chunks * tid / team, chunks * (tid + 1) / team};
+  return {split.begin(tid), split.begin(tid + 1)};
+}
+
+// The per-element laws of one element whose batch the lanes did not take: the return mapping
+// and the failure rule (commit), the elastic forces, damping and the nodal loads. Returns the
+// damping power; sets `failed` (and leaves no load) when the element fails now.
+double ElementLaws(const ElementPass& pass, std::int32_t e, const BeamKinematics& k,
+                   double& plastic_work, bool& failed) {
+  const BeamParams& p = pass.elements[e];
+  BeamForces f;
+  const double twist = k.theta1.x() - k.theta0.x();
+  if (pass.plastic) {
+    PlasticState& h = pass.plastic_state[e];
+    const PlasticParams& pp = pass.plastic_table[pass.plastic_index[e]];
+    const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, pass.commit);
+    if (pass.commit) {
+      plastic_work += u.plastic_work;
+      // For beta > 0 the failure index depends on the plastic history alone: it changes only
+      // in a step that yields. For beta = 0 it follows the elastic state every step.
+      if (pp.failure && (pp.beta <= 0 || u.yielded)) {
+        FailureCause cause;
+        const double index = FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
+        pass.damage[e] = static_cast<float>(std::min(index, 1.0));
+        if (index >= 1.0) {  // fails now: removed after the pass, no load this step
+          pass.pending_failure[e] = static_cast<std::int8_t>(cause);
+          pass.loads[e] = BeamLoads{};
+          failed = true;
+          return 0.0;
+        }
+      }
+    }
+    BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
+  } else {
+    BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
+  }
+  const double power = BeamAddDamping(p, k, f);
+  BeamNodalLoads(k, f, pass.loads[e]);
+  return power;
+}
+
+// Batches [batch_begin, batch_end) of the intact elements, `width` lanes each in element order
+// (a short last batch repeats its last element). The kinematics of a batch run in SIMD lanes
+// (beam_batch.hpp), and so do the laws where every lane needs no more than the elastic trial
+// this step (and, where every lane has it, the beta = 0 failure index); otherwise the laws run
+// element by element (ElementLaws). Each lane gives its element's own result, so nothing
+// depends on how batches are split between threads.
+ChunkSums ElementChunk(const ElementPass& pass, const NodeState& s, std::int64_t batch_begin,
+                       std::int64_t batch_end, ElementScratch& scratch) {
+  ChunkSums sums;
+  BeamLaneLaws& laws = scratch.laws;
+  const int width = pass.width;
+  for (std::int64_t bi = batch_begin; bi < batch_end; ++bi) {
+    const std::int64_t k0 = bi * width;
+    const int count = static_cast<int>(std::min<std::int64_t>(width, pass.live_count - k0));
+    const BeamParams* lanes[kMaxBeamBatch];
+    bool lane_laws = true;
+    int index_lanes = 0;
+    for (int j = 0; j < width; ++j) {
+      const std::int32_t e = pass.live[k0 + std::min(j, count - 1)];
+      lanes[j] = &pass.elements[e];
+      laws.out[j] = &pass.loads[e];
+      if (pass.plastic) {
+        const PlasticParams& pp = pass.plastic_table[pass.plastic_index[e]];
+        laws.params[j] = &pp;
+        laws.state[j] = &pass.plastic_state[e];
+        laws.damage[j] = &pass.damage[e];
+        const bool index = pass.commit && pp.failure && pp.beta <= 0;
+        index_lanes += index;
+        lane_laws = lane_laws && !(index && pp.rotation_resultant);
+      }
+    }
+    laws.failure_index = index_lanes > 0;
+    lane_laws = lane_laws && (index_lanes == 0 || index_lanes == width);
+    if (pass.batch_loads(lanes, lane_laws ? &laws : nullptr, s.x.data(), s.q.data(), s.v.data(),
+                         s.w.data(), scratch.kin, scratch.lane_power)) {
+      for (int j = 0; j < count; ++j) sums.power += scratch.lane_power[j];  // in element order
+      continue;
+    }
+    for (int j = 0; j < count; ++j) {
+      sums.power +=
+          ElementLaws(pass, pass.live[k0 + j], scratch.kin[j], sums.plastic_work, sums.failed);
+    }
+  }
+  return sums;
+}
+
+// The force and moment on node i: its elements' ends (branch-free: which end a node is follows
+// no pattern the predictor learns; the force f1 on end 1 and -f1 on end 0, where f + (-1 x) is
+// f - x exactly), gravity, global damping and its external loads. Returns the global damping's
+// power.
+double GatherNodeLoads(const NodeGather& g, std::int64_t i, NodeLoads& out) {
+  Vec3 f = g.mass[i] * g.gravity;
+  Vec3 t = Vec3::Zero();
+  for (std::int32_t a = g.adj_offset[i]; a < g.adj_offset[i + 1]; ++a) {
+    const std::int32_t code = g.adj[a];
+    const BeamLoads& l = g.element_loads[code >> 1];
+    const int end = code & 1;
+    const double sign[2] = {-1.0, 1.0};
+    const Vec3* moment[2] = {&l.t0, &l.t1};
+    f += sign[end] * l.f1;
+    t += *moment[end];
+  }
+  double power = 0.0;
+  const double c = g.global_damping;
+  if (c > 0.0) {
+    f -= (c * g.mass[i]) * g.v[i];
+    t -= (c * g.inertia[i]) * g.w[i];
+    power = c * (g.mass[i] * g.v[i].squaredNorm() + g.inertia[i] * g.w[i].squaredNorm());
+  }
+  for (std::int32_t r = g.load_offset[i]; r < g.load_offset[i + 1]; ++r) {
+    const LoadRecord& l = g.loads[g.load_index[r]];
+    f += g.load_factor * l.force;
+    t += g.load_factor * l.moment;
+  }
+  out.f[i] = f;
+  out.t[i] = t;
+  return power;
+}
+
 }  // namespace
 
 Model::Model(const Scene& scene) {
@@ -361,169 +543,68 @@ void Model::SetBeamBatchWidth(int width) {
 }
 
 double Model::ComputeForces(NodeLoads& out, bool commit) {
-  NodeState& s = nodes_;
-  if (live_dirty_) {  // after failures: the intact elements, in element order
-    live_.clear();
-    for (std::size_t e = 0; e < elements_.size(); ++e) {
-      if (intact_[e]) live_.push_back(static_cast<std::int32_t>(e));
-    }
+  if (live_dirty_) {  // after failures
+    CollectIntact(intact_, live_);
     live_dirty_ = false;
   }
-  const std::int64_t m = static_cast<std::int64_t>(live_.size());
-  const BeamLoadsFn batch_loads = beam_batch_.loads;
-  const int width = beam_batch_.width;
-  const std::int64_t batches = (m + width - 1) / width;
-  const std::int64_t n = static_cast<std::int64_t>(s.size());
+  ElementPass pass;
+  pass.elements = elements_.data();
+  pass.loads = element_loads_.data();
+  pass.plastic = plastic_;
+  pass.commit = commit;
+  pass.plastic_table = plastic_table_.data();
+  pass.plastic_index = plastic_index_.data();
+  pass.plastic_state = plastic_state_.data();
+  pass.damage = damage_.data();
+  pass.pending_failure = pending_failure_.data();
+  pass.live = live_.data();
+  pass.live_count = static_cast<std::int64_t>(live_.size());
+  pass.batch_loads = beam_batch_.loads;
+  pass.width = beam_batch_.width;
+  const NodeGather gather{nodes_.mass.data(),    nodes_.inertia.data(), nodes_.v.data(),
+                          nodes_.w.data(),       adj_offset_.data(),    adj_.data(),
+                          element_loads_.data(), load_offset_.data(),   load_index_.data(),
+                          loads_.data(),         load_factor_,          load_factor_ * gravity_,
+                          global_damping_};
+  const std::int64_t batches = (pass.live_count + pass.width - 1) / pass.width;
+  const std::int64_t n = static_cast<std::int64_t>(nodes_.size());
   const int nt = threads_ > 0 ? threads_ : MaxThreads();
-  const Vec3 g = load_factor_ * gravity_;
-  const double c = global_damping_;
   const std::int64_t chunk_batches = ChunkBatches();
   const std::int64_t chunks = (batches + chunk_batches - 1) / chunk_batches;
   std::fill(thread_partials_.begin(), thread_partials_.end(), 0.0);
   double* partials = thread_partials_.data();
   double* chunk_sums = chunk_sums_.data();  // sized for every element at construction
-  const std::int32_t* live = live_.data();
+  const NodeState& s = nodes_;
   element_split_.Split(chunks, nt);
   WorkSplit& split = element_split_;
 #pragma omp parallel num_threads(nt)
   {
+    // The element laws (docs/engine.md, model.hpp): this thread's contiguous range of chunks,
+    // each chunk's damping power and plastic work into its own slot.
     const int tid = omp_get_thread_num();
-    // This thread's chunks: the split by time, or by count where OpenMP gave another team.
-    const int team = omp_get_num_threads();
-    std::int64_t chunk_begin = split.begin(tid), chunk_stop = split.begin(tid + 1);
-    if (team != split.team()) {
-      chunk_begin = chunks * tid / team;
-      chunk_stop = chunks * (tid + 1) / team;
-    }
-    double power = 0.0, failed = 0.0;
-    BeamKinematics kin[kMaxBeamBatch];
-    BeamLaneLaws laws;
-    laws.plastic = plastic_;
-    double lane_power[kMaxBeamBatch];
-    // The intact elements in batches of `width` (in element order; a short last batch
-    // repeats its last element): the kinematics of a batch in SIMD lanes (beam_batch.hpp), and
-    // where every lane stays elastic this step the laws too (the elastic trial of the return
-    // mapping shows it); otherwise the laws per element. Failed elements are left out, so they
-    // neither cost a lane nor, with their arbitrary rotations, send a batch down the scalar
-    // path. Batches, not elements, are split between threads, and each lane gives its
-    // element's own result, so results do not depend on the thread count. Each thread takes
-    // one contiguous range of chunks of kChunkElements elements (WorkSplit: about equal time,
-    // as the chunks took in the last evaluations; the batches that need the per-element laws
-    // cost about twice the others and cluster where the structure is damaged, one range of
-    // the element order, so a split by count left one thread waiting ~30 % of its partner's
-    // time in the heap, docs/PERFORMANCE.md): the nodes its elements read
-    // are mostly those its part of the integrator's node loop wrote, and the node loop below
-    // mostly gathers loads it wrote, so little crosses between the cores' caches. Chunks
-    // handed out as threads got free (schedule(dynamic)) cost ~1.3x the wall time on 2 threads
-    // of a virtual machine (docs/PERFORMANCE.md). Each chunk's damping power and plastic work
-    // go to its own slot, summed in chunk order after the loop, so neither sum depends on the
-    // thread count or the split.
+    const auto [chunk_begin, chunk_stop] = ThreadChunks(split, tid, omp_get_num_threads(), chunks);
+    ElementScratch scratch;
+    scratch.laws.plastic = pass.plastic;
+    bool failed = false;
     for (std::int64_t chunk = chunk_begin; chunk < chunk_stop; ++chunk) {
       const std::uint64_t chunk_start = WorkSplit::Ticks();
-      double chunk_power = 0.0, plastic_work = 0.0;
-      const std::int64_t chunk_end = std::min(batches, (chunk + 1) * chunk_batches);
-      for (std::int64_t bi = chunk * chunk_batches; bi < chunk_end; ++bi) {
-        const std::int64_t k0 = bi * width;
-        const int count = static_cast<int>(std::min<std::int64_t>(width, m - k0));
-        const BeamParams* lanes[kMaxBeamBatch];
-        // The laws' lanes take elastic elements and, with plasticity, those whose step needs no
-        // more than the elastic trial and, where every lane has it this step, the beta = 0
-        // failure index with the max rotation term.
-        bool lane_laws = true;
-        int index_lanes = 0;
-        for (int j = 0; j < width; ++j) {
-          const std::int32_t e = live[k0 + std::min(j, count - 1)];
-          lanes[j] = &elements_[e];
-          laws.out[j] = &element_loads_[e];
-          if (plastic_) {
-            const PlasticParams& pp = plastic_table_[plastic_index_[e]];
-            laws.params[j] = &pp;
-            laws.state[j] = &plastic_state_[e];
-            laws.damage[j] = &damage_[e];
-            const bool index = commit && pp.failure && pp.beta <= 0;
-            index_lanes += index;
-            lane_laws = lane_laws && !(index && pp.rotation_resultant);
-          }
-        }
-        laws.failure_index = index_lanes > 0;
-        lane_laws = lane_laws && (index_lanes == 0 || index_lanes == width);
-        if (batch_loads(lanes, lane_laws ? &laws : nullptr, s.x.data(), s.q.data(), s.v.data(),
-                        s.w.data(), kin, lane_power)) {
-          for (int j = 0; j < count; ++j) chunk_power += lane_power[j];  // in element order
-          continue;
-        }
-        for (int j = 0; j < count; ++j) {
-          const std::int64_t e = live[k0 + j];
-          const BeamParams& p = elements_[e];
-          const BeamKinematics& k = kin[j];
-          BeamForces f;
-          const double twist = k.theta1.x() - k.theta0.x();
-          if (plastic_) {
-            PlasticState& h = plastic_state_[e];
-            const PlasticParams& pp = plastic_table_[plastic_index_[e]];
-            const PlasticUpdate u = PlasticReturn(p, pp, h, k.strain, k.theta0, k.theta1, commit);
-            if (commit) {
-              plastic_work += u.plastic_work;
-              // For beta > 0 the failure index depends on the plastic history alone: it changes
-              // only in a step that yields. For beta = 0 it follows the elastic state every step.
-              if (pp.failure && (pp.beta <= 0 || u.yielded)) {
-                FailureCause cause;
-                const double index =
-                    FailureIndex(pp, h, u.strain_el, u.theta0_el, u.theta1_el, &cause);
-                damage_[e] = static_cast<float>(std::min(index, 1.0));
-                if (index >= 1.0) {  // fails now: removed after the loop, no load this step
-                  pending_failure_[e] = static_cast<std::int8_t>(cause);
-                  element_loads_[e] = BeamLoads{};
-                  failed = 1.0;
-                  continue;
-                }
-              }
-            }
-            BeamElasticForces(p, u.strain_el, u.theta0_el, u.theta1_el, twist, f);
-          } else {
-            BeamElasticForces(p, k.strain, k.theta0, k.theta1, twist, f);
-          }
-          chunk_power += BeamAddDamping(p, k, f);
-          BeamNodalLoads(k, f, element_loads_[e]);
-        }
-      }
-      chunk_sums[2 * chunk] = chunk_power;
-      chunk_sums[2 * chunk + 1] = plastic_work;
+      const ChunkSums sums = ElementChunk(pass, s, chunk * chunk_batches,
+                                          std::min(batches, (chunk + 1) * chunk_batches), scratch);
+      chunk_sums[2 * chunk] = sums.power;
+      chunk_sums[2 * chunk + 1] = sums.plastic_work;
+      failed = failed || sums.failed;
       split.Record(chunk, WorkSplit::Ticks() - chunk_start);
     }
 #pragma omp barrier
+    // The node loads, gathered from the element ends the pass wrote.
+    double power = 0.0;
 #pragma omp for schedule(static)
-    for (std::int64_t i = 0; i < n; ++i) {
-      Vec3 f = s.mass[i] * g;
-      Vec3 t = Vec3::Zero();
-      // Branch-free (which end a node is of an element follows no pattern the predictor
-      // learns): the force f1 on end 1 and -f1 on end 0 (f + (-1 x) is f - x exactly).
-      for (std::int32_t a = adj_offset_[i]; a < adj_offset_[i + 1]; ++a) {
-        const std::int32_t code = adj_[a];
-        const BeamLoads& l = element_loads_[code >> 1];
-        const int end = code & 1;
-        const double sign[2] = {-1.0, 1.0};
-        const Vec3* moment[2] = {&l.t0, &l.t1};
-        f += sign[end] * l.f1;
-        t += *moment[end];
-      }
-      if (c > 0.0) {
-        f -= (c * s.mass[i]) * s.v[i];
-        t -= (c * s.inertia[i]) * s.w[i];
-        power += c * (s.mass[i] * s.v[i].squaredNorm() + s.inertia[i] * s.w[i].squaredNorm());
-      }
-      for (std::int32_t r = load_offset_[i]; r < load_offset_[i + 1]; ++r) {
-        const LoadRecord& l = loads_[load_index_[r]];
-        f += load_factor_ * l.force;
-        t += load_factor_ * l.moment;
-      }
-      out.f[i] = f;
-      out.t[i] = t;
-    }
+    for (std::int64_t i = 0; i < n; ++i) power += GatherNodeLoads(gather, i, out);
     partials[tid * 8] = power;  // one cache line per thread
-    partials[tid * 8 + 2] = failed;
+    partials[tid * 8 + 2] = failed ? 1.0 : 0.0;
   }
   contacts_.AddForces(nodes_, intact_.data(), out, nt, time_, commit);
+  // Sums in chunk order, then thread order: neither depends on the thread count or the split.
   double total = 0.0, any_failed = 0.0;
   for (std::int64_t chunk = 0; chunk < chunks; ++chunk) {
     total += chunk_sums[2 * chunk];
@@ -534,8 +615,7 @@ double Model::ComputeForces(NodeLoads& out, bool commit) {
     any_failed += partials[t * 8 + 2];
   }
   if (any_failed > 0) {
-    for (std::int64_t k = 0; k < m; ++k) {
-      const std::int32_t e = live_[k];
+    for (const std::int32_t e : live_) {  // in element order
       if (pending_failure_[e]) {
         RemoveElement(e, time_, static_cast<FailureCause>(pending_failure_[e]));
         pending_failure_[e] = 0;
