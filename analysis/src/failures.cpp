@@ -33,6 +33,7 @@ FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, 
   s.up_to = up_to;
   s.elements = static_cast<int>(num_elements);
   s.first_failure_after_removal = std::numeric_limits<double>::quiet_NaN();
+  s.last_failure_after_removal = std::numeric_limits<double>::quiet_NaN();
   s.failed_by_kind.assign(4, 0);
   s.failed_by_cause.assign(6, 0);
   std::map<std::tuple<int, int, int>, int> counts;
@@ -53,6 +54,7 @@ FailureSummary SummariseFailures(const RunStatic& run, const FailureData& data, 
     } else {
       ++s.failed_after_removal;
       if (!(s.first_failure_after_removal <= t)) s.first_failure_after_removal = t;
+      if (!(s.last_failure_after_removal >= t)) s.last_failure_after_removal = t;
     }
     const int kind = classified ? std::clamp<int>(run.element_kind[e], -1, 2) : -1;
     const int storey = classified ? run.element_storey[e] : -1;

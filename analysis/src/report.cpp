@@ -433,6 +433,7 @@ Json FailuresJson(const AnalysisReport& r) {
       {"failed_before_removal", s.failed_before_removal},
       {"failed_after_removal", s.failed_after_removal},
       {"first_failure_after_removal", Number(s.first_failure_after_removal)},
+      {"last_failure_after_removal", Number(s.last_failure_after_removal)},
       {"by_kind", by_kind},
       {"by_cause", by_cause},
       {"by_kind_storey_cause", by_kind_storey_cause},
@@ -743,7 +744,8 @@ std::string FormatSummary(const AnalysisReport& r) {
   if (std::isnan(fs.first_failure_after_removal)) {
     s << "no failure" << after << '\n';
   } else {
-    s << "first failure" << after << " at t = " << Fmt(fs.first_failure_after_removal) << " s\n";
+    s << "failures" << after << " from t = " << Fmt(fs.first_failure_after_removal) << " to "
+      << Fmt(fs.last_failure_after_removal) << " s\n";
   }
   if (r.has_history) {
     const MechanismReport& m = r.mechanisms;

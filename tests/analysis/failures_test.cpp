@@ -22,6 +22,7 @@ TEST(SummariseFailures, CountsByKindStoreyAndCauseWithoutRemovedElements) {
   EXPECT_EQ(s.failed_before_removal, 0);
   EXPECT_EQ(s.failed_after_removal, 2);
   EXPECT_DOUBLE_EQ(s.first_failure_after_removal, 0.2);
+  EXPECT_DOUBLE_EQ(s.last_failure_after_removal, 0.6);
   ASSERT_EQ(s.counts.size(), 2u);
   // Sorted by (kind, storey, cause): beam (1) before slab (2).
   EXPECT_EQ(s.counts[0].kind, 1);
@@ -40,6 +41,10 @@ TEST(SummariseFailures, OnlyFailuresUpToTheFrameCount) {
   EXPECT_EQ(SummariseFailures(scene.run, data, 0.5).failed, 1);
   EXPECT_EQ(SummariseFailures(scene.run, data, 0.15).failed, 0);
   EXPECT_TRUE(std::isnan(SummariseFailures(scene.run, data, 0.15).first_failure_after_removal));
+  EXPECT_TRUE(std::isnan(SummariseFailures(scene.run, data, 0.15).last_failure_after_removal));
+  // Up to 0.5 s only the first failure counts: it is the last too.
+  EXPECT_DOUBLE_EQ(SummariseFailures(scene.run, data, 0.5).last_failure_after_removal,
+                   SummariseFailures(scene.run, data, 0.5).first_failure_after_removal);
 }
 
 TEST(SummariseFailures, WithoutCausesElementsFailingAtRemovalTimeAreTheRemovedOnes) {
@@ -75,6 +80,7 @@ TEST(SummariseFailures, RunWhoseColumnsWereNeverRemovedFailedBeforeTheRemoval) {
   EXPECT_EQ(s.failed_before_removal, s.failed);
   EXPECT_EQ(s.failed_after_removal, 0);
   EXPECT_TRUE(std::isnan(s.first_failure_after_removal));
+  EXPECT_TRUE(std::isnan(s.last_failure_after_removal));
 }
 
 TEST(Classify, ExtentFollowsDR) {

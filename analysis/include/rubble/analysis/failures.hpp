@@ -43,6 +43,7 @@ struct FailureSummary {
   int failed_after_removal = 0;            // removal_time <= failure_time <= up_to (all failures
                                            // when the run has no removal_time)
   double first_failure_after_removal = 0;  // NaN when none
+  double last_failure_after_removal = 0;   // when the failures stopped; NaN when none
   std::vector<FailureCount> counts;        // by (kind, storey, cause), sorted, failed ones only
   std::vector<int> failed_by_kind;         // index kind + 1 (none, column, beam, slab)
   std::vector<int> failed_by_cause;        // index cause + 1 (unknown, intact, tension, ...)
