@@ -1,15 +1,17 @@
-# The `rubble` command-line tool: one source file per subcommand. The renderer is optional
-# (RUBBLE_WITH_RENDER); the analysis, the sweep and the study always build.
+# The studies library (studies/: sweeps and the accuracy study, rubble::studies) and the
+# `rubble` command-line tool (rubble/: one source file per subcommand; its sweep and study are
+# the library's). The renderer is optional (RUBBLE_WITH_RENDER); the analysis, the sweep and
+# the study always build.
+add_subdirectory(studies)
 set(RUBBLE_APP_SOURCES
   rubble/main.cpp rubble/cmd_run.cpp rubble/outputs.cpp rubble/progress.cpp rubble/cmd_info.cpp
-  rubble/cmd_analyze.cpp rubble/cmd_sweep.cpp rubble/sweep.cpp rubble/sweep_plots.cpp
-  rubble/cmd_study.cpp)
+  rubble/cmd_analyze.cpp rubble/cmd_sweep.cpp rubble/cmd_study.cpp)
 if(TARGET rubble_render)
   list(APPEND RUBBLE_APP_SOURCES rubble/cmd_render.cpp)
   set(RUBBLE_APP_HAVE_RENDER 1)
 endif()
 add_executable(rubble ${RUBBLE_APP_SOURCES})
-target_link_libraries(rubble PRIVATE rubble::engine rubble::analysis CLI11::CLI11
+target_link_libraries(rubble PRIVATE rubble::engine rubble::analysis rubble::studies CLI11::CLI11
   nlohmann_json::nlohmann_json rubble_warnings)
 target_compile_definitions(rubble PRIVATE RUBBLE_APP_VERSION="${PROJECT_VERSION}")
 if(RUBBLE_APP_HAVE_RENDER)

@@ -25,7 +25,7 @@ install(FILES ${_man} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
 # without LD_LIBRARY_PATH.
 set(_rubble_engine_libs ${RUBBLE_ENGINE_PARTS})
 list(TRANSFORM _rubble_engine_libs PREPEND rubble_)
-foreach(_lib ${_rubble_engine_libs} rubble_analysis rubble_render)
+foreach(_lib ${_rubble_engine_libs} rubble_analysis rubble_studies rubble_render)
   if(TARGET ${_lib})
     set_target_properties(${_lib} PROPERTIES VERSION ${PROJECT_VERSION}
       SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR} INSTALL_RPATH "$ORIGIN")
@@ -57,6 +57,14 @@ if(TARGET rubble_analysis)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/analysis/include/
     DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endif()
+# The studies (apps/studies: sweeps and the accuracy study), which the CLI and the Python module
+# link; in rubbleTargets too: the renderer is a private dependency of theirs (a shared
+# library's, which a consumer does not link), so a project using rubble::studies needs no VTK.
+set_target_properties(rubble_studies PROPERTIES EXPORT_NAME studies)
+install(TARGETS rubble_studies EXPORT rubbleTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/apps/studies/include/
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT rubbleTargets NAMESPACE rubble:: DESTINATION ${RUBBLE_INSTALL_CMAKEDIR})
 set(RUBBLE_HAVE_RENDER OFF)
 if(TARGET rubble_render)

@@ -1,7 +1,9 @@
 // `rubble sweep SWEEP.toml -o DIR [--jobs N] [--boundary alpha_u_I,alpha_c_D]`: runs a grid of
 // scene overrides (or bisects collapse boundaries), one `rubble run` per point, and writes
 // DIR/table.csv, DIR/table.json (and DIR/boundaries.csv). Under `mpirun -n K` (when built with
-// MPI) the chains are shared out over the ranks and rank 0 writes the same tables.
+// MPI) the chains are shared out over the ranks and rank 0 writes the same tables. The sweep
+// itself is the studies library's (rubble/studies/sweep.hpp); here are its arguments, the
+// signals, the MPI ranks and the lines printed.
 #include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
@@ -18,17 +20,40 @@
 
 #include "commands.hpp"
 #include "rubble/engine/scene.hpp"
-#include "sweep.hpp"
-#include "sweep_plots.hpp"
+#include "rubble/studies/plots.hpp"
+#include "rubble/studies/sweep.hpp"
 #ifdef RUBBLE_HAVE_MPI
 #include <mpi.h>
 #endif
 
 namespace rubble::app {
-namespace {
 
 namespace fs = std::filesystem;
+namespace sweep = rubble::studies;
 using sweep::Json;
+
+std::string SelfExe() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string("/proc/self/exe") : p.string();
+}
+
+void PrintProgress(const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); }
+
+namespace {
+extern "C" void OnStopSignal(int) { sweep::RequestStop(); }
+}  // namespace
+
+void InstallStopSignals() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR and the runs are told to stop
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+namespace {
 
 struct SweepArgs {
   std::string file, dir, boundary;
@@ -40,41 +65,30 @@ bool UnderMpiLauncher() {
   return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMI_SIZE") || std::getenv("PMIX_RANK");
 }
 
-int Finish(const sweep::SweepSpec& spec, const SweepArgs& a, sweep::Outcome all) {
-  const std::size_t rows = all.rows.size();
-  sweep::WriteTables(spec, a.dir, all.rows, all.boundaries);
-  if (!a.no_plots) sweep::WritePlots(spec, a.dir);
-  if (!a.quiet) {
-    std::fprintf(stderr, "sweep: %zu point(s)%s -> %s/table.csv%s\n", rows,
-                 all.interrupted ? " (interrupted: run again to finish)" : "", a.dir.c_str(),
-                 spec.boundary ? ", boundaries.csv" : "");
-  }
-  if (all.interrupted) return 1;
-  for (const Json& r : all.rows) {
-    if (r["exit_code"].is_number() && r["exit_code"].get<int>() == 2) return 1;
-  }
-  return 0;
+// The last line of a sweep: how many points, where the tables are.
+void PrintDone(const sweep::SweepSpec& spec, const SweepArgs& a, const sweep::Outcome& all) {
+  if (a.quiet) return;
+  std::fprintf(stderr, "sweep: %zu point(s)%s -> %s/table.csv%s\n", all.rows.size(),
+               all.interrupted ? " (interrupted: run again to finish)" : "", a.dir.c_str(),
+               spec.boundary ? ", boundaries.csv" : "");
 }
 
 int RunLocal(const sweep::SweepSpec& spec, const SweepArgs& a) {
-  sweep::ValidatePoints(spec);
   if (a.dry_run) {
+    sweep::ValidatePoints(spec);
     for (const std::string& line : sweep::DescribePoints(spec)) std::printf("%s\n", line.c_str());
     return 0;
   }
-  const int lock = sweep::LockDirectory(a.dir);
-  sweep::CheckManifest(spec, a.dir);
-  sweep::RunOptions opt;
+  sweep::SweepOptions opt;
   opt.dir = a.dir;
-  opt.quiet = a.quiet;
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  opt.jobs = a.jobs > 0 ? a.jobs : std::max(1, cores / spec.threads);
-  opt.live_tables = true;
-  sweep::InstallStopSignals();
-  sweep::Outcome out = sweep::RunChains(spec, opt);
-  const int code = Finish(spec, a, std::move(out));
-  close(lock);
-  return code;
+  opt.rubble_exe = SelfExe();
+  opt.jobs = a.jobs;
+  opt.plots = !a.no_plots;
+  if (!a.quiet) opt.progress = PrintProgress;
+  InstallStopSignals();
+  const sweep::Outcome out = sweep::RunSweep(spec, opt);
+  PrintDone(spec, a, out);
+  return sweep::ExitStatus(out);
 }
 
 #ifdef RUBBLE_HAVE_MPI
@@ -105,11 +119,12 @@ int RunMpi(const sweep::SweepSpec& spec, const SweepArgs& a) {
   }
   sweep::RunOptions opt;
   opt.dir = a.dir;
-  opt.quiet = a.quiet;
+  opt.rubble_exe = SelfExe();
+  if (!a.quiet) opt.progress = PrintProgress;
   opt.jobs = a.jobs > 0 ? a.jobs : 1;
   opt.offset = static_cast<std::size_t>(rank);
   opt.stride = static_cast<std::size_t>(size);
-  sweep::InstallStopSignals();
+  InstallStopSignals();
   int code = 0;
   sweep::Outcome mine;
   try {
@@ -147,7 +162,11 @@ int RunMpi(const sweep::SweepSpec& spec, const SweepArgs& a) {
       for (const Json& b : p["boundaries"]) all.boundaries.push_back(b);
       all.interrupted = all.interrupted || p["interrupted"].get<bool>();
     }
-    const int c = Finish(spec, a, std::move(all));
+    sweep::WriteTables(spec, a.dir, all.rows, all.boundaries);
+    if (!a.no_plots && !sweep::WritePlots(spec, a.dir) && !a.quiet)
+      PrintProgress("sweep: built without the renderer: no figures");
+    PrintDone(spec, a, all);
+    const int c = sweep::ExitStatus(all);
     code = code ? code : c;
     close(lock);
   }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace rubble::app {
 
@@ -15,5 +16,13 @@ void AddStudyCommand(CLI::App& app, int& exit_code);
 #ifdef RUBBLE_HAVE_RENDER
 void AddRenderCommand(CLI::App& app, int& exit_code);
 #endif
+
+// For `rubble sweep` and `rubble study` (cmd_sweep.cpp): this executable's path
+// (/proc/self/exe), which their points run as `rubble run`; a progress line to stderr; SIGINT
+// and SIGTERM stop the sweep (rubble::studies::RequestStop: the runs are sent SIGTERM and left
+// unfinished).
+std::string SelfExe();
+void PrintProgress(const std::string& line);
+void InstallStopSignals();
 
 }  // namespace rubble::app

@@ -1,5 +1,5 @@
 // The figures of a sweep, drawn with the renderer's plotting API (render/plot.hpp).
-#include "sweep_plots.hpp"
+#include "rubble/studies/plots.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -10,11 +10,12 @@
 #include <map>
 
 #include "rubble/engine/scene_io.hpp"
+#include "sweep_internal.hpp"
 #ifdef RUBBLE_HAVE_RENDER
 #include "rubble/render/plot.hpp"
 #endif
 
-namespace rubble::app::sweep {
+namespace rubble::studies {
 
 namespace fs = std::filesystem;
 
@@ -270,15 +271,15 @@ void WriteCategoryPlot(const SweepSpec& spec, const fs::path& d, const Json& tab
 
 }  // namespace
 
-void WritePlots(const SweepSpec& spec, const std::string& dir) {
+bool WritePlots(const SweepSpec& spec, const std::string& dir) {
 #ifndef RUBBLE_HAVE_RENDER
-  std::fprintf(stderr, "sweep: built without the renderer: no figures\n");
   (void)spec;
   (void)dir;
+  return false;
 #else
   const fs::path d(dir);
   const Json table = Load(d / "table.json");
-  if (table.is_null()) return;
+  if (table.is_null()) return true;
   const std::string alpha = spec.boundary ? spec.boundary->key : std::string("frame.alpha");
   const std::string beta = "frame.beta";
   WriteCategoryPlot(spec, d, table);
@@ -291,7 +292,7 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
       })) {
     WritePsiPlot(d, BaseFrame(spec));
   }
-  if (rows.empty()) return;
+  if (rows.empty()) return true;
 
   // Phase diagram: a marker per run, a curve per boundary.
   render::PlotSpec phase;
@@ -433,7 +434,8 @@ void WritePlots(const SweepSpec& spec, const std::string& dir) {
     mass.series.push_back(line);
   }
   if (!mass.series.empty()) render::WritePlotPng(mass, (d / "mass_distribution.png").string());
+  return true;
 #endif
 }
 
-}  // namespace rubble::app::sweep
+}  // namespace rubble::studies

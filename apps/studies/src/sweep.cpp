@@ -1,5 +1,5 @@
-// `rubble sweep`: the sweep file, its points and chains, the local job pool and the tables.
-#include "sweep.hpp"
+// Sweeps: the sweep file, its points and chains, the local job pool and the tables.
+#include "rubble/studies/sweep.hpp"
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -24,6 +24,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 #include "rubble/analysis/report.hpp"
@@ -31,8 +32,10 @@
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
+#include "rubble/studies/plots.hpp"
+#include "sweep_internal.hpp"
 
-namespace rubble::app::sweep {
+namespace rubble::studies {
 
 namespace fs = std::filesystem;
 
@@ -383,12 +386,6 @@ class BisectionChain : public Chain {
 
 // --- child processes ---------------------------------------------------------------------
 
-std::string SelfExe() {
-  std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? std::string("/proc/self/exe") : p.string();
-}
-
 pid_t Launch(const std::string& exe, const std::vector<std::string>& args, const std::string& log) {
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(exe.c_str()));
@@ -613,19 +610,6 @@ std::string BoundaryKindNames(const char* last_join) {
 }
 
 void RequestStop() { g_stop.store(true); }
-
-namespace {
-extern "C" void OnStopSignal(int) { RequestStop(); }
-}  // namespace
-
-void InstallStopSignals() {
-  struct sigaction sa {};
-  sa.sa_handler = OnStopSignal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR and the runs are told to stop
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
 
 std::vector<std::string> Point::Overrides(const SweepSpec& spec) const {
   std::vector<std::string> out;
@@ -919,7 +903,8 @@ namespace {
 // A point whose row exists with the same settings is not run again, unless its run ended
 // because its file could not be written (a full disk, say): that says nothing about the
 // point, so the resume redoes it. Null when the point is to run.
-Json StoredRow(const fs::path& runs, const SweepSpec& spec, const Point& p, bool quiet) {
+Json StoredRow(const fs::path& runs, const SweepSpec& spec, const Point& p,
+               const Progress& progress) {
   const std::string path = (runs / (p.id + ".row.json")).string();
   Json row = ReadJson(path);
   if (row.is_null()) return nullptr;
@@ -929,9 +914,7 @@ Json StoredRow(const fs::path& runs, const SweepSpec& spec, const Point& p, bool
   }
   const Json& end = row.contains("end_phase") ? row["end_phase"] : Json();
   if (end.is_string() && ParseEndPhase(end.get<std::string>()) == EndPhase::kWriteError) {
-    if (!quiet) {
-      std::fprintf(stderr, "sweep: %s ended by a write error before: run again\n", p.id.c_str());
-    }
+    if (progress) progress("sweep: " + p.id + " ended by a write error before: run again");
     return nullptr;
   }
   return row;
@@ -1015,7 +998,15 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
   if (ec)
     throw InputError("-o: value '" + options.dir + "': cannot create directory (" + ec.message() +
                      ")");
-  const std::string exe = SelfExe();
+  if (options.rubble_exe.empty())
+    throw InputError("rubble_exe: value '': the rubble executable to run the points is not set");
+  const std::string& exe = options.rubble_exe;
+  // Stopped by RequestStop (a signal) or by options.stop; once stopped, stopped for good.
+  bool stopped = false;
+  auto stopping = [&] {
+    if (!stopped) stopped = g_stop.load() || (options.stop && options.stop());
+    return stopped;
+  };
   auto chains = MakeChains(spec);
   std::vector<std::size_t> mine;
   for (std::size_t i = options.offset; i < chains.size(); i += options.stride) mine.push_back(i);
@@ -1031,10 +1022,10 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
 
   auto finish = [&](const Point& p, Json row, bool resumed) {
     ++finished;
-    if (!options.quiet) {
-      const std::string what = DescribeRow(row);
-      std::fprintf(stderr, "sweep: [%d] %s %s: %s%s\n", finished, p.id.c_str(),
-                   Describe(p.grid).c_str(), what.c_str(), resumed ? " (done before)" : "");
+    if (options.progress) {
+      options.progress("sweep: [" + std::to_string(finished) + "] " + p.id + " " +
+                       Describe(p.grid) + ": " + DescribeRow(row) +
+                       (resumed ? " (done before)" : ""));
     }
     chains[p.chain]->Done(p, row);
     out.rows.push_back(std::move(row));
@@ -1067,7 +1058,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
 
   for (;;) {
     // Refill: ask every unfinished chain of ours for what it can run now.
-    if (!g_stop.load()) {
+    if (!stopping()) {
       for (std::size_t i : mine) {
         for (Point& p : chains[i]->Next()) ready.push_back(std::move(p));
       }
@@ -1075,7 +1066,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     // Resumed points complete at once, and may make their chains ready again.
     bool resumed = false;
     for (auto it = ready.begin(); it != ready.end();) {
-      Json row = StoredRow(runs, spec, *it, options.quiet);
+      Json row = StoredRow(runs, spec, *it, options.progress);
       if (row.is_null()) {
         ++it;
         continue;
@@ -1086,7 +1077,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
       resumed = true;
     }
     if (resumed) continue;
-    while (!g_stop.load() && !ready.empty() && static_cast<int>(running.size()) < options.jobs) {
+    while (!stopping() && !ready.empty() && static_cast<int>(running.size()) < options.jobs) {
       start_point(ready.front());
       ready.erase(ready.begin());
     }
@@ -1096,7 +1087,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const pid_t pid = wait4(-1, &wstatus, 0, &usage);
     if (pid < 0) {
       if (errno == EINTR) {
-        if (g_stop.load()) {
+        if (stopping()) {
           for (const auto& [child, r] : running) kill(child, SIGTERM);
         }
         continue;
@@ -1107,10 +1098,14 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     if (it == running.end()) continue;
     const Running r = it->second;
     running.erase(it);
-    if (g_stop.load()) continue;  // interrupted: the point stays unfinished and is redone
+    if (stopping()) {
+      // Interrupted: the point stays unfinished and is redone; the others are told to stop.
+      for (const auto& [child, other] : running) kill(child, SIGTERM);
+      continue;
+    }
     complete(r, wstatus, usage);
   }
-  out.interrupted = g_stop.load();
+  out.interrupted = stopping();
   // Every boundary chain's state: finished ones with their result, interrupted ones with the
   // bracket reached so far (a resumed sweep goes on from there).
   for (std::size_t i : mine) {
@@ -1380,7 +1375,7 @@ int LockDirectory(const std::string& dir) {
 // DIR/sweep.json says what the sweep is; a second sweep into DIR must be the same one.
 void CheckManifest(const SweepSpec& spec, const std::string& dir) {
   const fs::path path = fs::path(dir) / "sweep.json";
-  const Json want = sweep::Manifest(spec);
+  const Json want = Manifest(spec);
   if (fs::exists(path)) {
     std::ifstream in(path);
     Json have;
@@ -1429,4 +1424,45 @@ void CheckManifest(const SweepSpec& spec, const std::string& dir) {
   if (!out) throw InputError("-o: value '" + dir + "': cannot write " + path.string());
 }
 
-}  // namespace rubble::app::sweep
+}  // namespace rubble::studies
+
+namespace rubble::studies {
+
+int ExitStatus(const Outcome& outcome) {
+  if (outcome.interrupted) return 1;
+  for (const Json& r : outcome.rows) {
+    if (r["exit_code"].is_number() && r["exit_code"].get<int>() == 2) return 1;
+  }
+  return 0;
+}
+
+Outcome RunSweep(const SweepSpec& spec, const SweepOptions& options) {
+  ValidatePoints(spec);
+  const int lock = LockDirectory(options.dir);
+  Outcome out;
+  try {
+    CheckManifest(spec, options.dir);
+    RunOptions opt;
+    opt.dir = options.dir;
+    opt.rubble_exe = options.rubble_exe;
+    const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    opt.jobs = options.jobs > 0 ? options.jobs : std::max(1, cores / spec.threads);
+    opt.progress = options.progress;
+    opt.live_tables = true;
+    opt.stop = options.stop;
+    out = RunChains(spec, opt);
+    WriteTables(spec, options.dir, out.rows, out.boundaries);
+    if (options.plots && !WritePlots(spec, options.dir) && options.progress)
+      options.progress("sweep: built without the renderer: no figures");
+  } catch (...) {
+    close(lock);
+    throw;
+  }
+  close(lock);
+  std::sort(out.rows.begin(), out.rows.end(), [](const Json& a, const Json& b) {
+    return a["id"].get<std::string>() < b["id"].get<std::string>();
+  });
+  return out;
+}
+
+}  // namespace rubble::studies

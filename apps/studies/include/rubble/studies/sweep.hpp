@@ -1,32 +1,30 @@
-// `rubble sweep`: many runs of one scene over a grid of dotted-key overrides, and collapse
-// boundaries by bisection (docs/sweeps.md). A point is one `rubble run` child process with
-// its own run file; a sweep directory is resumable: a point whose row file exists is not run
-// again. Points are grouped in chains: a grid point is a chain of one; a boundary is a chain
-// of bisection steps whose next point depends on the last result. Chains are what local jobs
-// and MPI ranks share out.
+// Sweeps (docs/sweeps.md): many runs of one scene over a grid of dotted-key overrides, collapse
+// boundaries by bisection and perturbed ensembles, with their tables. A point is one
+// `rubble run` child process (the executable named in the options) with its own run file; a
+// sweep directory is resumable: a point whose row file exists is not run again. Points are
+// grouped in chains: a grid point is a chain of one; a boundary is a chain of bisection steps
+// whose next point depends on the last result. Chains are what local jobs and MPI ranks share
+// out. The CLI (`rubble sweep`) and the Python module (`rubble.sweep`) both run sweeps through
+// here: RunSweep for the whole of it, or LoadSweep, RunChains and WriteTables apart where the
+// chains are shared out over MPI ranks.
 #pragma once
 
-#include <toml++/toml.h>
-
+#include <cstddef>
+#include <functional>
 #include <map>
-#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "rubble/engine/outcomes.hpp"
-
-namespace rubble::app::sweep {
+namespace rubble::studies {
 
 using Json = nlohmann::ordered_json;
 
-// A table row's `end_phase`, `service_status` and `collapse_class` as types; std::nullopt when
-// absent, not a string, or not a word the engine and analysis write.
-std::optional<EndPhase> RowEndPhase(const Json& row);
-std::optional<ServiceStatus> RowServiceStatus(const Json& row);
-std::optional<CollapseClass> RowCollapseClass(const Json& row);
+// Where progress lines go ("sweep: [3] p002 frame.alpha=1.2: completed, ..."), one call per
+// line, without its newline; an empty function prints nothing.
+using Progress = std::function<void(const std::string& line)>;
 
 // One key = value of a grid axis or of [set], the value as TOML text ("0.6", "'dynamic'").
 struct Setting {
@@ -66,6 +64,8 @@ struct BoundarySpec {
   }
 };
 
+// What a sweep is: a sweep file read by LoadSweep, or one put together in code (the accuracy
+// study's choices and reference ensembles).
 struct SweepSpec {
   std::string path;  // the sweep file
   std::string base;  // the base scene, resolved against the sweep file's directory
@@ -81,42 +81,9 @@ struct SweepSpec {
   int members = 0;
 };
 
-// A TOML value as the text `--set KEY=VALUE` takes (floats in their shortest exact form).
-std::string TomlText(const toml::node& value);
-// A TOML file, or InputError "FILE:LINE: what is wrong".
-toml::table ParseTomlFile(const std::string& path);
-// A JSON file; null when it is missing or not JSON.
-Json ReadJson(const std::string& path);
-
 // Reads and checks a sweep file (one-line InputError naming file, key and value).
 // `boundary_option` (`--boundary alpha_c_D,alpha_u_I`) adds or replaces the [boundary] kinds.
-SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option);
-
-// One run of the sweep.
-struct Point {
-  std::string id;              // file stem under DIR/runs
-  std::size_t chain = 0;       // index of its chain
-  std::vector<Setting> grid;   // the grid coordinates (and the bisected key for boundaries)
-  std::vector<Setting> extra;  // protocol settings a boundary run needs
-  std::string boundary;        // "" or ToString(BoundaryKind)
-  int step = 0;                // a bisection's run number: 0 and 1 are its low and high ends
-  int retry = 0;               // a rerun of that step relaxed longer ([boundary] relax_retries)
-  std::vector<std::string> Overrides(const SweepSpec& spec) const;  // set, grid, extra
-};
-
-// A sequence of points; Next() gives the points that can run now (none while waiting for a
-// result), Done() takes a finished point's row.
-class Chain {
- public:
-  virtual ~Chain() = default;
-  virtual std::vector<Point> Next() = 0;
-  virtual void Done(const Point& p, const Json& row) = 0;
-  virtual bool Finished() const = 0;
-  // A boundary's result (empty for a grid point).
-  virtual Json Result() const { return nullptr; }
-};
-
-std::vector<std::unique_ptr<Chain>> MakeChains(const SweepSpec& spec);
+SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option = "");
 
 // Every point the sweep can know before it runs (grid points, bisection ends), loaded as
 // scenes and built as simulations: a bad key or value, or a run that would be meaningless
@@ -126,26 +93,37 @@ std::size_t ValidatePoints(const SweepSpec& spec);
 // One line per point known before the runs: "ID  key=value ..." (grid points, bracket ends).
 std::vector<std::string> DescribePoints(const SweepSpec& spec);
 
+// How RunChains runs the points.
 struct RunOptions {
-  std::string dir;
-  int jobs = 1;
-  bool quiet = false;
+  std::string dir;  // the sweep directory (DIR/runs holds the points' files)
+  // The `rubble` executable each point runs as `rubble run` (an absolute path, or one relative
+  // to the working directory; no PATH look-up). Required: the library has no default.
+  std::string rubble_exe;
+  int jobs = 1;  // runs at once
+  Progress progress;
   // Chains this process runs: chain index % stride == offset (MPI ranks).
   std::size_t offset = 0, stride = 1;
   // Rewrite DIR's tables after every finished point (a long sweep shows its state as it goes;
   // only where this process runs every chain).
   bool live_tables = false;
+  // Asked while the runs go on (after each finished run and when a wait is interrupted by a
+  // signal); true stops the sweep as RequestStop does. Empty: only RequestStop stops it.
+  std::function<bool()> stop;
 };
 
 struct Outcome {
   std::vector<Json> rows;        // this process's points, any order
   std::vector<Json> boundaries;  // this process's boundary chains
-  bool interrupted = false;
+  bool interrupted = false;      // stopped (RequestStop, options.stop): run again to finish
 };
 
 // Runs the chains this process owns and returns their rows. Throws InputError when DIR holds
-// another sweep.
+// another sweep or options.rubble_exe is empty.
 Outcome RunChains(const SweepSpec& spec, const RunOptions& options);
+
+// The process exit status a sweep's outcome calls for: 1 when interrupted or when a point's
+// run refused its input (exit code 2), else 0 (points that failed or blew up are results).
+int ExitStatus(const Outcome& outcome);
 
 // Writes DIR/table.csv, DIR/table.json, (with boundaries) DIR/boundaries.csv/.json and (with
 // [ensemble]) DIR/ensemble.csv/.json from all rows; sorted by point id. Atomic (written
@@ -160,15 +138,31 @@ std::vector<std::string> TableColumns(const SweepSpec& spec);
 Json Manifest(const SweepSpec& spec);
 
 // One sweep per directory at a time: creates DIR and takes an exclusive lock on DIR/sweep.lock
-// (the returned descriptor holds it). InputError when another sweep holds it.
+// (the returned descriptor holds it; close it when done). InputError when another sweep holds
+// it.
 int LockDirectory(const std::string& dir);
 // DIR/sweep.json says what the sweep is: written by the first sweep into DIR; a later sweep
 // into DIR must be the same one (InputError otherwise).
 void CheckManifest(const SweepSpec& spec, const std::string& dir);
 
-// Interrupt flag (SIGINT/SIGTERM): running points are left unfinished, nothing new starts.
-void RequestStop();
-// SIGINT/SIGTERM call RequestStop (the runs are sent SIGTERM and left unfinished).
-void InstallStopSignals();
+// A whole sweep in this process, as `rubble sweep` runs it without MPI.
+struct SweepOptions {
+  std::string dir;         // the output directory (resumable)
+  std::string rubble_exe;  // as RunOptions::rubble_exe (required)
+  int jobs = 0;            // runs at once; 0: the cores / the sweep's threads per run
+  bool plots = true;       // the figures of WritePlots (plots.hpp)
+  Progress progress;
+  std::function<bool()> stop;  // as RunOptions::stop
+};
 
-}  // namespace rubble::app::sweep
+// Checks every point (ValidatePoints), locks DIR and checks its manifest, runs every chain
+// with DIR's tables rewritten as points finish, then writes the tables (WriteTables) and the
+// figures (with options.plots). The outcome's rows are sorted by point id (as in table.json).
+Outcome RunSweep(const SweepSpec& spec, const SweepOptions& options);
+
+// Stops the sweeps of this process: running points are sent SIGTERM and left unfinished,
+// nothing new starts (RunChains then returns with `interrupted`). Async-signal-safe: the CLI
+// calls it from its SIGINT/SIGTERM handler. It stays set for the rest of the process.
+void RequestStop();
+
+}  // namespace rubble::studies
