@@ -6,7 +6,8 @@ pybind11_add_module(rubble_python MODULE rubble_module.cpp)
 set_target_properties(rubble_python PROPERTIES
   OUTPUT_NAME _rubble
   LIBRARY_OUTPUT_DIRECTORY ${RUBBLE_PYTHON_DIR}/rubble)
-target_link_libraries(rubble_python PRIVATE rubble::engine rubble::analysis rubble_warnings)
+target_link_libraries(rubble_python PRIVATE rubble::engine rubble::analysis rubble::studies
+  rubble_warnings)
 target_compile_definitions(rubble_python PRIVATE RUBBLE_VERSION="${PROJECT_VERSION}")
 
 file(GLOB RUBBLE_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rubble/*.py)
@@ -19,7 +20,10 @@ foreach(src ${RUBBLE_PYTHON_SOURCES})
   list(APPEND _copied ${RUBBLE_PYTHON_DIR}/rubble/${name})
 endforeach()
 # The interpreter the module is built for, which rubble/__init__.py compares with the one
-# importing it.
+# importing it, and where the installed rubble executable is relative to the installed package
+# (rubble/studies.py runs it for the points of a sweep; in the build tree it is not there).
+file(RELATIVE_PATH RUBBLE_PYTHON_BIN_FROM_PACKAGE /p/${RUBBLE_INSTALL_PYTHONDIR}/rubble
+  /p/${CMAKE_INSTALL_BINDIR})
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/rubble/_build_info.py.in
   ${RUBBLE_PYTHON_DIR}/rubble/_build_info.py @ONLY)
 add_custom_target(rubble_python_package ALL DEPENDS ${_copied})

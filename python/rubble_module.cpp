@@ -1,6 +1,6 @@
-// `import rubble`: the engine, run files and analysis for Python (pybind11), one translation
-// unit. The pure-Python part of the package (python/rubble/__init__.py) wraps what is nicer in
-// Python (overrides as a dict, the analysis report as a dict). Reference: docs/python.md.
+// `import rubble`: the engine, run files, analysis and studies for Python (pybind11), one
+// translation unit. The pure-Python part of the package (python/rubble/__init__.py) wraps what is
+// nicer in Python (overrides as a dict, the analysis report as a dict). Reference: docs/python.md.
 //
 // Node state is handed out without copies: numpy arrays over the engine's contiguous vectors
 // (Vec3 = 3 doubles, Quat = 4 doubles x, y, z, w), whose base is the Simulation object, so the
@@ -27,6 +27,8 @@
 #include "rubble/engine/scene.hpp"
 #include "rubble/engine/scene_io.hpp"
 #include "rubble/engine/simulation.hpp"
+#include "rubble/studies/accuracy.hpp"
+#include "rubble/studies/sweep.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -260,6 +262,78 @@ std::string AnalyzeText(const std::string& path, std::int64_t frame, bool histor
     analysis::WriteFragmentsCsv(report, out);
   }
   return out.str();
+}
+
+// Progress lines to Python's sys.stderr (what the CLI prints to its stderr); nothing when quiet.
+// Called with the GIL released (the sweep runs without it).
+studies::Progress StderrProgress(bool quiet) {
+  if (quiet) return {};
+  return [](const std::string& line) {
+    py::gil_scoped_acquire gil;
+    py::module_::import("sys").attr("stderr").attr("write")(line + "\n");
+  };
+}
+
+// The studies' stop: a pending signal's Python handler has raised (KeyboardInterrupt on Ctrl-C);
+// `interrupted` says so, and the caller rethrows the error once the runs are stopped.
+std::function<bool()> SignalStop(bool& interrupted) {
+  return [&interrupted] {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) interrupted = true;
+    return interrupted;
+  };
+}
+
+// `rubble sweep FILE -o DIR`, the sweep run by the studies library with `rubble_exe` as each
+// point's `rubble run`, as JSON text: {"rows": [...], "boundaries": [...], "interrupted": b,
+// "exit_status": n}. No figures (the renderer needs the CLI's executable: rubble_link_render).
+std::string SweepText(const std::string& file, const std::string& dir, int jobs,
+                      const std::string& rubble_exe, const std::string& boundary, bool quiet) {
+  if (jobs < 0) throw InputError("jobs: value '" + std::to_string(jobs) + "': must be >= 1");
+  const studies::SweepSpec spec = studies::LoadSweep(file, boundary);
+  studies::SweepOptions options;
+  options.dir = dir;
+  options.rubble_exe = rubble_exe;
+  options.jobs = jobs;
+  options.plots = false;
+  options.progress = StderrProgress(quiet);
+  bool interrupted = false;
+  options.stop = SignalStop(interrupted);
+  studies::Outcome out;
+  {
+    py::gil_scoped_release release;
+    out = studies::RunSweep(spec, options);
+  }
+  if (interrupted) throw py::error_already_set();
+  studies::Json result;
+  result["rows"] = out.rows;
+  result["boundaries"] = out.boundaries;
+  result["interrupted"] = out.interrupted;
+  result["exit_status"] = studies::ExitStatus(out);
+  return result.dump();
+}
+
+// `rubble study accuracy FILE -o DIR`: the summary, the path of accuracy.csv and the exit
+// status, as a dict.
+py::dict Study(const std::string& file, const std::string& dir, int jobs, bool quick,
+               const std::string& rubble_exe, bool quiet) {
+  if (jobs < 0) throw InputError("jobs: value '" + std::to_string(jobs) + "': must be >= 1");
+  studies::AccuracyOptions options;
+  options.dir = dir;
+  options.rubble_exe = rubble_exe;
+  options.jobs = jobs;
+  options.quick = quick;
+  options.plots = false;  // the charts need the CLI's executable (rubble_link_render)
+  options.progress = StderrProgress(quiet);
+  bool interrupted = false;
+  options.stop = SignalStop(interrupted);
+  studies::AccuracyResult r;
+  {
+    py::gil_scoped_release release;
+    r = studies::RunAccuracyStudy(file, options);
+  }
+  if (interrupted) throw py::error_already_set();
+  return py::dict("table"_a = r.table, "summary"_a = r.summary, "exit_status"_a = r.exit_status);
 }
 
 // The words of an enum (outcomes.hpp's ToString of every value), empty ones left out.
@@ -651,6 +725,11 @@ PYBIND11_MODULE(_rubble, m) {
         "drop_threshold"_a = py::none(), "rest_speed"_a = py::none(),
         "ground_tolerance"_a = py::none(), "bins_per_decade"_a = 5, "json"_a = true,
         "debris_cell"_a = analysis::DebrisOptions{}.cell);
+
+  m.def("_sweep_text", &SweepText, "sweep_file"_a, "out_dir"_a, "jobs"_a, "rubble_exe"_a,
+        "boundary"_a = "", "quiet"_a = true);
+  m.def("_study", &Study, "study_file"_a, "out_dir"_a, "jobs"_a, "quick"_a, "rubble_exe"_a,
+        "quiet"_a = true);
 
   // The words the engine writes for its outcomes and codes (outcomes.hpp), for the tables'
   // categorical columns (rubble/tables.py) and for looking codes up.

@@ -13,6 +13,7 @@ The engine, run files and analysis of the C++ toolkit (docs/python.md):
         last = run[-1]               # dict: time, positions, velocities, ... as numpy arrays
         table = run.series_frame()   # DR(t), failures, energies per frame: a pandas DataFrame
     report = rubble.analyze("out.h5")  # the JSON report of `rubble analyze --json`, as a dict
+    result = rubble.sweep("sweep.toml", "out/sweep", jobs=2)  # `rubble sweep`: result["rows"]
 """
 
 import json as _json
@@ -62,6 +63,8 @@ from .tables import (  # noqa: F401  (re-exported)
     sweep_table,
     words,
 )
+# Sweeps and the accuracy study (the studies library), each point a `rubble run`.
+from .studies import rubble_executable, study, sweep  # noqa: F401  (re-exported)
 
 __all__ = [
     "InputError",
@@ -78,7 +81,10 @@ __all__ = [
     "mass_distribution_frame",
     "parse_scene",
     "read_table",
+    "rubble_executable",
     "run_file_format_version",
+    "study",
+    "sweep",
     "sweep_table",
     "toml_value",
     "words",

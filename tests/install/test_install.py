@@ -13,7 +13,9 @@ installed demo scene for 100 steps; its energies equal those of the installed Py
 after the same 100 steps; its renderer (rubble_link_render) draws a frame of a short run; its
 physics-only program (rubble::physics) matches the cantilever's closed form and loads no library
 of the scene or run files (ldd). python: `import rubble` from PREFIX with the user's site-packages
-(where scripts/setup.sh puts its .pth into the build) and the build folder off the path.
+(where scripts/setup.sh puts its .pth into the build) and the build folder off the path, and
+rubble.sweep of the installed examples/sweep-portal-small.toml run by the installed bin/rubble
+(found beside the package, RUBBLE_BINARY unset).
 The last two need the first (ctest fixture rubble_installed).
 """
 import argparse
@@ -49,11 +51,13 @@ def python_env(prefix, pythondir):
     return env
 
 
-def installed_python(prefix, pythondir, code):
+def installed_python(prefix, pythondir, code, args=()):
     """Runs `code` with the installed module, in an empty folder; returns its stdout."""
+    env = python_env(prefix, pythondir)
+    env.pop("RUBBLE_BINARY", None)  # rubble.sweep finds the installed CLI itself
     with tempfile.TemporaryDirectory() as cwd:
-        r = subprocess.run([PYTHON, "-c", code], cwd=cwd, text=True,
-                           capture_output=True, env=python_env(prefix, pythondir))
+        r = subprocess.run([PYTHON, "-c", code, *args], cwd=cwd, text=True,
+                           capture_output=True, env=env)
     if r.returncode != 0:
         fail(f"python -c {code!r}: exit {r.returncode}\n{r.stdout}{r.stderr}")
     return r.stdout
@@ -71,7 +75,9 @@ def cmd_install(a):
     if a.pythondir:
         expect += [a.pythondir + "/rubble/__init__.py", a.pythondir + "/rubble/_build_info.py",
                    a.pythondir + "/rubble/_rubble*.so"]
-    expect += [f"lib*/librubble_{p}.so.{SONAME_VERSION}" for p in ENGINE_PARTS + ["analysis"]]
+    expect += [f"lib*/librubble_{p}.so.{SONAME_VERSION}"
+               for p in ENGINE_PARTS + ["analysis", "studies"]]
+    expect += ["include/rubble/studies/sweep.hpp", "include/rubble/studies/accuracy.hpp"]
     expect += [f"include/rubble/engine/{h}.hpp" for h in
                ["run_records", "model", "scene_io", "run_file", "simulation"]]
     for pattern in expect:
@@ -191,6 +197,18 @@ def cmd_python(a):
         if not os.path.realpath(f).startswith(root + os.sep):
             fail(f"imported {f}, not from {root}")
     print(f"import rubble {version}: {init}")
+    # A sweep from the installed module: its points run the installed bin/rubble.
+    code = ("import json, sys, rubble; print(rubble.rubble_executable()); "
+            "r = rubble.sweep(sys.argv[1], 'out', jobs=2); "
+            "print(json.dumps([(p['id'], p['status']) for p in r['rows']]))")
+    out = installed_python(a.prefix, a.pythondir, code,
+                           [os.path.join(a.prefix, "share/rubble/examples/sweep-portal-small.toml")])
+    exe, rows = out.split("\n")[:2]
+    if os.path.realpath(exe) != os.path.realpath(os.path.join(a.prefix, "bin/rubble")):
+        fail(f"rubble.rubble_executable() is {exe}, not the installed bin/rubble")
+    if json.loads(rows) != [["p000", "completed"], ["p001", "completed"]]:
+        fail(f"rubble.sweep from the installed module: {rows}")
+    print(f"rubble.sweep with {exe}: {rows}")
 
 
 def main():
