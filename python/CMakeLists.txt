@@ -21,9 +21,11 @@ foreach(src ${RUBBLE_PYTHON_SOURCES})
 endforeach()
 # The interpreter the module is built for, which rubble/__init__.py compares with the one
 # importing it, and where the installed rubble executable is relative to the installed package
-# (rubble/studies.py runs it for the points of a sweep; in the build tree it is not there).
+# (rubble/studies.py runs it for the points of a sweep when the package is where the install
+# puts it, PREFIX/RUBBLE_INSTALL_PYTHONDIR/rubble; not in the build tree).
 file(RELATIVE_PATH RUBBLE_PYTHON_BIN_FROM_PACKAGE /p/${RUBBLE_INSTALL_PYTHONDIR}/rubble
   /p/${CMAKE_INSTALL_BINDIR})
+set(RUBBLE_PYTHON_PACKAGE_IN_PREFIX ${RUBBLE_INSTALL_PYTHONDIR}/rubble)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/rubble/_build_info.py.in
   ${RUBBLE_PYTHON_DIR}/rubble/_build_info.py @ONLY)
 add_custom_target(rubble_python_package ALL DEPENDS ${_copied})

@@ -9,6 +9,7 @@ import shutil as _shutil
 
 from . import _rubble
 from ._build_info import bin_from_package as _bin_from_package
+from ._build_info import package_in_prefix as _package_in_prefix
 
 # The environment variable that names the `rubble` executable of the points (the build's,
 # say: RUBBLE_BINARY=build/apps/rubble).
@@ -18,14 +19,16 @@ BINARY_VARIABLE = "RUBBLE_BINARY"
 def rubble_executable(rubble_exe=None):
     """The `rubble` executable whose `rubble run` each point of a sweep or study is: the
     argument when given, else $RUBBLE_BINARY when set, else the installed one beside this
-    package (PREFIX/bin/rubble of the prefix `cmake --install` put both in), else `rubble` on
-    PATH. Raises FileNotFoundError in one line when none is there."""
+    package (PREFIX/bin/rubble when this package is PREFIX/lib/python3.X/.../rubble, where
+    `cmake --install` put both), else `rubble` on PATH. Raises FileNotFoundError in one line
+    when none is there."""
     if rubble_exe is None:
         rubble_exe = _os.environ.get(BINARY_VARIABLE) or None
         if rubble_exe is None:
             here = _os.path.dirname(_os.path.abspath(__file__))
             installed = _os.path.normpath(_os.path.join(here, _bin_from_package, "rubble"))
-            if _os.path.isfile(installed) and _os.access(installed, _os.X_OK):
+            if (here.endswith(_os.sep + _os.path.normpath(_package_in_prefix))
+                    and _os.path.isfile(installed) and _os.access(installed, _os.X_OK)):
                 return installed
             rubble_exe = _shutil.which("rubble")
             if rubble_exe is None:
