@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <limits>
+#include <string>
 #include <utility>
 
 #include "rubble/engine/frame.hpp"
@@ -134,44 +136,173 @@ std::string FormatNumber(double x) {
   return std::string(buffer, result.ptr);
 }
 
+namespace {
+
+// Ranges of the options' numbers; every number must also be finite.
+enum class Rule { kPositive, kNonNegative, kUnit, kRatio };
+
+// The first violation of a FirstViolation: its checks run in the order of the table's keys
+// and the first value out of range is kept.
+class FirstOf {
+ public:
+  // `x` (at `key`) is out of range unless it is finite and `ok`.
+  void Require(const std::string& key, double x, bool ok, std::string_view what) {
+    if (first_) return;
+    if (!std::isfinite(x)) {
+      first_ = OptionViolation{key, FormatNumber(x), "must be finite"};
+    } else if (!ok) {
+      first_ = OptionViolation{key, FormatNumber(x), std::string(what)};
+    }
+  }
+  void Check(const std::string& key, double x, Rule rule) {
+    switch (rule) {
+      case Rule::kPositive:
+        return Require(key, x, x > 0.0, "must be > 0");
+      case Rule::kNonNegative:
+        return Require(key, x, x >= 0.0, "must be >= 0");
+      case Rule::kUnit:
+        return Require(key, x, x > 0.0 && x <= 1.0, "must be in (0, 1]");
+      case Rule::kRatio:
+        return Require(key, x, x >= 0.0 && x < 1.0, "must be in [0, 1)");
+    }
+  }
+  // A violation of a value that is not one number (a vector, a name, an integer).
+  void Add(OptionViolation v) {
+    if (!first_) first_ = std::move(v);
+  }
+  std::optional<OptionViolation> Result() { return std::move(first_); }
+
+ private:
+  std::optional<OptionViolation> first_;
+};
+
+// The InputError of a struct's first violation, keyed TABLE.KEY.
+void ThrowFirst(std::string_view source, std::string_view table,
+                const std::optional<OptionViolation>& v) {
+  if (!v) return;
+  throw InputError(InputErrorMessage(source, std::string(table) + "." + v->key, v->value, v->what));
+}
+
+}  // namespace
+
+std::optional<OptionViolation> SimulationOptions::FirstViolation() const {
+  FirstOf f;
+  f.Check("t_end", t_end, Rule::kPositive);
+  if (dt) f.Check("dt", *dt, Rule::kPositive);
+  // Fraction of 1/omega_max: Gear-6 is stable to ~0.6, velocity Verlet to 2 (docs/model.md).
+  // 0 is the integrator's default (the scene reader refuses a written 0: "must be > 0").
+  f.Require("dt_safety", dt_safety, dt_safety == 0.0 || (dt_safety > 0.0 && dt_safety <= 2.0),
+            dt_safety < 0.0 ? "must be > 0" : "must be in (0, 2]");
+  f.Check("output_interval", output_interval, Rule::kPositive);
+  if (!gravity.allFinite()) {
+    f.Add(OptionViolation{"gravity", FormatVec3(gravity), "every component must be finite"});
+  }
+  f.Check("global_damping", global_damping, Rule::kNonNegative);
+  f.Check("energy_tolerance", energy_tolerance, Rule::kNonNegative);
+  if (!inertia_scale_auto) {  // "auto": the model picks the factor
+    f.Check("inertia_scale", inertia_scale, Rule::kPositive);
+    f.Require("inertia_scale", inertia_scale, inertia_scale >= 1.0,
+              "must be >= 1 (it scales the rotational inertia up, never down)");
+  }
+  return f.Result();
+}
+
+void SimulationOptions::Validate(std::string_view source) const {
+  ThrowFirst(source, "simulation", FirstViolation());
+}
+
+std::optional<OptionViolation> PlasticityOptions::FirstViolation() const {
+  FirstOf f;
+  f.Check("beta", beta, Rule::kNonNegative);
+  f.Check("psi", psi, Rule::kUnit);
+  return f.Result();
+}
+
+void PlasticityOptions::Validate(std::string_view source) const {
+  ThrowFirst(source, "plasticity", FirstViolation());
+}
+
+std::optional<OptionViolation> ProtocolOptions::FirstViolation() const {
+  FirstOf f;
+  f.Check("relax_damping", relax_damping, Rule::kPositive);
+  f.Check("relax_t_max", relax_t_max, Rule::kPositive);
+  f.Check("rest_kinetic_energy", rest_kinetic_energy, Rule::kPositive);
+  f.Check("rest_duration", rest_duration, Rule::kPositive);
+  f.Check("rest_relative", rest_relative, Rule::kRatio);
+  f.Check("quiet_duration", quiet_duration, Rule::kNonNegative);
+  f.Check("quiet_margin", quiet_margin, Rule::kRatio);
+  f.Check("perturbation", perturbation, Rule::kNonNegative);
+  if (seed < std::numeric_limits<int>::min() || seed > std::numeric_limits<int>::max()) {
+    f.Add(OptionViolation{"seed", std::to_string(seed), "integer out of range"});
+  }
+  f.Check("removal_delay", removal_delay, Rule::kNonNegative);
+  for (std::size_t k = 0; k < sequence.size(); ++k) {
+    const std::string key = "sequence[" + std::to_string(k) + "].time";
+    const double time = sequence[k].time;
+    f.Check(key, time, Rule::kNonNegative);
+    if (k > 0) {
+      const double before = sequence[k - 1].time;
+      f.Require(key, time, time > before,
+                "must be later than protocol.sequence[" + std::to_string(k - 1) +
+                    "].time = " + FormatNumber(before) + " (groups at one time are one group)");
+    }
+  }
+  return f.Result();
+}
+
+void ProtocolOptions::Validate(std::string_view source) const {
+  ThrowFirst(source, "protocol", FirstViolation());
+}
+
+std::optional<OptionViolation> ScatterOptions::FirstViolation() const {
+  FirstOf f;
+  f.Check("f_y", cv_f_y, Rule::kNonNegative);
+  f.Check("f_c", cv_f_c, Rule::kNonNegative);
+  f.Check("eps_us", cv_eps_us, Rule::kNonNegative);
+  f.Check("correlation_length", correlation_length, Rule::kNonNegative);
+  if (correlation_length > 0 && distribution == ScatterDistribution::kNormal) {
+    f.Add(OptionViolation{"distribution", "\"normal\"",
+                          "a truncated normal is drawn per element: needs correlation_length = "
+                          "0 (use \"lognormal\" for a correlated field)"});
+  }
+  return f.Result();
+}
+
+void ScatterOptions::Validate(std::string_view source) const {
+  ThrowFirst(source, "scatter", FirstViolation());
+}
+
 std::optional<ContactOptions::Violation> ContactOptions::FirstViolation() const {
-  enum class Rule { kPositive, kNonNegative, kUnit };
-  std::optional<Violation> first;
-  auto check = [&](double x, Rule rule, const std::string& key) {
-    if (first) return;
-    const bool ok = std::isfinite(x) && (rule == Rule::kPositive      ? x > 0.0
-                                         : rule == Rule::kNonNegative ? x >= 0.0
-                                                                      : x > 0.0 && x <= 1.0);
-    if (ok) return;
-    first = Violation{key, x,
-                      !std::isfinite(x)            ? "must be finite"
-                      : rule == Rule::kPositive    ? "must be > 0"
-                      : rule == Rule::kNonNegative ? "must be >= 0"
-                                                   : "must be in (0, 1]"};
-  };
+  FirstOf f;
   for (const auto& [c, suffix] :
        {std::pair<const ContactCoefficients*, std::string>{&sphere_sphere, ""},
         {&sphere_ground, "_ground"}}) {
-    check(c->Y, Rule::kPositive, "Y" + suffix);
-    check(c->gamma_n, Rule::kNonNegative, "gamma_n" + suffix);
-    check(c->mu, Rule::kNonNegative, "mu" + suffix);
-    check(c->gamma_t, Rule::kNonNegative, "gamma_t" + suffix);
-    check(c->gamma_w, Rule::kNonNegative, "gamma_w" + suffix);
-    check(c->mu_static, Rule::kNonNegative, "mu_static" + suffix);
+    f.Check("Y" + suffix, c->Y, Rule::kPositive);
+    f.Check("gamma_n" + suffix, c->gamma_n, Rule::kNonNegative);
+    f.Check("mu" + suffix, c->mu, Rule::kNonNegative);
+    f.Check("gamma_t" + suffix, c->gamma_t, Rule::kNonNegative);
+    f.Check("gamma_w" + suffix, c->gamma_w, Rule::kNonNegative);
+    f.Check("mu_static" + suffix, c->mu_static, Rule::kNonNegative);
   }
-  check(tangential_stiffness, Rule::kPositive, "tangential_stiffness");
-  check(skin, Rule::kNonNegative, "skin");  // 0: automatic
-  check(max_overlap, Rule::kUnit, "max_overlap");
-  check(sleep_velocity, Rule::kNonNegative, "sleep_velocity");  // 0: off
-  check(sleep_time, Rule::kPositive, "sleep_time");
-  return first;
+  f.Check("tangential_stiffness", tangential_stiffness, Rule::kPositive);
+  f.Check("skin", skin, Rule::kNonNegative);  // 0: automatic
+  f.Check("max_overlap", max_overlap, Rule::kUnit);
+  f.Check("sleep_velocity", sleep_velocity, Rule::kNonNegative);  // 0: off
+  f.Check("sleep_time", sleep_time, Rule::kPositive);
+  return f.Result();
 }
 
 void ContactOptions::Validate(std::string_view source) const {
-  if (const std::optional<Violation> v = FirstViolation()) {
-    throw InputError(
-        InputErrorMessage(source, "contact." + v->key, FormatNumber(v->value), v->what));
-  }
+  ThrowFirst(source, "contact", FirstViolation());
+}
+
+void ValidateOptions(const Scene& scene) {
+  // The scene reader's order of the tables.
+  scene.simulation.Validate(scene.source_path);
+  scene.plasticity.Validate(scene.source_path);
+  scene.protocol.Validate(scene.source_path);
+  scene.scatter.Validate(scene.source_path);
+  scene.contact.Validate(scene.source_path);
 }
 
 std::string FormatVec3(const Vec3& v) {

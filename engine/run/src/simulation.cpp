@@ -16,8 +16,20 @@
 
 namespace rubble {
 
+namespace {
+
+// The scene's [simulation], once every options struct of the scene is in range
+// (ValidateOptions): a Scene built in code is refused before the model is built from it, with
+// the scene reader's one-line message.
+const SimulationOptions& ValidatedOptions(const Scene& scene) {
+  ValidateOptions(scene);
+  return scene.simulation;
+}
+
+}  // namespace
+
 Simulation::Simulation(const Scene& scene, int threads)
-    : options_(scene.simulation),
+    : options_(ValidatedOptions(scene)),
       model_(std::make_unique<Model>(scene)),
       integrator_(MakeIntegrator(scene.simulation.integrator)),
       scene_text_(scene.source_text),

@@ -282,6 +282,16 @@ class Reader {
     if (const auto x = Number(t, path, key, range)) target = *x;
   }
 
+  // The first violation of an options struct read from the table `t` at `path` (its
+  // FirstViolation, the one owner of the ranges): the message names the value as written, or
+  // the struct's value where the key was not written.
+  void Refuse(const toml::table& t, std::string_view path,
+              const std::optional<OptionViolation>& v) const {
+    if (!v) return;
+    if (const toml::node* n = t.at_path(v->key).node()) Fail(Join(path, v->key), *n, v->what);
+    Fail(Join(path, v->key), v->value, v->what);
+  }
+
   std::optional<std::int64_t> Integer(const toml::table& t, std::string_view path,
                                       std::string_view key) const {
     const toml::node* node = t.get(key);
@@ -413,11 +423,12 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
               {"t_end", "dt", "dt_safety", "integrator", "output_interval", "gravity",
                "global_damping", "inertia_scale", "energy_tolerance", "orient_loose_spheres"});
   SimulationOptions s;
-  s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kPositive);
-  s.dt = r.Number(*t, path, "dt", Range::kPositive);
-  // Fraction of 1/omega_max: Gear-6 is stable to ~0.6, velocity Verlet to 2 (docs/model.md).
-  if (const auto f = r.Number(*t, path, "dt_safety", Range::kPositive)) {
-    if (*f > 2.0) r.Fail(Join(path, "dt_safety"), *t->get("dt_safety"), "must be in (0, 2]");
+  // The ranges: SimulationOptions::FirstViolation, below.
+  s.t_end = r.RequiredNumber(*t, path, "t_end", Range::kAny);
+  s.dt = r.Number(*t, path, "dt", Range::kAny);
+  if (const auto f = r.Number(*t, path, "dt_safety", Range::kAny)) {
+    // The file's rule: 0 in the struct is "not given" (the integrator's default).
+    if (*f == 0.0) r.Fail(Join(path, "dt_safety"), *t->get("dt_safety"), "must be > 0");
     s.dt_safety = *f;
   }
   if (const auto name = r.String(*t, path, "integrator")) {
@@ -427,23 +438,20 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
     }
     s.integrator = *kind;
   }
-  r.ReadNumber(*t, path, "output_interval", Range::kPositive, s.output_interval);
+  r.ReadNumber(*t, path, "output_interval", Range::kAny, s.output_interval);
   if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
-  r.ReadNumber(*t, path, "global_damping", Range::kNonNegative, s.global_damping);
-  r.ReadNumber(*t, path, "energy_tolerance", Range::kNonNegative, s.energy_tolerance);
+  r.ReadNumber(*t, path, "global_damping", Range::kAny, s.global_damping);
+  r.ReadNumber(*t, path, "energy_tolerance", Range::kAny, s.energy_tolerance);
   if (const toml::node* v = t->get("inertia_scale"); v && v->is_string()) {
     if (v->as_string()->get() != "auto") {
       r.Fail(Join(path, "inertia_scale"), *v, "expected a number >= 1 or \"auto\"");
     }
     s.inertia_scale_auto = true;
-  } else if (const auto k = r.Number(*t, path, "inertia_scale", Range::kPositive)) {
-    if (*k < 1.0) {
-      r.Fail(Join(path, "inertia_scale"), *t->get("inertia_scale"),
-             "must be >= 1 (it scales the rotational inertia up, never down)");
-    }
-    s.inertia_scale = *k;
+  } else {
+    r.ReadNumber(*t, path, "inertia_scale", Range::kAny, s.inertia_scale);
   }
   if (const auto b = r.Bool(*t, path, "orient_loose_spheres")) s.orient_loose_spheres = *b;
+  r.Refuse(*t, path, s.FirstViolation());
   return s;
 }
 
@@ -454,14 +462,15 @@ PlasticityOptions ReadPlasticity(const Reader& r, const toml::table& t,
   PlasticityOptions p;
   p.enabled = true;
   if (frame) p.beta = frame->beta;
-  if (const auto beta = r.Number(t, path, "beta", Range::kNonNegative)) {
-    if (frame && frame->beta != *beta) {
-      r.Fail(Join(path, "beta"), *t.get("beta"),
-             "differs from [frame] beta = " + FormatNumber(frame->beta) + "; give it once");
-    }
-    p.beta = *beta;
+  const std::optional<double> beta = r.Number(t, path, "beta", Range::kAny);
+  if (beta) p.beta = *beta;
+  r.ReadNumber(t, path, "psi", Range::kAny, p.psi);
+  r.Refuse(t, path, p.FirstViolation());  // the ranges
+  // Two tables' rule: the plastic capacity is given once.
+  if (beta && frame && frame->beta != *beta) {
+    r.Fail(Join(path, "beta"), *t.get("beta"),
+           "differs from [frame] beta = " + FormatNumber(frame->beta) + "; give it once");
   }
-  r.ReadNumber(t, path, "psi", Range::kUnit, p.psi);
   if (const auto f = r.Bool(t, path, "failure")) p.failure = *f;
   if (const auto name = r.String(t, path, "failure_rotation")) {
     if (*name != "max" && *name != "resultant") {
@@ -659,12 +668,8 @@ std::vector<RemovalGroup> ReadSequence(const Reader& r, const toml::node& node,
     const std::string gkey = Item(key, k);
     r.CheckKeys(t, gkey, {"time", "columns", "beams", "slabs", "elements", "tags"});
     RemovalGroup g;
-    g.time = r.RequiredNumber(t, gkey, "time", Range::kNonNegative);
-    if (k > 0 && !(g.time > groups.back().time)) {
-      r.Fail(Join(gkey, "time"), *t.get("time"),
-             "must be later than " + Item(key, k - 1) + ".time = " +
-                 FormatNumber(groups.back().time) + " (groups at one time are one group)");
-    }
+    // The times' range and order: ProtocolOptions::FirstViolation (ReadProtocol).
+    g.time = r.RequiredNumber(t, gkey, "time", Range::kAny);
     // The list `name` of the group: an array, of frame items only in a [frame] scene.
     const auto items = [&](const char* name, bool frame_only) -> const toml::array* {
       const toml::node* n = t.get(name);
@@ -766,16 +771,19 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t, const Scene&
     }
     p.equilibrium = *method;
   }
-  r.ReadNumber(t, path, "relax_damping", Range::kPositive, p.relax_damping);
-  r.ReadNumber(t, path, "relax_t_max", Range::kPositive, p.relax_t_max);
-  r.ReadNumber(t, path, "rest_kinetic_energy", Range::kPositive, p.rest_kinetic_energy);
-  r.ReadNumber(t, path, "rest_duration", Range::kPositive, p.rest_duration);
-  r.ReadNumber(t, path, "rest_relative", Range::kRatio, p.rest_relative);
-  r.ReadNumber(t, path, "quiet_duration", Range::kNonNegative, p.quiet_duration);
-  r.ReadNumber(t, path, "quiet_margin", Range::kRatio, p.quiet_margin);
-  r.ReadNumber(t, path, "perturbation", Range::kNonNegative, p.perturbation);
-  if (const toml::node* node = t.get("seed")) p.seed = r.IntValue(*node, Join(path, "seed"));
-  r.ReadNumber(t, path, "removal_delay", Range::kNonNegative, p.removal_delay);
+  // The ranges: ProtocolOptions::FirstViolation, once for these numbers and once more for the
+  // sequence's times.
+  r.ReadNumber(t, path, "relax_damping", Range::kAny, p.relax_damping);
+  r.ReadNumber(t, path, "relax_t_max", Range::kAny, p.relax_t_max);
+  r.ReadNumber(t, path, "rest_kinetic_energy", Range::kAny, p.rest_kinetic_energy);
+  r.ReadNumber(t, path, "rest_duration", Range::kAny, p.rest_duration);
+  r.ReadNumber(t, path, "rest_relative", Range::kAny, p.rest_relative);
+  r.ReadNumber(t, path, "quiet_duration", Range::kAny, p.quiet_duration);
+  r.ReadNumber(t, path, "quiet_margin", Range::kAny, p.quiet_margin);
+  r.ReadNumber(t, path, "perturbation", Range::kAny, p.perturbation);
+  if (const auto seed = r.Integer(t, path, "seed")) p.seed = *seed;
+  r.ReadNumber(t, path, "removal_delay", Range::kAny, p.removal_delay);
+  r.Refuse(t, path, p.FirstViolation());
   if (const auto b = r.Bool(t, path, "stop_at_rest")) p.stop_at_rest = *b;
   if (const auto b = r.Bool(t, path, "static_fallback")) p.static_fallback = *b;
   if (const auto b = r.Bool(t, path, "static_stop_at_yield")) p.static_stop_at_yield = *b;
@@ -789,6 +797,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t, const Scene&
       }
     }
     p.sequence = ReadSequence(r, *sequence, scene);
+    r.Refuse(t, path, p.FirstViolation());
   } else if (const toml::node* node = t.get("remove")) {
     const std::string key = Join(path, "remove");
     const auto* list = node->as_array();
@@ -862,13 +871,9 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
   r.ReadNumber(*t, path, "max_overlap", Range::kAny, c.max_overlap);
   r.ReadNumber(*t, path, "sleep_velocity", Range::kAny, c.sleep_velocity);
   r.ReadNumber(*t, path, "sleep_time", Range::kAny, c.sleep_time);
-  // The ranges: ContactOptions owns them; the message names the value as written.
-  if (const auto v = c.FirstViolation()) {
-    if (const toml::node* n = t->get(v->key)) r.Fail(Join(path, v->key), *n, v->what);
-    r.Fail(Join(path, v->key), FormatNumber(v->value), v->what);
-  }
-  // A sleeping sphere is frozen by zero inverse masses, which Verlet's kicks and drift honour
-  // exactly; Gear's history of higher derivatives would move it on.
+  r.Refuse(*t, path, c.FirstViolation());  // the ranges: ContactOptions owns them
+  // Two tables' rule, the reader's: a sleeping sphere is frozen by zero inverse masses, which
+  // Verlet's kicks and drift honour exactly; Gear's history of higher derivatives would move it on.
   if (c.sleep_velocity > 0.0 && scene.simulation.integrator != IntegratorKind::kVerlet) {
     r.Fail(Join(path, "sleep_velocity"), *t->get("sleep_velocity"),
            "sleeping needs simulation.integrator = \"verlet\"");
@@ -894,16 +899,13 @@ ScatterOptions ReadScatter(const Reader& r, const toml::table& t, const Scene& s
     o.distribution =
         *name == "normal" ? ScatterDistribution::kNormal : ScatterDistribution::kLognormal;
   }
-  r.ReadNumber(t, path, "f_y", Range::kNonNegative, o.cv_f_y);
-  r.ReadNumber(t, path, "f_c", Range::kNonNegative, o.cv_f_c);
-  r.ReadNumber(t, path, "eps_us", Range::kNonNegative, o.cv_eps_us);
-  r.ReadNumber(t, path, "correlation_length", Range::kNonNegative, o.correlation_length);
+  r.ReadNumber(t, path, "f_y", Range::kAny, o.cv_f_y);
+  r.ReadNumber(t, path, "f_c", Range::kAny, o.cv_f_c);
+  r.ReadNumber(t, path, "eps_us", Range::kAny, o.cv_eps_us);
+  r.ReadNumber(t, path, "correlation_length", Range::kAny, o.correlation_length);
+  r.Refuse(t, path, o.FirstViolation());  // the ranges and the correlated field's distribution
+  // Rules that need the structure and [plasticity], the reader's.
   if (o.correlation_length > 0) {
-    if (o.distribution == ScatterDistribution::kNormal) {
-      r.Fail(Join(path, "distribution"), *t.get("distribution"),
-             "a truncated normal is drawn per element: needs correlation_length = 0 (use "
-             "\"lognormal\" for a correlated field)");
-    }
     // The field's lattice (spacing correlation_length / 2) indexed from the world origin: its
     // indices must stay integers far from overflow.
     double extent = 0;

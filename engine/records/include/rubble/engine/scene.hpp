@@ -40,6 +40,17 @@ const char* ToString(EquilibriumMethod m);
 const char* ToString(FrictionLaw f);
 const char* ToString(Support s);
 
+// A value of an options struct out of its range: its key in the struct's table ("dt_safety",
+// "Y_ground"), the value as FormatNumber writes it and what it must be. Each options struct's
+// FirstViolation is the one owner of its ranges: the scene reader reads the values and reports
+// the first violation naming the value as written in the file; Simulation (ValidateOptions)
+// refuses a Scene built in code with the same one-line message.
+struct OptionViolation {
+  std::string key;
+  std::string value;
+  std::string what;
+};
+
 struct SimulationOptions {
   double t_end = 1.0;        // [s]
   std::optional<double> dt;  // [s]; derived from the stiffest element when absent
@@ -69,6 +80,13 @@ struct SimulationOptions {
   // Where t_end and dt were given, for messages: the scene's keys, or the options of the
   // command line that replaced them ("--t-end", "--dt").
   std::string t_end_key = "simulation.t_end", dt_key = "simulation.dt";
+
+  // The one owner of the values' ranges (OptionViolation): t_end, dt, output_interval > 0,
+  // dt_safety 0 (the integrator's default) or in (0, 2], gravity finite, global_damping,
+  // energy_tolerance >= 0, inertia_scale >= 1 unless inertia_scale_auto.
+  std::optional<OptionViolation> FirstViolation() const;
+  // Throws InputError naming `source`, simulation.KEY and the value of the first violation.
+  void Validate(std::string_view source) const;
 };
 
 // Concrete (or any isotropic material) of an element. Damping coefficients are the paper's
@@ -191,6 +209,12 @@ struct PlasticityOptions {
   // every element the table's 2 eps_u,s; kExact evaluates 2 eps_u,s L^e / h^e per element (a
   // slab element, L/h ~ 5, gets ~0.5 rad). docs/model.md, "Readings of the paper".
   RotationThreshold rotation_threshold = RotationThreshold::kTable;
+
+  // The ranges (OptionViolation): beta >= 0, psi in (0, 1]. Whether [plasticity] beta agrees
+  // with [frame] beta is the scene reader's check (two tables).
+  std::optional<OptionViolation> FirstViolation() const;
+  // Throws InputError naming `source`, plasticity.KEY and the value of the first violation.
+  void Validate(std::string_view source) const;
 };
 
 // A column segment by grid index (x = i L, y = j L) and storey (1 = ground storey).
@@ -268,6 +292,15 @@ struct ProtocolOptions {
   // (end_phase "failure").
   bool stop_at_equilibrium = false;
   bool stop_at_failure = false;
+
+  // The ranges (OptionViolation): relax_damping, relax_t_max, rest_kinetic_energy,
+  // rest_duration > 0; rest_relative, quiet_margin in [0, 1); quiet_duration, perturbation,
+  // removal_delay >= 0; seed an int; the sequence's times >= 0 and increasing. The scene reader
+  // checks what needs the structure (the removals' columns and elements) and that `sequence`
+  // and `remove` are not both given.
+  std::optional<OptionViolation> FirstViolation() const;
+  // Throws InputError naming `source`, protocol.KEY and the value of the first violation.
+  void Validate(std::string_view source) const;
 };
 
 // Material scatter ([scatter] table; docs/scene-format.md, construction in docs/model.md,
@@ -281,6 +314,13 @@ struct ScatterOptions {
   // Coefficients of variation of the multipliers (mean 1) [-]; 0 = that strength is exact.
   double cv_f_y = 0.0, cv_f_c = 0.0, cv_eps_us = 0.0;
   double correlation_length = 0.0;  // [m]; 0 = independent per element
+
+  // The ranges (OptionViolation), keyed by the table's names: f_y, f_c, eps_us (the cv_*) and
+  // correlation_length >= 0; a correlated field (correlation_length > 0) is lognormal. The
+  // scene reader checks what needs other tables (the structure's extent, [plasticity]).
+  std::optional<OptionViolation> FirstViolation() const;
+  // Throws InputError naming `source`, scatter.KEY and the value of the first violation.
+  void Validate(std::string_view source) const;
 };
 
 // Coefficients of one kind of contact (paper Table "tabMDimpacts"; law in contact.hpp and
@@ -314,13 +354,10 @@ struct ContactOptions {
   double sleep_velocity = 0.0;  // [m/s]
   double sleep_time = 0.1;      // [s]
 
-  // The one owner of the values' ranges. The first value out of range: its key in [contact]
-  // (Y, gamma_n_ground, ...), the value and what it must be; nullopt when all are valid.
-  struct Violation {
-    std::string key;
-    double value = 0;
-    const char* what = "";
-  };
+  // The one owner of the values' ranges (OptionViolation): its key in [contact] (Y,
+  // gamma_n_ground, ...); nullopt when all are valid. Sleeping's need of the Verlet integrator
+  // is the scene reader's check (two tables).
+  using Violation = OptionViolation;
   std::optional<Violation> FirstViolation() const;
   // Throws InputError naming `source` (a file, or "<scene>"), contact.KEY and the value of the
   // first violation (ContactModel::Initialize; the scene reader names the value as written).
@@ -342,6 +379,11 @@ struct Scene {
   std::vector<ElementRecord> elements;
   std::vector<LoadRecord> loads;
 };
+
+// Validate of every options struct of `scene` ([simulation], [plasticity], [protocol],
+// [contact], [scatter]), naming scene.source_path ("<scene>" when empty): the Simulation
+// constructor's first check, so that a Scene built in code meets the scene reader's ranges.
+void ValidateOptions(const Scene& scene);
 
 // The items of a removal group and their elements, in the group's order: columns (each bottom
 // to top), beams (along their axis), slab panels, element indices, tags (the last three by
