@@ -237,21 +237,28 @@ std::optional<OptionViolation> ProtocolOptions::FirstViolation() const {
   }
   f.Check("removal_delay", removal_delay, Rule::kNonNegative);
   for (std::size_t k = 0; k < sequence.size(); ++k) {
-    const std::string key = "sequence[" + std::to_string(k) + "].time";
-    const double time = sequence[k].time;
-    f.Check(key, time, Rule::kNonNegative);
-    if (k > 0) {
-      const double before = sequence[k - 1].time;
-      f.Require(key, time, time > before,
-                "must be later than protocol.sequence[" + std::to_string(k - 1) +
-                    "].time = " + FormatNumber(before) + " (groups at one time are one group)");
-    }
+    if (auto v = SequenceTimeViolation({sequence.data(), k}, sequence[k].time)) f.Add(*v);
   }
   return f.Result();
 }
 
 void ProtocolOptions::Validate(std::string_view source) const {
   ThrowFirst(source, "protocol", FirstViolation());
+}
+
+std::optional<OptionViolation> ProtocolOptions::SequenceTimeViolation(
+    std::span<const RemovalGroup> earlier, double time) {
+  FirstOf f;
+  const std::size_t k = earlier.size();
+  const std::string key = "sequence[" + std::to_string(k) + "].time";
+  f.Check(key, time, Rule::kNonNegative);
+  if (k > 0) {
+    const double before = earlier.back().time;
+    f.Require(key, time, time > before,
+              "must be later than protocol.sequence[" + std::to_string(k - 1) +
+                  "].time = " + FormatNumber(before) + " (groups at one time are one group)");
+  }
+  return f.Result();
 }
 
 std::optional<OptionViolation> ScatterOptions::FirstViolation() const {

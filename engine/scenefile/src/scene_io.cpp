@@ -668,8 +668,11 @@ std::vector<RemovalGroup> ReadSequence(const Reader& r, const toml::node& node,
     const std::string gkey = Item(key, k);
     r.CheckKeys(t, gkey, {"time", "columns", "beams", "slabs", "elements", "tags"});
     RemovalGroup g;
-    // The times' range and order: ProtocolOptions::FirstViolation (ReadProtocol).
+    // The time's range and order, the owner's rule, before the group's items.
     g.time = r.RequiredNumber(t, gkey, "time", Range::kAny);
+    if (const auto v = ProtocolOptions::SequenceTimeViolation(groups, g.time)) {
+      r.Fail(Join("protocol", v->key), *t.get("time"), v->what);
+    }
     // The list `name` of the group: an array, of frame items only in a [frame] scene.
     const auto items = [&](const char* name, bool frame_only) -> const toml::array* {
       const toml::node* n = t.get(name);
@@ -771,8 +774,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t, const Scene&
     }
     p.equilibrium = *method;
   }
-  // The ranges: ProtocolOptions::FirstViolation, once for these numbers and once more for the
-  // sequence's times.
+  // The ranges: ProtocolOptions::FirstViolation (the sequence's times: ReadSequence).
   r.ReadNumber(t, path, "relax_damping", Range::kAny, p.relax_damping);
   r.ReadNumber(t, path, "relax_t_max", Range::kAny, p.relax_t_max);
   r.ReadNumber(t, path, "rest_kinetic_energy", Range::kAny, p.rest_kinetic_energy);
@@ -796,8 +798,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t, const Scene&
                "[[protocol.sequence]] replaces remove and removal_delay: give one or the other");
       }
     }
-    p.sequence = ReadSequence(r, *sequence, scene);
-    r.Refuse(t, path, p.FirstViolation());
+    p.sequence = ReadSequence(r, *sequence, scene);  // checks each group's time
   } else if (const toml::node* node = t.get("remove")) {
     const std::string key = Join(path, "remove");
     const auto* list = node->as_array();

@@ -9,6 +9,7 @@
 #include <functional>
 #include <limits>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -301,6 +302,11 @@ struct ProtocolOptions {
   std::optional<OptionViolation> FirstViolation() const;
   // Throws InputError naming `source`, protocol.KEY and the value of the first violation.
   void Validate(std::string_view source) const;
+  // FirstViolation's rule of one group's time, after the groups `earlier`: sequence[k].time
+  // (k = earlier.size()) >= 0 and later than sequence[k - 1]'s. The scene reader checks each
+  // group's time with it before the group's items.
+  static std::optional<OptionViolation> SequenceTimeViolation(std::span<const RemovalGroup> earlier,
+                                                              double time);
 };
 
 // Material scatter ([scatter] table; docs/scene-format.md, construction in docs/model.md,
