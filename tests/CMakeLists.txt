@@ -132,7 +132,7 @@ if(RUBBLE_SANITIZE)
     engine/scene_io_test.cpp engine/examples_test.cpp engine/run_file_test.cpp
     engine/frame_test.cpp engine/beam_test.cpp engine/beam_batch_test.cpp
     engine/rotation_math_test.cpp engine/outcomes_test.cpp engine/contact_test.cpp
-    engine/sleep_test.cpp engine/plastic_test.cpp)
+    engine/sleep_test.cpp engine/plastic_test.cpp engine/options_test.cpp)
   list(TRANSFORM _sanitize_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
   add_executable(rubble_engine_sanitize_tests ${_sanitize_sources})
   target_link_libraries(rubble_engine_sanitize_tests PRIVATE rubble::engine
