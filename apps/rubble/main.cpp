@@ -33,8 +33,8 @@ void UseShortOpenMPSpin(char** argv) {
 // and serves blocks above a (dynamic) threshold by mmap / munmap. HDF5 allocates and frees its
 // chunk, filter and metadata buffers at every frame, so each frame paid for brk / munmap and
 // their TLB shoot-downs (costly in a virtual machine): a cantilever writing 1,001 frames spent
-// 13.8 s, 1.7 s of them user time (docs/performance/scale.md, "Output"). Keeping up to 256 MB free at
-// the top and mmapping only blocks above 32 MB took it to 3.0 s. Set before anything allocates.
+// 13.8 s, 1.7 s of them user time (docs/performance/scale.md, "Output"). Keeping up to 256 MB free
+// at the top and mmapping only blocks above 32 MB took it to 3.0 s. Set before anything allocates.
 void KeepFreedMemory() {
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
