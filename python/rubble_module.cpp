@@ -295,7 +295,8 @@ std::string SweepText(const std::string& file, const std::string& dir, int jobs,
   options.dir = dir;
   options.rubble_exe = rubble_exe;
   options.jobs = jobs;
-  options.plots = false;
+  // No figures: the renderer needs the GLX shim linked into the executable, which python3
+  // is not (rubble_link_render), and the module does not load it.
   options.progress = StderrProgress(quiet);
   bool interrupted = false;
   options.stop = SignalStop(interrupted);
@@ -323,7 +324,7 @@ py::dict Study(const std::string& file, const std::string& dir, int jobs, bool q
   options.rubble_exe = rubble_exe;
   options.jobs = jobs;
   options.quick = quick;
-  options.plots = false;  // the charts need the CLI's executable (rubble_link_render)
+  // No charts (as SweepText: options.plots stays empty).
   options.progress = StderrProgress(quiet);
   bool interrupted = false;
   options.stop = SignalStop(interrupted);

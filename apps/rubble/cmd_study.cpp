@@ -31,6 +31,7 @@ int Study(const StudyArgs& a) {
   opt.rubble_exe = SelfExe();
   opt.jobs = a.jobs;
   opt.quick = a.quick;
+  opt.plots = FigureWriter("study", a.quiet);
   if (!a.quiet) opt.progress = PrintProgress;
   InstallStopSignals();
   const studies::AccuracyResult r = studies::RunAccuracyStudy(a.file, opt);

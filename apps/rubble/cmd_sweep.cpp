@@ -22,6 +22,9 @@
 #include "rubble/engine/scene.hpp"
 #include "rubble/studies/plots.hpp"
 #include "rubble/studies/sweep.hpp"
+#ifdef RUBBLE_HAVE_RENDER
+#include "rubble/render/plot.hpp"
+#endif
 #ifdef RUBBLE_HAVE_MPI
 #include <mpi.h>
 #endif
@@ -36,6 +39,19 @@ std::string SelfExe() {
   std::error_code ec;
   const fs::path p = fs::read_symlink("/proc/self/exe", ec);
   return ec ? std::string("/proc/self/exe") : p.string();
+}
+
+studies::PlotWriter FigureWriter(const char* who, bool quiet) {
+#ifdef RUBBLE_HAVE_RENDER
+  (void)who;
+  (void)quiet;
+  return [](const render::PlotSpec& spec, const std::string& path) {
+    render::WritePlotPng(spec, path);
+  };
+#else
+  if (!quiet) PrintProgress(std::string(who) + ": built without the renderer: no figures");
+  return {};
+#endif
 }
 
 void PrintProgress(const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); }
@@ -83,7 +99,7 @@ int RunLocal(const sweep::SweepSpec& spec, const SweepArgs& a) {
   opt.dir = a.dir;
   opt.rubble_exe = SelfExe();
   opt.jobs = a.jobs;
-  opt.plots = !a.no_plots;
+  if (!a.no_plots) opt.plots = FigureWriter("sweep", a.quiet);
   if (!a.quiet) opt.progress = PrintProgress;
   InstallStopSignals();
   const sweep::Outcome out = sweep::RunSweep(spec, opt);
@@ -163,8 +179,7 @@ int RunMpi(const sweep::SweepSpec& spec, const SweepArgs& a) {
       all.interrupted = all.interrupted || p["interrupted"].get<bool>();
     }
     sweep::WriteTables(spec, a.dir, all.rows, all.boundaries);
-    if (!a.no_plots && !sweep::WritePlots(spec, a.dir) && !a.quiet)
-      PrintProgress("sweep: built without the renderer: no figures");
+    if (!a.no_plots) sweep::WritePlots(spec, a.dir, FigureWriter("sweep", a.quiet));
     PrintDone(spec, a, all);
     const int c = sweep::ExitStatus(all);
     code = code ? code : c;

@@ -6,6 +6,8 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "rubble/studies/sweep.hpp"
+
 namespace rubble::app {
 
 void AddRunCommand(CLI::App& app, int& exit_code);
@@ -24,5 +26,8 @@ void AddRenderCommand(CLI::App& app, int& exit_code);
 std::string SelfExe();
 void PrintProgress(const std::string& line);
 void InstallStopSignals();
+// The figures' writer of a sweep or study: the renderer's render::WritePlotPng; without the
+// renderer none, after the line "WHO: built without the renderer: no figures" (unless quiet).
+studies::PlotWriter FigureWriter(const char* who, bool quiet);
 
 }  // namespace rubble::app

@@ -3,8 +3,10 @@
 # from Python. A point is a `rubble run` child process of the executable its caller names (the
 # CLI itself; the Python module the rubble it finds). include/rubble/studies/ holds the public
 # headers, src/ the sources and private headers (docs/ARCHITECTURE.md). Depends on the engine
-# and the analysis (each point's row is the analysis of its run file) and, when built, on the
-# renderer for the figures (rubble::render, private: without it WritePlots writes nothing).
+# and the analysis (each point's row is the analysis of its run file). The figures are the
+# renderer's plot specs (render/include/rubble/render/plot.hpp: plain data, its header only),
+# drawn by the PlotWriter the caller passes (the CLI: render::WritePlotPng), so the library
+# does not link the renderer and `import rubble` does not load VTK.
 # nlohmann-json is public (the rows are JSON); toml++ is used through its headers alone (the
 # sweep and study files), inside.
 file(GLOB _sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
@@ -17,7 +19,4 @@ target_link_libraries(rubble_studies
   PUBLIC rubble::records nlohmann_json::nlohmann_json
   PRIVATE rubble::engine rubble::analysis
           $<BUILD_INTERFACE:rubble_warnings>)
-if(TARGET rubble_render)
-  target_link_libraries(rubble_studies PRIVATE rubble::render)
-  target_compile_definitions(rubble_studies PRIVATE RUBBLE_HAVE_RENDER=1)
-endif()
+target_include_directories(rubble_studies PRIVATE ${PROJECT_SOURCE_DIR}/render/include)

@@ -23,10 +23,8 @@
 #include "rubble/engine/csv.hpp"
 #include "rubble/engine/run_file.hpp"
 #include "rubble/engine/scene.hpp"
-#include "sweep_internal.hpp"
-#ifdef RUBBLE_HAVE_RENDER
 #include "rubble/render/plot.hpp"
-#endif
+#include "sweep_internal.hpp"
 
 namespace rubble::studies {
 namespace {
@@ -314,9 +312,8 @@ void MarkPareto(std::vector<Result*>& rs) {
   }
 }
 
-#ifdef RUBBLE_HAVE_RENDER
 void Chart(const std::vector<Result*>& rs, const std::string& title, const std::string& path,
-           bool ensemble) {
+           bool ensemble, const PlotWriter& write) {
   render::PlotSpec spec;
   spec.title = title;
   spec.x_label = "CPU time of the run [s]";
@@ -358,9 +355,8 @@ void Chart(const std::vector<Result*>& rs, const std::string& title, const std::
   }
   if (!def.x.empty()) spec.series.push_back(def);
   if (spec.series.empty()) return;
-  render::WritePlotPng(spec, path);
+  write(spec, path);
 }
-#endif
 
 // The sweeps of one problem: its choices and its reference ensemble.
 struct Plan {
@@ -639,14 +635,13 @@ AccuracyResult RunAccuracyStudy(const std::string& file, const AccuracyOptions& 
       MarkPareto(ptrs);
       SummariseDefaults(p, m, results, summary);
       WriteAccuracyRows(results, mean, text);
-#ifdef RUBBLE_HAVE_RENDER
       if (options.plots)
         Chart(ptrs,
               p.name + ": " + m.name +
                   (m.exact ? " (relative error to the closed form)"
                            : " (|x - mean| / ensemble spread)"),
-              (fs::path(options.dir) / (p.name + "_" + m.name + ".png")).string(), !m.exact);
-#endif
+              (fs::path(options.dir) / (p.name + "_" + m.name + ".png")).string(), !m.exact,
+              options.plots);
     }
   }
   AccuracyResult result;

@@ -1,4 +1,5 @@
-// The figures of a sweep, drawn with the renderer's plotting API (render/plot.hpp).
+// The figures of a sweep as the renderer's plot specs (render/plot.hpp, plain data), drawn by
+// the caller's PlotWriter.
 #include "rubble/studies/plots.hpp"
 
 #include <algorithm>
@@ -10,10 +11,8 @@
 #include <map>
 
 #include "rubble/engine/scene_io.hpp"
-#include "sweep_internal.hpp"
-#ifdef RUBBLE_HAVE_RENDER
 #include "rubble/render/plot.hpp"
-#endif
+#include "sweep_internal.hpp"
 
 namespace rubble::studies {
 
@@ -89,7 +88,6 @@ struct BeamLaw {
   }
 };
 
-#ifdef RUBBLE_HAVE_RENDER
 // The paper's Table DYN_omega: DYN / varpi at beta = 0, 0.2, 0.4, 0.6, 0.8.
 constexpr double kPaperDynOverVarpi[][2] = {
     {0.0, 0.85}, {0.2, 5.0}, {0.4, 6.6}, {0.6, 8.2}, {0.8, 9.8}};
@@ -109,7 +107,7 @@ std::optional<FrameParams> BaseFrame(const SweepSpec& spec) {
 // DR against alpha, one series per beta: (mean, sd) per alpha; sd = 0 draws no error bar.
 void WriteDrPlot(const std::string& title,
                  const std::map<double, std::map<double, std::pair<double, double>>>& by_beta,
-                 const fs::path& path) {
+                 const fs::path& path, const PlotWriter& write) {
   if (by_beta.empty()) return;
   render::PlotSpec dr;
   dr.title = title;
@@ -127,13 +125,14 @@ void WriteDrPlot(const std::string& title,
     }
     dr.series.push_back(s);
   }
-  render::WritePlotPng(dr, path.string());
+  write(dr, path.string());
 }
 
 // An ensemble sweep's figures from DIR/ensemble.json: DR against alpha per beta, the members'
 // mean with +- one standard deviation (the paper's Fig. figCol-Alp with spreads), and the phase
 // diagram with a marker per grid point by the class most members ended with (Fig. figPhases b).
-void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::string& beta) {
+void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::string& beta,
+                        const PlotWriter& write) {
   const Json e = Load(d / "ensemble.json");
   if (e.is_null() || !e.contains("points")) return;
   std::map<double, std::map<double, std::pair<double, double>>> dr_by_beta;
@@ -158,22 +157,23 @@ void WriteEnsemblePlots(const fs::path& d, const std::string& alpha, const std::
     s.x.push_back(b);
     s.y.push_back(a);
   }
-  WriteDrPlot("Demolition ratio against alpha: members' mean +- sd", dr_by_beta,
-              d / "dr_alpha.png");
+  WriteDrPlot("Demolition ratio against alpha: members' mean +- sd", dr_by_beta, d / "dr_alpha.png",
+              write);
   if (!by_class.empty()) {
     render::PlotSpec phase;
     phase.title = "Final states of the ensembles in the (beta, alpha) plane";
     phase.x_label = "beta";
     phase.y_label = "alpha";
     for (auto& [name, s] : by_class) phase.series.push_back(s);
-    render::WritePlotPng(phase, (d / "phase_ensemble.png").string());
+    write(phase, (d / "phase_ensemble.png").string());
   }
 }
 
 // A bisection of alpha_c_D over the reinforcement asymmetry (grid axis plasticity.psi): the
 // bisected transition to no collapse against Psi with its brackets, over the paper's analytic
 // Eq. alfac at the base scene's beta (its Table DYN_omega), as the paper's Fig. figLoad b.
-void WritePsiPlot(const fs::path& d, const std::optional<FrameParams>& fp) {
+void WritePsiPlot(const fs::path& d, const std::optional<FrameParams>& fp,
+                  const PlotWriter& write) {
   const Json bounds = Load(d / "boundaries.json");
   if (bounds.is_null() || !fp) return;
   render::PlotSeries runs{"rubble: alpha_c,D by bisection (bracket)", {}, {}, true};
@@ -206,7 +206,7 @@ void WritePsiPlot(const fs::path& d, const std::optional<FrameParams>& fp) {
     }
     plot.series.push_back(paper);
   }
-  render::WritePlotPng(plot, (d / "psi_runs.png").string());
+  write(plot, (d / "psi_runs.png").string());
 }
 
 // A tick label from a grid value's TOML text: "[ 'corner' ]" -> "corner", "'dynamic'" -> "dynamic".
@@ -222,7 +222,8 @@ std::string TickLabel(const std::string& toml) {
 // A grid over one key whose values are not numbers (removal scenarios, an integrator, a
 // reading): DR per value, with the members' mean +- sd for an ensemble, one labelled tick per
 // value in the grid's order, as DIR/dr_by_KEY.png.
-void WriteCategoryPlot(const SweepSpec& spec, const fs::path& d, const Json& table) {
+void WriteCategoryPlot(const SweepSpec& spec, const fs::path& d, const Json& table,
+                       const PlotWriter& write) {
   std::vector<const std::pair<std::string, std::vector<std::string>>*> axes;
   for (const auto& axis : spec.grid) {
     if (axis.first != "protocol.seed") axes.push_back(&axis);
@@ -265,24 +266,18 @@ void WriteCategoryPlot(const SweepSpec& spec, const fs::path& d, const Json& tab
     plot.x_ticks.push_back({double(i), TickLabel(order[i])});
   }
   plot.series.push_back(s);
-  render::WritePlotPng(plot, (d / ("dr_by_" + key + ".png")).string());
+  write(plot, (d / ("dr_by_" + key + ".png")).string());
 }
-#endif
-
 }  // namespace
 
-bool WritePlots(const SweepSpec& spec, const std::string& dir) {
-#ifndef RUBBLE_HAVE_RENDER
-  (void)spec;
-  (void)dir;
-  return false;
-#else
+void WritePlots(const SweepSpec& spec, const std::string& dir, const PlotWriter& write) {
+  if (!write) return;
   const fs::path d(dir);
   const Json table = Load(d / "table.json");
-  if (table.is_null()) return true;
+  if (table.is_null()) return;
   const std::string alpha = spec.boundary ? spec.boundary->key : std::string("frame.alpha");
   const std::string beta = "frame.beta";
-  WriteCategoryPlot(spec, d, table);
+  WriteCategoryPlot(spec, d, table, write);
   std::vector<Json> rows;
   for (const Json& r : table["rows"]) {
     if (!std::isnan(Number(r, alpha)) && !std::isnan(Number(r, beta))) rows.push_back(r);
@@ -290,9 +285,9 @@ bool WritePlots(const SweepSpec& spec, const std::string& dir) {
   if (spec.boundary && std::any_of(spec.grid.begin(), spec.grid.end(), [](const auto& axis) {
         return axis.first == "plasticity.psi";
       })) {
-    WritePsiPlot(d, BaseFrame(spec));
+    WritePsiPlot(d, BaseFrame(spec), write);
   }
-  if (rows.empty()) return true;
+  if (rows.empty()) return;
 
   // Phase diagram: a marker per run, a curve per boundary.
   render::PlotSpec phase;
@@ -338,7 +333,7 @@ bool WritePlots(const SweepSpec& spec, const std::string& dir) {
     }
     phase.series.push_back(paper);
   }
-  render::WritePlotPng(phase, (d / "phase_diagram.png").string());
+  write(phase, (d / "phase_diagram.png").string());
 
   // The transition to no collapse against the reinforcement asymmetry Psi (Fig. figLoad b),
   // from the bisected symmetric alpha_c_D(beta) of a frame sweep.
@@ -365,7 +360,7 @@ bool WritePlots(const SweepSpec& spec, const std::string& dir) {
         }
         psi.series.push_back(s);
       }
-      render::WritePlotPng(psi, (d / "psi_transition.png").string());
+      write(psi, (d / "psi_transition.png").string());
     }
   }
 
@@ -383,9 +378,9 @@ bool WritePlots(const SweepSpec& spec, const std::string& dir) {
       if (RowServiceStatus(r) == ServiceStatus::kFailed) continue;
       dr_by_beta[Number(r, beta)][Number(r, alpha)] = {v, 0.0};
     }
-    WriteDrPlot("Demolition ratio against alpha", dr_by_beta, d / "dr_alpha.png");
+    WriteDrPlot("Demolition ratio against alpha", dr_by_beta, d / "dr_alpha.png", write);
   }
-  if (spec.members > 0) WriteEnsemblePlots(d, alpha, beta);
+  if (spec.members > 0) WriteEnsemblePlots(d, alpha, beta, write);
 
   // p(m / M_tot) per beta: every run's log-binned density, and the least-squares line through
   // all of a beta's bins (log-log).
@@ -433,9 +428,7 @@ bool WritePlots(const SweepSpec& spec, const std::string& dir) {
     }
     mass.series.push_back(line);
   }
-  if (!mass.series.empty()) render::WritePlotPng(mass, (d / "mass_distribution.png").string());
-  return true;
-#endif
+  if (!mass.series.empty()) write(mass, (d / "mass_distribution.png").string());
 }
 
 }  // namespace rubble::studies

@@ -1452,8 +1452,7 @@ Outcome RunSweep(const SweepSpec& spec, const SweepOptions& options) {
     opt.stop = options.stop;
     out = RunChains(spec, opt);
     WriteTables(spec, options.dir, out.rows, out.boundaries);
-    if (options.plots && !WritePlots(spec, options.dir) && options.progress)
-      options.progress("sweep: built without the renderer: no figures");
+    WritePlots(spec, options.dir, options.plots);
   } catch (...) {
     close(lock);
     throw;

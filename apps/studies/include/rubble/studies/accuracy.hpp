@@ -18,7 +18,7 @@ struct AccuracyOptions {
   std::string rubble_exe;      // the `rubble` executable of the runs (RunOptions::rubble_exe)
   int jobs = 0;                // runs at once; 0: the cores
   bool quick = false;          // each problem's reduced grid ([problem] quick, full_only)
-  bool plots = true;           // the charts DIR/PROBLEM_MEASURE.png (with the renderer)
+  PlotWriter plots;            // writes the charts DIR/PROBLEM_MEASURE.png; empty: none
   Progress progress;           // "study: PROBLEM: choices" and the sweeps' lines
   std::function<bool()> stop;  // as RunOptions::stop
 };
@@ -35,7 +35,7 @@ struct AccuracyResult {
 std::vector<std::string> DescribeAccuracyStudy(const std::string& file, bool quick);
 
 // Runs the study of `file` into options.dir: the sweeps of every problem, then DIR/accuracy.csv,
-// DIR/summary.txt and (with options.plots and the renderer) a chart per problem and measure,
+// DIR/summary.txt and (with options.plots) a chart per problem and measure,
 // DIR/PROBLEM_MEASURE.png (error against cost, the Pareto front and the default marked).
 AccuracyResult RunAccuracyStudy(const std::string& file, const AccuracyOptions& options);
 

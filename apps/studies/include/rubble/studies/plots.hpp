@@ -12,8 +12,7 @@ namespace rubble::studies {
 // alpha_c_D boundary at two betas or more of a [frame] scene) DIR/psi_transition.png where the
 // table has what they need (an alpha and a beta axis, runs with a DR, runs with fragments). A
 // grid over one non-numeric key draws DIR/dr_by_KEY.png instead of the (beta, alpha) figures.
-// Returns false, writing nothing, when the library was built without the renderer
-// (RUBBLE_WITH_RENDER=OFF).
-bool WritePlots(const SweepSpec& spec, const std::string& dir);
+// Each figure is written by `write` (render::WritePlotPng in the CLI).
+void WritePlots(const SweepSpec& spec, const std::string& dir, const PlotWriter& write);
 
 }  // namespace rubble::studies

@@ -18,7 +18,16 @@
 #include <utility>
 #include <vector>
 
+namespace rubble::render {
+struct PlotSpec;  // rubble/render/plot.hpp
+}
+
 namespace rubble::studies {
+
+// Writes one figure to a PNG file: the renderer's render::WritePlotPng, which the CLI passes.
+// The studies build their figures' specs and leave the drawing to it, so the library (and the
+// Python module over it) does not load the renderer.
+using PlotWriter = std::function<void(const render::PlotSpec& spec, const std::string& path)>;
 
 using Json = nlohmann::ordered_json;
 
@@ -150,7 +159,7 @@ struct SweepOptions {
   std::string dir;         // the output directory (resumable)
   std::string rubble_exe;  // as RunOptions::rubble_exe (required)
   int jobs = 0;            // runs at once; 0: the cores / the sweep's threads per run
-  bool plots = true;       // the figures of WritePlots (plots.hpp)
+  PlotWriter plots;        // writes the figures of WritePlots (plots.hpp); empty: none
   Progress progress;
   std::function<bool()> stop;  // as RunOptions::stop
 };
