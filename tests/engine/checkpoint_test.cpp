@@ -184,8 +184,9 @@ std::string ScenePath() {
 
 // The collapse system test's small frame (143 nodes, 222 elements; the corner column of the
 // upper storey removed at the service equilibrium, at ~0.21 s), to 1 s (Verlet: 4041 steps,
-// 103 frames) or 0.8 s (Gear at dt_safety 0.3: ~25,000 steps, 82 frames). Both fail two
-// elements at ~0.69 s (and free their nodes to collide).
+// 103 frames) or 0.8 s (Gear at dt_safety 0.3: ~25,000 steps, 82 frames). Both fail elements
+// after the removal (the Verlet run 58 by 1 s, from t = 0.32 s: tests/data/small-collapse.toml
+// is this scene) and free their nodes to collide.
 std::vector<std::string> RunArgs(const fs::path& out, const std::string& integrator,
                                  const std::vector<std::string>& extra = {},
                                  const std::string& output_interval = "0.01") {
