@@ -31,16 +31,10 @@ SOURCES = [
      "sweep-boundaries-ultimate.toml"),
     ("alpha_c_D", "boundary-runs.csv", "exact", "sweep-boundaries.toml"),
     ("alpha_c_D", "reading-phi-th-runs.csv", "table", "sweep-reading-phi-th.toml"),
-    ("collapse_onset", "phase-beta0.csv", "table; ensemble", "sweep-phase-beta0.toml"),
-    ("collapse_onset", "phase-beta02.csv", "table; ensemble", "sweep-phase-beta02.toml"),
-    ("collapse_onset", "phase-beta04.csv", "table; ensemble", "sweep-phase-beta04.toml"),
-    ("collapse_onset", "phase-beta06.csv", "table; ensemble", "sweep-phase-beta06.toml"),
-    ("collapse_onset", "phase-beta08.csv", "table; ensemble", "sweep-phase-beta08.toml"),
-    ("total_collapse", "phase-beta0.csv", "table; ensemble", "sweep-phase-beta0.toml"),
-    ("total_collapse", "phase-beta02.csv", "table; ensemble", "sweep-phase-beta02.toml"),
-    ("total_collapse", "phase-beta04.csv", "table; ensemble", "sweep-phase-beta04.toml"),
-    ("total_collapse", "phase-beta06.csv", "table; ensemble", "sweep-phase-beta06.toml"),
-    ("total_collapse", "phase-beta08.csv", "table; ensemble", "sweep-phase-beta08.toml"),
+] + [
+    # The final-state boundaries of each ensemble phase row.
+    (kind, f"phase-beta{row}.csv", "table; ensemble", f"sweep-phase-beta{row}.toml")
+    for kind in ("collapse_onset", "total_collapse") for row in ("0", "02", "04", "06", "08")
 ]
 BOUNDARIES = ["alpha_y_I", "alpha_u_I", "alpha_c_D", "collapse_onset", "total_collapse"]
 BETAS = [0.0, 0.2, 0.4, 0.6, 0.8]
