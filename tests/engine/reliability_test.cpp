@@ -3,8 +3,11 @@
 // usage errors. The CLI cases run the `rubble` binary in a child process.
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <sys/file.h>
+#include <sys/mount.h>
 #include <sys/resource.h>
+#include <sys/statvfs.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -161,6 +164,125 @@ TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
     for (std::int64_t k = 0; k < reader.NumFrames(); ++k) reader.ReadFrame(k, f);
     EXPECT_EQ(reader.Status(), RunStatus::kRunning);  // abandoned: the file says nothing later
   }
+}
+
+// A device that fills while the run writes (another process took the space the room check
+// saw): the writer reserves each frame's blocks before HDF5 writes any of it, so the run fails
+// cleanly at every fill level - status "failed", every frame that it counted readable - and is
+// never abandoned mid-flush (which can leave metadata pointing past the end of the file, and
+// then no frame reads). The device: a 4 MiB tmpfs in a mount namespace of a child process,
+// filled by another file to leave `room` free; the room check is off, as if the space went
+// after it. Skipped where the child cannot mount (no user or mount namespaces).
+TEST(WriteErrors, AFillingDeviceFailsTheRunCleanlyAtEveryLevel) {
+  const ScopedDir scoped;
+  const fs::path mnt = scoped.path / "device";
+  fs::create_directories(mnt);
+  int pipe_fd[2];
+  ASSERT_EQ(::pipe(pipe_fd), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(pipe_fd[0]);
+    std::string report;
+    auto say = [&](const std::string& line) { report += line + "\n"; };
+    const uid_t uid = ::geteuid();
+    const gid_t gid = ::getegid();
+    bool in_namespace = ::unshare(CLONE_NEWNS) == 0;
+    if (!in_namespace && ::unshare(CLONE_NEWUSER | CLONE_NEWNS) == 0) {
+      std::ofstream("/proc/self/setgroups") << "deny";
+      std::ofstream("/proc/self/uid_map") << "0 " << uid << " 1";
+      std::ofstream("/proc/self/gid_map") << "0 " << gid << " 1";
+      in_namespace = true;
+    }
+    // Private first: the tmpfs must not show in the parent's mount namespace.
+    bool skip = !in_namespace || ::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0;
+    if (skip) say("skip: no mount namespace");
+    for (long room = 300L << 10; !skip && room <= (1300L << 10); room += 37 << 10) {
+      if (::mount("none", mnt.c_str(), "tmpfs", 0, "size=4m") != 0) {
+        say("skip: cannot mount a tmpfs");
+        skip = true;
+        break;
+      }
+      struct statvfs vfs {};
+      ::statvfs(mnt.c_str(), &vfs);
+      const long free_bytes = static_cast<long>(vfs.f_bavail * vfs.f_frsize);
+      {
+        std::ofstream fill(mnt / "fill", std::ios::binary);
+        const std::string block(4096, '\0');
+        for (long left = free_bytes - room; left > 0; left -= 4096) fill << block;
+      }
+      const std::string out = (mnt / "w.h5").string();
+      std::int64_t frames = -1;
+      std::string what = "no write error";
+      try {
+        Scene scene = LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml",
+                                {"frame.cells=[1,1,1]"});
+        Simulation sim(scene, 1);
+        RunStatic run;
+        sim.FillRunStatic(run);
+        RunWriterOptions options;
+        options.check_room = false;
+        RunWriter writer(out, run, options);
+        Frame frame;
+        for (int k = 0; k < 1000; ++k) {
+          sim.Advance(1);
+          sim.FillFrame(frame);
+          try {
+            writer.Append(frame);
+          } catch (const WriteError&) {
+            frames = writer.NumFrames();  // the frames it completed, the failing one not
+            throw;
+          }
+        }
+      } catch (const WriteError& e) {
+        what = e.what();
+      } catch (const std::exception& e) {
+        what = std::string("not a WriteError: ") + e.what();
+      }
+      std::string line = "room " + std::to_string(room >> 10) + " KiB: ";
+      try {
+        if (frames < 0) {
+          // The static part did not fit: the writer removed the file.
+          line += fs::exists(out) ? "no static part, a file left" : "ok";
+        } else {
+          RunReader reader(out);
+          Frame f;
+          for (std::int64_t k = 0; k < reader.NumFrames(); ++k) reader.ReadFrame(k, f);
+          if (what.find("No space left on device") == std::string::npos) {
+            line += "error '" + what + "'";
+          } else if (reader.Status() != RunStatus::kFailed) {
+            line += "status '" + reader.StatusText() + "'";
+          } else if (reader.NumFrames() != frames) {
+            line +=
+                std::to_string(reader.NumFrames()) + " frames read of " + std::to_string(frames);
+          } else {
+            line += "ok (" + std::to_string(frames) + " frames)";
+          }
+        }
+      } catch (const std::exception& e) {
+        line += std::string("unreadable: ") + e.what();
+      }
+      say(line);
+      ::umount2(mnt.c_str(), MNT_DETACH);
+    }
+    (void)!::write(pipe_fd[1], report.data(), report.size());
+    std::exit(0);
+  }
+  ::close(pipe_fd[1]);
+  std::string report;
+  char buffer[4096];
+  for (ssize_t got; (got = ::read(pipe_fd[0], buffer, sizeof buffer)) > 0;)
+    report.append(buffer, got);
+  ::close(pipe_fd[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status)) << "signal " << WTERMSIG(status) << "\n" << report;
+  if (report.rfind("skip: ", 0) == 0) GTEST_SKIP() << report;
+  std::istringstream lines(report);
+  int levels = 0;
+  for (std::string line; std::getline(lines, line); ++levels) {
+    EXPECT_NE(line.find(": ok"), std::string::npos) << line;
+  }
+  EXPECT_EQ(levels, 28) << report;
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -304,7 +304,12 @@ struct RunWriter::Impl {
   XdmfSidecar sidecar;
   int next_slot = 0;               // checkpoint slot written next
   std::int64_t next_sequence = 1;  // its `sequence`
+  // The space reserved past the end of the file (Reserve): a second descriptor of the file,
+  // -1 before the first reservation or where the file system cannot reserve.
+  int reserve_fd = -1;
+  bool can_reserve = true;
 
+  ~Impl() { ReleaseReserve(); }
   [[noreturn]] void Fail(const std::string& what) const { h5::Throw(path + ": " + what); }
   void Flush() const {
     if (H5Fflush(file.get(), H5F_SCOPE_LOCAL) < 0) Fail("cannot flush");
@@ -317,7 +322,18 @@ struct RunWriter::Impl {
   // `detail`: the error text when an exception already took it off HDF5's stack.
   [[noreturn]] void Abandon(const std::string& what, const std::string& detail = "");
   [[noreturn]] void FailCleanly(const std::string& what);
+  // Before the static part, each frame and each checkpoint: the free space of the device and
+  // the file size limit (options.check_room), then the reservation; FailCleanly when either
+  // leaves too little.
   void CheckRoom(std::uint64_t bytes, const std::string& what);
+  void CheckFreeSpace(std::uint64_t bytes, const std::string& what);
+  // Allocates the disk blocks of `bytes` + kRoomMargin past HDF5's end of the file without
+  // changing its size, so that HDF5's writes of the frame, its metadata and a failure status
+  // cannot meet a full device. "" when reserved (or the file system cannot reserve: then
+  // nothing is promised), else why not.
+  std::string Reserve(std::uint64_t bytes);
+  // Gives the reserved blocks back (the file keeps its size).
+  void ReleaseReserve();
   void OpenForResume(const RunStatic& run, const Checkpoint& from);
   bool WriteCheckpointSlot(const Checkpoint& cp);
   bool CreateFrameViews(hsize_t k);
@@ -413,6 +429,7 @@ void RunWriter::Impl::Abandon(const std::string& what, const std::string& detail
   xdmf.Release();
   file.Release();
   RepairEndOfFile(path);
+  ReleaseReserve();
   sidecar.Release();
   throw WriteError(failure);
 }
@@ -428,11 +445,12 @@ void RunWriter::Impl::FailCleanly(const std::string& what) {
   }
   CloseHandles();
   if (!file.Reset()) Abandon("cannot close after: " + what);
+  ReleaseReserve();
   sidecar.Release();
   throw WriteError(failure);
 }
 
-void RunWriter::Impl::CheckRoom(std::uint64_t bytes, const std::string& what) {
+void RunWriter::Impl::CheckFreeSpace(std::uint64_t bytes, const std::string& what) {
   if (!options.check_room) return;
   const std::uint64_t need = bytes + kRoomMargin;
   struct statvfs vfs {};
@@ -456,6 +474,50 @@ void RunWriter::Impl::CheckRoom(std::uint64_t bytes, const std::string& what) {
                   Bytes(left) + ", ~" + Bytes(need) + " needed)");
     }
   }
+}
+
+void RunWriter::Impl::CheckRoom(std::uint64_t bytes, const std::string& what) {
+  CheckFreeSpace(bytes, what);
+  // The check above can pass and another process fill the device before HDF5 writes. A write
+  // failing in the middle of HDF5's flush can leave metadata that points at blocks it never
+  // wrote, and then no frame of the file reads (WriteErrors.FullDeviceFailsCleanly...): so
+  // the frame's blocks are taken now, and a device that has not got them fails the run
+  // cleanly, before anything of the frame is written.
+  const std::string why = Reserve(bytes);
+  if (!why.empty()) {
+    FailCleanly(what + " would not fit: " + why + " (~" + Bytes(bytes + kRoomMargin) +
+                " could not be reserved)");
+  }
+}
+
+std::string RunWriter::Impl::Reserve(std::uint64_t bytes) {
+  if (!can_reserve) return "";
+  haddr_t eoa = 0;
+  if (H5Fget_eoa(file.get(), &eoa) < 0) return "";  // no address: nothing to reserve against
+  if (reserve_fd < 0) {
+    reserve_fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+    if (reserve_fd < 0) {
+      can_reserve = false;
+      return "";
+    }
+  }
+  const off_t len = static_cast<off_t>(bytes + kRoomMargin);
+  if (::fallocate(reserve_fd, FALLOC_FL_KEEP_SIZE, static_cast<off_t>(eoa), len) == 0) return "";
+  const int err = errno;
+  if (err == EOPNOTSUPP || err == ENOSYS || err == EINVAL) {  // this file system cannot
+    can_reserve = false;
+    return "";
+  }
+  return std::strerror(err);
+}
+
+void RunWriter::Impl::ReleaseReserve() {
+  if (reserve_fd < 0) return;
+  struct stat st {};
+  // Truncating to its own size frees the blocks allocated past the end (ext4, xfs, tmpfs).
+  if (::fstat(reserve_fd, &st) == 0) (void)!::ftruncate(reserve_fd, st.st_size);
+  ::close(reserve_fd);
+  reserve_fd = -1;
 }
 
 void RunWriter::Impl::WriteStatic(const RunStatic& run) {
@@ -771,7 +833,9 @@ void RunWriter::Close(const std::string& status) {
   }
   w.closed = true;
   w.CloseHandles();
-  if (!w.file.Reset()) {
+  const bool closed = w.file.Reset();
+  w.ReleaseReserve();
+  if (!closed) {
     w.failed = true;
     w.failure = w.path + ": cannot close: " + ShortIoError(h5::ErrorText());
     w.sidecar.Release();
@@ -914,6 +978,12 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
       throw InputError(path + ": cannot resume: cannot read '/time': " + h5::ErrorText());
     }
   }
+  // The room for the changes and the first frame, before any (CheckRoom's FailCleanly would
+  // change the status of a file that resumes).
+  if (const std::string why = Reserve(frame_bytes); !why.empty()) {
+    throw WriteError(path + ": cannot resume: " + why + " (~" + Bytes(frame_bytes + kRoomMargin) +
+                     " could not be reserved)");
+  }
   // From here on the file is changed: the frames after the checkpoint's go, the status is
   // "running" again.
   bool ok = true;
@@ -972,14 +1042,21 @@ RunWriter::RunWriter(const std::string& path, const RunStatic& run, const Checkp
     w.sidecar.Release();
     throw InputError(path + ": cannot open to resume" + (why.empty() ? "" : ": " + why));
   }
-  try {
-    w.OpenForResume(run, from);
-  } catch (const InputError&) {
-    // Nothing was changed yet: close the file as it was.
+  // Refused (InputError) or no room (WriteError): nothing was changed yet, so the file is
+  // closed as it was.
+  auto close_as_it_was = [&w] {
     w.closed = true;
     w.CloseHandles();
     w.file.Reset();
     w.sidecar.Release();
+  };
+  try {
+    w.OpenForResume(run, from);
+  } catch (const WriteError&) {
+    close_as_it_was();
+    throw;
+  } catch (const InputError&) {
+    close_as_it_was();
     throw;
   }
 }

@@ -34,7 +34,8 @@ class WriteError : public std::runtime_error {
 struct RunWriterOptions {
   // Before the static part and each frame, check that the free space of the device and the
   // file size limit leave room for it and for a status that says why not (kRoomMargin). When
-  // they do not, nothing of the frame is written. Off only to test the write-error path.
+  // they do not, nothing of the frame is written. Off only to test the write-error path (the
+  // reservation of the frame's blocks stays on).
   bool check_room = true;
   // Threads that pack (shuffle and deflate) a frame's compressed rows at once, before HDF5
   // writes them (the run's own threads: `rubble run` passes its --threads). The file is the
@@ -50,14 +51,16 @@ inline constexpr std::uint64_t kRoomMargin = 256 * 1024;
 // .xmf) from before it truncates `path` until Close, not on the HDF5 file itself, so readers
 // (rubble info, h5py with HDF5's own locking) can open the run file while it is written.
 //
-// Write errors (WriteError): when the room check finds too little space, the writer records
-// status "failed: ..." (why) and closes the file cleanly, without the frame. When a write
-// fails anyway (another process filled the device, an I/O error), the HDF5 file is abandoned
-// as a SIGKILL would leave it: not flushed or closed again (HDF5 would write metadata
-// describing data that never reached the disk; its superblock then claims more bytes than the
-// file has, and no reader opens it), so it stays as of the last completed frame and its
-// status says "running"; the writer then sets the superblock's end-of-file address back to the
-// file's size if the failed flush had written a larger one (else no reader opens the file).
+// Write errors (WriteError): when the room check finds too little space, or the frame's blocks
+// cannot be reserved past the end of the file (another process filled the device), the writer
+// records status "failed: ..." (why) and closes the file cleanly, without the frame. When a
+// write fails anyway (an I/O error, a file system that cannot reserve), the HDF5 file is
+// abandoned as a SIGKILL would leave it: not flushed or closed again (HDF5 would write metadata
+// describing data that never reached the disk), its status says "running", and the writer sets
+// the superblock's end-of-file address back to the file's size if the failed flush had written
+// a larger one (else no reader opens the file). It then usually holds every frame before the
+// failed one, but not always: a flush that failed part-way can leave metadata pointing at
+// blocks it never wrote (docs/RELIABILITY.md, section 1).
 // An abandoned file stays open inside this process's HDF5 library: open it again (RunReader)
 // from another process, not this one. Either way every later call is a no-op or throws
 // WriteError again.
