@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Steps per second of two or more builds (or binaries) in the collapse's heap, the phase where
 # the example spends most of its time: each resumes a copy of one checkpoint of
-# examples/frame-column-removal-contacts.toml (t ~ 4.9 s: the debris on the ground, ~26,000
-# intact elements, ~40,000 listed contact pairs) for SECS seconds of wall time, interleaved,
+# examples/frame-column-removal-contacts.toml under rotation_threshold = "exact", where it
+# collapses totally (t ~ 4.9 s: the debris on the ground, ~26,000 intact elements, ~40,000
+# listed contact pairs; under the default "table" it is at rest at t = 1.99 s) for SECS seconds of wall time, interleaved,
 # REPS times; steps over wall time from the summary JSON (a run interrupted with SIGINT stops
 # at the end of its current chunk of steps, and both numbers refer to that point). Median per
 # build and its ratio to the first (docs/PERFORMANCE.md).
@@ -22,6 +23,7 @@ reps=${REPS:-3}
 t_heap=${T_HEAP:-4.88}
 work=${WORK:-bench-heap}
 scene=$here/examples/frame-column-removal-contacts.toml
+reading=(--set 'plasticity.rotation_threshold="exact"')
 [[ $# -ge 2 ]] || { echo "usage: $0 BUILD_OR_BINARY BUILD_OR_BINARY [...]" >&2; exit 2; }
 # shellcheck source=bench/rubble_binaries.sh
 source "$here/bench/rubble_binaries.sh"
@@ -38,7 +40,7 @@ checkpoint=${CHECKPOINT:-$work/heap.h5}
 if [[ ! -f $checkpoint ]]; then
   echo "making the heap checkpoint $checkpoint (the example to t >= $t_heap s)" >&2
   log=$tmp/make.log
-  "${bins[0]}" run "$scene" -o "$checkpoint" --threads "$threads" --checkpoint-interval 30 \
+  "${bins[0]}" run "$scene" "${reading[@]}" -o "$checkpoint" --threads "$threads" --checkpoint-interval 30 \
     2> >(stdbuf -o0 tr '\r' '\n' > "$log") &
   pid=$!
   while kill -0 "$pid" 2> /dev/null; do
@@ -56,7 +58,7 @@ for ((r = 1; r <= reps; ++r)); do
   for i in "${!bins[@]}"; do
     cp "$checkpoint" "$tmp/seg.h5"
     rc=0
-    timeout -s INT "$secs" "${bins[$i]}" run "$scene" -o "$tmp/seg.h5" --resume \
+    timeout -s INT "$secs" "${bins[$i]}" run "$scene" "${reading[@]}" -o "$tmp/seg.h5" --resume \
       --threads "$threads" -q --summary-json "$tmp/seg.json" > /dev/null 2> "$tmp/err" || rc=$?
     if [[ ! -s $tmp/seg.json ]]; then
       echo "$0: ${bins[$i]} gave no summary (exit $rc): $(head -c 300 "$tmp/err")" >&2
