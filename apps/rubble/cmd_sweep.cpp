@@ -8,6 +8,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -138,6 +139,15 @@ int RunMpi(const sweep::SweepSpec& spec, const SweepArgs& a) {
   opt.rubble_exe = SelfExe();
   if (!a.quiet) opt.progress = PrintProgress;
   opt.jobs = a.jobs > 0 ? a.jobs : 1;
+  // threads = "auto": the ranks on one machine share its cores.
+  MPI_Comm node;
+  int ranks_here = 1;
+  if (MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank, MPI_INFO_NULL, &node) ==
+      MPI_SUCCESS) {
+    MPI_Comm_size(node, &ranks_here);
+    MPI_Comm_free(&node);
+  }
+  opt.cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / ranks_here);
   opt.offset = static_cast<std::size_t>(rank);
   opt.stride = static_cast<std::size_t>(size);
   InstallStopSignals();
@@ -216,7 +226,7 @@ void AddSweepCommand(CLI::App& app, int& exit_code) {
   sub->add_option("sweep", args->file, "Sweep file (TOML)")->required()->check(CLI::ExistingFile);
   sub->add_option("-o,--output", args->dir, "Output directory (resumable)")->required();
   sub->add_option("--jobs", args->jobs,
-                  "Runs at once (default: cores / threads per run; 1 per MPI rank)")
+                  "Runs at once (default: the cores, or cores / threads per run; 1 per MPI rank)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--boundary", args->boundary,
                   "Bisect for " + sweep::BoundaryKindNames(" and/or ") +

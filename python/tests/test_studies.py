@@ -26,7 +26,7 @@ SMALL_SWEEP = """base = "{base}"
 "simulation.t_end" = 0.3
 """
 # What differs between two runs of one point: its cost.
-TIMING_COLUMNS = {"wall_s", "cpu_s", "node_steps_per_s"}
+TIMING_COLUMNS = {"wall_s", "cpu_s", "node_steps_per_s", "threads"}  # how, not what
 
 
 @pytest.fixture

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/test_files.hpp"
@@ -93,7 +94,8 @@ class Sweep : public ::testing::Test {
     *table = Json::parse(ReadText(out / "table.json"));
     return b[1];
   }
-  // table.csv without the timing columns (wall_s, cpu_s, node_steps_per_s).
+  // table.csv without the columns of how a run went, not what it found: wall_s, cpu_s,
+  // node_steps_per_s and threads ("auto" gives a point run alone every core).
   static std::vector<std::vector<std::string>> Table(const fs::path& csv) {
     std::vector<std::vector<std::string>> rows;
     std::istringstream in(ReadText(csv));
@@ -107,7 +109,8 @@ class Sweep : public ::testing::Test {
       if (line.back() == ',') cells.push_back("");
       if (rows.empty()) {
         for (int i = 0; i < static_cast<int>(cells.size()); ++i) {
-          if (cells[i] != "wall_s" && cells[i] != "cpu_s" && cells[i] != "node_steps_per_s") {
+          if (cells[i] != "wall_s" && cells[i] != "cpu_s" && cells[i] != "node_steps_per_s" &&
+              cells[i] != "threads") {
             keep.push_back(i);
           }
         }
@@ -139,6 +142,8 @@ TEST_F(Sweep, GridWritesOneRowPerPointAndResumesWithoutRunningAgain) {
     EXPECT_EQ(r["status"], "completed");
     EXPECT_TRUE(fs::exists(out / r["run_file"].get<std::string>()));
     EXPECT_TRUE(r["failed"].is_number());
+    // threads = "auto" (the default) with more points than jobs: a thread a run.
+    EXPECT_EQ(r["threads"], 1);
   }
   // alpha = 0.6, beta = 0 cannot carry the service load on this frame; alpha = 1.2, beta = 0.2
   // loses the column without any further failure.
@@ -518,6 +523,32 @@ TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
     }
   }
   EXPECT_TRUE(low_seen && high_seen);
+}
+
+// threads = "auto": a lone bisection chain runs each point on every core (it cannot run two at
+// once); a pinned count is what each run gets; anything else is refused in one line.
+TEST_F(Sweep, AutoThreadsGiveALoneChainEveryCore) {
+  Json table;
+  const std::vector<std::string> b = Bisect("0.2", "2.0", {"alpha_c_D"}, &table);
+  ASSERT_EQ(b.size(), 4u);
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  ASSERT_GE(table["rows"].size(), 3u);
+  for (const Json& r : table["rows"]) {
+    // The bracket's two ends start together and share the cores; each later step runs alone.
+    const std::string id = r["id"].get<std::string>();
+    const bool end = id.ends_with("-s00") || id.ends_with("-s01");
+    EXPECT_EQ(r["threads"], end ? std::max(1, cores / 2) : cores) << r.dump();
+  }
+
+  const std::string pinned =
+      Write("pinned.toml", "threads = 1\n" + std::string(kGrid) + SmallFrame(0.05));
+  std::string err;
+  ASSERT_EQ(Run("'" + pinned + "' -o '" + (dir_ / "pinned").string() + "' --jobs 1", &err), 0)
+      << err;
+  for (const Json& r : Json::parse(ReadText(dir_ / "pinned" / "table.json"))["rows"]) {
+    EXPECT_EQ(r["threads"], 1);
+  }
+  ExpectRefused("threads = \"many\"\n", "'threads'");
 }
 
 // relax_retries: a point whose service relaxation stopped at relax_t_max still moving is run

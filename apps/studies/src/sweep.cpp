@@ -526,6 +526,7 @@ const std::vector<std::string> kResultColumns = {
     "inertia_scale",
     "time",
     "steps",
+    "threads",
     "wall_s",
     "cpu_s",
     "node_steps_per_s",
@@ -658,10 +659,17 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
   if (!fs::is_regular_file(spec.base)) Fail(path, "base", *base, "no such file: " + spec.base);
   spec.base_digest = FileDigest(spec.base);
   if (spec.base_digest.empty()) Fail(path, "base", *base, "cannot read " + spec.base);
+  spec.threads = kAutoThreads;
   if (const toml::node* t = root.get("threads")) {
     const auto n = t->value<std::int64_t>();
-    if (!n || *n < 1 || *n > 4096) Fail(path, "threads", TomlText(*t), "expected an integer >= 1");
-    spec.threads = static_cast<int>(*n);
+    const auto word = t->value<std::string>();
+    if (word && *word == "auto") {
+      spec.threads = kAutoThreads;
+    } else if (!n || *n < 1 || *n > 4096) {
+      Fail(path, "threads", TomlText(*t), "expected an integer >= 1 or \"auto\"");
+    } else {
+      spec.threads = static_cast<int>(*n);
+    }
   }
   auto table = [&](const char* name) -> const toml::table* {
     const toml::node* n = root.get(name);
@@ -860,7 +868,11 @@ Json Manifest(const SweepSpec& spec) {
   Json m;
   m["base"] = fs::absolute(spec.base).lexically_normal().string();
   m["base_digest"] = spec.base_digest;
-  m["threads"] = spec.threads;
+  if (spec.threads == kAutoThreads) {
+    m["threads"] = "auto";
+  } else {
+    m["threads"] = spec.threads;
+  }
   Json grid = Json::object();
   for (const auto& [k, v] : spec.grid) grid[k] = v;
   m["grid"] = grid;
@@ -936,10 +948,10 @@ std::string DescribeRow(const Json& row) {
 
 // The `rubble run` command line of one point.
 std::vector<std::string> RunArguments(const SweepSpec& spec, const Point& p,
-                                      const std::string& stem) {
+                                      const std::string& stem, int threads) {
   std::vector<std::string> args = {"run",        spec.base,        "-o",
                                    stem + ".h5", "--summary-json", stem + ".run.json",
-                                   "-q",         "--threads",      std::to_string(spec.threads)};
+                                   "-q",         "--threads",      std::to_string(threads)};
   for (const std::string& o : p.Overrides(spec)) {
     args.push_back("--set");
     args.push_back(o);
@@ -949,14 +961,15 @@ std::vector<std::string> RunArguments(const SweepSpec& spec, const Point& p,
 
 // The table row of a finished run: the point, the run's summary (or how it died), the
 // analysis of its run file, and what it cost.
-Json RowOfRun(const SweepSpec& spec, const Point& p, const std::string& stem, double wall_s,
-              int wstatus, const struct rusage& usage) {
+Json RowOfRun(const SweepSpec& spec, const Point& p, const std::string& stem, int threads,
+              double wall_s, int wstatus, const struct rusage& usage) {
   Json row;
   row["id"] = p.id;
   for (const Setting& s : p.grid) row[s.key] = SettingJson(s.toml);
   if (spec.boundary) row["boundary"] = p.boundary;
   for (const std::string& c : kResultColumns) row[c] = nullptr;
   row["run_file"] = "runs/" + p.id + ".h5";
+  row["threads"] = threads;
   row["wall_s"] = wall_s;
   // CPU seconds of the run process (user + system): unlike wall_s, not inflated when other
   // processes share the cores.
@@ -1013,12 +1026,25 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
 
   struct Running {
     Point point;
+    int threads;
     std::chrono::steady_clock::time_point start;
   };
   std::map<pid_t, Running> running;
   std::vector<Point> ready;
   Outcome out;
   int finished = 0;
+  const int cores = options.cores > 0
+                        ? options.cores
+                        : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads_in_use = 0;
+  // The next run's threads: the sweep's, or ("auto") the cores the running points leave,
+  // shared among the points that can start now, at least one each.
+  auto next_threads = [&] {
+    if (spec.threads != kAutoThreads) return spec.threads;
+    const int starting =
+        std::min(static_cast<int>(ready.size()), options.jobs - static_cast<int>(running.size()));
+    return std::max(1, (cores - threads_in_use) / std::max(1, starting));
+  };
 
   auto finish = [&](const Point& p, Json row, bool resumed) {
     ++finished;
@@ -1034,16 +1060,18 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const std::string stem = (runs / p.id).string();
     // A point without its row was killed (or never ran): its files are redone.
     for (const char* ext : {".h5", ".xmf", ".run.json", ".log"}) fs::remove(stem + ext, ec);
-    const std::vector<std::string> args = RunArguments(spec, p, stem);
+    const int threads = next_threads();
+    const std::vector<std::string> args = RunArguments(spec, p, stem, threads);
     const pid_t pid = Launch(exe, args, stem + ".log");
-    running.emplace(pid, Running{p, std::chrono::steady_clock::now()});
+    running.emplace(pid, Running{p, threads, std::chrono::steady_clock::now()});
+    threads_in_use += threads;
   };
   auto complete = [&](const Running& r, int wstatus, const struct rusage& usage) {
     const Point& p = r.point;
     const std::string stem = (runs / p.id).string();
     const double wall_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.start).count();
-    Json row = RowOfRun(spec, p, stem, wall_s, wstatus, usage);
+    Json row = RowOfRun(spec, p, stem, r.threads, wall_s, wstatus, usage);
     WriteAtomically(stem + ".row.json", row.dump(1) + "\n");
     finish(p, std::move(row), false);
     if (options.live_tables && options.stride == 1) {
@@ -1098,6 +1126,7 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     if (it == running.end()) continue;
     const Running r = it->second;
     running.erase(it);
+    threads_in_use -= r.threads;
     if (stopping()) {
       // Interrupted: the point stays unfinished and is redone; the others are told to stop.
       for (const auto& [child, other] : running) kill(child, SIGTERM);
@@ -1446,7 +1475,11 @@ Outcome RunSweep(const SweepSpec& spec, const SweepOptions& options) {
     opt.dir = options.dir;
     opt.rubble_exe = options.rubble_exe;
     const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    opt.jobs = options.jobs > 0 ? options.jobs : std::max(1, cores / spec.threads);
+    opt.cores = cores;
+    // "auto": as many runs at once as cores, each with the cores left (next_threads).
+    opt.jobs = options.jobs > 0               ? options.jobs
+               : spec.threads == kAutoThreads ? cores
+                                              : std::max(1, cores / spec.threads);
     opt.progress = options.progress;
     opt.live_tables = true;
     opt.stop = options.stop;

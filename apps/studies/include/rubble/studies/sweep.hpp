@@ -75,13 +75,18 @@ struct BoundarySpec {
 
 // What a sweep is: a sweep file read by LoadSweep, or one put together in code (the accuracy
 // study's choices and reference ensembles).
+inline constexpr int kAutoThreads = 0;
+
 struct SweepSpec {
   std::string path;  // the sweep file
   std::string base;  // the base scene, resolved against the sweep file's directory
   // FNV-1a (64 bit, hex) of the base scene's bytes when the sweep was loaded: the manifest
   // records it, so a sweep resumed after its base scene changed is refused, not mixed.
   std::string base_digest;
-  int threads = 1;                                                     // per run
+  // OpenMP threads per run; kAutoThreads: each run starts with the cores that the runs going on
+  // leave, shared among the points ready to start (a lone bisection chain gets every core, a
+  // grid one each). A sweep file's `threads = "auto"`, its default; code-built specs pin 1.
+  int threads = 1;
   std::vector<std::pair<std::string, std::vector<std::string>>> grid;  // key -> TOML values
   std::vector<Setting> set;
   std::optional<BoundarySpec> boundary;
@@ -109,6 +114,8 @@ struct RunOptions {
   // to the working directory; no PATH look-up). Required: the library has no default.
   std::string rubble_exe;
   int jobs = 1;  // runs at once
+  // The cores the runs share when the spec's threads are kAutoThreads (0: this machine's).
+  int cores = 0;
   Progress progress;
   // Chains this process runs: chain index % stride == offset (MPI ranks).
   std::size_t offset = 0, stride = 1;
@@ -158,8 +165,8 @@ void CheckManifest(const SweepSpec& spec, const std::string& dir);
 struct SweepOptions {
   std::string dir;         // the output directory (resumable)
   std::string rubble_exe;  // as RunOptions::rubble_exe (required)
-  int jobs = 0;            // runs at once; 0: the cores / the sweep's threads per run
-  PlotWriter plots;        // writes the figures of WritePlots (plots.hpp); empty: none
+  int jobs = 0;      // runs at once; 0: the cores / the sweep's threads per run ("auto": the cores)
+  PlotWriter plots;  // writes the figures of WritePlots (plots.hpp); empty: none
   Progress progress;
   std::function<bool()> stop;  // as RunOptions::stop
 };
