@@ -525,29 +525,25 @@ TEST_F(Sweep, BisectionBracketsBothBoundariesWithinTheTolerance) {
   EXPECT_TRUE(low_seen && high_seen);
 }
 
-// threads = "auto": a lone bisection chain runs each point on every core (it cannot run two at
-// once); a pinned count is what each run gets; anything else is refused in one line.
-TEST_F(Sweep, AutoThreadsGiveALoneChainEveryCore) {
-  Json table;
-  const std::vector<std::string> b = Bisect("0.2", "2.0", {"alpha_c_D"}, &table);
-  ASSERT_EQ(b.size(), 4u);
+// threads = "auto": a point that runs alone (a lone bisection chain's every step) gets every
+// core, as OMP_NUM_THREADS, and a small model still runs on one (rubble run's rule below 1,000
+// nodes); a pinned count is passed as --threads; anything else is refused in one line.
+TEST_F(Sweep, AutoThreadsGiveAPointRunAloneEveryCore) {
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  ASSERT_GE(table["rows"].size(), 3u);
-  for (const Json& r : table["rows"]) {
-    // The bracket's two ends start together and share the cores; each later step runs alone.
-    const std::string id = r["id"].get<std::string>();
-    const bool end = id.ends_with("-s00") || id.ends_with("-s01");
-    EXPECT_EQ(r["threads"], end ? std::max(1, cores / 2) : cores) << r.dump();
-  }
-
-  const std::string pinned =
-      Write("pinned.toml", "threads = 1\n" + std::string(kGrid) + SmallFrame(0.05));
-  std::string err;
-  ASSERT_EQ(Run("'" + pinned + "' -o '" + (dir_ / "pinned").string() + "' --jobs 1", &err), 0)
-      << err;
-  for (const Json& r : Json::parse(ReadText(dir_ / "pinned" / "table.json"))["rows"]) {
-    EXPECT_EQ(r["threads"], 1);
-  }
+  auto threads_of = [&](const std::string& name, const std::string& head,
+                        const std::string& cells) {
+    const std::string file =
+        Write(name + ".toml",
+              head + "[grid]\n\"frame.alpha\" = [0.6]\n[set]\n\"frame.cells\" = " + cells +
+                  "\n\"protocol.remove\" = [[1, 0, 1]]\n\"simulation.t_end\" = 0.002\n");
+    std::string err;
+    EXPECT_EQ(Run("'" + file + "' -o '" + (dir_ / name).string() + "'", &err), 0) << err;
+    const Json rows = Json::parse(ReadText(dir_ / name / "table.json"))["rows"];
+    return rows.size() == 1 ? rows[0]["threads"] : Json();
+  };
+  EXPECT_EQ(threads_of("large", "", "[3, 2, 1]"), cores);  // 2,024 nodes
+  EXPECT_EQ(threads_of("small", "threads = \"auto\"\n", "[1, 1, 1]"), 1);
+  EXPECT_EQ(threads_of("pinned", "threads = 1\n", "[3, 2, 1]"), 1);
   ExpectRefused("threads = \"many\"\n", "'threads'");
 }
 

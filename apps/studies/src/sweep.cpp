@@ -386,11 +386,21 @@ class BisectionChain : public Chain {
 
 // --- child processes ---------------------------------------------------------------------
 
-pid_t Launch(const std::string& exe, const std::vector<std::string>& args, const std::string& log) {
+pid_t Launch(const std::string& exe, const std::vector<std::string>& args, const std::string& log,
+             const std::string& env = "") {
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(exe.c_str()));
   for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  // The child's environment, made before the fork: this process's, with `env` ("NAME=value")
+  // in place of its own NAME.
+  std::vector<char*> envp;
+  const std::string name = env.substr(0, env.find('=') + 1);
+  for (char** e = environ; *e != nullptr; ++e) {
+    if (name.empty() || std::strncmp(*e, name.c_str(), name.size()) != 0) envp.push_back(*e);
+  }
+  if (!env.empty()) envp.push_back(const_cast<char*>(env.c_str()));
+  envp.push_back(nullptr);
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error(std::string("cannot start a run: ") + std::strerror(errno));
@@ -406,7 +416,7 @@ pid_t Launch(const std::string& exe, const std::vector<std::string>& args, const
     }
     const int in = open("/dev/null", O_RDONLY);
     if (in >= 0) dup2(in, STDIN_FILENO);
-    execv(exe.c_str(), argv.data());
+    execve(exe.c_str(), argv.data(), envp.data());
     _exit(127);
   }
   return pid;
@@ -946,12 +956,16 @@ std::string DescribeRow(const Json& row) {
   return what;
 }
 
-// The `rubble run` command line of one point.
+// The `rubble run` command line of one point; a pinned thread count is passed as --threads
+// (with "auto" the run picks its own, within the OMP_NUM_THREADS it is given).
 std::vector<std::string> RunArguments(const SweepSpec& spec, const Point& p,
-                                      const std::string& stem, int threads) {
-  std::vector<std::string> args = {"run",        spec.base,        "-o",
-                                   stem + ".h5", "--summary-json", stem + ".run.json",
-                                   "-q",         "--threads",      std::to_string(threads)};
+                                      const std::string& stem) {
+  std::vector<std::string> args = {
+      "run", spec.base, "-o", stem + ".h5", "--summary-json", stem + ".run.json", "-q"};
+  if (spec.threads != kAutoThreads) {
+    args.push_back("--threads");
+    args.push_back(std::to_string(spec.threads));
+  }
   for (const std::string& o : p.Overrides(spec)) {
     args.push_back("--set");
     args.push_back(o);
@@ -981,7 +995,7 @@ Json RowOfRun(const SweepSpec& spec, const Point& p, const std::string& stem, in
   if (!summary.is_null()) {
     for (const char* k :
          {"status", "end_phase", "equilibrium_converged", "service_status", "integrator", "dt",
-          "dt_estimate", "inertia_scale", "time", "steps", "node_steps_per_s"}) {
+          "dt_estimate", "inertia_scale", "time", "steps", "threads", "node_steps_per_s"}) {
       if (summary.contains(k)) row[k] = summary[k];
     }
   } else if (WIFSIGNALED(wstatus)) {
@@ -1060,9 +1074,11 @@ Outcome RunChains(const SweepSpec& spec, const RunOptions& options) {
     const std::string stem = (runs / p.id).string();
     // A point without its row was killed (or never ran): its files are redone.
     for (const char* ext : {".h5", ".xmf", ".run.json", ".log"}) fs::remove(stem + ext, ec);
+    // "auto": at most this many threads (rubble run still runs a small model on one).
     const int threads = next_threads();
-    const std::vector<std::string> args = RunArguments(spec, p, stem, threads);
-    const pid_t pid = Launch(exe, args, stem + ".log");
+    const pid_t pid =
+        Launch(exe, RunArguments(spec, p, stem), stem + ".log",
+               spec.threads == kAutoThreads ? "OMP_NUM_THREADS=" + std::to_string(threads) : "");
     running.emplace(pid, Running{p, threads, std::chrono::steady_clock::now()});
     threads_in_use += threads;
   };
