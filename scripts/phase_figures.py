@@ -17,6 +17,7 @@ import csv
 import glob
 import math
 import os
+import re
 import sys
 
 # The paper's simulated alpha_c,D (Table DYN_omega through Eq. alfac_sym:
@@ -49,8 +50,8 @@ def phase_rows(studies):
     """{beta: [row, ...]} of every phase-beta*.csv, rows by alpha."""
     rows = {}
     for path in sorted(glob.glob(os.path.join(studies, "phase-beta*.csv"))):
-        if path.endswith("-runs.csv"):
-            continue
+        if not re.fullmatch(r"phase-beta\d+\.csv", os.path.basename(path)):
+            continue  # a row's members (-runs.csv) or mechanisms
         for r in read_csv(path):
             beta, alpha = number(r.get("frame.beta")), number(r.get("frame.alpha"))
             if math.isnan(beta) or math.isnan(alpha):

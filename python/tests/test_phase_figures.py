@@ -25,7 +25,8 @@ def test_figures_from_rows_and_boundaries(tmp_path):
             "dr_sd"]
     write(tmp_path / "phase-beta02.csv", cols, [[0.5, 0.2, 3, 1, 0, 0, 1, 0],
                                                 [0.6, 0.2, 3, 0, 1, 0, 0.16, 0.01]])
-    write(tmp_path / "phase-beta02-runs.csv", ["id"], [["p000"]])  # a member table: not a row
+    write(tmp_path / "phase-beta02-runs.csv", ["id"], [["p000"]])  # members: not a row
+    write(tmp_path / "phase-beta02-mechanisms.csv", ["run"], [["p000"]])  # neither
     write(tmp_path / "phase-beta08.csv", cols, [[0.55, 0.8, 3, 1 / 3, 2 / 3, 0, 0.43, 0.5]])
     write(tmp_path / "boundaries.csv", ["beta", "alpha_c_D", "alpha_c_D_low", "alpha_c_D_high"],
           [[0.2, 0.707, 0.703, 0.711], [0.4, "", "", ""], [0.8, 0.559, 0.555, 0.563]])
