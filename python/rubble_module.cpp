@@ -608,11 +608,11 @@ PYBIND11_MODULE(_rubble, m) {
           [](const PyRunFile& f) {
             const std::vector<Energies> e = f.get().ReadEnergies();
             py::dict d;
-            for (const auto& [name, field] : kEnergyFields) {
+            for (const EnergyField& field : kEnergyFields) {
               py::array_t<double> a(static_cast<py::ssize_t>(e.size()));
               auto r = a.mutable_unchecked<1>();
-              for (std::size_t k = 0; k < e.size(); ++k) r(k) = e[k].*field;
-              d[name] = a;
+              for (std::size_t k = 0; k < e.size(); ++k) r(k) = e[k].*field.member;
+              d[field.name] = a;
             }
             py::array_t<double> total(static_cast<py::ssize_t>(e.size()));
             auto r = total.mutable_unchecked<1>();

@@ -132,6 +132,10 @@ def main():
                   need(f, "nodes/angular_velocity", "f8", [None, n, 3]),
                   need(f, "elements/intact", "u1", [None, e])]
         series += [need(f, "energy/" + name, "f8", [None]) for name in ENERGIES]
+        # Any other account is one added after run-file format 1 (EnergyField::optional, which
+        # the files of an older rubble lack): a series like these.
+        series += [need(f, "energy/" + name, "f8", [None]) for name in f["energy"]
+                   if name not in ENERGIES]
         if "frame" in f:
             need(f, "nodes/member_kind", "i1", [n])
             need(f, "nodes/storey", "i4", [n])

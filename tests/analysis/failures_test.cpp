@@ -138,8 +138,9 @@ TEST(EnergyBudget, ClosureErrorRelativeToTheEnergyMoved) {
   EXPECT_DOUBLE_EQ(b.max_closure_error, 1.0);
   EXPECT_DOUBLE_EQ(b.max_relative_closure_error, 0.04);
   EXPECT_DOUBLE_EQ(b.final_relative_closure_error, 0.04);
-  EXPECT_EQ(b.series[9], (std::vector<double>{100, 100, 99}));
-  EXPECT_STREQ(kEnergyComponentNames[9], "total");
+  // The total is the last component, after every account.
+  EXPECT_EQ(b.series[kEnergyFields.size()], (std::vector<double>{100, 100, 99}));
+  EXPECT_STREQ(kEnergyComponentNames[kEnergyFields.size()], "total");
 }
 
 TEST(EnergyBudget, StaticRunHasZeroRelativeError) {

@@ -770,16 +770,23 @@ void Model::RestoreState(const Checkpoint& cp) {
       pending_failure_[e] = 0;
     }
   }
+  // The scalars after the first kFormerScalars came after run-file format 1: 0 where the
+  // checkpoint of an older rubble has none.
+  int k = 0;
   if (cp.Find("model/scalars") != nullptr) {
-    // The layout before the named scalars: the same eight values in ForEachCheckpointScalar's
+    // The layout before the named scalars: the former scalars in ForEachCheckpointScalar's
     // order, one array (checkpoints of runs started by an older rubble resume as before).
-    double scalars[8];
-    cp.GetBytes("model/scalars", StateType::kF64, 1, 8, nullptr, scalars);
-    int k = 0;
-    ForEachCheckpointScalar(*this, [&](const char*, double& v) { v = scalars[k++]; });
+    double scalars[kFormerScalars];
+    cp.GetBytes("model/scalars", StateType::kF64, 1, kFormerScalars, nullptr, scalars);
+    ForEachCheckpointScalar(*this, [&](const char*, double& v) {
+      v = k < kFormerScalars ? scalars[k] : 0.0;
+      ++k;
+    });
   } else {
-    ForEachCheckpointScalar(*this, [&cp](const char* name, double& v) {
-      v = cp.GetScalar<double>(std::string("model/scalar/") + name);
+    ForEachCheckpointScalar(*this, [&cp, &k](const char* name, double& v) {
+      const std::string key = std::string("model/scalar/") + name;
+      v = k >= kFormerScalars && cp.Find(key) == nullptr ? 0.0 : cp.GetScalar<double>(key);
+      ++k;
     });
   }
   // Failed elements carry no load into the node gather; the element list is rebuilt.

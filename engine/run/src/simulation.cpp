@@ -527,8 +527,15 @@ LoopState GetLoopState(const Checkpoint& cp) {
     cp.GetBytes("run/quiet", StateType::kF64, 1, static_cast<std::int64_t>(l.quiet.size()), nullptr,
                 l.quiet.data());
   }
-  cp.GetBytes("run/energy_start", StateType::kF64, 1,
-              static_cast<std::int64_t>(l.energy_start.size()), nullptr, l.energy_start.data());
+  // One value per account, in kEnergyFields' order; the checkpoint of an older rubble lacks
+  // the optional accounts added since (the last rows): they start at 0.
+  std::vector<double> start;
+  cp.Get("run/energy_start", start);
+  if (start.size() < kRequiredEnergyFields || start.size() > l.energy_start.size()) {
+    throw InputError("checkpoint array 'run/energy_start': " + std::to_string(start.size()) +
+                     " rows, expected " + std::to_string(l.energy_start.size()));
+  }
+  std::copy(start.begin(), start.end(), l.energy_start.begin());
   return l;
 }
 

@@ -479,8 +479,12 @@ void RunReader::Impl::Open() {
   angular_velocity = series("/nodes/angular_velocity", Kind::kF64, {n, 3});
   intact = series("/elements/intact", Kind::kU8, {e});
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
-    energy[i] = series(std::string("/energy/") + kEnergyFields[i].name, Kind::kF64, {});
+    const std::string name = std::string("/energy/") + kEnergyFields[i].name;
+    // An account added since the file's rubble (EnergyField::optional): no id, read as 0.
+    if (kEnergyFields[i].optional && H5Lexists(root, name.c_str(), H5P_DEFAULT) <= 0) continue;
+    energy[i] = series(name, Kind::kF64, {});
   }
+  H5Eclear2(H5E_DEFAULT);
   energy_total = series("/energy/total", Kind::kF64, {});
   // The plastic law's element data, when the file has them (the elastic law writes none):
   // failure_cause is static like failure_time, the element series count like the others.
@@ -588,7 +592,10 @@ void RunReader::ReadFrame(std::int64_t k, Frame& frame) const {
     }
   }
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
-    if (!r.ReadRow(r.energy[i], Kind::kF64, kk, {}, &(frame.energies.*kEnergyFields[i].member))) {
+    double& value = frame.energies.*kEnergyFields[i].member;
+    if (!r.energy[i]) {
+      value = 0.0;  // an account the file's rubble did not have
+    } else if (!r.ReadRow(r.energy[i], Kind::kF64, kk, {}, &value)) {
       fail(kEnergyFields[i].name);
     }
   }
@@ -657,6 +664,7 @@ std::vector<Energies> RunReader::ReadEnergies() const {
   std::vector<double> values(f);
   Id mem = h5::Space(H5Screate_simple(1, &f, nullptr));
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
+    if (!r.energy[i]) continue;  // an account the file's rubble did not have: 0
     Id file_space = h5::Space(H5Dget_space(r.energy[i].get()));
     const hsize_t start = 0;
     if (H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &f, nullptr) < 0 ||

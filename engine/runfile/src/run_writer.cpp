@@ -731,6 +731,7 @@ void RunWriter::Append(const Frame& frame) {
             AppendRow(w.angular_velocity, k, frame.angular_velocity.data()) &&
             AppendRow(w.intact, k, w.intact_buffer.data());
   for (std::size_t i = 0; ok && i < kEnergyFields.size(); ++i) {
+    if (!w.energy[i].dset) continue;  // resumed in the file of an older rubble, without it
     ok = AppendRow(w.energy[i], k, &(frame.energies.*kEnergyFields[i].member));
   }
   const double total = frame.energies.Total();
@@ -884,9 +885,13 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
   angular_velocity = OpenSeries(root, "/nodes/angular_velocity", Kind::kF64, {n, 3}, path);
   intact = OpenSeries(root, "/elements/intact", Kind::kU8, {e}, path);
   for (std::size_t i = 0; i < kEnergyFields.size(); ++i) {
-    energy[i] =
-        OpenSeries(root, std::string("/energy/") + kEnergyFields[i].name, Kind::kF64, {}, path);
+    const std::string name = std::string("/energy/") + kEnergyFields[i].name;
+    // An account the file's rubble did not have (EnergyField::optional): the file stays without
+    // it, and its readers take 0.
+    if (kEnergyFields[i].optional && H5Lexists(root, name.c_str(), H5P_DEFAULT) <= 0) continue;
+    energy[i] = OpenSeries(root, name, Kind::kF64, {}, path);
   }
+  H5Eclear2(H5E_DEFAULT);
   energy_total = OpenSeries(root, "/energy/total", Kind::kF64, {}, path);
   if (has_plasticity) {
     for (std::size_t i = 0; i < kElementSeriesFields.size(); ++i) {
@@ -921,7 +926,7 @@ void RunWriter::Impl::OpenForResume(const RunStatic& run, const Checkpoint& from
                     &energy_total}) {
     ok = ok && TruncateSeries(*s, kept);
   }
-  for (Series& s : energy) ok = ok && TruncateSeries(s, kept);
+  for (Series& s : energy) ok = ok && (!s.dset || TruncateSeries(s, kept));
   if (has_plasticity) {
     for (Series& s : element_series) ok = ok && TruncateSeries(s, kept);
   }

@@ -1,9 +1,8 @@
 // Energy budget of a run over time and how well it closes (docs/analysis.md, "Energy budget").
 //
-// The engine's Energies sum to a conserved Total() (kinetic + elastic + gravitational +
-// external + damping + plastic + contact_elastic + contact_dissipated + removed). The closure
-// error at time t is |Total(t) - Total(0)|; it is made relative to the energy the run actually
-// moved around,
+// The engine's Energies sum to a conserved Total() (every account of kEnergyFields,
+// run_records.hpp). The closure error at time t is |Total(t) - Total(0)|; it is made relative
+// to the energy the run actually moved around,
 //   scale = max over t of [ kinetic(t) + elastic(t) + contact_elastic(t)
 //                           + |gravitational(t) - gravitational(0)| + |external(t) - external(0)|
 //                           ],

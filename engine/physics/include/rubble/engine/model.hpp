@@ -184,7 +184,9 @@ class Model {
   void RestoreState(const Checkpoint& cp);
   // The checkpointed scalars, each under "model/scalar/NAME": the energy accounts, the clock
   // and what the protocol changes. The one list SaveState and RestoreState share: a new
-  // account is one line here.
+  // account is one line here, after the first kFormerScalars (those of run-file format 1; the
+  // checkpoint of an older rubble lacks a later one, which restores to 0).
+  static constexpr int kFormerScalars = 8;
   template <class Self, class F>
   static void ForEachCheckpointScalar(Self& self, F&& f) {
     f("plastic_work", self.plastic_work_);

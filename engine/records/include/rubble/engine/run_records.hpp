@@ -28,11 +28,9 @@ struct Energies {
   double contact_elastic = 0;     // stored in contact overlaps
   double contact_dissipated = 0;  // dissipated by contact damping and friction
   double removed = 0;             // carried off by removed (failed or deleted) elements
-  // Sum that stays constant up to integrator error.
-  double Total() const {
-    return kinetic + elastic + gravitational + external + damping + plastic + contact_elastic +
-           contact_dissipated + removed;
-  }
+  // Sum that stays constant up to integrator error: every account of kEnergyFields, in its
+  // order (below).
+  double Total() const;
   // The energy set in motion since `start`: stored (kinetic, elastic, contact) plus the work
   // of gravity and of the loads. The scale of budget errors (analysis, blow-up detection).
   double MovedSince(const Energies& start) const {
@@ -42,13 +40,17 @@ struct Energies {
 };
 
 // The energy accounts by name, in the order of the run file's /energy group: the one list that
-// writers, readers, `rubble info` and the Python module iterate (a new account is a member of
-// Energies, a term of Total(), and a row here).
+// Total(), writers, readers, checkpoints, `rubble info`, analysis and the Python module iterate
+// (a new account is a member of Energies and a row here).
 struct EnergyField {
   const char* name;
   double Energies::*member;
+  // An account added after run-file format 1, a row after every required one: absent from the
+  // files and checkpoints of an older rubble, it reads there as 0 (the reader, the run loop's
+  // run/energy_start), and a run resumed in such a file goes on without it (the writer).
+  bool optional = false;
 };
-inline constexpr std::array<EnergyField, 9> kEnergyFields{{
+inline constexpr auto kEnergyFields = std::to_array<EnergyField>({
     {"kinetic", &Energies::kinetic},
     {"elastic", &Energies::elastic},
     {"gravitational", &Energies::gravitational},
@@ -58,7 +60,27 @@ inline constexpr std::array<EnergyField, 9> kEnergyFields{{
     {"contact_elastic", &Energies::contact_elastic},
     {"contact_dissipated", &Energies::contact_dissipated},
     {"removed", &Energies::removed},
-}};
+});
+// The accounts every run file has (those of run-file format 1): the rows before the optional.
+inline constexpr std::size_t kRequiredEnergyFields = [] {
+  std::size_t n = 0;
+  while (n < kEnergyFields.size() && !kEnergyFields[n].optional) ++n;
+  return n;
+}();
+static_assert(
+    [] {
+      for (std::size_t k = kRequiredEnergyFields; k < kEnergyFields.size(); ++k) {
+        if (!kEnergyFields[k].optional) return false;
+      }
+      return true;
+    }(),
+    "kEnergyFields: an optional account goes after every required one");
+
+inline double Energies::Total() const {
+  double total = this->*kEnergyFields[0].member;
+  for (std::size_t k = 1; k < kEnergyFields.size(); ++k) total += this->*kEnergyFields[k].member;
+  return total;
+}
 
 // Everything about a run that does not change with time.
 struct RunStatic {
