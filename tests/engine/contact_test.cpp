@@ -864,6 +864,31 @@ TEST(ContactScene, StrictValidation) {
               "bad.toml: key 'contact.max_overlap': value '2.0': must be in (0, 1]");
 }
 
+// Every key of kContactKeys is read under its name: a number that is not finite, a switch that
+// is not true or false and a name of none of an enum's values are refused with the key.
+TEST(ContactScene, EveryKeyOfTheTableIsReadUnderItsName) {
+  const std::string base =
+      "[simulation]\nt_end = 1.0\n[[node]]\nid = 1\nx = [0, 0, 1]\nradius = 0.1\nmass = 1.0\n"
+      "[contact]\n";
+  int keys = 0;
+  ContactOptions c;
+  ForEachContactKey(c, [&](const std::string& key, OptionRule, auto& value, auto&...) {
+    ++keys;
+    using T = std::remove_reference_t<decltype(value)>;
+    const std::string where = "bad.toml: key 'contact." + key + "': value ";
+    if constexpr (std::is_same_v<T, bool>) {
+      ExpectError(base + key + " = 1\n", where + "'1': expected true or false, got an integer");
+    } else if constexpr (std::is_same_v<T, double>) {
+      ExpectError(base + key + " = nan\n", where + "'nan': must be finite");
+    } else {
+      const std::string names =
+          std::string("\"") + ToString(T{}) + "\" or \"" + ToString(static_cast<T>(1)) + "\"";
+      ExpectError(base + key + " = \"none\"\n", where + "'\"none\"': expected " + names);
+    }
+  });
+  EXPECT_GE(keys, 20);
+}
+
 TEST(ContactScene, SleepKeysAreValidated) {
   const std::string base =
       "[simulation]\nt_end = 1.0\nintegrator = \"verlet\"\n[[node]]\nid = 1\nx = [0, 0, 1]\n"

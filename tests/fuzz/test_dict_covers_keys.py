@@ -2,7 +2,10 @@
 """Every key the scene reader accepts, and every enumerated string value it names in an
 error, is in the scene fuzzer's dictionary (tests/fuzz/scene.dict), so the fuzzer reaches the
 code behind each key. Reads engine/scenefile/src/scene_io.cpp: the brace lists of its
-CheckKeys calls (with RUBBLE_MATERIAL_KEYS expanded) and its `expected "a" or "b"` messages.
+CheckKeys calls (with RUBBLE_MATERIAL_KEYS expanded) and its `expected "a" or "b"` messages;
+and engine/records/include/rubble/engine/scene.hpp: the rows of kContactKeys (a
+ContactCoefficients row is NAME and NAME_ground, unless one_key) and the names of every
+EnumNames.
 
     test_dict_covers_keys.py --source REPO
 """
@@ -24,12 +27,26 @@ def main():
     code = code.replace("RUBBLE_MATERIAL_KEYS", macro.group(1))
     keys = set()
     for m in re.finditer(r"\.CheckKeys\(", code):
-        brace = code.index("{", m.end())
+        brace = code.find("{", m.end())
+        if brace < 0 or brace > code.index(";", m.end()):
+            continue  # a list built elsewhere (kContactKeys, below)
         end = code.index("}", brace)
         keys.update(re.findall(r'"([^"\\]*)"', code[brace:end]))
     values = set()
     for m in re.finditer(r'expected (\\"[^"]*\\"(?: or \\"[^"]*\\")+)', code):
         values.update(re.findall(r'\\"([^"\\]*)\\"', m.group(1)))
+    header = (root / "engine/records/include/rubble/engine/scene.hpp").read_text()
+    table = re.search(r"kContactKeys\[\] = \{(.*?)\n\};", header, re.S)
+    if not table:
+        sys.exit("scene.hpp: no kContactKeys table")
+    for row in re.finditer(r'\{(?:\.name = )?"([^"]+)", (?:\.member = )?&(\w+)::[^\n]*',
+                           table.group(1)):
+        keys.add(row.group(1))
+        if row.group(2) == "ContactCoefficients" and "one_key" not in row.group(0):
+            keys.add(row.group(1) + "_ground")
+    for names in re.finditer(r"struct EnumNames<\w+> \{\s*static constexpr const char\* names\[\] = "
+                             r"\{([^}]*)\}", header):
+        values.update(re.findall(r'"([^"\\]*)"', names.group(1)))
     if len(keys) < 50:
         sys.exit(f"scene_io.cpp: only {len(keys)} keys found; has the reader's layout changed?")
     entries = set()

@@ -1,4 +1,4 @@
-// Scene records: names of the enums and helpers shared by the scene readers.
+// Scene records: the options' ranges (FirstViolation) and helpers shared by the scene readers.
 #include "rubble/engine/scene.hpp"
 
 #include <algorithm>
@@ -6,81 +6,12 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 #include "rubble/engine/frame.hpp"
 
 namespace rubble {
-
-const char* ToString(IntegratorKind k) {
-  switch (k) {
-    case IntegratorKind::kGear5:
-      return "gear5";
-    case IntegratorKind::kVerlet:
-      return "verlet";
-  }
-  return "unknown";
-}
-
-const char* ToString(EquilibriumMethod m) {
-  switch (m) {
-    case EquilibriumMethod::kStatic:
-      return "static";
-    case EquilibriumMethod::kDynamic:
-      return "dynamic";
-  }
-  return "unknown";
-}
-
-const char* ToString(FrictionLaw f) {
-  switch (f) {
-    case FrictionLaw::kViscous:
-      return "viscous";
-    case FrictionLaw::kSpring:
-      return "spring";
-  }
-  return "unknown";
-}
-
-const char* ToString(Support s) {
-  switch (s) {
-    case Support::kFree:
-      return "free";
-    case Support::kPinned:
-      return "pinned";
-    case Support::kClamped:
-      return "clamped";
-  }
-  return "unknown";
-}
-
-std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s) {
-  for (IntegratorKind k : {IntegratorKind::kGear5, IntegratorKind::kVerlet}) {
-    if (s == ToString(k)) return k;
-  }
-  return std::nullopt;
-}
-
-std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s) {
-  for (EquilibriumMethod m : {EquilibriumMethod::kStatic, EquilibriumMethod::kDynamic}) {
-    if (s == ToString(m)) return m;
-  }
-  return std::nullopt;
-}
-
-std::optional<FrictionLaw> ParseFrictionLaw(std::string_view s) {
-  for (FrictionLaw f : {FrictionLaw::kViscous, FrictionLaw::kSpring}) {
-    if (s == ToString(f)) return f;
-  }
-  return std::nullopt;
-}
-
-std::optional<Support> ParseSupport(std::string_view s) {
-  for (Support k : {Support::kFree, Support::kPinned, Support::kClamped}) {
-    if (s == ToString(k)) return k;
-  }
-  return std::nullopt;
-}
 
 void ForEachRemovalItem(const Scene& scene, const RemovalGroup& group,
                         const std::function<void(std::string_view list, std::size_t k,
@@ -138,8 +69,7 @@ std::string FormatNumber(double x) {
 
 namespace {
 
-// Ranges of the options' numbers; every number must also be finite.
-enum class Rule { kPositive, kNonNegative, kUnit, kRatio };
+using Rule = OptionRule;
 
 // The first violation of a FirstViolation: its checks run in the order of the table's keys
 // and the first value out of range is kept.
@@ -156,6 +86,8 @@ class FirstOf {
   }
   void Check(const std::string& key, double x, Rule rule) {
     switch (rule) {
+      case Rule::kAny:
+        return Require(key, x, true, "");
       case Rule::kPositive:
         return Require(key, x, x > 0.0, "must be > 0");
       case Rule::kNonNegative:
@@ -281,21 +213,11 @@ void ScatterOptions::Validate(std::string_view source) const {
 
 std::optional<ContactOptions::Violation> ContactOptions::FirstViolation() const {
   FirstOf f;
-  for (const auto& [c, suffix] :
-       {std::pair<const ContactCoefficients*, std::string>{&sphere_sphere, ""},
-        {&sphere_ground, "_ground"}}) {
-    f.Check("Y" + suffix, c->Y, Rule::kPositive);
-    f.Check("gamma_n" + suffix, c->gamma_n, Rule::kNonNegative);
-    f.Check("mu" + suffix, c->mu, Rule::kNonNegative);
-    f.Check("gamma_t" + suffix, c->gamma_t, Rule::kNonNegative);
-    f.Check("gamma_w" + suffix, c->gamma_w, Rule::kNonNegative);
-    f.Check("mu_static" + suffix, c->mu_static, Rule::kNonNegative);
-  }
-  f.Check("tangential_stiffness", tangential_stiffness, Rule::kPositive);
-  f.Check("skin", skin, Rule::kNonNegative);  // 0: automatic
-  f.Check("max_overlap", max_overlap, Rule::kUnit);
-  f.Check("sleep_velocity", sleep_velocity, Rule::kNonNegative);  // 0: off
-  f.Check("sleep_time", sleep_time, Rule::kPositive);
+  // The numbers' ranges; a name or a switch has none.
+  const auto check = [&f](const std::string& key, Rule rule, const auto& value, const auto&...) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(value)>, double>) f.Check(key, value, rule);
+  };
+  ForEachContactKey(*this, check);
   return f.Result();
 }
 

@@ -19,6 +19,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <span>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -216,6 +217,19 @@ const char* Violation(Range range, double x) {
   return nullptr;
 }
 
+// The names of E's values as the reader's message of a name it does not know: `expected "x" or
+// "y"`, `expected "x", "y" or "z"`.
+template <NamedEnum E>
+std::string ExpectedNames() {
+  const auto& names = EnumNames<E>::names;
+  std::string what = "expected ";
+  for (std::size_t k = 0; k < std::size(names); ++k) {
+    if (k > 0) what += k + 1 < std::size(names) ? ", " : " or ";
+    what.append("\"").append(names[k]).append("\"");
+  }
+  return what;
+}
+
 // ---- Typed, strict access to the document ----------------------------------------------
 
 class Reader {
@@ -236,6 +250,10 @@ class Reader {
   // Every key of `table` must be one of `allowed`.
   void CheckKeys(const toml::table& table, std::string_view path,
                  std::initializer_list<std::string_view> allowed) const {
+    CheckKeys(table, path, std::span<const std::string_view>(allowed.begin(), allowed.size()));
+  }
+  void CheckKeys(const toml::table& table, std::string_view path,
+                 std::span<const std::string_view> allowed) const {
     for (auto&& [key, value] : table) {
       const std::string_view name = key.str();
       if (std::find(allowed.begin(), allowed.end(), name) != allowed.end()) continue;
@@ -290,6 +308,16 @@ class Reader {
     if (!v) return;
     if (const toml::node* n = t.at_path(v->key).node()) Fail(Join(path, v->key), *n, v->what);
     Fail(Join(path, v->key), v->value, v->what);
+  }
+
+  // The value of an enum by its name (EnumNames); the names expected (ExpectedNames) otherwise.
+  template <NamedEnum E>
+  std::optional<E> Enum(const toml::table& t, std::string_view path, std::string_view key) const {
+    const auto name = String(t, path, key);
+    if (!name) return std::nullopt;
+    const auto value = ParseName<E>(*name);
+    if (!value) Fail(Join(path, key), *t.get(key), ExpectedNames<E>());
+    return value;
   }
 
   std::optional<std::int64_t> Integer(const toml::table& t, std::string_view path,
@@ -431,13 +459,7 @@ SimulationOptions ReadSimulation(const Reader& r, const toml::table& root) {
     if (*f == 0.0) r.Fail(Join(path, "dt_safety"), *t->get("dt_safety"), "must be > 0");
     s.dt_safety = *f;
   }
-  if (const auto name = r.String(*t, path, "integrator")) {
-    const auto kind = ParseIntegratorKind(*name);
-    if (!kind) {
-      r.Fail(Join(path, "integrator"), *t->get("integrator"), "expected \"gear5\" or \"verlet\"");
-    }
-    s.integrator = *kind;
-  }
+  if (const auto kind = r.Enum<IntegratorKind>(*t, path, "integrator")) s.integrator = *kind;
   r.ReadNumber(*t, path, "output_interval", Range::kAny, s.output_interval);
   if (const auto g = r.Vector(*t, path, "gravity")) s.gravity = *g;
   r.ReadNumber(*t, path, "global_damping", Range::kAny, s.global_damping);
@@ -766,12 +788,7 @@ ProtocolOptions ReadProtocol(const Reader& r, const toml::table& t, const Scene&
   ProtocolOptions p;
   p.enabled = true;
   if (const auto b = r.Bool(t, path, "equilibrate")) p.equilibrate = *b;
-  if (const auto name = r.String(t, path, "equilibrium")) {
-    const auto method = ParseEquilibriumMethod(*name);
-    if (!method) {
-      r.Fail(Join(path, "equilibrium"), *t.get("equilibrium"),
-             "expected \"static\" or \"dynamic\"");
-    }
+  if (const auto method = r.Enum<EquilibriumMethod>(t, path, "equilibrium")) {
     p.equilibrium = *method;
   }
   // The ranges: ProtocolOptions::FirstViolation (the sequence's times: ReadSequence).
@@ -841,37 +858,27 @@ ContactOptions ReadContact(const Reader& r, const toml::table* t, const Scene& s
       t != nullptr || std::find(connected.begin(), connected.end(), false) != connected.end();
   if (!t) return c;
   const std::string path = "contact";
-  // Packed by hand (clang-format would put the 20 keys one per line).
-  // clang-format off
-  r.CheckKeys(*t, path,
-              {"enabled", "ground", "Y", "gamma_n", "mu", "gamma_t", "gamma_w", "Y_ground",
-               "gamma_n_ground", "mu_ground", "gamma_t_ground", "gamma_w_ground", "skin",
-               "max_overlap", "friction", "mu_static", "mu_static_ground", "tangential_stiffness",
-               "sleep_velocity", "sleep_time"});
-  // clang-format on
-  if (const auto b = r.Bool(*t, path, "enabled")) c.enabled = *b;
-  if (const auto b = r.Bool(*t, path, "ground")) c.ground = *b;
-  for (const auto& [suffix, law] :
-       {std::pair<std::string, ContactCoefficients*>{"", &c.sphere_sphere},
-        {"_ground", &c.sphere_ground}}) {
-    r.ReadNumber(*t, path, "Y" + suffix, Range::kAny, law->Y);
-    r.ReadNumber(*t, path, "gamma_n" + suffix, Range::kAny, law->gamma_n);
-    r.ReadNumber(*t, path, "mu" + suffix, Range::kAny, law->mu);
-    r.ReadNumber(*t, path, "gamma_t" + suffix, Range::kAny, law->gamma_t);
-    r.ReadNumber(*t, path, "gamma_w" + suffix, Range::kAny, law->gamma_w);
-    r.ReadNumber(*t, path, "mu_static" + suffix, Range::kAny, law->mu_static);
-  }
-  if (const auto name = r.String(*t, path, "friction")) {
-    const auto law = ParseFrictionLaw(*name);
-    if (!law)
-      r.Fail(Join(path, "friction"), *t->get("friction"), "expected \"viscous\" or \"spring\"");
-    c.friction = *law;
-  }
-  r.ReadNumber(*t, path, "tangential_stiffness", Range::kAny, c.tangential_stiffness);
-  r.ReadNumber(*t, path, "skin", Range::kAny, c.skin);
-  r.ReadNumber(*t, path, "max_overlap", Range::kAny, c.max_overlap);
-  r.ReadNumber(*t, path, "sleep_velocity", Range::kAny, c.sleep_velocity);
-  r.ReadNumber(*t, path, "sleep_time", Range::kAny, c.sleep_time);
+  // The keys, their members and ranges: kContactKeys (scene.hpp), read unchecked here.
+  std::vector<std::string> names;
+  ForEachContactKey(
+      c, [&names](const std::string& key, OptionRule, auto&...) { names.push_back(key); });
+  const std::vector<std::string_view> allowed(names.begin(), names.end());
+  r.CheckKeys(*t, path, allowed);
+  ForEachContactKey(c, [&](const std::string& key, OptionRule, auto& value, auto&... others) {
+    using T = std::remove_reference_t<decltype(value)>;
+    std::optional<T> x;
+    if constexpr (std::is_same_v<T, bool>) {
+      x = r.Bool(*t, path, key);
+    } else if constexpr (std::is_same_v<T, double>) {
+      x = r.Number(*t, path, key, Range::kAny);
+    } else {
+      x = r.Enum<T>(*t, path, key);
+    }
+    if (x) {
+      value = *x;
+      ((others = *x), ...);
+    }
+  });
   r.Refuse(*t, path, c.FirstViolation());  // the ranges: ContactOptions owns them
   // Two tables' rule, the reader's: a sleeping sphere is frozen by zero inverse masses, which
   // Verlet's kicks and drift honour exactly; Gear's history of higher derivatives would move it on.

@@ -5,14 +5,18 @@
 // All quantities are SI: m, kg, s, N, Pa, rad.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <iterator>
 #include <limits>
 #include <optional>
 #include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <type_traits>
+#include <variant>
 #include <vector>
 
 #include "rubble/engine/outcomes.hpp"
@@ -27,19 +31,64 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The names of an enum's values in scene files, run files and messages: EnumNames<E>::names,
+// in the order of the values (0, 1, ...). ToString, ParseName and the scene reader's "expected
+// \"a\" or \"b\"" come from it; a new enum of a scene option is its names here.
+template <class E>
+struct EnumNames {};
+template <class E>
+concept NamedEnum = std::is_enum_v<E> && requires {
+  EnumNames<E>::names;
+};
+
 enum class IntegratorKind { kGear5, kVerlet };
+template <>
+struct EnumNames<IntegratorKind> {
+  static constexpr const char* names[] = {"gear5", "verlet"};
+};
 // How the [protocol] equilibrates the intact structure: Newton on the static equations
 // (static_solver.hpp) or damped dynamic relaxation.
 enum class EquilibriumMethod { kStatic, kDynamic };
+template <>
+struct EnumNames<EquilibriumMethod> {
+  static constexpr const char* names[] = {"static", "dynamic"};
+};
 enum class Support : std::int8_t { kFree = 0, kPinned = 1, kClamped = 2 };
+template <>
+struct EnumNames<Support> {
+  static constexpr const char* names[] = {"free", "pinned", "clamped"};
+};
 // Tangential law of the contacts ([contact] friction): the paper's history-free viscous
 // friction, or a tangential spring capped by static (Coulomb) friction (contact.hpp).
 enum class FrictionLaw { kViscous, kSpring };
+template <>
+struct EnumNames<FrictionLaw> {
+  static constexpr const char* names[] = {"viscous", "spring"};
+};
 
-const char* ToString(IntegratorKind k);
-const char* ToString(EquilibriumMethod m);
-const char* ToString(FrictionLaw f);
-const char* ToString(Support s);
+// The value's name; "unknown" for a value without one.
+template <NamedEnum E>
+constexpr const char* ToString(E e) {
+  const auto k = static_cast<std::size_t>(e);
+  return k < std::size(EnumNames<E>::names) ? EnumNames<E>::names[k] : "unknown";
+}
+// The value of that name (exactly, case included); std::nullopt for anything else.
+template <NamedEnum E>
+constexpr std::optional<E> ParseName(std::string_view s) {
+  for (std::size_t k = 0; k < std::size(EnumNames<E>::names); ++k) {
+    if (s == EnumNames<E>::names[k]) return static_cast<E>(k);
+  }
+  return std::nullopt;
+}
+
+// The range of an option's number (FirstViolation); every number must also be finite.
+enum class OptionRule {
+  kAny,          // finite
+  kPositive,     // > 0
+  kNonNegative,  // >= 0
+  kUnit,         // (0, 1]
+  kRatio,        // [0, 1)
+};
 
 // A value of an options struct out of its range: its key in the struct's table ("dt_safety",
 // "Y_ground"), the value as FormatNumber writes it and what it must be. Each options struct's
@@ -360,15 +409,95 @@ struct ContactOptions {
   double sleep_velocity = 0.0;  // [m/s]
   double sleep_time = 0.1;      // [s]
 
-  // The one owner of the values' ranges (OptionViolation): its key in [contact] (Y,
-  // gamma_n_ground, ...); nullopt when all are valid. Sleeping's need of the Verlet integrator
-  // is the scene reader's check (two tables).
+  // The one owner of the values' ranges (OptionViolation): the rules of kContactKeys (below),
+  // keyed by the table's names (Y, gamma_n_ground, ...); nullopt when all are valid. Sleeping's
+  // need of the Verlet integrator is the scene reader's check (two tables).
   using Violation = OptionViolation;
   std::optional<Violation> FirstViolation() const;
   // Throws InputError naming `source` (a file, or "<scene>"), contact.KEY and the value of the
   // first violation (ContactModel::Initialize; the scene reader names the value as written).
   void Validate(std::string_view source) const;
 };
+
+// A key of the [contact] table: the member it sets, of ContactOptions or of ContactCoefficients
+// (NAME sets sphere_sphere's, NAME_ground sphere_ground's; with one_key NAME sets both), and a
+// number's range. kContactKeys is the one list of the keys: the scene reader reads them
+// (ReadContact), ContactOptions::FirstViolation checks them and the reader's allowed-keys
+// message lists them, all in the table's order, a run of ContactCoefficients rows giving its
+// NAMEs, then its NAME_grounds. A new key is a row; a value of a new type (an enum with its
+// EnumNames) is also a member type of `member`.
+struct ContactKey {
+  const char* name;
+  std::variant<bool ContactOptions::*, double ContactOptions::*, FrictionLaw ContactOptions::*,
+               double ContactCoefficients::*>
+      member;
+  OptionRule rule = OptionRule::kAny;
+  bool one_key = false;
+};
+inline constexpr ContactKey kContactKeys[] = {
+    {"enabled", &ContactOptions::enabled},
+    {"ground", &ContactOptions::ground},
+    {"Y", &ContactCoefficients::Y, OptionRule::kPositive},
+    {"gamma_n", &ContactCoefficients::gamma_n, OptionRule::kNonNegative},
+    {"mu", &ContactCoefficients::mu, OptionRule::kNonNegative},
+    {"gamma_t", &ContactCoefficients::gamma_t, OptionRule::kNonNegative},
+    {"gamma_w", &ContactCoefficients::gamma_w, OptionRule::kNonNegative},
+    {"skin", &ContactOptions::skin, OptionRule::kNonNegative},  // 0: automatic
+    {"max_overlap", &ContactOptions::max_overlap, OptionRule::kUnit},
+    {"friction", &ContactOptions::friction},
+    {"mu_static", &ContactCoefficients::mu_static, OptionRule::kNonNegative},
+    {"tangential_stiffness", &ContactOptions::tangential_stiffness, OptionRule::kPositive},
+    {"sleep_velocity", &ContactOptions::sleep_velocity, OptionRule::kNonNegative},  // 0: off
+    {"sleep_time", &ContactOptions::sleep_time, OptionRule::kPositive},
+};
+
+namespace detail {
+template <class M>
+inline constexpr bool kCoefficientMember = false;
+template <class T>
+inline constexpr bool kCoefficientMember<T ContactCoefficients::*> = true;
+}  // namespace detail
+
+// Calls f(key, rule, value, others...) for each key of kContactKeys in the table's order, `value`
+// the member of `o` (a ContactOptions, const or not) that the key sets and `others` the
+// sphere-ground one of a one_key row.
+template <class Options, class F>
+void ForEachContactKey(Options& o, F&& f) {
+  const auto call = [&](const ContactKey& row, const std::string& key, bool ground) {
+    std::visit(
+        [&](auto m) {
+          if constexpr (!detail::kCoefficientMember<decltype(m)>) {
+            f(key, row.rule, o.*m);
+          } else if (row.one_key) {
+            f(key, row.rule, o.sphere_sphere.*m, o.sphere_ground.*m);
+          } else {
+            // Not (ground ? ... : ...).*m, of which GCC 12 makes a copy.
+            auto& coefficients = ground ? o.sphere_ground : o.sphere_sphere;
+            f(key, row.rule, coefficients.*m);
+          }
+        },
+        row.member);
+  };
+  const auto per_surface = [](const ContactKey& row) {
+    return !row.one_key &&
+           std::visit([](auto m) { return detail::kCoefficientMember<decltype(m)>; }, row.member);
+  };
+  const std::size_t n = std::size(kContactKeys);
+  for (std::size_t k = 0; k < n;) {
+    std::size_t end = k;
+    while (end < n && per_surface(kContactKeys[end])) ++end;
+    if (end == k) {
+      call(kContactKeys[k], kContactKeys[k].name, false);
+      ++k;
+      continue;
+    }
+    for (std::size_t i = k; i < end; ++i) call(kContactKeys[i], kContactKeys[i].name, false);
+    for (std::size_t i = k; i < end; ++i) {
+      call(kContactKeys[i], std::string(kContactKeys[i].name) + "_ground", true);
+    }
+    k = end;
+  }
+}
 
 struct Scene {
   std::string source_path;  // file it came from ("" when built in code)
@@ -412,13 +541,18 @@ std::string FormatNumber(double x);
 // "[x, y, z]" with FormatNumber components.
 std::string FormatVec3(const Vec3& v);
 
-// Inverses of ToString: the lower-case names "gear5" | "verlet", "free" | "pinned" | "clamped"
-// (MemberKind: outcomes.hpp). std::nullopt for anything else.
-std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s);
-std::optional<EquilibriumMethod> ParseEquilibriumMethod(
-    std::string_view s);                                          // "static" | "dynamic"
-std::optional<FrictionLaw> ParseFrictionLaw(std::string_view s);  // "viscous" | "spring"
-std::optional<Support> ParseSupport(std::string_view s);
+// Inverses of ToString (ParseName): the lower-case names "gear5" | "verlet", "free" | "pinned" |
+// "clamped" (MemberKind: outcomes.hpp). std::nullopt for anything else.
+inline std::optional<IntegratorKind> ParseIntegratorKind(std::string_view s) {
+  return ParseName<IntegratorKind>(s);
+}
+inline std::optional<EquilibriumMethod> ParseEquilibriumMethod(std::string_view s) {
+  return ParseName<EquilibriumMethod>(s);
+}
+inline std::optional<FrictionLaw> ParseFrictionLaw(std::string_view s) {
+  return ParseName<FrictionLaw>(s);
+}
+inline std::optional<Support> ParseSupport(std::string_view s) { return ParseName<Support>(s); }
 
 // Saint-Venant torsion constant of a solid b x h rectangle, with a = max(b, h), c = min(b, h):
 //   J = a c^3 (1/3 - 0.21 (c/a) (1 - c^4 / (12 a^4)))
