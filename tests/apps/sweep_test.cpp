@@ -142,8 +142,7 @@ TEST_F(Sweep, GridWritesOneRowPerPointAndResumesWithoutRunningAgain) {
     EXPECT_EQ(r["status"], "completed");
     EXPECT_TRUE(fs::exists(out / r["run_file"].get<std::string>()));
     EXPECT_TRUE(r["failed"].is_number());
-    // threads = "auto" (the default) with more points than jobs: a thread a run.
-    EXPECT_EQ(r["threads"], 1);
+    EXPECT_EQ(r["threads"], 1);  // the default
   }
   // alpha = 0.6, beta = 0 cannot carry the service load on this frame; alpha = 1.2, beta = 0.2
   // loses the column without any further failure.
@@ -541,9 +540,10 @@ TEST_F(Sweep, AutoThreadsGiveAPointRunAloneEveryCore) {
     const Json rows = Json::parse(ReadText(dir_ / name / "table.json"))["rows"];
     return rows.size() == 1 ? rows[0]["threads"] : Json();
   };
-  EXPECT_EQ(threads_of("large", "", "[3, 2, 1]"), cores);  // 2,024 nodes
+  EXPECT_EQ(threads_of("large", "threads = \"auto\"\n", "[3, 2, 1]"), cores);  // 2,024 nodes
   EXPECT_EQ(threads_of("small", "threads = \"auto\"\n", "[1, 1, 1]"), 1);
   EXPECT_EQ(threads_of("pinned", "threads = 1\n", "[3, 2, 1]"), 1);
+  EXPECT_EQ(threads_of("default", "", "[3, 2, 1]"), 1);
   ExpectRefused("threads = \"many\"\n", "'threads'");
 }
 

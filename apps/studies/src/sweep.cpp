@@ -669,7 +669,6 @@ SweepSpec LoadSweep(const std::string& path, const std::string& boundary_option)
   if (!fs::is_regular_file(spec.base)) Fail(path, "base", *base, "no such file: " + spec.base);
   spec.base_digest = FileDigest(spec.base);
   if (spec.base_digest.empty()) Fail(path, "base", *base, "cannot read " + spec.base);
-  spec.threads = kAutoThreads;
   if (const toml::node* t = root.get("threads")) {
     const auto n = t->value<std::int64_t>();
     const auto word = t->value<std::string>();

@@ -83,9 +83,10 @@ struct SweepSpec {
   // FNV-1a (64 bit, hex) of the base scene's bytes when the sweep was loaded: the manifest
   // records it, so a sweep resumed after its base scene changed is refused, not mixed.
   std::string base_digest;
-  // OpenMP threads per run; kAutoThreads: each run starts with the cores that the runs going on
-  // leave, shared among the points ready to start (a lone bisection chain gets every core, a
-  // grid one each). A sweep file's `threads = "auto"`, its default; code-built specs pin 1.
+  // OpenMP threads per run (default 1); kAutoThreads (`threads = "auto"`): each run may use the
+  // cores that the runs going on leave, shared among the points ready to start (a lone
+  // bisection chain gets every core, a grid one each). It ignores other processes: beside
+  // other jobs it is slower than 1 (docs/PERFORMANCE.md, "Sweeps").
   int threads = 1;
   std::vector<std::pair<std::string, std::vector<std::string>>> grid;  // key -> TOML values
   std::vector<Setting> set;
