@@ -102,6 +102,45 @@ TEST(WriteErrors, FileSizeLimitAtTheFirstFrameFailsWithExit1AndOneLine) {
   EXPECT_FALSE(fs::exists(dir / "c.xmf"));
 }
 
+// Frames of a small frame (node data, ~50 kB a frame, outgrow the sidecar's grids, ~2 kB, so
+// the run file is the one that fills) written to `out` with the room check off until a write
+// fails, at most max_frames: the frames the writer completed (-1: the static part failed) and
+// the WriteError's text ("" when none came).
+struct WriteOutcome {
+  std::int64_t frames = -1;
+  std::string error;
+};
+WriteOutcome WriteFramesUntilAnError(const std::string& out, int max_frames) {
+  WriteOutcome w;
+  Scene scene = LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml",
+                          {"frame.cells=[1,1,1]"});
+  Simulation sim(scene, 1);
+  RunStatic run;
+  sim.FillRunStatic(run);
+  RunWriterOptions options;
+  options.check_room = false;
+  try {
+    RunWriter writer(out, run, options);
+    w.frames = 0;
+    Frame frame;
+    for (int k = 0; k < max_frames; ++k) {
+      sim.Advance(1);
+      sim.FillFrame(frame);
+      try {
+        writer.Append(frame);
+      } catch (const WriteError& e) {
+        w.frames = writer.NumFrames();  // the failing frame not, unless only its sidecar failed
+        w.error = e.what();
+        return w;
+      }
+      w.frames = writer.NumFrames();
+    }
+  } catch (const WriteError& e) {
+    w.error = e.what();
+  }
+  return w;
+}
+
 // A write that fails anyway (no room check: another process filled the device) abandons the
 // HDF5 file as of its last complete frame: no crash at exit, every earlier frame readable.
 // Under a few limits, so the failure falls at different points of a frame's writes and flush.
@@ -123,25 +162,9 @@ TEST(WriteErrors, FailedWriteAbandonsTheFileAsOfItsLastFrame) {
       int code = 3;  // no WriteError
       long frames = 0;
       try {
-        // A small frame: node data (~50 kB a frame) outgrow the sidecar's grids (~2 kB), so
-        // the run file is the one that hits the limit.
-        Scene scene = LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml",
-                                {"frame.cells=[1,1,1]"});
-        Simulation sim(scene, 1);
-        RunStatic run;
-        sim.FillRunStatic(run);
-        RunWriterOptions options;
-        options.check_room = false;
-        RunWriter writer(out.string(), run, options);
-        Frame frame;
-        for (int k = 0; k < 100000; ++k) {
-          sim.Advance(1);
-          sim.FillFrame(frame);
-          writer.Append(frame);
-          frames = writer.NumFrames();
-        }
-      } catch (const WriteError& e) {
-        code = std::string(e.what()).find("File too large") != std::string::npos ? 0 : 4;
+        const WriteOutcome w = WriteFramesUntilAnError(out.string(), 100000);
+        frames = static_cast<long>(w.frames);
+        if (!w.error.empty()) code = w.error.find("File too large") != std::string::npos ? 0 : 4;
       } catch (...) {
         code = 5;
       }
@@ -214,27 +237,9 @@ TEST(WriteErrors, AFillingDeviceFailsTheRunCleanlyAtEveryLevel) {
       std::int64_t frames = -1;
       std::string what = "no write error";
       try {
-        Scene scene = LoadScene(std::string(RUBBLE_SOURCE_DIR) + "/examples/frame-4x4x4.toml",
-                                {"frame.cells=[1,1,1]"});
-        Simulation sim(scene, 1);
-        RunStatic run;
-        sim.FillRunStatic(run);
-        RunWriterOptions options;
-        options.check_room = false;
-        RunWriter writer(out, run, options);
-        Frame frame;
-        for (int k = 0; k < 1000; ++k) {
-          sim.Advance(1);
-          sim.FillFrame(frame);
-          try {
-            writer.Append(frame);
-          } catch (const WriteError&) {
-            frames = writer.NumFrames();  // the frames it completed, the failing one not
-            throw;
-          }
-        }
-      } catch (const WriteError& e) {
-        what = e.what();
+        const WriteOutcome w = WriteFramesUntilAnError(out, 1000);
+        frames = w.frames;
+        if (!w.error.empty()) what = w.error;
       } catch (const std::exception& e) {
         what = std::string("not a WriteError: ") + e.what();
       }
