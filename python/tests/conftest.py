@@ -1,6 +1,7 @@
 """Shared fixtures of the Python module's tests (run by ctest as `python_module`, or by hand:
 PYTHONPATH=build/python python3 -m pytest python/tests)."""
 
+import csv
 import os
 import pathlib
 
@@ -9,6 +10,14 @@ import pytest
 SOURCE_DIR = pathlib.Path(os.environ.get("RUBBLE_SOURCE_DIR",
                                          pathlib.Path(__file__).resolve().parents[2]))
 EXAMPLES = SOURCE_DIR / "examples"
+
+
+def write_csv(path, columns, rows):
+    """A CSV file of a header and rows, as the sweeps' tables are (the scripts' test inputs)."""
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        w.writerows(rows)
 
 
 def rubble_binary():

@@ -7,19 +7,12 @@ import sys
 
 import pytest
 
-from conftest import SOURCE_DIR
+from conftest import SOURCE_DIR, write_csv as write
 
 SCRIPT = SOURCE_DIR / "scripts" / "boundaries_table.py"
 RUN_COLUMNS = ["id", "frame.beta", "boundary", "frame.alpha", "status", "service_status",
                "end_phase", "equilibrium_converged", "failed_after_removal"]
 PHASE_COLUMNS = ["frame.alpha", "frame.beta", "members", "p_total", "dr_mean", "dr_sd"]
-
-
-def write(path, columns, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(columns)
-        w.writerows(rows)
 
 
 def table(studies):

@@ -1,23 +1,15 @@
 """scripts/phase_figures.py: the ensemble phase diagram of every committed row with the five
 boundaries, and DR against alpha (docs/STUDIES.md, "The ensemble phase diagram")."""
 
-import csv
 import subprocess
 import sys
 
 import pytest
 
-from conftest import SOURCE_DIR
+from conftest import SOURCE_DIR, write_csv as write
 
 SCRIPT = SOURCE_DIR / "scripts" / "phase_figures.py"
 pytest.importorskip("matplotlib")
-
-
-def write(path, columns, rows):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(columns)
-        w.writerows(rows)
 
 
 def test_figures_from_rows_and_boundaries(tmp_path):
